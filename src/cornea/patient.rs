@@ -1,0 +1,278 @@
+//! The patient file (JSON): parsing, defaults from the built-in eye, and validation with located errors.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use serde::Deserialize;
+
+use super::conic::{Conic, ToricConic};
+use super::elevation_grid::ElevationGrid;
+use super::eye::{AnteriorShape, Boundary, Eye, Material, Posterior, ZernikeSet};
+use super::surface::Surface;
+use super::topography::{MeridianCurvature, ReconstructedSurface};
+use super::zernike::{ZernikeTerm, is_valid_nm, osa_index_to_nm};
+use crate::error::{Error, InputError};
+
+#[derive(Debug, Deserialize)]
+struct PatientFile {
+    version: u32,
+    name: Option<String>,
+    anterior: Option<AnteriorSpec>,
+    zernike: Option<ZernikeSpec>,
+    posterior: Option<PosteriorSpec>,
+    thickness: Option<ThicknessSpec>,
+    limbus_diameter_mm: Option<f64>,
+    material: Option<MaterialSpec>,
+    iop_mmhg: Option<f64>,
+    boundary: Option<Boundary>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case")]
+enum AnteriorSpec {
+    Conic { radius_mm: f64, q: Option<f64> },
+    Toric {
+        flat_radius_mm: f64,
+        steep_radius_mm: f64,
+        steep_axis_deg: f64,
+        q: Option<f64>,
+        q_flat: Option<f64>,
+        q_steep: Option<f64>,
+    },
+    Topography { file: String, format: TopographyFormat },
+}
+
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum TopographyFormat {
+    MeridianCurvature,
+    ElevationGrid,
+}
+
+#[derive(Debug, Deserialize)]
+struct ZernikeSpec {
+    radius_mm: f64,
+    terms: Vec<ZernikeTermSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+struct ZernikeTermSpec {
+    n: Option<u32>,
+    m: Option<i32>,
+    /// OSA/ANSI single index, instead of (n, m).
+    j: Option<u32>,
+    um: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case")]
+enum PosteriorSpec {
+    Conic { radius_mm: f64, q: Option<f64> },
+}
+
+#[derive(Debug, Deserialize)]
+struct ThicknessSpec {
+    central_mm: Option<f64>,
+    peripheral_mm: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case")]
+enum MaterialSpec {
+    Linear { young_mpa: Option<f64>, poisson: Option<f64> },
+}
+
+/// 1-based line of the value at a dotted path, by finding each key in turn (serde_json keeps no spans).
+fn line_of(text: &str, path: &str) -> Option<usize> {
+    let mut pos = 0;
+    for key in path.split('.') {
+        let key = key.split('[').next().unwrap_or(key);
+        let needle = format!("\"{key}\"");
+        pos += text[pos..].find(&needle)?;
+    }
+    Some(text[..pos].matches('\n').count() + 1)
+}
+
+struct Checker<'a> {
+    file: &'a str,
+    text: &'a str,
+}
+
+impl Checker<'_> {
+    fn err(&self, field: &str, message: impl Into<String>) -> InputError {
+        InputError::new(self.file, message).with_line(line_of(self.text, field)).field(field)
+    }
+
+    /// A finite number inside [lo, hi] (inclusive unless told otherwise by the message).
+    fn range(&self, field: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<f64, InputError> {
+        if !v.is_finite() || v < lo || v > hi {
+            return Err(self.err(field, format!("{v} is out of range: {what} must lie in [{lo}, {hi}]")));
+        }
+        Ok(v)
+    }
+}
+
+/// Load a patient file; relative topography paths are resolved against the patient file's folder.
+pub fn load_patient(path: &Path) -> Result<Eye, Error> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), source })?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    Ok(parse_patient(&path.display().to_string(), &text, dir)?)
+}
+
+/// Parse patient JSON text. `file` names it in errors; `dir` resolves relative topography paths.
+pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputError> {
+    let spec: PatientFile = serde_json::from_str(text).map_err(|e| {
+        let line = (e.line() > 0).then_some(e.line());
+        InputError::new(file, format!("invalid patient file: {e}")).with_line(line)
+    })?;
+    let c = Checker { file, text };
+    if spec.version != 1 {
+        return Err(c.err("version", format!("version {} is not supported (this program reads version 1)", spec.version)));
+    }
+    let mut eye = Eye::default_eye();
+    eye.name = spec.name.unwrap_or_else(|| {
+        Path::new(file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "patient".into())
+    });
+    if let Some(d) = spec.limbus_diameter_mm {
+        eye.limbus_diameter_mm = c.range("limbus_diameter_mm", d, 8.0, 14.0, "the limbus (white-to-white) diameter in mm")?;
+    }
+    if let Some(a) = spec.anterior {
+        eye.anterior.shape = match a {
+            AnteriorSpec::Conic { radius_mm, q } => AnteriorShape::Conic(Conic::new(
+                c.range("anterior.radius_mm", radius_mm, 5.0, 12.0, "the apical radius in mm")?,
+                c.range("anterior.q", q.unwrap_or(0.0), -2.0, 2.0, "the asphericity Q")?,
+            )),
+            AnteriorSpec::Toric { flat_radius_mm, steep_radius_mm, steep_axis_deg, q, q_flat, q_steep } => {
+                let flat = c.range("anterior.flat_radius_mm", flat_radius_mm, 5.0, 12.0, "the flat radius in mm")?;
+                let steep = c.range("anterior.steep_radius_mm", steep_radius_mm, 5.0, 12.0, "the steep radius in mm")?;
+                if steep > flat {
+                    return Err(c.err(
+                        "anterior.steep_radius_mm",
+                        format!("the steep radius {steep} mm is larger than the flat radius {flat} mm"),
+                    ));
+                }
+                let q = c.range("anterior.q", q.unwrap_or(0.0), -2.0, 2.0, "the asphericity Q")?;
+                AnteriorShape::Toric(ToricConic {
+                    steep_radius_mm: steep,
+                    flat_radius_mm: flat,
+                    steep_axis_deg: c.range("anterior.steep_axis_deg", steep_axis_deg, 0.0, 180.0, "the steep axis in degrees")?,
+                    q_steep: c.range("anterior.q_steep", q_steep.unwrap_or(q), -2.0, 2.0, "the asphericity Q")?,
+                    q_flat: c.range("anterior.q_flat", q_flat.unwrap_or(q), -2.0, 2.0, "the asphericity Q")?,
+                })
+            }
+            AnteriorSpec::Topography { file: topo, format } => load_topography(&c, dir, &topo, format)?,
+        };
+    }
+    if let Some(z) = spec.zernike {
+        let radius = c.range("zernike.radius_mm", z.radius_mm, 0.5, 7.0, "the Zernike normalisation radius in mm")?;
+        let mut terms = Vec::with_capacity(z.terms.len());
+        for t in &z.terms {
+            let (n, m) = match (t.n, t.m, t.j) {
+                (Some(n), Some(m), None) => (n, m),
+                (None, None, Some(j)) => osa_index_to_nm(j),
+                _ => return Err(c.err("zernike.terms", "each term needs either `n` and `m`, or the OSA index `j`")),
+            };
+            if !is_valid_nm(n, m) || n > 20 {
+                return Err(c.err(
+                    "zernike.terms",
+                    format!("(n, m) = ({n}, {m}) is not a Zernike polynomial (need |m| <= n <= 20, n - |m| even)"),
+                ));
+            }
+            let um = c.range("zernike.terms.um", t.um, -200.0, 200.0, "a coefficient in micrometres")?;
+            terms.push(ZernikeTerm { n, m, coefficient_um: um });
+        }
+        eye.anterior.zernike = Some(ZernikeSet { radius_mm: radius, terms });
+    }
+    if let Some(t) = &spec.thickness {
+        let (mut central, mut peripheral) = (0.55, 0.70);
+        if let Some(v) = t.central_mm {
+            central = c.range("thickness.central_mm", v, 0.1, 1.5, "the central thickness in mm")?;
+        }
+        if let Some(v) = t.peripheral_mm {
+            peripheral = c.range("thickness.peripheral_mm", v, 0.1, 2.0, "the peripheral thickness in mm")?;
+        }
+        eye.posterior = Posterior::ThicknessProfile { central_mm: central, peripheral_mm: peripheral };
+    }
+    if let Some(PosteriorSpec::Conic { radius_mm, q }) = spec.posterior {
+        let central = match &eye.posterior {
+            Posterior::ThicknessProfile { central_mm, .. } => *central_mm,
+            Posterior::Conic { central_thickness_mm, .. } => *central_thickness_mm,
+        };
+        eye.posterior = Posterior::Conic {
+            conic: Conic::new(
+                c.range("posterior.radius_mm", radius_mm, 4.0, 12.0, "the posterior apical radius in mm")?,
+                c.range("posterior.q", q.unwrap_or(0.0), -2.0, 2.0, "the posterior asphericity Q")?,
+            ),
+            central_thickness_mm: central,
+        };
+    }
+    if let Some(m) = spec.material {
+        let MaterialSpec::Linear { young_mpa, poisson } = m;
+        eye.material = Material::Linear {
+            young_mpa: c.range("material.young_mpa", young_mpa.unwrap_or(3.0), 0.01, 100.0, "Young's modulus in MPa")?,
+            poisson: c.range("material.poisson", poisson.unwrap_or(0.45), 0.0, 0.499, "Poisson's ratio")?,
+        };
+    }
+    if let Some(p) = spec.iop_mmhg {
+        eye.iop_mmhg = c.range("iop_mmhg", p, 1.0, 80.0, "the intraocular pressure in mmHg")?;
+    }
+    if let Some(b) = spec.boundary {
+        eye.boundary = b;
+    }
+    validate_geometry(&eye, file, text)?;
+    Ok(eye)
+}
+
+fn load_topography(c: &Checker<'_>, dir: &Path, topo: &str, format: TopographyFormat) -> Result<AnteriorShape, InputError> {
+    let path = dir.join(topo);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| c.err("anterior.file", format!("cannot read topography file {}: {e}", path.display())))?;
+    let name = path.display().to_string();
+    Ok(match format {
+        TopographyFormat::MeridianCurvature => {
+            let data = MeridianCurvature::parse(&name, &text)?;
+            let surface = ReconstructedSurface::from_meridians(&name, &data)?;
+            AnteriorShape::Topography { surface: Arc::new(surface), source: topo.to_string() }
+        }
+        TopographyFormat::ElevationGrid => {
+            let grid = ElevationGrid::parse(&name, &text)?;
+            AnteriorShape::ElevationGrid { surface: Arc::new(grid), source: topo.to_string() }
+        }
+    })
+}
+
+/// Checks that need the assembled eye: the anterior surface covers the limbus, and the cornea has a positive
+/// thickness everywhere inside it.
+pub fn validate_geometry(eye: &Eye, file: &str, text: &str) -> Result<(), InputError> {
+    let c = Checker { file, text };
+    let rl = eye.limbus_radius_mm();
+    let extent = eye.anterior.extent_radius_mm();
+    if extent + 1e-9 < rl {
+        return Err(c.err(
+            "anterior",
+            format!(
+                "the anterior surface is defined out to r = {extent:.3} mm but the limbus is at r = {rl:.3} mm: give data out to the limbus or a smaller limbus_diameter_mm"
+            ),
+        ));
+    }
+    for i in 0..=24 {
+        let r = rl * i as f64 / 24.0;
+        for k in 0..16 {
+            let phi = (k as f64 * 22.5).to_radians();
+            let (x, y) = (r * phi.cos(), r * phi.sin());
+            let d = eye.anterior.sag(x, y);
+            if ![d.s, d.sx, d.sy, d.sxx, d.sxy, d.syy].iter().all(|v| v.is_finite()) {
+                return Err(c.err("anterior", format!("the anterior surface is undefined at ({x:.2}, {y:.2}) mm")));
+            }
+            let (_, t) = eye.posterior_below(x, y);
+            if !(t.is_finite() && t > 0.05) {
+                let field = if matches!(eye.posterior, Posterior::Conic { .. }) { "posterior" } else { "thickness" };
+                return Err(c.err(
+                    field,
+                    format!("the cornea would be {t:.3} mm thick at ({x:.2}, {y:.2}) mm; it must be thicker than 0.05 mm everywhere inside the limbus"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}

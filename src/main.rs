@@ -1,0 +1,197 @@
+//! keratoplan command line. With no subcommand it runs the headless pipeline on the built-in default eye
+//! (the desktop planner will take over that role).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use keratoplan::cornea::surface::Surface;
+use keratoplan::cornea::{CurvatureKind, CurvatureUnit, ElevationGrid, Eye, load_patient};
+use keratoplan::optics::map::{elevation_map, power_map};
+use keratoplan::optics::map_image::write_map_png;
+use keratoplan::optics::report::TopographyReport;
+use keratoplan::optics::{ColourScale, CurvatureMethod, DiopterStep, MapQuantity, PolarGrid, sample_meridian_curvature};
+
+#[derive(Parser)]
+#[command(name = "keratoplan", version, about = "Planner for corneal incisional refractive surgery")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Topography summary of a patient: Sim-K, central power, keratometry, astigmatism.
+    Topo {
+        /// Patient file (JSON), or `default` for the built-in schematic eye.
+        #[arg(long, default_value = "default")]
+        patient: String,
+        /// Print JSON instead of text.
+        #[arg(long)]
+        json: bool,
+        #[arg(long, value_enum, default_value_t = Method::Analytic)]
+        method: Method,
+    },
+    /// Write a curvature or elevation map of the anterior surface as a PNG with its legend.
+    Map {
+        #[arg(long, default_value = "default")]
+        patient: String,
+        #[arg(long, value_enum)]
+        kind: MapKind,
+        #[arg(long)]
+        out: PathBuf,
+        /// Step of the absolute diopter scale (axial and tangential maps).
+        #[arg(long, value_enum, default_value_t = DiopterStep::OneAndHalf)]
+        step: DiopterStep,
+        /// Map diameter in mm (default: the limbus diameter).
+        #[arg(long)]
+        diameter: Option<f64>,
+        /// Image size WIDTHxHEIGHT in pixels.
+        #[arg(long, default_value = "900x700")]
+        size: String,
+        #[arg(long, value_enum, default_value_t = Method::Analytic)]
+        method: Method,
+    },
+    /// Act as a virtual topographer: write a patient's anterior surface as a topography file.
+    ExportTopography {
+        #[arg(long, default_value = "default")]
+        patient: String,
+        #[arg(long, value_enum)]
+        format: TopographyFormat,
+        /// Curvature written for the meridian-curvature format.
+        #[arg(long, value_enum, default_value_t = Curvature::Tangential)]
+        curvature: Curvature,
+        /// Number of semi-meridians (meridian-curvature format).
+        #[arg(long, default_value_t = 32)]
+        meridians: usize,
+        /// Radial (meridian-curvature) or grid (elevation-grid) spacing in mm.
+        #[arg(long, default_value_t = 0.25)]
+        step_mm: f64,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TopographyFormat {
+    MeridianCurvature,
+    ElevationGrid,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Curvature {
+    Axial,
+    Tangential,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MapKind {
+    Axial,
+    Tangential,
+    Elevation,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Method {
+    Analytic,
+    ThreePoint,
+}
+
+impl From<Method> for CurvatureMethod {
+    fn from(m: Method) -> Self {
+        match m {
+            Method::Analytic => CurvatureMethod::Analytic,
+            Method::ThreePoint => CurvatureMethod::ThreePointCircle,
+        }
+    }
+}
+
+fn load_eye(patient: &str) -> Result<Eye> {
+    if patient == "default" {
+        return Ok(Eye::default_eye());
+    }
+    load_patient(Path::new(patient)).with_context(|| format!("loading patient {patient}"))
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s.split_once('x').with_context(|| format!("--size {s}: expected WIDTHxHEIGHT, e.g. 900x700"))?;
+    Ok((w.trim().parse().context("--size width")?, h.trim().parse().context("--size height")?))
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        None => {
+            let eye = Eye::default_eye();
+            println!("keratoplan: built-in default eye (the desktop planner is not built yet; this is the headless pipeline)\n");
+            print!("{}", TopographyReport::of(&eye, CurvatureMethod::Analytic).to_text());
+            println!("\nSee `keratoplan --help` for the commands.");
+        }
+        Some(Command::Topo { patient, json, method }) => {
+            let eye = load_eye(&patient)?;
+            let report = TopographyReport::of(&eye, method.into());
+            if json {
+                println!("{}", serde_json::to_string_pretty(&report)?);
+            } else {
+                print!("{}", report.to_text());
+            }
+        }
+        Some(Command::Map { patient, kind, out, step, diameter, size, method }) => {
+            let eye = load_eye(&patient)?;
+            let size = parse_size(&size)?;
+            let radius = diameter.map(|d| 0.5 * d).unwrap_or(eye.limbus_radius_mm());
+            if !(radius > 0.0 && radius.is_finite()) {
+                anyhow::bail!("--diameter must be a positive number of mm");
+            }
+            let grid = PolarGrid::new(radius, 121, 360);
+            let (map, scale) = match kind {
+                MapKind::Axial | MapKind::Tangential => {
+                    let q = if matches!(kind, MapKind::Axial) { MapQuantity::AxialPower } else { MapQuantity::TangentialPower };
+                    let map = power_map(&eye.anterior, q, &grid, method.into(), &eye.describe())?;
+                    (map, ColourScale::absolute_diopter(step))
+                }
+                MapKind::Elevation => {
+                    let map = elevation_map(&eye.anterior, &grid, 4.0, &eye.describe())?;
+                    let (lo, hi) = map.min_max();
+                    let scale = ColourScale::diverging(lo.abs().max(hi.abs()), "um");
+                    (map, scale)
+                }
+            };
+            let title = format!("{} ({}) - {}", map.quantity.title(), map.unit, eye.name);
+            write_map_png(&map, &scale, &title, size, &out)?;
+            println!("wrote {}", out.display());
+        }
+        Some(Command::ExportTopography { patient, format, curvature, meridians, step_mm, out }) => {
+            let eye = load_eye(&patient)?;
+            if !(step_mm > 0.005 && step_mm <= 1.0) {
+                anyhow::bail!("--step-mm {step_mm}: must lie in (0.005, 1] mm");
+            }
+            if !(4..=720).contains(&meridians) {
+                anyhow::bail!("--meridians {meridians}: must lie in 4..=720");
+            }
+            // Cover the limbus: the last sample lies at or beyond it (inside the surface's extent).
+            let outer = eye.limbus_radius_mm();
+            let text = match format {
+                TopographyFormat::MeridianCurvature => {
+                    let n = (outer / step_mm - 1e-9).ceil() as usize;
+                    let mut radii: Vec<f64> = (0..=n).map(|i| i as f64 * step_mm).collect();
+                    let extent = eye.anterior.extent_radius_mm();
+                    radii.retain(|&r| r <= extent);
+                    let kind = match curvature {
+                        Curvature::Axial => CurvatureKind::Axial,
+                        Curvature::Tangential => CurvatureKind::Tangential,
+                    };
+                    sample_meridian_curvature(&eye.anterior, kind, &radii, meridians).to_csv(CurvatureUnit::Diopter)
+                }
+                TopographyFormat::ElevationGrid => {
+                    let half = (outer / step_mm).ceil() * step_mm;
+                    ElevationGrid::sample(&eye.anterior, half, step_mm).to_csv()
+                }
+            };
+            std::fs::write(&out, text).with_context(|| format!("writing {}", out.display()))?;
+            println!("wrote {}", out.display());
+        }
+    }
+    Ok(())
+}

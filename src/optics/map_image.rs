@@ -1,0 +1,196 @@
+//! CPU picture of a map with its colour legend, so a PNG is readable on its own (what it shows, in which
+//! unit, computed from what). Orientation: examiner's view, TABO: 0 deg to the right, 90 deg up.
+
+use std::path::Path;
+
+use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
+use image::{Rgb, RgbImage};
+
+use super::colour::ColourScale;
+use super::map::Map;
+use crate::error::Error;
+
+/// Text drawing on an RGB image with the fonts egui ships (no font file to install).
+pub struct TextPainter {
+    sans: FontRef<'static>,
+    mono: FontRef<'static>,
+}
+
+impl TextPainter {
+    pub fn new() -> Result<Self, Error> {
+        let load = |bytes: &'static [u8], name: &str| {
+            FontRef::try_from_slice(bytes).map_err(|e| Error::Invalid(format!("built-in font {name} unreadable: {e}")))
+        };
+        Ok(Self {
+            sans: load(epaint_default_fonts::UBUNTU_LIGHT, "Ubuntu-Light")?,
+            mono: load(epaint_default_fonts::HACK_REGULAR, "Hack-Regular")?,
+        })
+    }
+
+    /// Width in pixels of `text` at `size`.
+    pub fn width(&self, text: &str, size: f32, mono: bool) -> f32 {
+        let font = if mono { &self.mono } else { &self.sans };
+        let scaled = font.as_scaled(PxScale::from(size));
+        text.chars().map(|c| scaled.h_advance(scaled.glyph_id(c))).sum()
+    }
+
+    /// Draw `text` with its top-left corner at (x, y).
+    pub fn draw(&self, img: &mut RgbImage, text: &str, x: f32, y: f32, size: f32, colour: [u8; 3], mono: bool) {
+        let font = if mono { &self.mono } else { &self.sans };
+        let scaled = font.as_scaled(PxScale::from(size));
+        let baseline = y + scaled.ascent();
+        let mut caret = x;
+        let mut prev = None;
+        for ch in text.chars() {
+            let id = scaled.glyph_id(ch);
+            if let Some(p) = prev {
+                caret += scaled.kern(p, id);
+            }
+            prev = Some(id);
+            let glyph = id.with_scale_and_position(PxScale::from(size), point(caret, baseline));
+            caret += scaled.h_advance(id);
+            let Some(outline) = font.outline_glyph(glyph) else { continue };
+            let bounds = outline.px_bounds();
+            outline.draw(|gx, gy, coverage| {
+                let px = bounds.min.x as i64 + gx as i64;
+                let py = bounds.min.y as i64 + gy as i64;
+                if px < 0 || py < 0 || px >= img.width() as i64 || py >= img.height() as i64 {
+                    return;
+                }
+                let p = img.get_pixel_mut(px as u32, py as u32);
+                for k in 0..3 {
+                    p.0[k] = (p.0[k] as f32 * (1.0 - coverage) + colour[k] as f32 * coverage).round() as u8;
+                }
+            });
+        }
+    }
+}
+
+/// Where the parts of a map picture are, so tests can look at them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapLayout {
+    pub width: u32,
+    pub height: u32,
+    pub disc_centre: (f64, f64),
+    pub disc_radius_px: f64,
+    pub legend_x: u32,
+    pub legend_top: u32,
+    pub legend_bottom: u32,
+    pub legend_width: u32,
+}
+
+impl MapLayout {
+    pub fn new(width: u32, height: u32) -> Self {
+        let title_h = 78.0;
+        let side = (height as f64 - title_h - 40.0).min(width as f64 - 230.0).max(50.0);
+        let disc_radius_px = side / 2.0;
+        let disc_centre = (30.0 + disc_radius_px, title_h + 20.0 + disc_radius_px);
+        let legend_x = (30.0 + side + 50.0) as u32;
+        Self {
+            width,
+            height,
+            disc_centre,
+            disc_radius_px,
+            legend_x,
+            legend_top: (title_h + 20.0) as u32,
+            legend_bottom: (title_h + 20.0 + side) as u32,
+            legend_width: 36,
+        }
+    }
+
+    /// Pixel of a point (mm) of a map whose outer radius is `max_radius_mm`.
+    pub fn pixel_of(&self, x_mm: f64, y_mm: f64, max_radius_mm: f64) -> (f64, f64) {
+        let k = self.disc_radius_px / max_radius_mm;
+        (self.disc_centre.0 + x_mm * k, self.disc_centre.1 - y_mm * k)
+    }
+}
+
+fn fill_rect(img: &mut RgbImage, x0: u32, y0: u32, x1: u32, y1: u32, c: [u8; 3]) {
+    for y in y0.min(img.height())..y1.min(img.height()) {
+        for x in x0.min(img.width())..x1.min(img.width()) {
+            img.put_pixel(x, y, Rgb(c));
+        }
+    }
+}
+
+/// Draw a map with its legend. `title` is the first line (what and whose); the map's `source` follows.
+pub fn render_map(map: &Map, scale: &ColourScale, title: &str, width: u32, height: u32) -> Result<RgbImage, Error> {
+    if width < 400 || height < 300 || width > 8000 || height > 8000 {
+        return Err(Error::Invalid(format!("image size {width}x{height} must lie within 400x300 .. 8000x8000")));
+    }
+    let text = TextPainter::new()?;
+    let layout = MapLayout::new(width, height);
+    let mut img = RgbImage::from_pixel(width, height, Rgb([255, 255, 255]));
+    let dark = [20, 20, 20];
+    text.draw(&mut img, title, 20.0, 10.0, 26.0, dark, false);
+    // The source line can be long; wrap it into at most two lines that fit the width.
+    let mut lines: Vec<String> = vec![String::new()];
+    for word in map.source.split(' ') {
+        let last = lines.last_mut().map(|l| format!("{l} {word}")).unwrap_or_default();
+        if text.width(&last, 15.0, false) > width as f32 - 40.0 && lines.len() < 2 {
+            lines.push(word.to_string());
+        } else if let Some(l) = lines.last_mut() {
+            *l = last.trim_start().to_string();
+        }
+    }
+    for (k, l) in lines.iter().enumerate() {
+        text.draw(&mut img, l, 20.0, 42.0 + 17.0 * k as f32, 15.0, [70, 70, 70], false);
+    }
+    // The map disc.
+    let r_mm = map.grid.max_radius_mm;
+    let (cx, cy) = layout.disc_centre;
+    let rp = layout.disc_radius_px;
+    for py in (cy - rp).floor().max(0.0) as u32..((cy + rp).ceil() as u32).min(height) {
+        for px in (cx - rp).floor().max(0.0) as u32..((cx + rp).ceil() as u32).min(width) {
+            let x_mm = (px as f64 + 0.5 - cx) / rp * r_mm;
+            let y_mm = (cy - (py as f64 + 0.5)) / rp * r_mm;
+            if let Some(v) = map.value_at(x_mm, y_mm) {
+                img.put_pixel(px, py, Rgb(scale.colour_of(v)));
+            }
+        }
+    }
+    // Outline and meridian labels.
+    for k in 0..2000 {
+        let t = std::f64::consts::TAU * k as f64 / 2000.0;
+        let (px, py) = (cx + (rp + 1.0) * t.cos(), cy - (rp + 1.0) * t.sin());
+        if px >= 0.0 && py >= 0.0 && (px as u32) < width && (py as u32) < height {
+            img.put_pixel(px as u32, py as u32, Rgb([60, 60, 60]));
+        }
+    }
+    for deg in [0, 90, 180, 270] {
+        let t = (deg as f64).to_radians();
+        let label = format!("{deg}");
+        let w = text.width(&label, 14.0, true) as f64;
+        let (px, py) = (cx + (rp + 12.0) * t.cos() - w / 2.0, cy - (rp + 12.0) * t.sin() - 8.0);
+        text.draw(&mut img, &label, px.clamp(0.0, width as f64 - w) as f32, py.max(0.0) as f32, 14.0, dark, true);
+    }
+    let diameter = format!("{:.1} mm", 2.0 * r_mm);
+    text.draw(&mut img, &diameter, 20.0, (height - 26) as f32, 14.0, [70, 70, 70], false);
+    // The legend: bins bottom (min) to top (max), equal heights.
+    let n = scale.colours.len();
+    let (lt, lb) = (layout.legend_top as f64, layout.legend_bottom as f64);
+    let bin_h = (lb - lt) / n as f64;
+    for (b, &c) in scale.colours.iter().enumerate() {
+        let y1 = lb - b as f64 * bin_h;
+        let y0 = y1 - bin_h;
+        fill_rect(&mut img, layout.legend_x, y0.round() as u32, layout.legend_x + layout.legend_width, y1.round() as u32, c);
+    }
+    let (lo, hi) = (scale.min(), scale.max());
+    for tick in &scale.ticks {
+        let y = lb - (tick.value - lo) / (hi - lo) * (lb - lt);
+        let tx = layout.legend_x + layout.legend_width;
+        fill_rect(&mut img, tx, y.round() as u32, tx + 6, y.round() as u32 + 1, dark);
+        text.draw(&mut img, &tick.label, (tx + 9) as f32, (y - 8.0) as f32, 14.0, dark, true);
+    }
+    text.draw(&mut img, &scale.unit, layout.legend_x as f32, (layout.legend_top as f32 - 20.0).max(0.0), 15.0, dark, false);
+    Ok(img)
+}
+
+/// Render and write a PNG.
+pub fn write_map_png(map: &Map, scale: &ColourScale, title: &str, size: (u32, u32), out: &Path) -> Result<(), Error> {
+    let img = render_map(map, scale, title, size.0, size.1)?;
+    img.save_with_format(out, image::ImageFormat::Png).map_err(|e| match e {
+        image::ImageError::IoError(source) => Error::Write { path: out.to_path_buf(), source },
+        other => Error::Image { path: out.to_path_buf(), message: other.to_string() },
+    })
+}

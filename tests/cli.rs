@@ -1,0 +1,118 @@
+//! The command line as a user runs it: JSON output, PNG export, and errors that say what is wrong.
+
+use std::process::Command;
+
+use keratoplan::optics::map_image::MapLayout;
+use keratoplan::optics::{ColourScale, DiopterStep};
+
+fn keratoplan(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_keratoplan")).args(args).output().expect("binary runs")
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = keratoplan(args);
+    assert!(out.status.success(), "{args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+#[test]
+fn topo_json_of_the_default_eye() {
+    let v = json(&["topo", "--patient", "default", "--json"]);
+    let k = &v["sim_k"];
+    for f in ["k1_d", "k2_d", "steep_axis_deg", "cylinder_d"] {
+        assert!(k[f].is_number(), "sim_k.{f} missing in {v}");
+    }
+    // A conic of revolution: no cylinder, and Sim-K equals the axial power at r = 1.5 mm.
+    let expect = 337.5 / (7.72f64 * 7.72 + 0.26 * 1.5 * 1.5).sqrt();
+    assert!((k["k1_d"].as_f64().expect("number") - expect).abs() < 1e-6);
+    assert!(k["cylinder_d"].as_f64().expect("number") < 1e-9);
+    assert!((v["central_power_d"].as_f64().expect("number") - 337.5 / 7.72).abs() < 1e-9);
+}
+
+#[test]
+fn topo_json_of_the_sample_topographies_agree_with_their_source() {
+    let source = json(&["topo", "--patient", "assets/patients/astigmatic-irregular.json", "--json"]);
+    for file in ["assets/patients/topography-meridians.json", "assets/patients/topography-grid.json"] {
+        let v = json(&["topo", "--patient", file, "--json"]);
+        for f in ["k1_d", "k2_d", "cylinder_d"] {
+            let (a, b) = (v["sim_k"][f].as_f64().expect("number"), source["sim_k"][f].as_f64().expect("number"));
+            assert!((a - b).abs() < 0.01, "{file}: sim_k.{f} {a} vs {b}");
+        }
+        let axis = v["sim_k"]["steep_axis_deg"].as_f64().expect("number");
+        assert!((axis - 90.0).abs() < 0.5, "{file}: steep axis {axis}");
+    }
+}
+
+#[test]
+fn bad_patient_file_fails_with_its_name_and_line() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("broken.json");
+    std::fs::write(&path, "{\"version\": 1,\n \"iop_mmhg\": \"high\"}").expect("write");
+    let out = keratoplan(&["topo", "--patient", path.to_str().expect("utf-8 path")]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.json:2"), "stderr: {err}");
+    assert!(!err.contains("panicked"), "stderr: {err}");
+}
+
+#[test]
+fn map_png_shows_the_map_in_its_legend_colours() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("axial.png");
+    let out = keratoplan(&["map", "--patient", "default", "--kind", "axial", "--step", "0.5", "--size", "900x700", "--out", path.to_str().expect("utf-8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let img = image::open(&path).expect("PNG decodes").to_rgb8();
+    assert_eq!(img.dimensions(), (900, 700));
+    let layout = MapLayout::new(900, 700);
+    let scale = ColourScale::absolute_diopter(DiopterStep::Half);
+    // The apex of the default eye: 337.5 / 7.72 = 43.72 D; at 5 mm radius the prolate cornea is flatter.
+    let probe = |x_mm: f64, y_mm: f64| {
+        let (px, py) = layout.pixel_of(x_mm, y_mm, 5.85);
+        img.get_pixel(px as u32, py as u32).0
+    };
+    assert_eq!(probe(0.0, 0.0), scale.colour_of(43.72));
+    let edge_power = 337.5 / (7.72f64 * 7.72 + 0.26 * 25.0).sqrt();
+    assert_eq!(probe(0.0, -5.0), scale.colour_of(edge_power));
+    assert_ne!(probe(0.0, 0.0), probe(0.0, -5.0), "the map shows the prolate flattening");
+    // The legend shows every bin's colour in its column, lowest at the bottom.
+    let lx = layout.legend_x + layout.legend_width / 2;
+    let bottom = img.get_pixel(lx, layout.legend_bottom - 3).0;
+    let top = img.get_pixel(lx, layout.legend_top + 3).0;
+    assert_eq!(bottom, scale.colours[0]);
+    assert_eq!(top, scale.colours[scale.colours.len() - 1]);
+    // Tick labels and the title are drawn: dark pixels right of the legend bar and in the title band.
+    let dark = |x0: u32, y0: u32, x1: u32, y1: u32| {
+        (y0..y1).flat_map(|y| (x0..x1).map(move |x| (x, y))).filter(|&(x, y)| img.get_pixel(x, y).0[0] < 80).count()
+    };
+    assert!(dark(layout.legend_x + layout.legend_width + 8, layout.legend_top, 900, layout.legend_bottom) > 200);
+    assert!(dark(0, 0, 900, 40) > 300);
+}
+
+#[test]
+fn elevation_and_tangential_maps_are_written() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    for kind in ["elevation", "tangential"] {
+        let path = dir.path().join(format!("{kind}.png"));
+        let out = keratoplan(&["map", "--patient", "assets/patients/astigmatic-irregular.json", "--kind", kind, "--out", path.to_str().expect("utf-8")]);
+        assert!(out.status.success(), "{kind}: {}", String::from_utf8_lossy(&out.stderr));
+        let img = image::open(&path).expect("PNG decodes").to_rgb8();
+        assert_eq!(img.dimensions(), (900, 700));
+    }
+    let out = keratoplan(&["map", "--kind", "axial", "--size", "10x10", "--out", dir.path().join("x.png").to_str().expect("utf-8")]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("image size"));
+}
+
+#[test]
+fn exported_topography_round_trips_through_a_patient_file() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let csv = dir.path().join("m.csv");
+    let out = keratoplan(&["export-topography", "--patient", "assets/patients/astigmatic-irregular.json", "--format", "meridian-curvature", "--curvature", "axial", "--out", csv.to_str().expect("utf-8")]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let patient = dir.path().join("p.json");
+    std::fs::write(&patient, r#"{"version": 1, "anterior": {"type": "topography", "file": "m.csv", "format": "meridian-curvature"}}"#).expect("write");
+    let a = json(&["topo", "--patient", patient.to_str().expect("utf-8"), "--json"]);
+    let b = json(&["topo", "--patient", "assets/patients/astigmatic-irregular.json", "--json"]);
+    let d = (a["central_power_d"].as_f64().expect("n") - b["central_power_d"].as_f64().expect("n")).abs();
+    assert!(d < 0.01, "central power differs by {d} D");
+}
