@@ -49,6 +49,26 @@ impl fmt::Display for InputError {
 
 impl std::error::Error for InputError {}
 
+/// 1-based line of the value at a dotted path such as `thickness.central_mm` or `incisions[2].arc_deg` in
+/// JSON text, found by locating each key in turn (serde_json keeps no spans). `key[k]` moves to the k-th
+/// object (0-based) of the array under `key`.
+pub fn json_line_of(text: &str, path: &str) -> Option<usize> {
+    let mut pos = 0;
+    for part in path.split('.') {
+        let (key, index) = match part.split_once('[') {
+            Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (part, None),
+        };
+        pos += text[pos..].find(&format!("\"{key}\""))?;
+        if let Some(k) = index {
+            for _ in 0..=k {
+                pos += 1 + text[pos + 1..].find('{')?;
+            }
+        }
+    }
+    Some(text[..pos].matches('\n').count() + 1)
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     #[error(transparent)]

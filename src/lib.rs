@@ -8,3 +8,5 @@ pub mod error;
 pub mod optics;
 
 pub use error::{Error, InputError, Result};
+pub mod plan;
+pub mod mesh;

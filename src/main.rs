@@ -8,7 +8,10 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use keratoplan::cornea::surface::Surface;
 use keratoplan::cornea::{CurvatureKind, CurvatureUnit, ElevationGrid, Eye, load_patient};
+use keratoplan::mesh::vtk::write_vtu;
+use keratoplan::mesh::{ElementOrder, MeshOptions, Resolution};
 use keratoplan::optics::map::{elevation_map, power_map};
+use keratoplan::plan::{Cut, Plan, Preset, cuts_for, parse_plan, plan_to_json, validate_plan_file};
 use keratoplan::optics::map_image::write_map_png;
 use keratoplan::optics::report::TopographyReport;
 use keratoplan::optics::{ColourScale, CurvatureMethod, DiopterStep, MapQuantity, PolarGrid, sample_meridian_curvature};
@@ -71,6 +74,36 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Build the layered mesh of a patient with a plan's cuts opened; print its quality, write .vtu.
+    Mesh {
+        #[arg(long, default_value = "default")]
+        patient: String,
+        /// Plan file (JSON), or `default` (4-incision RK, 3 mm optical zone).
+        #[arg(long, default_value = "default")]
+        plan: String,
+        #[arg(long, value_enum, default_value_t = Resolution::Standard)]
+        resolution: Resolution,
+        #[arg(long, value_enum, default_value_t = ElementOrder::Quadratic)]
+        order: ElementOrder,
+        /// Write the mesh as VTK XML (.vtu).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the quality report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write a preset plan as a plan file, or check a plan file against a patient.
+    Plan {
+        #[arg(long, value_enum)]
+        preset: Option<Preset>,
+        /// Check this plan file (against --patient) instead of writing a preset.
+        #[arg(long)]
+        check: Option<PathBuf>,
+        #[arg(long, default_value = "default")]
+        patient: String,
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -112,6 +145,19 @@ fn load_eye(patient: &str) -> Result<Eye> {
         return Ok(Eye::default_eye());
     }
     load_patient(Path::new(patient)).with_context(|| format!("loading patient {patient}"))
+}
+
+/// A plan by file name (`default`: 4-incision RK at 3 mm), validated against the eye with located errors.
+fn load_plan_for(arg: &str, eye: &Eye) -> Result<(Plan, Vec<Cut>)> {
+    if arg == "default" {
+        let plan = Preset::Rk4.plan();
+        let cuts = cuts_for(&plan, eye).context("the default plan")?;
+        return Ok((plan, cuts));
+    }
+    let text = std::fs::read_to_string(arg).with_context(|| format!("reading plan {arg}"))?;
+    let plan = parse_plan(arg, &text)?;
+    let cuts = validate_plan_file(&plan, eye, arg, &text)?;
+    Ok((plan, cuts))
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32)> {
@@ -162,6 +208,44 @@ fn main() -> Result<()> {
             write_map_png(&map, &scale, &title, size, &out)?;
             println!("wrote {}", out.display());
         }
+        Some(Command::Mesh { patient, plan, resolution, order, out, json }) => {
+            let eye = load_eye(&patient)?;
+            let (plan, cuts) = load_plan_for(&plan, &eye)?;
+            let t0 = std::time::Instant::now();
+            let mesh = keratoplan::mesh::build_with_cuts(&eye, cuts, &MeshOptions::new(resolution, order))
+                .with_context(|| format!("meshing plan `{}`", plan.name))?;
+            let elapsed = t0.elapsed().as_secs_f64();
+            let q = mesh.quality();
+            if json {
+                println!("{}", serde_json::to_string_pretty(&q)?);
+            } else {
+                println!("patient         {}\nplan            {}", eye.name, plan.describe());
+                print!("{}", q.to_text());
+                println!("built in        {elapsed:.3} s");
+            }
+            if let Some(out) = out {
+                write_vtu(&mesh, &[], &out)?;
+                eprintln!("wrote {}", out.display());
+            }
+        }
+        Some(Command::Plan { preset, check, patient, out }) => match (preset, check) {
+            (Some(preset), None) => {
+                let text = plan_to_json(&preset.plan());
+                match out {
+                    Some(out) => {
+                        std::fs::write(&out, text).with_context(|| format!("writing {}", out.display()))?;
+                        println!("wrote {}", out.display());
+                    }
+                    None => print!("{text}"),
+                }
+            }
+            (None, Some(file)) => {
+                let eye = load_eye(&patient)?;
+                let (plan, cuts) = load_plan_for(&file.display().to_string(), &eye)?;
+                println!("{}: {} incision(s), {} cut(s), valid for {}", plan.name, plan.incisions.len(), cuts.len(), eye.name);
+            }
+            _ => anyhow::bail!("give either --preset NAME or --check FILE"),
+        },
         Some(Command::ExportTopography { patient, format, curvature, meridians, step_mm, out }) => {
             let eye = load_eye(&patient)?;
             if !(step_mm > 0.005 && step_mm <= 1.0) {

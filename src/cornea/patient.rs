@@ -11,7 +11,7 @@ use super::eye::{AnteriorShape, Boundary, Eye, Material, Posterior, ZernikeSet};
 use super::surface::Surface;
 use super::topography::{MeridianCurvature, ReconstructedSurface};
 use super::zernike::{ZernikeTerm, is_valid_nm, osa_index_to_nm};
-use crate::error::{Error, InputError};
+use crate::error::{Error, InputError, json_line_of as line_of};
 
 #[derive(Debug, Deserialize)]
 struct PatientFile {
@@ -80,17 +80,6 @@ struct ThicknessSpec {
 #[serde(tag = "model", rename_all = "kebab-case")]
 enum MaterialSpec {
     Linear { young_mpa: Option<f64>, poisson: Option<f64> },
-}
-
-/// 1-based line of the value at a dotted path, by finding each key in turn (serde_json keeps no spans).
-fn line_of(text: &str, path: &str) -> Option<usize> {
-    let mut pos = 0;
-    for key in path.split('.') {
-        let key = key.split('[').next().unwrap_or(key);
-        let needle = format!("\"{key}\"");
-        pos += text[pos..].find(&needle)?;
-    }
-    Some(text[..pos].matches('\n').count() + 1)
 }
 
 struct Checker<'a> {

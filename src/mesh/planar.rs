@@ -1,0 +1,407 @@
+//! The in-plane mesh: a constrained Delaunay triangulation of the corneal disk with every cut as constraint
+//! edges, graded by a size field towards cuts and their tips, with a minimum-angle guarantee (spade).
+
+use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation};
+
+use super::MeshError;
+use crate::plan::{Cut, point_segment_distance, segments_intersect};
+
+/// Target sizes of the in-plane mesh (mm).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SizeField {
+    /// Edge length far from cuts.
+    pub far_mm: f64,
+    /// Edge length along cuts.
+    pub cut_mm: f64,
+    /// Edge length at cut tips (where the stress concentrates).
+    pub tip_mm: f64,
+    /// How fast the size may grow with distance from a cut (mm per mm).
+    pub growth: f64,
+}
+
+impl SizeField {
+    fn at(&self, p: [f64; 2], cuts: &[Vec<[f64; 2]>], tips: &[[f64; 2]]) -> f64 {
+        let mut h = self.far_mm;
+        for pts in cuts {
+            for w in pts.windows(2) {
+                let d = point_segment_distance(p, w[0], w[1]);
+                h = h.min(self.cut_mm + self.growth * d);
+            }
+        }
+        for t in tips {
+            h = h.min(self.tip_mm + self.growth * (p[0] - t[0]).hypot(p[1] - t[1]));
+        }
+        h
+    }
+}
+
+/// A constraint edge of the final triangulation, and the cut it belongs to.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CutEdge {
+    pub a: usize,
+    pub b: usize,
+    /// Index into the plan's cut list.
+    pub cut: usize,
+    /// Radius of the circle the cut follows (arcuate cuts), so curved-edge nodes can be put on it.
+    pub arc_radius: Option<f64>,
+}
+
+/// Triangles (counter-clockwise) over points of the disk, and which edges are cut.
+#[derive(Debug, Clone)]
+pub struct PlanarMesh {
+    pub points: Vec<[f64; 2]>,
+    pub triangles: Vec<[usize; 3]>,
+    pub cut_edges: Vec<CutEdge>,
+    /// Points on the limbus circle.
+    pub on_boundary: Vec<bool>,
+    pub radius_mm: f64,
+}
+
+/// Split every cut's sampled polyline where it meets another cut, so constraints only meet at vertices.
+/// Samples closer than `clearance` to a junction are dropped: a sliver edge next to the crossing point would
+/// force triangles far smaller and flatter than the size field asks for. Junctions (crossings and cut ends
+/// lying on another cut) are never dropped.
+fn split_at_crossings(paths: &mut [Vec<[f64; 2]>], clearance: f64) {
+    split_once(paths, clearance);
+    // Dropping samples lengthens chords of curved cuts, which can move a crossing slightly: split again
+    // (without dropping anything) until the crossings are all vertices.
+    for _ in 0..8 {
+        if split_once(paths, 0.0) == 0 {
+            break;
+        }
+    }
+}
+
+/// One pass of `split_at_crossings`; returns how many points were inserted.
+fn split_once(paths: &mut [Vec<[f64; 2]>], clearance: f64) -> usize {
+    let n = paths.len();
+    let mut hits: Vec<Vec<(usize, [f64; 2])>> = vec![Vec::new(); n];
+    let mut junctions: Vec<[f64; 2]> = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            for si in 0..paths[i].len() - 1 {
+                for sj in 0..paths[j].len() - 1 {
+                    let (a, b) = (paths[i][si], paths[i][si + 1]);
+                    let (c, d) = (paths[j][sj], paths[j][sj + 1]);
+                    if let Some(p) = segments_intersect(a, b, c, d) {
+                        hits[i].push((si, p));
+                        hits[j].push((sj, p));
+                        junctions.push(p);
+                    }
+                }
+            }
+        }
+    }
+    let mut inserted = 0;
+    for (path, h) in paths.iter_mut().zip(hits) {
+        inserted += insert_points(path, h);
+    }
+    if clearance > 0.0 && !junctions.is_empty() {
+        for path in paths.iter_mut() {
+            clear_around(path, &junctions, clearance);
+        }
+    }
+    inserted
+}
+
+/// A cut whose end stops a hair short of (or a hair past) another cut is taken to meet it: the end moves
+/// onto the other cut. Otherwise the gap, a fraction of the mesh size, would leave sliver triangles.
+fn snap_near_tips(paths: &mut [Vec<[f64; 2]>], clearance: f64) {
+    for i in 0..paths.len() {
+        for end in [0, paths[i].len() - 1] {
+            let p = paths[i][end];
+            let mut best: Option<(f64, [f64; 2])> = None;
+            for (j, other) in paths.iter().enumerate() {
+                if j == i {
+                    continue;
+                }
+                for w in other.windows(2) {
+                    let (a, b) = (w[0], w[1]);
+                    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                    let len2 = dx * dx + dy * dy;
+                    let t = if len2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                    let q = [a[0] + t * dx, a[1] + t * dy];
+                    let d = (q[0] - p[0]).hypot(q[1] - p[1]);
+                    if d < clearance && best.is_none_or(|(bd, _)| d < bd) {
+                        best = Some((d, q));
+                    }
+                }
+            }
+            if let Some((d, q)) = best {
+                if d > SNAP_MM {
+                    paths[i][end] = q;
+                }
+            }
+        }
+    }
+}
+
+/// Remove interior samples within `clearance` of a crossing (the crossing points and the ends stay).
+fn clear_around(path: &mut Vec<[f64; 2]>, crossings: &[[f64; 2]], clearance: f64) {
+    let n = path.len();
+    let keep: Vec<bool> = (0..n)
+        .map(|k| {
+            let p = path[k];
+            let is_crossing = crossings.iter().any(|c| (c[0] - p[0]).hypot(c[1] - p[1]) < SNAP_MM);
+            k == 0 || k == n - 1 || is_crossing || crossings.iter().all(|c| (c[0] - p[0]).hypot(c[1] - p[1]) >= clearance)
+        })
+        .collect();
+    let mut k = 0;
+    path.retain(|_| {
+        k += 1;
+        keep[k - 1]
+    });
+}
+
+fn insert_points(path: &mut Vec<[f64; 2]>, mut hits: Vec<(usize, [f64; 2])>) -> usize {
+    let mut inserted = 0;
+    // Insert from the end so earlier segment indices stay valid; within one segment, farthest first.
+    hits.sort_by(|x, y| {
+        y.0.cmp(&x.0).then_with(|| {
+            let a = path[x.0];
+            let dx = (x.1[0] - a[0]).hypot(x.1[1] - a[1]);
+            let dy = (y.1[0] - a[0]).hypot(y.1[1] - a[1]);
+            dy.total_cmp(&dx)
+        })
+    });
+    for (seg, p) in hits {
+        let (a, b) = (path[seg], path[seg + 1]);
+        let near = |q: [f64; 2]| (q[0] - p[0]).hypot(q[1] - p[1]) < SNAP_MM;
+        if near(a) || near(b) {
+            continue;
+        }
+        path.insert(seg + 1, p);
+        inserted += 1;
+    }
+    inserted
+}
+
+/// Points of different cuts (or of one cut) closer than this are the same point: a cut drawn to end on
+/// another must meet it exactly, not leave a sliver a few ulps wide.
+const SNAP_MM: f64 = 1e-6;
+
+fn snap_coincident(paths: &mut [Vec<[f64; 2]>]) {
+    let mut seen: Vec<[f64; 2]> = Vec::new();
+    for path in paths.iter_mut() {
+        for p in path.iter_mut() {
+            match seen.iter().find(|q| (q[0] - p[0]).hypot(q[1] - p[1]) < SNAP_MM) {
+                Some(q) => *p = *q,
+                None => seen.push(*p),
+            }
+        }
+        path.dedup();
+    }
+}
+
+/// Points along a cut, spaced from `tip` at the ends growing geometrically to `cut` in the middle.
+fn graded_samples(path: &crate::plan::CutPath, size: &SizeField) -> Vec<[f64; 2]> {
+    let dense = path.sample(0.01);
+    let mut cumulative = vec![0.0];
+    for w in dense.windows(2) {
+        let l = cumulative[cumulative.len() - 1] + (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+        cumulative.push(l);
+    }
+    let total = cumulative[cumulative.len() - 1];
+    let spacing = |s: f64| {
+        let d = s.min(total - s).max(0.0);
+        (size.tip_mm + size.growth * d).min(size.cut_mm)
+    };
+    // March along the arc length; then stretch the stations so the last lands exactly on the end.
+    let mut stations = vec![0.0];
+    while let Some(&s) = stations.last() {
+        if s >= total {
+            break;
+        }
+        stations.push(s + spacing(s));
+    }
+    let last = stations[stations.len() - 1];
+    let k = total / last;
+    let mut out = Vec::with_capacity(stations.len());
+    let mut seg = 0;
+    for s in stations.iter().map(|s| s * k) {
+        while seg + 2 < cumulative.len() && cumulative[seg + 1] < s {
+            seg += 1;
+        }
+        let (a, b) = (dense[seg], dense[seg + 1]);
+        let len = cumulative[seg + 1] - cumulative[seg];
+        let t = if len > 0.0 { ((s - cumulative[seg]) / len).clamp(0.0, 1.0) } else { 0.0 };
+        out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+    }
+    // Keep polyline corners exactly (they are features of the cut).
+    if let crate::plan::CutPath::Polyline(pts) = path {
+        for &c in &pts[1..pts.len() - 1] {
+            let nearest = (1..out.len() - 1).min_by(|&i, &j| {
+                let di = (out[i][0] - c[0]).hypot(out[i][1] - c[1]);
+                let dj = (out[j][0] - c[0]).hypot(out[j][1] - c[1]);
+                di.total_cmp(&dj)
+            });
+            if let Some(i) = nearest {
+                out[i] = c;
+            }
+        }
+    }
+    out
+}
+
+/// Build the planar mesh of the disk of `radius_mm` with `cuts` as constraints.
+pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<PlanarMesh, MeshError> {
+    let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> = ConstrainedDelaunayTriangulation::new();
+    let insert = |cdt: &mut ConstrainedDelaunayTriangulation<Point2<f64>>, p: [f64; 2]| {
+        cdt.insert(Point2::new(p[0], p[1])).map_err(|e| MeshError::Triangulation(format!("inserting ({:.4}, {:.4}): {e:?}", p[0], p[1])))
+    };
+    // The limbus circle.
+    let n_boundary = ((std::f64::consts::TAU * radius_mm / size.far_mm).ceil() as usize).max(24);
+    let boundary: Vec<_> = (0..n_boundary)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / n_boundary as f64;
+            insert(&mut cdt, [radius_mm * a.cos(), radius_mm * a.sin()])
+        })
+        .collect::<Result<_, _>>()?;
+    for k in 0..n_boundary {
+        cdt.add_constraint(boundary[k], boundary[(k + 1) % n_boundary]);
+    }
+    // Cuts, split where they cross each other.
+    let mut paths: Vec<Vec<[f64; 2]>> = cuts.iter().map(|c| graded_samples(&c.path, size)).collect();
+    snap_near_tips(&mut paths, 0.6 * size.tip_mm);
+    split_at_crossings(&mut paths, 0.6 * size.tip_mm);
+    snap_coincident(&mut paths);
+    let tips: Vec<[f64; 2]> = cuts.iter().flat_map(|c| c.path.ends()).collect();
+    for (ci, pts) in paths.iter().enumerate() {
+        let handles: Vec<_> = pts.iter().map(|&p| insert(&mut cdt, p)).collect::<Result<_, _>>()?;
+        for w in handles.windows(2) {
+            if w[0] == w[1] {
+                continue;
+            }
+            let added = cdt.try_add_constraint(w[0], w[1]);
+            if added.is_empty() && !cdt.exists_constraint(w[0], w[1]) {
+                return Err(MeshError::Triangulation(format!(
+                    "cut {} could not be inserted as a constraint near ({:.3}, {:.3})",
+                    ci + 1,
+                    cdt.vertex(w[0]).position().x,
+                    cdt.vertex(w[0]).position().y
+                )));
+            }
+        }
+    }
+    // Refine: quality first, then the size field by inserting centroids of oversized triangles, repeated
+    // until every triangle is within 1.5x of the local target size.
+    let min_area = 1e-3 * size.tip_mm * size.tip_mm;
+    let params = || {
+        RefinementParameters::<f64>::new()
+            .with_angle_limit(AngleLimit::from_deg(25.0))
+            .with_min_required_area(min_area)
+            .with_max_allowed_area(0.433 * size.far_mm * size.far_mm)
+            .with_max_additional_vertices(400_000)
+    };
+    let mut result = cdt.refine(params());
+    for _pass in 0..30 {
+        let mut add = Vec::new();
+        for f in cdt.inner_faces() {
+            let p = f.positions();
+            let c = [(p[0].x + p[1].x + p[2].x) / 3.0, (p[0].y + p[1].y + p[2].y) / 3.0];
+            let h = size.at(c, &paths, &tips);
+            let area = 0.5 * ((p[1].x - p[0].x) * (p[2].y - p[0].y) - (p[2].x - p[0].x) * (p[1].y - p[0].y)).abs();
+            if area > 1.5 * 0.433 * h * h {
+                add.push(c);
+            }
+        }
+        if add.is_empty() {
+            break;
+        }
+        for c in add {
+            insert(&mut cdt, c)?;
+        }
+        result = cdt.refine(params());
+    }
+    if !result.refinement_complete {
+        return Err(MeshError::Triangulation("refinement did not finish within its vertex budget".into()));
+    }
+    // Read back; boundary vertices are moved onto the circle (refinement splits boundary chords).
+    let mut points = Vec::with_capacity(cdt.num_vertices());
+    let mut on_boundary = vec![false; cdt.num_vertices()];
+    for v in cdt.vertices() {
+        let p = v.position();
+        points.push([p.x, p.y]);
+    }
+    let mut cut_edges = Vec::new();
+    let mut segment_owner: Vec<(usize, [f64; 2], [f64; 2])> = Vec::new();
+    for (ci, pts) in paths.iter().enumerate() {
+        for w in pts.windows(2) {
+            segment_owner.push((ci, w[0], w[1]));
+        }
+    }
+    for e in cdt.undirected_edges() {
+        if !e.is_constraint_edge() {
+            continue;
+        }
+        let [a, b] = e.vertices();
+        let (ia, ib) = (a.fix().index(), b.fix().index());
+        let (pa, pb) = (points[ia], points[ib]);
+        let mid = [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])];
+        let owner = segment_owner.iter().find(|(_, s0, s1)| point_segment_distance(mid, *s0, *s1) < 1e-7);
+        match owner {
+            Some(&(cut, _, _)) => {
+                let arc_radius = match cuts[cut].path {
+                    crate::plan::CutPath::Arc { radius, .. } => Some(radius),
+                    crate::plan::CutPath::Polyline(_) => None,
+                };
+                cut_edges.push(CutEdge { a: ia, b: ib, cut, arc_radius });
+            }
+            None => {
+                on_boundary[ia] = true;
+                on_boundary[ib] = true;
+            }
+        }
+    }
+    let triangles: Vec<[usize; 3]> = cdt
+        .inner_faces()
+        .map(|f| {
+            let v = f.vertices();
+            [v[0].fix().index(), v[1].fix().index(), v[2].fix().index()]
+        })
+        .collect();
+    let mut around: Vec<Vec<usize>> = vec![Vec::new(); points.len()];
+    for (t, tri) in triangles.iter().enumerate() {
+        for &v in tri {
+            around[v].push(t);
+        }
+    }
+    // Signed area of triangle t with vertex v placed at q.
+    let area_with = |pts: &[[f64; 2]], t: &[usize; 3], v: usize, q: [f64; 2]| {
+        let at = |k: usize| if t[k] == v { q } else { pts[t[k]] };
+        let (a, b, c) = (at(0), at(1), at(2));
+        0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]))
+    };
+    // Move a vertex radially onto a circle unless that would flatten or flip a triangle around it (where
+    // two cuts run a few micrometres apart).
+    let onto_circle = |points: &mut Vec<[f64; 2]>, v: usize, radius: f64| {
+        let old = points[v];
+        let r = old[0].hypot(old[1]);
+        let new = [old[0] * radius / r, old[1] * radius / r];
+        let ok = around[v]
+            .iter()
+            .all(|&t| area_with(points, &triangles[t], v, new) > 0.5 * area_with(points, &triangles[t], v, old));
+        if ok {
+            points[v] = new;
+        }
+    };
+    for v in 0..points.len() {
+        if on_boundary[v] {
+            onto_circle(&mut points, v, radius_mm);
+        }
+    }
+    // Refinement splits arc chords at their midpoints; those vertices go back onto the arc (a move of
+    // h^2 / 8R, a micrometre or two). A vertex further off the circle is a point where another cut meets
+    // the arc and stays where it is.
+    for ce in &cut_edges {
+        if let Some(radius) = ce.arc_radius {
+            for v in [ce.a, ce.b] {
+                let off = (points[v][0].hypot(points[v][1]) - radius).abs();
+                if off > 1e-12 && off < 0.01 {
+                    onto_circle(&mut points, v, radius);
+                }
+            }
+        }
+    }
+    Ok(PlanarMesh { points, triangles, cut_edges, on_boundary, radius_mm })
+}

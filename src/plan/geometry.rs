@@ -1,0 +1,132 @@
+//! The curves incisions follow in the x-y plane (projected onto the anterior surface for meshing).
+
+/// A cut's curve: an open polyline, or an arc of the circle about the apex.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CutPath {
+    Polyline(Vec<[f64; 2]>),
+    /// Arc of `radius` centred on the meridian `centre_deg`, spanning `arc_deg`.
+    Arc { radius: f64, centre_deg: f64, arc_deg: f64 },
+}
+
+impl CutPath {
+    /// Points along the curve no more than `spacing` apart, ends included, corners of polylines kept.
+    pub fn sample(&self, spacing: f64) -> Vec<[f64; 2]> {
+        let spacing = spacing.max(1e-4);
+        match self {
+            CutPath::Polyline(pts) => {
+                let mut out = vec![pts[0]];
+                for w in pts.windows(2) {
+                    let (a, b) = (w[0], w[1]);
+                    let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+                    let n = ((len / spacing).ceil() as usize).max(1);
+                    for k in 1..=n {
+                        let t = k as f64 / n as f64;
+                        out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+                    }
+                }
+                out
+            }
+            CutPath::Arc { radius, centre_deg, arc_deg } => {
+                let len = radius * arc_deg.to_radians();
+                let n = ((len / spacing).ceil() as usize).max(2);
+                let start = (centre_deg - 0.5 * arc_deg).to_radians();
+                (0..=n)
+                    .map(|k| {
+                        let a = start + arc_deg.to_radians() * k as f64 / n as f64;
+                        [radius * a.cos(), radius * a.sin()]
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    pub fn length(&self) -> f64 {
+        match self {
+            CutPath::Polyline(pts) => pts.windows(2).map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1])).sum(),
+            CutPath::Arc { radius, arc_deg, .. } => radius * arc_deg.to_radians(),
+        }
+    }
+
+    /// End points (the tips of the cut).
+    pub fn ends(&self) -> [[f64; 2]; 2] {
+        let s = self.sample(f64::INFINITY);
+        [s[0], s[s.len() - 1]]
+    }
+
+    pub fn min_distance_to_origin(&self) -> f64 {
+        match self {
+            CutPath::Polyline(pts) => pts
+                .windows(2)
+                .map(|w| point_segment_distance([0.0, 0.0], w[0], w[1]))
+                .fold(f64::INFINITY, f64::min),
+            CutPath::Arc { radius, .. } => *radius,
+        }
+    }
+
+    /// A point where two non-adjacent segments of a polyline meet, if any.
+    pub fn self_intersection(&self) -> Option<[f64; 2]> {
+        let CutPath::Polyline(pts) = self else { return None };
+        let n = pts.len();
+        for i in 0..n.saturating_sub(1) {
+            for j in i + 1..n - 1 {
+                let adjacent = j == i + 1;
+                if adjacent {
+                    // Adjacent segments share a point; they intersect only if they fold back onto each other.
+                    let (a, b, c) = (pts[i], pts[i + 1], pts[j + 1]);
+                    let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+                    let dot = (b[0] - a[0]) * (c[0] - b[0]) + (b[1] - a[1]) * (c[1] - b[1]);
+                    if cross.abs() < 1e-12 && dot < 0.0 {
+                        return Some(b);
+                    }
+                    continue;
+                }
+                if let Some(p) = segments_intersect(pts[i], pts[i + 1], pts[j], pts[j + 1]) {
+                    return Some(p);
+                }
+            }
+        }
+        None
+    }
+}
+
+pub fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let t = if len2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+}
+
+/// Intersection point of segments ab and cd (touching counts), None if they do not meet.
+pub fn segments_intersect(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> Option<[f64; 2]> {
+    let r = [b[0] - a[0], b[1] - a[1]];
+    let s = [d[0] - c[0], d[1] - c[1]];
+    let denom = r[0] * s[1] - r[1] * s[0];
+    let qp = [c[0] - a[0], c[1] - a[1]];
+    if denom.abs() < 1e-14 {
+        // Parallel: overlapping collinear segments count as intersecting at the first shared point.
+        let cross = qp[0] * r[1] - qp[1] * r[0];
+        if cross.abs() > 1e-12 {
+            return None;
+        }
+        let rr = r[0] * r[0] + r[1] * r[1];
+        if rr == 0.0 {
+            return None;
+        }
+        let t0 = (qp[0] * r[0] + qp[1] * r[1]) / rr;
+        let t1 = t0 + (s[0] * r[0] + s[1] * r[1]) / rr;
+        let (lo, hi) = (t0.min(t1), t0.max(t1));
+        if hi < 0.0 || lo > 1.0 {
+            return None;
+        }
+        let t = lo.max(0.0);
+        return Some([a[0] + t * r[0], a[1] + t * r[1]]);
+    }
+    let t = (qp[0] * s[1] - qp[1] * s[0]) / denom;
+    let u = (qp[0] * r[1] - qp[1] * r[0]) / denom;
+    let eps = 1e-12;
+    if (-eps..=1.0 + eps).contains(&t) && (-eps..=1.0 + eps).contains(&u) {
+        Some([a[0] + t * r[0], a[1] + t * r[1]])
+    } else {
+        None
+    }
+}

@@ -1,0 +1,319 @@
+//! Incision plans: incision types, their curves on the anterior surface, validation, and the plan file.
+
+mod file;
+mod geometry;
+mod presets;
+
+pub use file::{load_plan, parse_plan, plan_to_json};
+pub use geometry::{CutPath, point_segment_distance, segments_intersect};
+pub use presets::Preset;
+
+use serde::{Deserialize, Serialize};
+
+use crate::cornea::Eye;
+use crate::error::InputError;
+
+/// How deep an incision goes: a fraction of the local thickness, or micrometres converted with the thinnest
+/// point of its path (so no point of the cut is deeper than asked).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+pub struct Depth {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_fraction: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_um: Option<f64>,
+}
+
+impl Depth {
+    pub fn fraction(f: f64) -> Self {
+        Self { depth_fraction: Some(f), depth_um: None }
+    }
+}
+
+/// One incision as the surgeon specifies it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case")]
+pub enum Incision {
+    /// Radial keratotomy: `count` cuts from the optical zone outwards, the first on `axis_deg`.
+    Radial {
+        count: u32,
+        optical_zone_mm: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        outer_diameter_mm: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        length_mm: Option<f64>,
+        #[serde(default)]
+        axis_deg: f64,
+        #[serde(flatten)]
+        depth: Depth,
+    },
+    /// Arcuate keratotomy / limbal relaxing incision on the circle of diameter `optical_zone_mm`.
+    Arcuate {
+        optical_zone_mm: f64,
+        arc_deg: f64,
+        axis_deg: f64,
+        #[serde(default)]
+        paired: bool,
+        #[serde(flatten)]
+        depth: Depth,
+    },
+    /// A straight transverse cut perpendicular to the meridian `axis_deg`, its middle `distance_mm` from the
+    /// apex on that meridian (Ruiz, Arciniegas T-cuts).
+    Transverse {
+        length_mm: f64,
+        distance_mm: f64,
+        axis_deg: f64,
+        #[serde(default)]
+        paired: bool,
+        #[serde(flatten)]
+        depth: Depth,
+    },
+    /// Any open polyline (mouse-drawn incisions end up here).
+    Polyline {
+        points_mm: Vec<[f64; 2]>,
+        #[serde(flatten)]
+        depth: Depth,
+    },
+}
+
+impl Incision {
+    pub fn kind_name(&self) -> &'static str {
+        match self {
+            Incision::Radial { .. } => "radial",
+            Incision::Arcuate { .. } => "arcuate",
+            Incision::Transverse { .. } => "transverse",
+            Incision::Polyline { .. } => "polyline",
+        }
+    }
+
+    pub fn depth(&self) -> Depth {
+        match self {
+            Incision::Radial { depth, .. }
+            | Incision::Arcuate { depth, .. }
+            | Incision::Transverse { depth, .. }
+            | Incision::Polyline { depth, .. } => *depth,
+        }
+    }
+
+    /// The curves this incision cuts along (before validation against an eye).
+    pub fn paths(&self) -> Result<Vec<CutPath>, String> {
+        let finite = |v: f64, what: &str| if v.is_finite() { Ok(v) } else { Err(format!("{what} is not a finite number")) };
+        Ok(match *self {
+            Incision::Radial { count, optical_zone_mm, outer_diameter_mm, length_mm, axis_deg, .. } => {
+                if !(1..=64).contains(&count) {
+                    return Err(format!("count {count} must lie in 1..=64"));
+                }
+                let r0 = 0.5 * finite(optical_zone_mm, "optical_zone_mm")?;
+                let r1 = match (outer_diameter_mm, length_mm) {
+                    (Some(d), None) => 0.5 * finite(d, "outer_diameter_mm")?,
+                    (None, Some(l)) => r0 + finite(l, "length_mm")?,
+                    (Some(_), Some(_)) => return Err("give either outer_diameter_mm or length_mm, not both".into()),
+                    (None, None) => return Err("give the outer end: outer_diameter_mm or length_mm".into()),
+                };
+                finite(axis_deg, "axis_deg")?;
+                if r1 <= r0 {
+                    return Err(format!("the cut would have zero or negative length (from r = {r0} mm to r = {r1} mm)"));
+                }
+                (0..count)
+                    .map(|k| {
+                        let a = (axis_deg + 360.0 * f64::from(k) / f64::from(count)).to_radians();
+                        CutPath::Polyline(vec![[r0 * a.cos(), r0 * a.sin()], [r1 * a.cos(), r1 * a.sin()]])
+                    })
+                    .collect()
+            }
+            Incision::Arcuate { optical_zone_mm, arc_deg, axis_deg, paired, .. } => {
+                let radius = 0.5 * finite(optical_zone_mm, "optical_zone_mm")?;
+                finite(axis_deg, "axis_deg")?;
+                let max = if paired { 180.0 } else { 359.0 };
+                if !(arc_deg > 0.0 && arc_deg < max) {
+                    return Err(format!("arc_deg {arc_deg} must lie in (0, {max}){}", if paired { " for a pair" } else { "" }));
+                }
+                let mut out = vec![CutPath::Arc { radius, centre_deg: axis_deg, arc_deg }];
+                if paired {
+                    out.push(CutPath::Arc { radius, centre_deg: axis_deg + 180.0, arc_deg });
+                }
+                out
+            }
+            Incision::Transverse { length_mm, distance_mm, axis_deg, paired, .. } => {
+                let l = finite(length_mm, "length_mm")?;
+                let d = finite(distance_mm, "distance_mm")?;
+                finite(axis_deg, "axis_deg")?;
+                if l <= 0.0 {
+                    return Err(format!("length_mm {l} gives a cut of zero length"));
+                }
+                let one = |deg: f64| {
+                    let (s, c) = deg.to_radians().sin_cos();
+                    let (mx, my) = (d * c, d * s);
+                    let (tx, ty) = (-s * 0.5 * l, c * 0.5 * l);
+                    CutPath::Polyline(vec![[mx - tx, my - ty], [mx + tx, my + ty]])
+                };
+                let mut out = vec![one(axis_deg)];
+                if paired {
+                    out.push(one(axis_deg + 180.0));
+                }
+                out
+            }
+            Incision::Polyline { ref points_mm, .. } => {
+                if points_mm.len() < 2 {
+                    return Err(format!("a polyline needs at least 2 points, found {}", points_mm.len()));
+                }
+                if points_mm.iter().flatten().any(|v| !v.is_finite()) {
+                    return Err("points_mm contains a value that is not a finite number".into());
+                }
+                vec![CutPath::Polyline(points_mm.clone())]
+            }
+        })
+    }
+}
+
+/// A plan: a name and its incisions, in the order the user made them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub name: String,
+    pub incisions: Vec<Incision>,
+}
+
+impl Plan {
+    pub fn empty(name: &str) -> Self {
+        Self { name: name.into(), incisions: vec![] }
+    }
+
+    /// One line saying what the plan is, for labels on results.
+    pub fn describe(&self) -> String {
+        if self.incisions.is_empty() {
+            return format!("{}: no incisions", self.name);
+        }
+        let parts: Vec<String> = self.incisions.iter().map(describe_incision).collect();
+        format!("{}: {}", self.name, parts.join("; "))
+    }
+}
+
+fn depth_label(d: Depth) -> String {
+    match (d.depth_fraction, d.depth_um) {
+        (Some(f), _) => format!("{:.0} %", f * 100.0),
+        (None, Some(um)) => format!("{um:.0} um"),
+        (None, None) => "depth ?".into(),
+    }
+}
+
+pub fn describe_incision(i: &Incision) -> String {
+    match i {
+        Incision::Radial { count, optical_zone_mm, outer_diameter_mm, length_mm, axis_deg, depth } => {
+            let outer = match (outer_diameter_mm, length_mm) {
+                (Some(d), _) => format!("to {d} mm"),
+                (None, Some(l)) => format!("{l} mm long"),
+                _ => String::new(),
+            };
+            format!("{count} radial OZ {optical_zone_mm} mm {outer} from {axis_deg} deg, {}", depth_label(*depth))
+        }
+        Incision::Arcuate { optical_zone_mm, arc_deg, axis_deg, paired, depth } => format!(
+            "{}arc {arc_deg} deg at {optical_zone_mm} mm on {axis_deg} deg, {}",
+            if *paired { "paired " } else { "" },
+            depth_label(*depth)
+        ),
+        Incision::Transverse { length_mm, distance_mm, axis_deg, paired, depth } => format!(
+            "{}transverse {length_mm} mm at {distance_mm} mm on {axis_deg} deg, {}",
+            if *paired { "paired " } else { "" },
+            depth_label(*depth)
+        ),
+        Incision::Polyline { points_mm, depth } => format!("polyline of {} points, {}", points_mm.len(), depth_label(*depth)),
+    }
+}
+
+/// One continuous cut ready for meshing: its curve, constant depth fraction, and which incision made it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cut {
+    pub incision: usize,
+    pub path: CutPath,
+    pub depth_fraction: f64,
+}
+
+/// Nearest allowed distance of a cut from the apex (mm): a cut into the optical axis would destroy vision.
+pub const MIN_APEX_DISTANCE_MM: f64 = 0.5;
+/// Margin a cut must keep inside the limbus (mm), where the cornea is supported.
+pub const LIMBUS_MARGIN_MM: f64 = 0.25;
+/// Deepest allowed cut as a fraction of the local thickness.
+pub const MAX_DEPTH_FRACTION: f64 = 0.99;
+/// Shallowest cut that is meshed (a thinner layer would be degenerate).
+pub const MIN_DEPTH_FRACTION: f64 = 0.05;
+
+/// Why an incision cannot be made on this eye.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("incision {} ({kind}): {message}", index + 1)]
+pub struct IncisionError {
+    /// 0-based index in the plan.
+    pub index: usize,
+    pub kind: &'static str,
+    pub message: String,
+}
+
+/// Validate every incision against the eye and turn the plan into cuts.
+pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
+    let mut cuts = Vec::new();
+    let r_max = eye.limbus_radius_mm() - LIMBUS_MARGIN_MM;
+    for (index, inc) in plan.incisions.iter().enumerate() {
+        let err = |message: String| IncisionError { index, kind: inc.kind_name(), message };
+        let paths = inc.paths().map_err(err)?;
+        // The thinnest point of all its paths, for a depth in micrometres.
+        let mut thinnest = f64::INFINITY;
+        for path in &paths {
+            let pts = path.sample(0.05);
+            let length = path.length();
+            if length < 0.1 {
+                return Err(err(format!("the cut is {length:.3} mm long; it must be at least 0.1 mm")));
+            }
+            for p in &pts {
+                let r = p[0].hypot(p[1]);
+                if r > r_max + 1e-9 {
+                    return Err(err(format!(
+                        "reaches r = {r:.2} mm at ({:.2}, {:.2}); it must stay {LIMBUS_MARGIN_MM} mm inside the limbus (r <= {r_max:.2} mm)",
+                        p[0], p[1]
+                    )));
+                }
+                thinnest = thinnest.min(eye.posterior_below(p[0], p[1]).1);
+            }
+            let closest = path.min_distance_to_origin();
+            if closest < MIN_APEX_DISTANCE_MM {
+                return Err(err(format!(
+                    "comes within {closest:.2} mm of the optical axis; it must stay {MIN_APEX_DISTANCE_MM} mm away (optical zone of at least 1 mm)"
+                )));
+            }
+            if let Some(at) = path.self_intersection() {
+                return Err(err(format!("the cut crosses itself near ({:.2}, {:.2})", at[0], at[1])));
+            }
+        }
+        let d = inc.depth();
+        let fraction = match (d.depth_fraction, d.depth_um) {
+            (Some(f), None) => f,
+            (None, Some(um)) => {
+                if !(um.is_finite() && um > 0.0) {
+                    return Err(err(format!("depth_um {um} must be a positive number")));
+                }
+                um * 1e-3 / thinnest
+            }
+            (Some(_), Some(_)) => return Err(err("give either depth_fraction or depth_um, not both".into())),
+            (None, None) => return Err(err("give its depth: depth_fraction (0.05-0.99) or depth_um".into())),
+        };
+        if !fraction.is_finite() || fraction > MAX_DEPTH_FRACTION {
+            return Err(err(format!(
+                "depth {:.1} % of the local thickness is deeper than the {:.0} % allowed (thinnest point {:.0} um)",
+                fraction * 100.0,
+                MAX_DEPTH_FRACTION * 100.0,
+                thinnest * 1e3
+            )));
+        }
+        if fraction < MIN_DEPTH_FRACTION {
+            return Err(err(format!("depth {:.1} % is shallower than the {:.0} % that can be meshed", fraction * 100.0, MIN_DEPTH_FRACTION * 100.0)));
+        }
+        cuts.extend(paths.into_iter().map(|path| Cut { incision: index, path, depth_fraction: fraction }));
+    }
+    Ok(cuts)
+}
+
+/// Check a plan against an eye; the error names the file, the incision's line and the field at fault.
+pub fn validate_plan_file(plan: &Plan, eye: &Eye, file: &str, text: &str) -> Result<Vec<Cut>, InputError> {
+    cuts_for(plan, eye).map_err(|e| {
+        InputError::new(file, e.to_string())
+            .with_line(crate::error::json_line_of(text, &format!("incisions[{}]", e.index)))
+            .field(format!("incisions[{}]", e.index))
+    })
+}
