@@ -9,4 +9,6 @@ pub mod optics;
 
 pub use error::{Error, InputError, Result};
 pub mod plan;
+pub mod study;
 pub mod mesh;
+pub mod fem;

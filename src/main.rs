@@ -9,7 +9,9 @@ use clap::{Parser, Subcommand, ValueEnum};
 use keratoplan::cornea::surface::Surface;
 use keratoplan::cornea::{CurvatureKind, CurvatureUnit, ElevationGrid, Eye, load_patient};
 use keratoplan::mesh::vtk::write_vtu;
+use keratoplan::fem::{Ordering, State};
 use keratoplan::mesh::{ElementOrder, MeshOptions, Resolution};
+use keratoplan::study::{SimulationOptions, simulate};
 use keratoplan::optics::map::{elevation_map, power_map};
 use keratoplan::plan::{Cut, Plan, Preset, cuts_for, parse_plan, plan_to_json, validate_plan_file};
 use keratoplan::optics::map_image::write_map_png;
@@ -92,6 +94,38 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Inflate the intact and the incised cornea and report the surgical effect.
+    Simulate {
+        #[arg(long, default_value = "default")]
+        patient: String,
+        #[arg(long, default_value = "default")]
+        plan: String,
+        #[arg(long, value_enum, default_value_t = Resolution::Standard)]
+        mesh: Resolution,
+        /// Fill-reducing ordering of the sparse solve.
+        #[arg(long, value_enum, default_value_t = Ordering::NestedDissection)]
+        ordering: Ordering,
+        /// Write the full outcome as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+    },
+    /// Export the model: the deformed mesh with its fields (.vtu) or an Abaqus/CalculiX input deck (.inp).
+    Export {
+        #[arg(long, default_value = "default")]
+        patient: String,
+        #[arg(long, default_value = "default")]
+        plan: String,
+        #[arg(long, value_enum)]
+        format: ExportFormat,
+        #[arg(long, value_enum, default_value_t = State::Incised)]
+        state: State,
+        #[arg(long, value_enum, default_value_t = Resolution::Standard)]
+        mesh: Resolution,
+        #[arg(long, value_enum, default_value_t = ElementOrder::Quadratic)]
+        order: ElementOrder,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Write a preset plan as a plan file, or check a plan file against a patient.
     Plan {
         #[arg(long, value_enum)]
@@ -104,6 +138,12 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ExportFormat {
+    Inp,
+    Vtu,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -227,6 +267,38 @@ fn main() -> Result<()> {
                 write_vtu(&mesh, &[], &out)?;
                 eprintln!("wrote {}", out.display());
             }
+        }
+        Some(Command::Simulate { patient, plan, mesh, ordering, json }) => {
+            let eye = load_eye(&patient)?;
+            let (plan, _) = load_plan_for(&plan, &eye)?;
+            let mut options = SimulationOptions::new(mesh);
+            options.ordering = ordering;
+            let outcome = simulate(&eye, &plan, &options, None).with_context(|| format!("simulating plan `{}`", plan.name))?;
+            print!("{}", outcome.to_text());
+            if let Some(path) = json {
+                let text = serde_json::to_string_pretty(&outcome)?;
+                std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+                eprintln!("wrote {}", path.display());
+            }
+        }
+        Some(Command::Export { patient, plan, format, state, mesh, order, out }) => {
+            let eye = load_eye(&patient)?;
+            let (plan, _) = load_plan_for(&plan, &eye)?;
+            match format {
+                ExportFormat::Inp => {
+                    let m = keratoplan::mesh::build(&eye, &plan, &MeshOptions::new(mesh, order))
+                        .with_context(|| format!("meshing plan `{}`", plan.name))?;
+                    let deck = keratoplan::fem::inp::to_inp(&m, &eye, state, &format!("{} | {}", eye.describe(), plan.describe()))?;
+                    std::fs::write(&out, deck).with_context(|| format!("writing {}", out.display()))?;
+                }
+                ExportFormat::Vtu => {
+                    let mut options = SimulationOptions::new(mesh);
+                    options.mesh.order = order;
+                    let outcome = simulate(&eye, &plan, &options, None).with_context(|| format!("simulating plan `{}`", plan.name))?;
+                    keratoplan::study::export::write_vtu(&outcome, state, &out)?;
+                }
+            }
+            println!("wrote {}", out.display());
         }
         Some(Command::Plan { preset, check, patient, out }) => match (preset, check) {
             (Some(preset), None) => {

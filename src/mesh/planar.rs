@@ -260,6 +260,8 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
     for k in 0..n_boundary {
         cdt.add_constraint(boundary[k], boundary[(k + 1) % n_boundary]);
     }
+    // The apex is a vertex, so every model has a node exactly on the optical axis.
+    insert(&mut cdt, [0.0, 0.0])?;
     // Cuts, split where they cross each other.
     let mut paths: Vec<Vec<[f64; 2]>> = cuts.iter().map(|c| graded_samples(&c.path, size)).collect();
     snap_near_tips(&mut paths, 0.6 * size.tip_mm);

@@ -4,6 +4,7 @@
 pub mod astigmatism;
 pub mod colour;
 pub mod curvature;
+pub mod deformed;
 pub mod keratometry;
 pub mod map;
 pub mod map_image;

@@ -1,0 +1,210 @@
+//! The stiffness matrix (upper triangle, compressed sparse columns) and the pressure load.
+//!
+//! The pattern is built once per (mesh, unknowns) from group adjacency: a node's three unknowns or a hinge
+//! column's rotation form a group, so each element scatters whole blocks found by one binary search.
+
+use rayon::prelude::*;
+
+use super::dofs::DofMap;
+use super::element::stiffness;
+use crate::mesh::wedge::{ElementOrder, FACE_BOTTOM, shape};
+use crate::mesh::{FaceRef, Mesh};
+
+/// Sparsity of the upper triangle of the stiffness matrix.
+#[derive(Debug, Clone)]
+pub struct Pattern {
+    pub n: usize,
+    pub col_ptr: Vec<usize>,
+    pub row_idx: Vec<usize>,
+    /// For each group: its lower-or-equal neighbour groups (sorted; the group itself last).
+    neighbours: Vec<Vec<usize>>,
+    /// For each group: prefix sums of the neighbour group sizes (same length as `neighbours`).
+    prefix: Vec<Vec<usize>>,
+    /// Group adjacency (symmetric, without self), for orderings.
+    pub group_graph: Vec<Vec<usize>>,
+}
+
+impl Pattern {
+    pub fn new(mesh: &Mesh, dofs: &DofMap) -> Self {
+        let ng = dofs.group_size.len();
+        let mut adj: Vec<Vec<usize>> = vec![Vec::new(); ng];
+        for e in 0..mesh.element_count() {
+            let mut groups: Vec<usize> = mesh.element(e).iter().filter_map(|&v| dofs.node_group[v]).collect();
+            groups.sort_unstable();
+            groups.dedup();
+            for &a in &groups {
+                for &b in &groups {
+                    if a != b {
+                        adj[a].push(b);
+                    }
+                }
+            }
+        }
+        for a in adj.iter_mut() {
+            a.sort_unstable();
+            a.dedup();
+        }
+        let mut neighbours = Vec::with_capacity(ng);
+        let mut prefix = Vec::with_capacity(ng);
+        let mut col_ptr = Vec::with_capacity(dofs.unknowns + 1);
+        let mut row_idx = Vec::new();
+        col_ptr.push(0);
+        for g in 0..ng {
+            let mut lower: Vec<usize> = adj[g].iter().copied().filter(|&h| h < g).collect();
+            lower.push(g);
+            let mut pre = Vec::with_capacity(lower.len());
+            let mut acc = 0;
+            for &h in &lower {
+                pre.push(acc);
+                acc += dofs.group_size[h];
+            }
+            for local in 0..dofs.group_size[g] {
+                for &h in &lower[..lower.len() - 1] {
+                    for k in 0..dofs.group_size[h] {
+                        row_idx.push(dofs.group_offset[h] + k);
+                    }
+                }
+                for k in 0..=local {
+                    row_idx.push(dofs.group_offset[g] + k);
+                }
+                col_ptr.push(row_idx.len());
+            }
+            neighbours.push(lower);
+            prefix.push(pre);
+        }
+        Pattern { n: dofs.unknowns, col_ptr, row_idx, neighbours, prefix, group_graph: adj }
+    }
+
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// Offset of row group `h` within every column of group `g` (h <= g): entry (h, i; g, j) is at
+    /// col_ptr[offset(g) + j] + block_base + i.
+    fn block_base(&self, h: usize, g: usize) -> Option<usize> {
+        let k = self.neighbours[g].binary_search(&h).ok()?;
+        Some(self.prefix[g][k])
+    }
+}
+
+/// Numeric values of the stiffness matrix on `pattern`, elements assembled in parallel.
+pub fn assemble(mesh: &Mesh, dofs: &DofMap, pattern: &Pattern, d: &[[f64; 6]; 6]) -> Vec<f64> {
+    let threads = rayon::current_num_threads().max(1);
+    let ne = mesh.element_count();
+    let chunk = ne.div_ceil(threads);
+    let npe = mesh.order.nodes_per_element();
+    let partials: Vec<Vec<f64>> = (0..threads)
+        .into_par_iter()
+        .map(|t| {
+            let mut values = vec![0.0; pattern.nnz()];
+            for e in t * chunk..((t + 1) * chunk).min(ne) {
+                let el = mesh.element(e);
+                let coords: Vec<[f64; 3]> = el.iter().map(|&v| mesh.nodes[v]).collect();
+                let ke = stiffness(mesh.order, &coords, d);
+                let ndof = 3 * npe;
+                for a in 0..npe {
+                    let Some(ga) = dofs.node_group[el[a]] else { continue };
+                    let la = dofs.node_lever[el[a]];
+                    for b in 0..npe {
+                        let Some(gb) = dofs.node_group[el[b]] else { continue };
+                        if ga > gb {
+                            continue;
+                        }
+                        let lb = dofs.node_lever[el[b]];
+                        let block = |i: usize, j: usize| ke[(3 * a + i) * ndof + 3 * b + j];
+                        // One search per block: entry (i, j) then sits at column start + row offset + i.
+                        let Some(base) = pattern.block_base(ga, gb) else { continue };
+                        let col0 = dofs.group_offset[gb];
+                        match (la, lb) {
+                            (None, None) => {
+                                for j in 0..3 {
+                                    let start = pattern.col_ptr[col0 + j] + base;
+                                    let imax = if ga == gb { j } else { 2 };
+                                    for i in 0..=imax {
+                                        values[start + i] += block(i, j);
+                                    }
+                                }
+                            }
+                            (None, Some(lb)) => {
+                                let start = pattern.col_ptr[col0] + base;
+                                for i in 0..3 {
+                                    values[start + i] += (0..3).map(|j| block(i, j) * lb[j]).sum::<f64>();
+                                }
+                            }
+                            (Some(la), None) => {
+                                for j in 0..3 {
+                                    values[pattern.col_ptr[col0 + j] + base] += (0..3).map(|i| la[i] * block(i, j)).sum::<f64>();
+                                }
+                            }
+                            (Some(la), Some(lb)) => {
+                                let v: f64 = (0..3).map(|i| (0..3).map(|j| la[i] * block(i, j) * lb[j]).sum::<f64>()).sum();
+                                values[pattern.col_ptr[col0] + base] += v;
+                            }
+                        }
+                    }
+                }
+            }
+            values
+        })
+        .collect();
+    let mut total = vec![0.0; pattern.nnz()];
+    for p in partials {
+        total.par_iter_mut().zip(p.par_iter()).for_each(|(t, v)| *t += v);
+    }
+    total
+}
+
+/// Consistent nodal forces of a pressure `p_mpa` on the posterior faces, pushing into the cornea.
+pub fn pressure_forces(mesh: &Mesh, faces: &[FaceRef], p_mpa: f64) -> Vec<[f64; 3]> {
+    let mut f = vec![[0.0; 3]; mesh.nodes.len()];
+    // Triangle rule on the face (xi, eta) at zeta = -1 (the bottom face).
+    let rule: Vec<([f64; 2], f64)> = match mesh.order {
+        ElementOrder::Linear => vec![([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0), ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0), ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0)],
+        ElementOrder::Quadratic => {
+            let (a, wa) = (0.445_948_490_915_965, 0.223_381_589_678_011 / 2.0);
+            let (b, wb) = (0.091_576_213_509_771, 0.109_951_743_655_322 / 2.0);
+            vec![([a, a], wa), ([1.0 - 2.0 * a, a], wa), ([a, 1.0 - 2.0 * a], wa), ([b, b], wb), ([1.0 - 2.0 * b, b], wb), ([b, 1.0 - 2.0 * b], wb)]
+        }
+    };
+    for face in faces {
+        debug_assert_eq!(face.face, FACE_BOTTOM);
+        let el = mesh.element(face.element);
+        for &(pt, w) in &rule {
+            let (n, dn) = shape(mesh.order, [pt[0], pt[1], -1.0]);
+            let (mut dxi, mut deta) = ([0.0; 3], [0.0; 3]);
+            for (k, &v) in el.iter().enumerate() {
+                for c in 0..3 {
+                    dxi[c] += dn[k][0] * mesh.nodes[v][c];
+                    deta[c] += dn[k][1] * mesh.nodes[v][c];
+                }
+            }
+            // x_xi x x_eta points into the element (towards the top face): the direction pressure pushes.
+            let area = [dxi[1] * deta[2] - dxi[2] * deta[1], dxi[2] * deta[0] - dxi[0] * deta[2], dxi[0] * deta[1] - dxi[1] * deta[0]];
+            for (k, &v) in el.iter().enumerate() {
+                if n[k].abs() < 1e-15 {
+                    continue;
+                }
+                for c in 0..3 {
+                    f[v][c] += p_mpa * n[k] * area[c] * w;
+                }
+            }
+        }
+    }
+    f
+}
+
+/// y = A x for the symmetric matrix stored as its upper triangle.
+pub fn symmetric_mul(pattern: &Pattern, values: &[f64], x: &[f64]) -> Vec<f64> {
+    let mut y = vec![0.0; pattern.n];
+    for j in 0..pattern.n {
+        for p in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+            let i = pattern.row_idx[p];
+            let a = values[p];
+            y[i] += a * x[j];
+            if i != j {
+                y[j] += a * x[i];
+            }
+        }
+    }
+    y
+}

@@ -1,0 +1,124 @@
+//! Linear finite elements: wedge elements, linear elastic material, assembly, limbal boundary conditions,
+//! intraocular pressure, and the sparse Cholesky solve with its residual checked.
+
+pub mod assembly;
+pub mod dofs;
+pub mod element;
+pub mod inp;
+pub mod material;
+pub mod solver;
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+pub use dofs::{DofMap, State};
+pub use faer::Par;
+pub use solver::{MAX_RELATIVE_RESIDUAL, Ordering, SymbolicSystem};
+
+use crate::cornea::{Eye, Material};
+use crate::mesh::Mesh;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FemError {
+    #[error("{0}")]
+    Singular(String),
+    #[error("the linear solve is inaccurate: relative residual {0:.2e} exceeds {MAX_RELATIVE_RESIDUAL:.0e}")]
+    Residual(f64),
+    #[error("ordering failed: {0}")]
+    Ordering(String),
+    #[error("factorisation failed: {0}")]
+    Factorisation(String),
+    #[error("invalid model: {0}")]
+    Invalid(String),
+    #[error("cancelled")]
+    Cancelled,
+}
+
+/// Seconds spent per stage of one solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct SolveTimings {
+    pub pattern_s: f64,
+    pub symbolic_s: f64,
+    pub assemble_s: f64,
+    pub factor_solve_s: f64,
+}
+
+/// Displacements of one inflation and what they were computed from.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    pub state: State,
+    pub displacements: Vec<[f64; 3]>,
+    pub unknowns: usize,
+    pub relative_residual: f64,
+    pub factor_nnz: usize,
+    pub timings: SolveTimings,
+}
+
+/// Validated elastic constants (E, nu) of the eye's material.
+pub fn elastic_constants(eye: &Eye) -> Result<(f64, f64), FemError> {
+    let Material::Linear { young_mpa, poisson } = eye.material;
+    if !(young_mpa.is_finite() && young_mpa > 0.0) {
+        return Err(FemError::Invalid(format!("Young's modulus {young_mpa} MPa must be positive")));
+    }
+    if !(poisson.is_finite() && (0.0..0.5).contains(&poisson)) {
+        return Err(FemError::Invalid(format!("Poisson's ratio {poisson} must lie in [0, 0.5)")));
+    }
+    if !(eye.iop_mmhg.is_finite() && eye.iop_mmhg > 0.0) {
+        return Err(FemError::Invalid(format!("IOP {} mmHg must be positive", eye.iop_mmhg)));
+    }
+    Ok((young_mpa, poisson))
+}
+
+/// Inflate the mesh (intact or incised) by the eye's IOP.
+pub fn inflate(mesh: &Mesh, eye: &Eye, state: State, ordering: Ordering) -> Result<Solution, FemError> {
+    let dofs = DofMap::new(mesh, eye, state);
+    inflate_with(mesh, eye, &dofs, ordering, Par::rayon(0))
+}
+
+/// Inflate with a given map of unknowns (boundary conditions and ties); `par` is the factorisation's
+/// parallelism (sequential when two inflations run side by side).
+pub fn inflate_with(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering, par: Par) -> Result<Solution, FemError> {
+    let (e, nu) = elastic_constants(eye)?;
+    let t0 = Instant::now();
+    let pattern = assembly::Pattern::new(mesh, dofs);
+    let t1 = Instant::now();
+    let system = SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, ordering)?;
+    let t2 = Instant::now();
+    let d = material::isotropic_d(e, nu);
+    let values = assembly::assemble(mesh, dofs, &system.pattern, &d);
+    let forces = assembly::pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa());
+    let rhs = dofs.gather(&forces);
+    let t3 = Instant::now();
+    let (mut x, residual) = system.solve(&values, &[rhs], par)?;
+    let t4 = Instant::now();
+    let u = dofs.expand(&x.remove(0));
+    Ok(Solution {
+        state: dofs.state,
+        displacements: u,
+        unknowns: dofs.unknowns,
+        relative_residual: residual,
+        factor_nnz: system.factor_nnz(),
+        timings: SolveTimings {
+            pattern_s: (t1 - t0).as_secs_f64(),
+            symbolic_s: (t2 - t1).as_secs_f64(),
+            assemble_s: (t3 - t2).as_secs_f64(),
+            factor_solve_s: (t4 - t3).as_secs_f64(),
+        },
+    })
+}
+
+/// Maximum principal stress (MPa) at each element's centroid.
+pub fn max_principal_stress(mesh: &Mesh, eye: &Eye, u: &[[f64; 3]]) -> Result<Vec<f64>, FemError> {
+    let (e, nu) = elastic_constants(eye)?;
+    let d = material::isotropic_d(e, nu);
+    Ok((0..mesh.element_count())
+        .map(|el| {
+            let nodes = mesh.element(el);
+            let coords: Vec<[f64; 3]> = nodes.iter().map(|&v| mesh.nodes[v]).collect();
+            let ue: Vec<[f64; 3]> = nodes.iter().map(|&v| u[v]).collect();
+            let s = element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords, &ue, &d);
+            material::principal_values(s)[0]
+        })
+        .collect())
+}

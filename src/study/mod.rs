@@ -1,0 +1,317 @@
+//! The simulate pipeline: mesh the eye with the plan's cuts, inflate the intact and the incised cornea from
+//! the same reference geometry (the same mesh, its cuts tied shut for the intact model), and compare the
+//! optics of the two deformed anterior surfaces.
+
+pub mod export;
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::cornea::surface::Surface;
+use crate::cornea::{Anterior, Eye};
+use crate::fem::{self, DofMap, FemError, Ordering, Par, Solution, State};
+use crate::mesh::{self, ElementOrder, Mesh, MeshError, MeshOptions, QualityReport, Resolution};
+use crate::optics::deformed::DeformedSurface;
+use crate::optics::keratometry::{Keratometry, SimK, keratometry, sim_k};
+use crate::optics::map::power_map;
+use crate::optics::{Astigmatism, CurvatureMethod, Map, MapQuantity, PolarGrid, alpins, axial_curvature, power_from_curvature};
+use crate::plan::{Incision, Plan};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimulationError {
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    #[error("{state:?} model: {source}")]
+    Fem { state: State, source: FemError },
+    #[error("cancelled")]
+    Cancelled,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimulationOptions {
+    pub mesh: MeshOptions,
+    pub ordering: Ordering,
+    /// Rings and meridians of the refractive-change map (over the central `map_radius_mm`).
+    pub map_rings: usize,
+    pub map_meridians: usize,
+    pub map_radius_mm: f64,
+}
+
+impl SimulationOptions {
+    pub fn new(resolution: Resolution) -> Self {
+        let order = match resolution {
+            Resolution::Preview => ElementOrder::Linear,
+            _ => ElementOrder::Quadratic,
+        };
+        Self { mesh: MeshOptions::new(resolution, order), ordering: Ordering::NestedDissection, map_rings: 46, map_meridians: 72, map_radius_mm: 4.5 }
+    }
+}
+
+/// Keratometric change along the horizontal and vertical meridians (D).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MeridianChange {
+    pub horizontal: f64,
+    pub vertical: f64,
+}
+
+/// The intact cornea at IOP.
+#[derive(Debug, Clone, Serialize)]
+pub struct IntactSummary {
+    pub apex_displacement_mm: [f64; 3],
+    pub sim_k: SimK,
+    pub keratometry: Keratometry,
+    pub central_power_d: f64,
+    pub unknowns: usize,
+    pub relative_residual: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Timings {
+    pub mesh_s: f64,
+    pub solve_s: f64,
+    pub intact_factor_solve_s: f64,
+    pub incised_factor_solve_s: f64,
+    pub optics_s: f64,
+    pub total_s: f64,
+}
+
+/// What every result was computed from.
+#[derive(Debug, Clone, Serialize)]
+pub struct ComputedFrom {
+    pub patient: String,
+    pub eye: String,
+    pub plan: String,
+    pub resolution: Resolution,
+    pub element_order: ElementOrder,
+    pub ordering: Ordering,
+    /// Radius (mm) of the moving-least-squares fit that smooths the deformed surface.
+    pub surface_fit_radius_mm: f64,
+}
+
+impl ComputedFrom {
+    pub fn label(&self) -> String {
+        format!("{} | {} | {:?} mesh, {:?} wedges", self.patient, self.plan, self.resolution, self.element_order)
+    }
+}
+
+/// Everything a simulation produces.
+#[derive(Debug, Clone, Serialize)]
+pub struct Outcome {
+    pub computed_from: ComputedFrom,
+    /// Refractive change at the apex (D): incised minus intact apical mean power.
+    pub central_change_d: f64,
+    /// Keratometer change at 1.5 mm diameter.
+    pub keratometric_change_d: MeridianChange,
+    pub sim_k_before: SimK,
+    pub sim_k_after: SimK,
+    pub keratometry_before: Keratometry,
+    pub keratometry_after: Keratometry,
+    /// Surgically induced astigmatism (Alpins SIA of Sim-K).
+    pub induced_cylinder_d: f64,
+    pub induced_axis_deg: f64,
+    /// Flattening in the incised meridian over steepening 90 deg away; null without astigmatic incisions.
+    pub coupling_ratio: Option<f64>,
+    pub apex_displacement_mm: [f64; 3],
+    pub max_displacement_mm: f64,
+    pub max_principal_stress_mpa: f64,
+    pub unknowns: usize,
+    /// The worst relative residual of the solves.
+    pub relative_residual: f64,
+    pub timings_s: Timings,
+    pub intact: IntactSummary,
+    pub mesh: QualityReport,
+    /// Axial refractive change, incised minus intact (D).
+    pub refractive_change_map: Map,
+    #[serde(skip)]
+    pub fields: Arc<Fields>,
+}
+
+/// The full fields, for pictures and exports.
+#[derive(Debug)]
+pub struct Fields {
+    pub mesh: Mesh,
+    pub intact: Solution,
+    pub incised: Solution,
+    /// Max principal stress per element of the incised model (MPa).
+    pub incised_stress: Vec<f64>,
+    pub anterior_nodes: Vec<usize>,
+}
+
+fn check(cancel: Option<&AtomicBool>) -> Result<(), SimulationError> {
+    match cancel {
+        Some(c) if c.load(AtomicOrdering::Relaxed) => Err(SimulationError::Cancelled),
+        _ => Ok(()),
+    }
+}
+
+/// The anterior node nearest the apex (the apex is a mesh vertex, so this is it).
+pub fn apex_node(mesh: &Mesh) -> usize {
+    (0..mesh.nodes.len())
+        .filter(|&v| mesh.node_info[v].fraction == 0.0)
+        .min_by(|&a, &b| {
+            let (pa, pb) = (mesh.node_info[a].planar, mesh.node_info[b].planar);
+            pa[0].hypot(pa[1]).total_cmp(&pb[0].hypot(pb[1]))
+        })
+        .unwrap_or(0)
+}
+
+/// The meridian the astigmatic incisions are centred on, if the plan has any.
+fn astigmatic_axis(plan: &Plan) -> Option<f64> {
+    plan.incisions.iter().find_map(|i| match i {
+        Incision::Arcuate { axis_deg, .. } | Incision::Transverse { axis_deg, .. } => Some(*axis_deg),
+        _ => None,
+    })
+}
+
+/// Mean axial power on the 3 mm ring along a meridian (both semi-meridians).
+fn ring_power(surface: &dyn Surface, deg: f64) -> f64 {
+    [deg, deg + 180.0]
+        .iter()
+        .map(|d| {
+            let phi = d.to_radians();
+            power_from_curvature(axial_curvature(surface, 1.5 * phi.cos(), 1.5 * phi.sin(), phi))
+        })
+        .sum::<f64>()
+        / 2.0
+}
+
+pub fn simulate(eye: &Eye, plan: &Plan, options: &SimulationOptions, cancel: Option<&AtomicBool>) -> Result<Outcome, SimulationError> {
+    let t0 = Instant::now();
+    let mesh = mesh::build(eye, plan, &options.mesh)?;
+    check(cancel)?;
+    let t1 = Instant::now();
+    let fem_err = |state| move |source| SimulationError::Fem { state, source };
+    let (intact_dofs, incised_dofs) = (DofMap::new(&mesh, eye, State::Intact), DofMap::new(&mesh, eye, State::Incised));
+    // The two inflations are independent: run them side by side, each factorisation sequential.
+    let (intact, incised) = rayon::join(
+        || fem::inflate_with(&mesh, eye, &intact_dofs, options.ordering, Par::Seq).map_err(fem_err(State::Intact)),
+        || fem::inflate_with(&mesh, eye, &incised_dofs, options.ordering, Par::Seq).map_err(fem_err(State::Incised)),
+    );
+    let (intact, incised) = (intact?, incised?);
+    check(cancel)?;
+    let t2 = Instant::now();
+    let fit_radius = options.mesh.resolution.size_field().far_mm * if options.mesh.order == ElementOrder::Linear { 3.0 } else { 1.6 };
+    let anterior_nodes: Vec<usize> = (0..mesh.nodes.len()).filter(|&v| mesh.node_info[v].fraction == 0.0).collect();
+    let points: Vec<[f64; 2]> = anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
+    let surface = |s: &Solution| {
+        let u: Vec<[f64; 3]> = anterior_nodes.iter().map(|&v| s.displacements[v]).collect();
+        DeformedSurface::<Anterior>::new(eye.anterior.clone(), points.clone(), &u, fit_radius, eye.limbus_radius_mm())
+    };
+    let (before, after) = (surface(&intact), surface(&incised));
+    let method = CurvatureMethod::Analytic;
+    let (k_before, k_after) = (sim_k(&before, 3.0, method), sim_k(&after, 3.0, method));
+    let (kt_before, kt_after) = (keratometry(&before, 1.5, 0.0), keratometry(&after, 1.5, 0.0));
+    let central = |s: &dyn Surface| power_from_curvature(s.principal_curvatures(0.0, 0.0).mean());
+    let (c_before, c_after) = (central(&before), central(&after));
+    let sia = alpins(Astigmatism::from_sim_k(&k_before), Astigmatism::from_sim_k(&k_after), Astigmatism::new(0.0, 0.0)).sia;
+    let coupling_ratio = astigmatic_axis(plan).and_then(|axis| {
+        let flattening = ring_power(&after, axis) - ring_power(&before, axis);
+        let steepening = ring_power(&after, axis + 90.0) - ring_power(&before, axis + 90.0);
+        (steepening.abs() > 1e-3).then(|| -flattening / steepening)
+    });
+    let source = format!("{}; {}", eye.name, plan.name);
+    let grid = PolarGrid::new(options.map_radius_mm.min(eye.limbus_radius_mm() - 0.3), options.map_rings, options.map_meridians);
+    let map_before = power_map(&before, MapQuantity::AxialPower, &grid, method, &format!("intact: {source}"));
+    let map_after = power_map(&after, MapQuantity::AxialPower, &grid, method, &format!("incised: {source}"));
+    let refractive_change_map = match (map_before, map_after) {
+        (Ok(b), Ok(a)) => Map::difference(&a, &b).map_err(|e| SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e.to_string()) })?,
+        (Err(e), _) | (_, Err(e)) => return Err(SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e.to_string()) }),
+    };
+    let stress = fem::max_principal_stress(&mesh, eye, &incised.displacements).map_err(fem_err(State::Incised))?;
+    let t3 = Instant::now();
+    let apex = apex_node(&mesh);
+    let max_displacement_mm = incised.displacements.iter().map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()).fold(0.0, f64::max);
+    let quality = mesh.quality();
+    let outcome = Outcome {
+        computed_from: ComputedFrom {
+            patient: eye.name.clone(),
+            eye: eye.describe(),
+            plan: plan.describe(),
+            resolution: options.mesh.resolution,
+            element_order: options.mesh.order,
+            ordering: options.ordering,
+            surface_fit_radius_mm: fit_radius,
+        },
+        central_change_d: c_after - c_before,
+        keratometric_change_d: MeridianChange {
+            horizontal: kt_after.horizontal.power_d - kt_before.horizontal.power_d,
+            vertical: kt_after.vertical.power_d - kt_before.vertical.power_d,
+        },
+        sim_k_before: k_before,
+        sim_k_after: k_after,
+        keratometry_before: kt_before,
+        keratometry_after: kt_after,
+        induced_cylinder_d: sia.magnitude_d,
+        induced_axis_deg: sia.axis_deg,
+        coupling_ratio,
+        apex_displacement_mm: incised.displacements[apex],
+        max_displacement_mm,
+        max_principal_stress_mpa: stress.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        unknowns: incised.unknowns,
+        relative_residual: intact.relative_residual.max(incised.relative_residual),
+        timings_s: Timings {
+            mesh_s: (t1 - t0).as_secs_f64(),
+            solve_s: (t2 - t1).as_secs_f64(),
+            intact_factor_solve_s: intact.timings.factor_solve_s,
+            incised_factor_solve_s: incised.timings.factor_solve_s,
+            optics_s: (t3 - t2).as_secs_f64(),
+            total_s: (Instant::now() - t0).as_secs_f64(),
+        },
+        intact: IntactSummary {
+            apex_displacement_mm: intact.displacements[apex],
+            sim_k: k_before,
+            keratometry: kt_before,
+            central_power_d: c_before,
+            unknowns: intact.unknowns,
+            relative_residual: intact.relative_residual,
+        },
+        mesh: quality,
+        refractive_change_map,
+        fields: Arc::new(Fields { mesh, intact, incised, incised_stress: stress, anterior_nodes }),
+    };
+    Ok(outcome)
+}
+
+impl Outcome {
+    pub fn to_text(&self) -> String {
+        let (b, a) = (&self.sim_k_before, &self.sim_k_after);
+        let t = &self.timings_s;
+        format!(
+            "computed from   {}\ncentral change  {:+.3} D\nkeratometric    {:+.3} D horizontal, {:+.3} D vertical (1.5 mm)\nSim-K before    K1 {:.2} @ {:.0}  K2 {:.2} @ {:.0}  cyl {:.2} D\nSim-K after     K1 {:.2} @ {:.0}  K2 {:.2} @ {:.0}  cyl {:.2} D\ninduced         {:.3} D @ {:.0} deg{}\napex            u = ({:.2}, {:.2}, {:.2}) um incised, ({:.2}, {:.2}, {:.2}) um intact\nmax |u|         {:.2} um; max principal stress {:.4} MPa\nsolve           {} unknowns, residual {:.1e}\ntime            {:.2} s (mesh {:.2}, solve {:.2}, optics {:.2})\n",
+            self.computed_from.label(),
+            self.central_change_d,
+            self.keratometric_change_d.horizontal,
+            self.keratometric_change_d.vertical,
+            b.k1_d,
+            b.flat_axis_deg,
+            b.k2_d,
+            b.steep_axis_deg,
+            b.cylinder_d,
+            a.k1_d,
+            a.flat_axis_deg,
+            a.k2_d,
+            a.steep_axis_deg,
+            a.cylinder_d,
+            self.induced_cylinder_d,
+            self.induced_axis_deg,
+            self.coupling_ratio.map(|c| format!("; coupling ratio {c:.2}")).unwrap_or_default(),
+            self.apex_displacement_mm[0] * 1e3,
+            self.apex_displacement_mm[1] * 1e3,
+            self.apex_displacement_mm[2] * 1e3,
+            self.intact.apex_displacement_mm[0] * 1e3,
+            self.intact.apex_displacement_mm[1] * 1e3,
+            self.intact.apex_displacement_mm[2] * 1e3,
+            self.max_displacement_mm * 1e3,
+            self.max_principal_stress_mpa,
+            self.unknowns,
+            self.relative_residual,
+            t.total_s,
+            t.mesh_s,
+            t.solve_s,
+            t.optics_s
+        )
+    }
+}
