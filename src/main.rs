@@ -126,6 +126,15 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Speed and memory figures on this machine (default eye), printed as a table.
+    Bench {
+        /// Runs per case (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+        /// Also run the standard-mesh cases (tens of seconds each).
+        #[arg(long)]
+        standard: bool,
+    },
     /// Write a preset plan as a plan file, or check a plan file against a patient.
     Plan {
         #[arg(long, value_enum)]
@@ -299,6 +308,14 @@ fn main() -> Result<()> {
                 }
             }
             println!("wrote {}", out.display());
+        }
+        Some(Command::Bench { runs, standard }) => {
+            println!("{:<62} {:>9} {:>5} {:>10} {:>10} {:>10}", "case", "unknowns", "runs", "median s", "min s", "peak MiB");
+            keratoplan::study::bench::run(runs, standard, |r| {
+                let mem = r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or_else(|| "?".into());
+                println!("{:<62} {:>9} {:>5} {:>10.3} {:>10.3} {:>10}", r.case, r.unknowns, r.runs, r.median_s, r.min_s, mem);
+            })
+            .map_err(anyhow::Error::msg)?;
         }
         Some(Command::Plan { preset, check, patient, out }) => match (preset, check) {
             (Some(preset), None) => {

@@ -127,6 +127,56 @@ impl DofMap {
         DofMap { node_group, node_lever, group_offset, group_size, unknowns, columns, state, boundary: eye.boundary }
     }
 
+    /// A symmetry boundary for verification on spherical shells: each limbal node slides along the ray from
+    /// `centre` through it (one unknown per node), which is exact for a cap cut from a sphere by a cone
+    /// through its centre under uniform pressure (the Lame solution).
+    pub fn sliding_on_rays(mesh: &Mesh, centre: [f64; 3]) -> Self {
+        let n = mesh.nodes.len();
+        let mut is_limbal = vec![false; n];
+        for v in mesh.limbal_nodes() {
+            is_limbal[v] = true;
+        }
+        let mut node_group = vec![None; n];
+        let mut node_lever = vec![None; n];
+        let mut group_size = Vec::new();
+        for v in 0..n {
+            if !is_limbal[v] {
+                node_group[v] = Some(group_size.len());
+                group_size.push(3);
+            }
+        }
+        for v in 0..n {
+            if is_limbal[v] {
+                let x = mesh.nodes[v];
+                node_group[v] = Some(group_size.len());
+                node_lever[v] = Some(normalise([x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]]));
+                group_size.push(1);
+            }
+        }
+        let mut group_offset = Vec::with_capacity(group_size.len());
+        let mut unknowns = 0;
+        for &s in &group_size {
+            group_offset.push(unknowns);
+            unknowns += s;
+        }
+        DofMap { node_group, node_lever, group_offset, group_size, unknowns, columns: Vec::new(), state: State::Incised, boundary: Boundary::Hinged }
+    }
+
+    /// Every node free (no support): for patch tests of the assembled operator.
+    pub fn unsupported(mesh: &Mesh) -> Self {
+        let n = mesh.nodes.len();
+        DofMap {
+            node_group: (0..n).map(Some).collect(),
+            node_lever: vec![None; n],
+            group_offset: (0..n).map(|v| 3 * v).collect(),
+            group_size: vec![3; n],
+            unknowns: 3 * n,
+            columns: Vec::new(),
+            state: State::Incised,
+            boundary: Boundary::Hinged,
+        }
+    }
+
     /// The unknowns and coefficients a node's displacement component k depends on (none when clamped).
     pub fn dof(&self, node: usize, k: usize) -> Option<(usize, f64)> {
         let g = self.node_group[node]?;

@@ -2,6 +2,7 @@
 //! the same reference geometry (the same mesh, its cuts tied shut for the intact model), and compare the
 //! optics of the two deformed anterior surfaces.
 
+pub mod bench;
 pub mod export;
 
 use std::sync::Arc;
@@ -38,6 +39,9 @@ pub struct SimulationOptions {
     pub map_rings: usize,
     pub map_meridians: usize,
     pub map_radius_mm: f64,
+    /// Radius of the moving-least-squares fit of the deformed surface (mm); None: by element order
+    /// (0.75 mm for quadratic wedges, like the keratometer's 1.5 mm ring; 3 x the far mesh size for linear).
+    pub surface_fit_radius_mm: Option<f64>,
 }
 
 impl SimulationOptions {
@@ -46,7 +50,7 @@ impl SimulationOptions {
             Resolution::Preview => ElementOrder::Linear,
             _ => ElementOrder::Quadratic,
         };
-        Self { mesh: MeshOptions::new(resolution, order), ordering: Ordering::NestedDissection, map_rings: 46, map_meridians: 72, map_radius_mm: 4.5 }
+        Self { mesh: MeshOptions::new(resolution, order), ordering: Ordering::NestedDissection, map_rings: 46, map_meridians: 72, map_radius_mm: 4.5, surface_fit_radius_mm: None }
     }
 }
 
@@ -185,15 +189,25 @@ pub fn simulate(eye: &Eye, plan: &Plan, options: &SimulationOptions, cancel: Opt
     let t1 = Instant::now();
     let fem_err = |state| move |source| SimulationError::Fem { state, source };
     let (intact_dofs, incised_dofs) = (DofMap::new(&mesh, eye, State::Intact), DofMap::new(&mesh, eye, State::Incised));
-    // The two inflations are independent: run them side by side, each factorisation sequential.
-    let (intact, incised) = rayon::join(
-        || fem::inflate_with(&mesh, eye, &intact_dofs, options.ordering, Par::Seq).map_err(fem_err(State::Intact)),
-        || fem::inflate_with(&mesh, eye, &incised_dofs, options.ordering, Par::Seq).map_err(fem_err(State::Incised)),
-    );
-    let (intact, incised) = (intact?, incised?);
+    // The two inflations are independent. Small models run side by side (each factorisation sequential);
+    // large ones one after the other, each factorisation parallel, so two factors never share the memory.
+    let solve = |dofs: &DofMap, par: Par, state: State| fem::inflate_with(&mesh, eye, dofs, options.ordering, par).map_err(fem_err(state));
+    let (intact, incised) = if incised_dofs.unknowns < 120_000 {
+        let (a, b) = rayon::join(|| solve(&intact_dofs, Par::Seq, State::Intact), || solve(&incised_dofs, Par::Seq, State::Incised));
+        (a?, b?)
+    } else {
+        let a = solve(&intact_dofs, Par::rayon(0), State::Intact)?;
+        check(cancel)?;
+        (a, solve(&incised_dofs, Par::rayon(0), State::Incised)?)
+    };
     check(cancel)?;
     let t2 = Instant::now();
-    let fit_radius = options.mesh.resolution.size_field().far_mm * if options.mesh.order == ElementOrder::Linear { 3.0 } else { 1.6 };
+    // A fixed physical smoothing radius for quadratic meshes, so refining the mesh converges the FE answer
+    // instead of changing what is measured; linear wedges need more nodes under the fit.
+    let fit_radius = options.surface_fit_radius_mm.unwrap_or(match options.mesh.order {
+        ElementOrder::Quadratic => 0.75,
+        ElementOrder::Linear => 3.0 * options.mesh.resolution.size_field().far_mm,
+    });
     let anterior_nodes: Vec<usize> = (0..mesh.nodes.len()).filter(|&v| mesh.node_info[v].fraction == 0.0).collect();
     let points: Vec<[f64; 2]> = anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
     let surface = |s: &Solution| {

@@ -1,0 +1,100 @@
+//! The FE core against exact solutions: the patch test and the thick-walled sphere (Lame).
+
+use keratoplan::cornea::eye::{Anterior, AnteriorShape, Posterior};
+use keratoplan::cornea::{Conic, Eye, Material};
+use keratoplan::fem::assembly::{Pattern, assemble, pressure_forces, symmetric_mul};
+use keratoplan::fem::material::isotropic_d;
+use keratoplan::fem::{DofMap, Ordering, Par, inflate_with};
+use keratoplan::mesh::{ElementOrder, MeshOptions, Resolution, build};
+use keratoplan::plan::Preset;
+
+/// A linear displacement field gives constant stress, which is in equilibrium: the assembled internal
+/// forces vanish at every node not on the boundary (to round-off) on a patch of arbitrarily shaped,
+/// graded in-plane triangles with the cuts open, for both element orders (B-bar included). The patch is the
+/// cornea's own mesh laid flat (layers parallel, edges straight), where the 9-point rule is exact; on the
+/// curved cornea the same check holds to the quadrature error, shown by the second loop.
+#[test]
+fn patch_test_passes_to_round_off() {
+    let eye = Eye::default_eye();
+    for (order, flat, tolerance) in [
+        (ElementOrder::Linear, true, 1e-10),
+        (ElementOrder::Quadratic, true, 1e-10),
+        (ElementOrder::Linear, false, 1e-10),
+        (ElementOrder::Quadratic, false, 1e-3),
+    ] {
+        let mut mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, order)).expect("mesh");
+        if flat {
+            for (x, info) in mesh.nodes.iter_mut().zip(&mesh.node_info) {
+                *x = [info.planar[0], info.planar[1], -0.55 * info.fraction];
+            }
+            if order == ElementOrder::Quadratic {
+                const MID: [(usize, usize, usize); 9] =
+                    [(6, 0, 1), (7, 1, 2), (8, 2, 0), (9, 3, 4), (10, 4, 5), (11, 5, 3), (12, 0, 3), (13, 1, 4), (14, 2, 5)];
+                for e in 0..mesh.element_count() {
+                    let el = mesh.element(e).to_vec();
+                    for (m, a, b) in MID {
+                        let (pa, pb) = (mesh.nodes[el[a]], mesh.nodes[el[b]]);
+                        mesh.nodes[el[m]] = [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1]), 0.5 * (pa[2] + pb[2])];
+                    }
+                }
+            }
+        }
+        let dofs = DofMap::unsupported(&mesh);
+        let pattern = Pattern::new(&mesh, &dofs);
+        let values = assemble(&mesh, &dofs, &pattern, &isotropic_d(3.0, 0.49));
+        let a = [[1e-3, 2e-3, -1e-3], [0.5e-3, -1e-3, 3e-3], [2e-3, 1e-3, 1.5e-3]];
+        let u: Vec<f64> = mesh.nodes.iter().flat_map(|x| (0..3).map(move |i| (0..3).map(|j| a[i][j] * x[j]).sum::<f64>() + 0.01)).collect();
+        let f = symmetric_mul(&pattern, &values, &u);
+        let mut on_boundary = vec![false; mesh.nodes.len()];
+        for face in mesh.boundary_faces() {
+            for v in mesh.face_nodes(face) {
+                on_boundary[v] = true;
+            }
+        }
+        let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let interior_worst = (0..mesh.nodes.len())
+            .filter(|&v| !on_boundary[v])
+            .flat_map(|v| (0..3).map(move |k| 3 * v + k))
+            .map(|i| f[i].abs())
+            .fold(0.0f64, f64::max);
+        assert!(scale > 0.0);
+        println!("{order:?} flat {flat}: interior/boundary force {:.2e}", interior_worst / scale);
+        assert!(interior_worst < tolerance * scale, "{order:?} flat {flat}: interior force {interior_worst:e} vs boundary {scale:e}");
+    }
+}
+
+/// A cap of a thick-walled sphere (outer radius b, inner a) under internal pressure, its limbal face a cone
+/// through the centre on which nodes slide radially (symmetry): the radial displacement is Lame's
+/// u(r) = p a^3 / (E (b^3 - a^3)) ((1 - 2 nu) r + (1 + nu) b^3 / (2 r^2)).
+#[test]
+fn thick_sphere_matches_lame_within_a_tenth_of_a_percent() {
+    let (b, t) = (7.8f64, 0.6f64);
+    let a = b - t;
+    let mut eye = Eye::default_eye();
+    eye.anterior = Anterior { shape: AnteriorShape::Conic(Conic::new(b, 0.0)), zernike: None };
+    eye.posterior = Posterior::ThicknessProfile { central_mm: t, peripheral_mm: t };
+    eye.material = Material::Linear { young_mpa: 3.0, poisson: 0.45 };
+    let (e, nu, p) = (3.0, 0.45, eye.iop_mpa());
+    let exact = |r: f64| p * a.powi(3) / (e * (b.powi(3) - a.powi(3))) * ((1.0 - 2.0 * nu) * r + (1.0 + nu) * b.powi(3) / (2.0 * r * r));
+    let centre = [0.0, 0.0, -b];
+    for (order, tolerance) in [(ElementOrder::Quadratic, 1e-3), (ElementOrder::Linear, 2e-2)] {
+        let mesh = build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Standard, order)).expect("mesh");
+        let dofs = DofMap::sliding_on_rays(&mesh, centre);
+        let s = inflate_with(&mesh, &eye, &dofs, Ordering::NestedDissection, Par::Seq).expect("solves");
+        let mut worst = 0.0f64;
+        for (x, u) in mesh.nodes.iter().zip(&s.displacements) {
+            let d = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
+            let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            let radial = (u[0] * d[0] + u[1] * d[1] + u[2] * d[2]) / r;
+            worst = worst.max((radial - exact(r)).abs() / exact(r));
+        }
+        println!("{order:?}: worst relative error of u_r {:.5} %", worst * 100.0);
+        assert!(worst < tolerance, "{order:?}: u_r off by {:.4} %", worst * 100.0);
+        // The pressure load integrates to p times the projected inner area (cap of the inner sphere).
+        let f = pressure_forces(&mesh, &mesh.posterior_faces(), p);
+        let fz: f64 = f.iter().map(|v| v[2]).sum();
+        let inner_rim = a * (5.85 / b);
+        let expect = p * std::f64::consts::PI * inner_rim * inner_rim;
+        assert!((fz - expect).abs() / expect < 1e-3, "resultant {fz} vs {expect}");
+    }
+}

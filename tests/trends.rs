@@ -1,0 +1,82 @@
+//! The seed study's parametric trends, and mesh convergence of the surgical effect.
+
+use keratoplan::cornea::{Eye, Material};
+use keratoplan::mesh::{ElementOrder, Resolution};
+use keratoplan::plan::{Depth, Incision, Plan};
+use keratoplan::study::{SimulationOptions, simulate};
+
+fn rk4(optical_zone_mm: f64, outer_diameter_mm: f64, depth: f64) -> Plan {
+    Plan {
+        name: format!("RK4 OZ {optical_zone_mm} to {outer_diameter_mm} at {depth}"),
+        incisions: vec![Incision::Radial {
+            count: 4,
+            optical_zone_mm,
+            outer_diameter_mm: Some(outer_diameter_mm),
+            length_mm: None,
+            axis_deg: 0.0,
+            depth: Depth::fraction(depth),
+        }],
+    }
+}
+
+fn central_change(eye: &Eye, plan: &Plan, resolution: Resolution) -> f64 {
+    let mut options = SimulationOptions::new(resolution);
+    options.mesh.order = ElementOrder::Quadratic;
+    let out = simulate(eye, plan, &options, None).unwrap_or_else(|e| panic!("{}: {e}", plan.name));
+    assert!(out.relative_residual < 1e-8);
+    println!("{:<40} {:?}: central change {:+.4} D", plan.name, resolution, out.central_change_d);
+    out.central_change_d
+}
+
+#[test]
+fn seed_trends_hold() {
+    let eye = Eye::default_eye();
+    let r = Resolution::Preview;
+    // Longer incisions flatten more, with diminishing returns towards the limbus (in this model the gain per
+    // millimetre grows up to about 8 mm outer diameter and falls beyond it).
+    let l: Vec<f64> = [8.0, 9.5, 11.0].iter().map(|&o| central_change(&eye, &rk4(3.0, o, 0.9), r)).collect();
+    assert!(l[0] < 0.0 && l[1] < l[0] && l[2] < l[1], "longer cuts must flatten more: {l:?}");
+    assert!((l[2] - l[1]).abs() < (l[1] - l[0]).abs(), "diminishing returns: {l:?}");
+    // A larger optical zone flattens less.
+    let oz: Vec<f64> = [3.0, 4.0, 5.0].iter().map(|&z| central_change(&eye, &rk4(z, 9.0, 0.9), r)).collect();
+    assert!(oz[0] < oz[1] && oz[1] < oz[2] && oz[2] < 0.0, "larger optical zone must flatten less: {oz:?}");
+    // Depth acts almost linearly.
+    let d: Vec<f64> = [0.5, 0.7, 0.9].iter().map(|&f| central_change(&eye, &rk4(3.0, 9.0, f), r)).collect();
+    assert!(d[0] > d[1] && d[1] > d[2], "deeper cuts flatten more: {d:?}");
+    let (s1, s2) = (d[1] - d[0], d[2] - d[1]);
+    assert!((s2 / s1 - 1.0).abs() < 0.5, "depth response far from linear: slopes {s1} {s2}");
+    // A softer cornea corrects more; higher IOP gives more effect (linear elasticity: effect ~ IOP / E).
+    let plan = rk4(3.0, 9.0, 0.9);
+    let base = central_change(&eye, &plan, r);
+    let mut soft = eye.clone();
+    soft.material = Material::Linear { young_mpa: 2.0, poisson: 0.45 };
+    let softer = central_change(&soft, &plan, r);
+    assert!(softer < base, "softer cornea must correct more: {softer} vs {base}");
+    assert!((softer / base - 1.5).abs() < 1e-6, "linear model: effect scales with 1/E ({})", softer / base);
+    let mut high = eye.clone();
+    high.iop_mmhg = 25.0;
+    let higher = central_change(&high, &plan, r);
+    assert!((higher / base - 25.0 / 15.0).abs() < 1e-6, "linear model: effect scales with IOP ({})", higher / base);
+    // Poisson's ratio between 0.2 and 0.4 barely matters.
+    let nu: Vec<f64> = [0.2, 0.3, 0.4]
+        .iter()
+        .map(|&n| {
+            let mut e = eye.clone();
+            e.material = Material::Linear { young_mpa: 3.0, poisson: n };
+            central_change(&e, &plan, r)
+        })
+        .collect();
+    let spread = nu.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v)) - nu.iter().fold(f64::INFINITY, |m, &v| m.min(v));
+    assert!(spread < 0.15 * base.abs(), "Poisson's ratio 0.2-0.4 changes the effect by {spread} D of {base}");
+}
+
+/// The central refractive change of 4-incision RK (3 mm optical zone, 90 % depth, E 3 MPa, nu 0.45,
+/// 15 mmHg) on three successively refined quadratic meshes: the finest two within 0.05 D.
+#[test]
+fn central_change_converges_with_the_mesh() {
+    let eye = Eye::default_eye();
+    let plan = rk4(3.0, 9.0, 0.9);
+    let c: Vec<f64> = [Resolution::Preview, Resolution::Standard, Resolution::Fine].iter().map(|&r| central_change(&eye, &plan, r)).collect();
+    assert!((c[2] - c[1]).abs() < 0.05, "finest two differ by {} D: {c:?}", (c[2] - c[1]).abs());
+    assert!((c[2] - c[1]).abs() < (c[1] - c[0]).abs() + 0.01, "not converging: {c:?}");
+}
