@@ -73,11 +73,12 @@ fn thick_sphere_matches_lame_within_a_tenth_of_a_percent() {
     let mut eye = Eye::default_eye();
     eye.anterior = Anterior { shape: AnteriorShape::Conic(Conic::new(b, 0.0)), zernike: None };
     eye.posterior = Posterior::ThicknessProfile { central_mm: t, peripheral_mm: t };
-    eye.material = Material::Linear { young_mpa: 3.0, poisson: 0.45 };
-    let (e, nu, p) = (3.0, 0.45, eye.iop_mpa());
-    let exact = |r: f64| p * a.powi(3) / (e * (b.powi(3) - a.powi(3))) * ((1.0 - 2.0 * nu) * r + (1.0 + nu) * b.powi(3) / (2.0 * r * r));
+    let (e, p) = (3.0, eye.iop_mpa());
     let centre = [0.0, 0.0, -b];
-    for (order, tolerance) in [(ElementOrder::Quadratic, 1e-3), (ElementOrder::Linear, 2e-2)] {
+    for (order, nu, tolerance) in [(ElementOrder::Quadratic, 0.45, 1e-3), (ElementOrder::Linear, 0.45, 2e-2), (ElementOrder::Quadratic, 0.49, 1e-3), (ElementOrder::Linear, 0.49, 2e-2)] {
+        // Nearly incompressible too: neither element locks.
+        eye.material = Material::Linear { young_mpa: e, poisson: nu };
+        let exact = |r: f64| p * a.powi(3) / (e * (b.powi(3) - a.powi(3))) * ((1.0 - 2.0 * nu) * r + (1.0 + nu) * b.powi(3) / (2.0 * r * r));
         let mesh = build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Standard, order)).expect("mesh");
         let dofs = DofMap::sliding_on_rays(&mesh, centre);
         let s = inflate_with(&mesh, &eye, &dofs, Ordering::NestedDissection, Par::Seq).expect("solves");
@@ -88,13 +89,49 @@ fn thick_sphere_matches_lame_within_a_tenth_of_a_percent() {
             let radial = (u[0] * d[0] + u[1] * d[1] + u[2] * d[2]) / r;
             worst = worst.max((radial - exact(r)).abs() / exact(r));
         }
-        println!("{order:?}: worst relative error of u_r {:.5} %", worst * 100.0);
-        assert!(worst < tolerance, "{order:?}: u_r off by {:.4} %", worst * 100.0);
+        println!("{order:?} nu {nu}: worst relative error of u_r {:.5} %", worst * 100.0);
+        assert!(worst < tolerance, "{order:?} nu {nu}: u_r off by {:.4} %", worst * 100.0);
         // The pressure load integrates to p times the projected inner area (cap of the inner sphere).
         let f = pressure_forces(&mesh, &mesh.posterior_faces(), p);
         let fz: f64 = f.iter().map(|v| v[2]).sum();
         let inner_rim = a * (5.85 / b);
         let expect = p * std::f64::consts::PI * inner_rim * inner_rim;
         assert!((fz - expect).abs() / expect < 1e-3, "resultant {fz} vs {expect}");
+    }
+}
+
+/// A model with nothing holding it (no limbal support) is singular: a clear error, not a panic or garbage.
+#[test]
+fn unsupported_model_is_reported_singular() {
+    let eye = Eye::default_eye();
+    let mesh = build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
+    let dofs = DofMap::unsupported(&mesh);
+    let err = inflate_with(&mesh, &eye, &dofs, Ordering::NestedDissection, Par::Seq).expect_err("rigid motions are free");
+    let msg = err.to_string();
+    assert!(msg.contains("singular") || msg.contains("residual"), "{msg}");
+}
+
+/// The symbolic analysis is reused for a new material on the same pattern, and the answer scales as 1/E.
+#[test]
+fn symbolic_analysis_is_reused_for_new_values() {
+    use keratoplan::fem::SymbolicSystem;
+    let eye = Eye::default_eye();
+    let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
+    let dofs = DofMap::new(&mesh, &eye, keratoplan::fem::State::Incised);
+    let system = SymbolicSystem::new(Pattern::new(&mesh, &dofs), &dofs.group_offset, &dofs.group_size, Ordering::NestedDissection).expect("symbolic");
+    let rhs = dofs.gather(&pressure_forces(&mesh, &mesh.posterior_faces(), eye.iop_mpa()));
+    let mut first = None;
+    for young in [3.0, 6.0] {
+        let values = assemble(&mesh, &dofs, &system.pattern, &isotropic_d(young, 0.45));
+        let (x, residual) = system.solve(&values, std::slice::from_ref(&rhs), Par::Seq).expect("solves");
+        assert!(residual < 1e-10);
+        match &first {
+            None => first = Some(x[0].clone()),
+            Some(f) => {
+                let worst = f.iter().zip(&x[0]).map(|(a, b)| (a - 2.0 * b).abs()).fold(0.0f64, f64::max);
+                let scale = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                assert!(worst < 1e-9 * scale, "doubling E must halve u");
+            }
+        }
     }
 }

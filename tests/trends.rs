@@ -19,13 +19,25 @@ fn rk4(optical_zone_mm: f64, outer_diameter_mm: f64, depth: f64) -> Plan {
     }
 }
 
-fn central_change(eye: &Eye, plan: &Plan, resolution: Resolution) -> f64 {
+fn outcome(eye: &Eye, plan: &Plan, resolution: Resolution) -> keratoplan::study::Outcome {
     let mut options = SimulationOptions::new(resolution);
     options.mesh.order = ElementOrder::Quadratic;
     let out = simulate(eye, plan, &options, None).unwrap_or_else(|e| panic!("{}: {e}", plan.name));
     assert!(out.relative_residual < 1e-8);
-    println!("{:<40} {:?}: central change {:+.4} D", plan.name, resolution, out.central_change_d);
-    out.central_change_d
+    println!(
+        "{:<40} {:?}: {} unknowns, central change {:+.4} D, apex uz intact {:.4} um, incised {:.4} um",
+        plan.name,
+        resolution,
+        out.unknowns,
+        out.central_change_d,
+        out.intact.apex_displacement_mm[2] * 1e3,
+        out.apex_displacement_mm[2] * 1e3
+    );
+    out
+}
+
+fn central_change(eye: &Eye, plan: &Plan, resolution: Resolution) -> f64 {
+    outcome(eye, plan, resolution).central_change_d
 }
 
 #[test]
@@ -71,12 +83,17 @@ fn seed_trends_hold() {
 }
 
 /// The central refractive change of 4-incision RK (3 mm optical zone, 90 % depth, E 3 MPa, nu 0.45,
-/// 15 mmHg) on three successively refined quadratic meshes: the finest two within 0.05 D.
+/// 15 mmHg) on three successively refined quadratic meshes: the finest two within 0.05 D. The hinged apex
+/// displacement converges too (a line hinge would keep growing with refinement).
 #[test]
 fn central_change_converges_with_the_mesh() {
     let eye = Eye::default_eye();
     let plan = rk4(3.0, 9.0, 0.9);
-    let c: Vec<f64> = [Resolution::Preview, Resolution::Standard, Resolution::Fine].iter().map(|&r| central_change(&eye, &plan, r)).collect();
+    let outs: Vec<_> = [Resolution::Preview, Resolution::Standard, Resolution::Fine].iter().map(|&r| outcome(&eye, &plan, r)).collect();
+    let apex: Vec<f64> = outs.iter().map(|o| o.intact.apex_displacement_mm[2]).collect();
+    assert!((apex[2] - apex[1]).abs() / apex[2] < 0.005, "intact apex displacement not converged: {apex:?}");
+    assert!((apex[2] - apex[1]).abs() <= (apex[1] - apex[0]).abs() + 1e-6, "intact apex displacement diverges: {apex:?}");
+    let c: Vec<f64> = outs.iter().map(|o| o.central_change_d).collect();
     assert!((c[2] - c[1]).abs() < 0.05, "finest two differ by {} D: {c:?}", (c[2] - c[1]).abs());
     assert!((c[2] - c[1]).abs() < (c[1] - c[0]).abs() + 0.01, "not converging: {c:?}");
 }

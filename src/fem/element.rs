@@ -2,7 +2,7 @@
 //! element) so a nearly incompressible stroma (nu up to 0.49) does not lock; quadratic wedges use the 9-point
 //! rule (3 triangle points x 3 Gauss points), as CalculiX's C3D15.
 
-use crate::mesh::wedge::{ElementOrder, shape};
+use crate::mesh::wedge::{ElementOrder, jacobian, shape};
 
 /// Quadrature for stiffness: 3 x 2 points for linear wedges, 3 x 3 for quadratic.
 pub fn stiffness_quadrature(order: ElementOrder) -> Vec<([f64; 3], f64)> {
@@ -26,16 +26,7 @@ pub fn stiffness_quadrature(order: ElementOrder) -> Vec<([f64; 3], f64)> {
 /// Shape function gradients in physical space at a point, and the Jacobian determinant.
 pub fn gradients(order: ElementOrder, p: [f64; 3], coords: &[[f64; 3]]) -> (Vec<[f64; 3]>, f64) {
     let (_, dn) = shape(order, p);
-    let mut j = [[0.0; 3]; 3];
-    for (d, x) in dn.iter().zip(coords) {
-        for r in 0..3 {
-            for c in 0..3 {
-                j[r][c] += x[r] * d[c];
-            }
-        }
-    }
-    let det = j[0][0] * (j[1][1] * j[2][2] - j[1][2] * j[2][1]) - j[0][1] * (j[1][0] * j[2][2] - j[1][2] * j[2][0])
-        + j[0][2] * (j[1][0] * j[2][1] - j[1][1] * j[2][0]);
+    let (j, det) = jacobian(&dn, coords);
     // Inverse of J (columns: derivatives w.r.t. xi, eta, zeta).
     let inv = [
         [(j[1][1] * j[2][2] - j[1][2] * j[2][1]) / det, (j[0][2] * j[2][1] - j[0][1] * j[2][2]) / det, (j[0][1] * j[1][2] - j[0][2] * j[1][1]) / det],
