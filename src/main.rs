@@ -103,7 +103,7 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Resolution::Standard)]
         mesh: Resolution,
         /// Fill-reducing ordering of the sparse solve.
-        #[arg(long, value_enum, default_value_t = Ordering::NestedDissection)]
+        #[arg(long, value_enum, default_value_t = Ordering::Auto)]
         ordering: Ordering,
         /// Write the full outcome as JSON.
         #[arg(long)]

@@ -52,6 +52,8 @@ pub struct Solution {
     pub unknowns: usize,
     pub relative_residual: f64,
     pub factor_nnz: usize,
+    /// The ordering actually used (`Auto` resolved).
+    pub ordering: Ordering,
     pub timings: SolveTimings,
 }
 
@@ -99,6 +101,7 @@ pub fn inflate_with(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering, p
         unknowns: dofs.unknowns,
         relative_residual: residual,
         factor_nnz: system.factor_nnz(),
+        ordering: system.ordering,
         timings: SolveTimings {
             pattern_s: (t1 - t0).as_secs_f64(),
             symbolic_s: (t2 - t1).as_secs_f64(),

@@ -16,10 +16,28 @@ use super::FemError;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum Ordering {
+    /// The faster of the two for the model's size, as measured on the cornea models (`keratoplan bench`):
+    /// AMD below `AUTO_ND_FROM_UNKNOWNS` unknowns (cheaper analysis, similar fill), nested dissection above
+    /// (standard mesh: 123M vs 173M factor entries, 7.7 s vs 10.3 s).
+    Auto,
     /// METIS nested dissection of the node graph (built from source by metis-sys).
     NestedDissection,
     /// faer's approximate minimum degree.
     Amd,
+}
+
+/// Size from which `Ordering::Auto` picks nested dissection.
+pub const AUTO_ND_FROM_UNKNOWNS: usize = 50_000;
+
+impl Ordering {
+    /// The concrete ordering used for a system of `n` unknowns.
+    pub fn resolve(self, n: usize) -> Ordering {
+        match self {
+            Ordering::Auto if n < AUTO_ND_FROM_UNKNOWNS => Ordering::Amd,
+            Ordering::Auto => Ordering::NestedDissection,
+            other => other,
+        }
+    }
 }
 
 /// Largest relative residual ||K u - f|| / ||f|| accepted.
@@ -93,8 +111,9 @@ impl SymbolicSystem {
         let n = pattern.n;
         let symbolic_matrix = SymbolicSparseColMat::new_checked(n, n, pattern.col_ptr.clone(), None, pattern.row_idx.clone());
         let params = CholeskySymbolicParams::default();
+        let ordering = ordering.resolve(n);
         let cholesky = match ordering {
-            Ordering::Amd => factorize_symbolic_cholesky(symbolic_matrix.as_ref(), Side::Upper, SymmetricOrdering::Amd, params),
+            Ordering::Amd | Ordering::Auto => factorize_symbolic_cholesky(symbolic_matrix.as_ref(), Side::Upper, SymmetricOrdering::Amd, params),
             Ordering::NestedDissection => {
                 let fwd = nested_dissection(&pattern, group_offset, group_size)?;
                 let mut inv = vec![0usize; n];

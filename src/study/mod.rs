@@ -50,7 +50,7 @@ impl SimulationOptions {
             Resolution::Preview => ElementOrder::Linear,
             _ => ElementOrder::Quadratic,
         };
-        Self { mesh: MeshOptions::new(resolution, order), ordering: Ordering::NestedDissection, map_rings: 46, map_meridians: 72, map_radius_mm: 4.5, surface_fit_radius_mm: None }
+        Self { mesh: MeshOptions::new(resolution, order), ordering: Ordering::Auto, map_rings: 46, map_meridians: 72, map_radius_mm: 4.5, surface_fit_radius_mm: None }
     }
 }
 
@@ -246,7 +246,7 @@ pub fn simulate(eye: &Eye, plan: &Plan, options: &SimulationOptions, cancel: Opt
             plan: plan.describe(),
             resolution: options.mesh.resolution,
             element_order: options.mesh.order,
-            ordering: options.ordering,
+            ordering: incised.ordering,
             surface_fit_radius_mm: fit_radius,
         },
         central_change_d: c_after - c_before,
