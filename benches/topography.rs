@@ -7,10 +7,13 @@ use std::hint::black_box;
 use keratoplan::cornea::{CurvatureKind, Eye, ReconstructedSurface, load_patient};
 use keratoplan::optics::map::power_map;
 use keratoplan::optics::map_image::render_map;
-use keratoplan::optics::{ColourScale, CurvatureMethod, DiopterStep, MapQuantity, PolarGrid, sample_meridian_curvature};
+use keratoplan::optics::{
+    ColourScale, CurvatureMethod, DiopterStep, MapQuantity, PolarGrid, sample_meridian_curvature,
+};
 
 fn benches(c: &mut Criterion) {
-    let eye = load_patient(std::path::Path::new("assets/patients/astigmatic-irregular.json")).unwrap_or_else(|_| Eye::default_eye());
+    let eye = load_patient(std::path::Path::new("assets/patients/astigmatic-irregular.json"))
+        .unwrap_or_else(|_| Eye::default_eye());
     let radii: Vec<f64> = (0..=24).map(|i| i as f64 * 0.25).collect();
     let data = sample_meridian_curvature(&eye.anterior, CurvatureKind::Tangential, &radii, 32);
     c.bench_function("reconstruct 32 meridians x 25 radii", |b| {

@@ -8,7 +8,7 @@ pub mod error;
 pub mod optics;
 
 pub use error::{Error, InputError, Result};
+pub mod fem;
+pub mod mesh;
 pub mod plan;
 pub mod study;
-pub mod mesh;
-pub mod fem;

@@ -8,15 +8,17 @@ use clap::{Parser, Subcommand, ValueEnum};
 
 use keratoplan::cornea::surface::Surface;
 use keratoplan::cornea::{CurvatureKind, CurvatureUnit, ElevationGrid, Eye, load_patient};
-use keratoplan::mesh::vtk::write_vtu;
 use keratoplan::fem::{Ordering, State};
+use keratoplan::mesh::vtk::write_vtu;
 use keratoplan::mesh::{ElementOrder, MeshOptions, Resolution};
-use keratoplan::study::{SimulationOptions, simulate};
 use keratoplan::optics::map::{elevation_map, power_map};
-use keratoplan::plan::{Cut, Plan, Preset, cuts_for, parse_plan, plan_to_json, validate_plan_file};
 use keratoplan::optics::map_image::write_map_png;
 use keratoplan::optics::report::TopographyReport;
-use keratoplan::optics::{ColourScale, CurvatureMethod, DiopterStep, MapQuantity, PolarGrid, sample_meridian_curvature};
+use keratoplan::optics::{
+    ColourScale, CurvatureMethod, DiopterStep, MapQuantity, PolarGrid, sample_meridian_curvature,
+};
+use keratoplan::plan::{Cut, Plan, Preset, cuts_for, parse_plan, plan_to_json, validate_plan_file};
+use keratoplan::study::{SimulationOptions, simulate};
 
 #[derive(Parser)]
 #[command(name = "keratoplan", version, about = "Planner for corneal incisional refractive surgery")]
@@ -219,7 +221,9 @@ fn main() -> Result<()> {
     match cli.command {
         None => {
             let eye = Eye::default_eye();
-            println!("keratoplan: built-in default eye (the desktop planner is not built yet; this is the headless pipeline)\n");
+            println!(
+                "keratoplan: built-in default eye (the desktop planner is not built yet; this is the headless pipeline)\n"
+            );
             print!("{}", TopographyReport::of(&eye, CurvatureMethod::Analytic).to_text());
             println!("\nSee `keratoplan --help` for the commands.");
         }
@@ -242,7 +246,11 @@ fn main() -> Result<()> {
             let grid = PolarGrid::new(radius, 121, 360);
             let (map, scale) = match kind {
                 MapKind::Axial | MapKind::Tangential => {
-                    let q = if matches!(kind, MapKind::Axial) { MapQuantity::AxialPower } else { MapQuantity::TangentialPower };
+                    let q = if matches!(kind, MapKind::Axial) {
+                        MapQuantity::AxialPower
+                    } else {
+                        MapQuantity::TangentialPower
+                    };
                     let map = power_map(&eye.anterior, q, &grid, method.into(), &eye.describe())?;
                     (map, ColourScale::absolute_diopter(step))
                 }
@@ -282,7 +290,8 @@ fn main() -> Result<()> {
             let (plan, _) = load_plan_for(&plan, &eye)?;
             let mut options = SimulationOptions::new(mesh);
             options.ordering = ordering;
-            let outcome = simulate(&eye, &plan, &options, None).with_context(|| format!("simulating plan `{}`", plan.name))?;
+            let outcome =
+                simulate(&eye, &plan, &options, None).with_context(|| format!("simulating plan `{}`", plan.name))?;
             print!("{}", outcome.to_text());
             if let Some(path) = json {
                 let text = serde_json::to_string_pretty(&outcome)?;
@@ -297,23 +306,35 @@ fn main() -> Result<()> {
                 ExportFormat::Inp => {
                     let m = keratoplan::mesh::build(&eye, &plan, &MeshOptions::new(mesh, order))
                         .with_context(|| format!("meshing plan `{}`", plan.name))?;
-                    let deck = keratoplan::fem::inp::to_inp(&m, &eye, state, &format!("{} | {}", eye.describe(), plan.describe()))?;
+                    let deck = keratoplan::fem::inp::to_inp(
+                        &m,
+                        &eye,
+                        state,
+                        &format!("{} | {}", eye.describe(), plan.describe()),
+                    )?;
                     std::fs::write(&out, deck).with_context(|| format!("writing {}", out.display()))?;
                 }
                 ExportFormat::Vtu => {
                     let mut options = SimulationOptions::new(mesh);
                     options.mesh.order = order;
-                    let outcome = simulate(&eye, &plan, &options, None).with_context(|| format!("simulating plan `{}`", plan.name))?;
+                    let outcome = simulate(&eye, &plan, &options, None)
+                        .with_context(|| format!("simulating plan `{}`", plan.name))?;
                     keratoplan::study::export::write_vtu(&outcome, state, &out)?;
                 }
             }
             println!("wrote {}", out.display());
         }
         Some(Command::Bench { runs, standard }) => {
-            println!("{:<62} {:>9} {:>5} {:>10} {:>10} {:>10}", "case", "unknowns", "runs", "median s", "min s", "peak MiB");
+            println!(
+                "{:<62} {:>9} {:>5} {:>10} {:>10} {:>10}",
+                "case", "unknowns", "runs", "median s", "min s", "peak MiB"
+            );
             keratoplan::study::bench::run(runs, standard, |r| {
                 let mem = r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or_else(|| "?".into());
-                println!("{:<62} {:>9} {:>5} {:>10.3} {:>10.3} {:>10}", r.case, r.unknowns, r.runs, r.median_s, r.min_s, mem);
+                println!(
+                    "{:<62} {:>9} {:>5} {:>10.3} {:>10.3} {:>10}",
+                    r.case, r.unknowns, r.runs, r.median_s, r.min_s, mem
+                );
             })
             .map_err(anyhow::Error::msg)?;
         }
@@ -331,7 +352,13 @@ fn main() -> Result<()> {
             (None, Some(file)) => {
                 let eye = load_eye(&patient)?;
                 let (plan, cuts) = load_plan_for(&file.display().to_string(), &eye)?;
-                println!("{}: {} incision(s), {} cut(s), valid for {}", plan.name, plan.incisions.len(), cuts.len(), eye.name);
+                println!(
+                    "{}: {} incision(s), {} cut(s), valid for {}",
+                    plan.name,
+                    plan.incisions.len(),
+                    cuts.len(),
+                    eye.name
+                );
             }
             _ => anyhow::bail!("give either --preset NAME or --check FILE"),
         },

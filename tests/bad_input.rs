@@ -50,7 +50,9 @@ fn unknown_types_and_models() {
     assert_names(&msg, &["patient.json:2:", "unknown variant `ellipsoid`"]);
     let msg = patient_error("{\"version\": 1,\n \"material\": {\"model\": \"neo-hookean\"}}");
     assert_names(&msg, &["patient.json:2:", "neo-hookean"]);
-    let msg = patient_error("{\"version\": 1, \"zernike\": {\"radius_mm\": 4, \"terms\": [{\"n\": 3, \"m\": 2, \"um\": 1}]}}");
+    let msg = patient_error(
+        "{\"version\": 1, \"zernike\": {\"radius_mm\": 4, \"terms\": [{\"n\": 3, \"m\": 2, \"um\": 1}]}}",
+    );
     assert_names(&msg, &["zernike.terms", "not a Zernike polynomial"]);
 }
 
@@ -83,7 +85,9 @@ fn meridian_csv(rows: impl Fn(usize, f64) -> Option<String>) -> String {
 }
 
 fn topo_error(text: &str) -> String {
-    match MeridianCurvature::parse("meridians.csv", text).and_then(|d| ReconstructedSurface::from_meridians("meridians.csv", &d)) {
+    match MeridianCurvature::parse("meridians.csv", text)
+        .and_then(|d| ReconstructedSurface::from_meridians("meridians.csv", &d))
+    {
         Ok(_) => panic!("accepted bad topography:\n{text}"),
         Err(e) => e.to_string(),
     }
@@ -98,7 +102,9 @@ fn good_meridian_file_is_accepted() {
 #[test]
 fn bad_meridian_files() {
     // NaN value: line 4 is the first data row.
-    let msg = topo_error(&meridian_csv(|j, r| Some(format!("{},{r},{}", j as f64 * 45.0, if j == 0 && r == 0.0 { "NaN" } else { "43" }))));
+    let msg = topo_error(&meridian_csv(|j, r| {
+        Some(format!("{},{r},{}", j as f64 * 45.0, if j == 0 && r == 0.0 { "NaN" } else { "43" }))
+    }));
     assert_names(&msg, &["meridians.csv:4:", "field `value`", "not a finite number"]);
     // Truncated final row.
     let mut t = meridian_csv(|j, r| Some(format!("{},{r},43", j as f64 * 45.0)));
@@ -121,16 +127,23 @@ fn bad_meridian_files() {
     let msg = topo_error(&meridian_csv(|j, r| (j != 5).then(|| format!("{},{r},43", j as f64 * 45.0))));
     assert_names(&msg, &["missing meridian(s) at 225.00 deg", "field `meridian_deg`"]);
     // Curvature too steep to integrate: 20 mm^-1... 120 D makes sin(theta) reach 1 inside 3 mm.
-    let msg = topo_error(&meridian_csv(|j, r| Some(format!("{},{r},{}", j as f64 * 45.0, if j == 3 { 160.0 } else { 43.0 }))));
+    let msg = topo_error(&meridian_csv(|j, r| {
+        Some(format!("{},{r},{}", j as f64 * 45.0, if j == 3 { 160.0 } else { 43.0 }))
+    }));
     assert_names(&msg, &["meridian 135 deg", "too steep to integrate", "field `value`"]);
     // Missing directives and header.
     assert_names(&topo_error("meridian_deg,radius_mm,value\n0,0,43\n"), &["# curvature"]);
     assert_names(&topo_error("# curvature: axial\n# unit: diopter\n0,0,43\n"), &["meridians.csv:3:", "header"]);
-    assert_names(&topo_error("# curvature: axial\n# unit: furlongs\nmeridian_deg,radius_mm,value\n0,0,43\n"), &["meridians.csv:2:", "field `unit`"]);
+    assert_names(
+        &topo_error("# curvature: axial\n# unit: furlongs\nmeridian_deg,radius_mm,value\n0,0,43\n"),
+        &["meridians.csv:2:", "field `unit`"],
+    );
     assert_names(&topo_error(""), &["no header"]);
     // Negative curvature values and out-of-range meridians.
     assert_names(
-        &topo_error(&meridian_csv(|j, r| Some(format!("{},{r},{}", j as f64 * 45.0, if j == 1 { -4.0 } else { 43.0 })))),
+        &topo_error(&meridian_csv(|j, r| {
+            Some(format!("{},{r},{}", j as f64 * 45.0, if j == 1 { -4.0 } else { 43.0 }))
+        })),
         &["must be positive", "field `value`"],
     );
 }
@@ -144,7 +157,11 @@ fn bad_elevation_grids() {
                 if skip == Some((i, j)) {
                     continue;
                 }
-                let v = if nan && i == 0 && j == 0 { "nan".to_string() } else { format!("{}", 0.01 * (i * i + j * j) as f64) };
+                let v = if nan && i == 0 && j == 0 {
+                    "nan".to_string()
+                } else {
+                    format!("{}", 0.01 * (i * i + j * j) as f64)
+                };
                 s += &format!("{i},{j},{v}\n");
             }
         }

@@ -23,7 +23,12 @@ fn compare(eye: &Eye, plan: &keratoplan::plan::Plan, state: State) -> f64 {
     let dir = tempfile::tempdir().expect("temp dir");
     let deck = to_inp(&mesh, eye, state, &plan.name).expect("deck");
     std::fs::write(dir.path().join("model.inp"), deck).expect("write deck");
-    let out = Command::new("ccx").arg("model").current_dir(dir.path()).env("OMP_NUM_THREADS", "2").output().expect("ccx runs");
+    let out = Command::new("ccx")
+        .arg("model")
+        .current_dir(dir.path())
+        .env("OMP_NUM_THREADS", "2")
+        .output()
+        .expect("ccx runs");
     let log = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success() && !log.contains("*ERROR"), "ccx failed:\n{log}");
     let dat = std::fs::read_to_string(dir.path().join("model.dat")).expect("ccx wrote model.dat");
@@ -42,7 +47,14 @@ fn compare(eye: &Eye, plan: &keratoplan::plan::Plan, state: State) -> f64 {
     }
     assert!(compared == mesh.nodes.len() && max_u > 1e-3, "compared {compared} nodes, max |u| {max_u}");
     let rel = max_diff / max_u;
-    println!("{state:?} {:?} {}: max |u| {:.3} um, max difference {:.2e} mm = {:.4} % of max", eye.boundary, plan.name, max_u * 1e3, max_diff, rel * 100.0);
+    println!(
+        "{state:?} {:?} {}: max |u| {:.3} um, max difference {:.2e} mm = {:.4} % of max",
+        eye.boundary,
+        plan.name,
+        max_u * 1e3,
+        max_diff,
+        rel * 100.0
+    );
     rel
 }
 

@@ -59,7 +59,19 @@ fn bad_patient_file_fails_with_its_name_and_line() {
 fn map_png_shows_the_map_in_its_legend_colours() {
     let dir = tempfile::tempdir().expect("temp dir");
     let path = dir.path().join("axial.png");
-    let out = keratoplan(&["map", "--patient", "default", "--kind", "axial", "--step", "0.5", "--size", "900x700", "--out", path.to_str().expect("utf-8")]);
+    let out = keratoplan(&[
+        "map",
+        "--patient",
+        "default",
+        "--kind",
+        "axial",
+        "--step",
+        "0.5",
+        "--size",
+        "900x700",
+        "--out",
+        path.to_str().expect("utf-8"),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let img = image::open(&path).expect("PNG decodes").to_rgb8();
     assert_eq!(img.dimensions(), (900, 700));
@@ -93,12 +105,28 @@ fn elevation_and_tangential_maps_are_written() {
     let dir = tempfile::tempdir().expect("temp dir");
     for kind in ["elevation", "tangential"] {
         let path = dir.path().join(format!("{kind}.png"));
-        let out = keratoplan(&["map", "--patient", "assets/patients/astigmatic-irregular.json", "--kind", kind, "--out", path.to_str().expect("utf-8")]);
+        let out = keratoplan(&[
+            "map",
+            "--patient",
+            "assets/patients/astigmatic-irregular.json",
+            "--kind",
+            kind,
+            "--out",
+            path.to_str().expect("utf-8"),
+        ]);
         assert!(out.status.success(), "{kind}: {}", String::from_utf8_lossy(&out.stderr));
         let img = image::open(&path).expect("PNG decodes").to_rgb8();
         assert_eq!(img.dimensions(), (900, 700));
     }
-    let out = keratoplan(&["map", "--kind", "axial", "--size", "10x10", "--out", dir.path().join("x.png").to_str().expect("utf-8")]);
+    let out = keratoplan(&[
+        "map",
+        "--kind",
+        "axial",
+        "--size",
+        "10x10",
+        "--out",
+        dir.path().join("x.png").to_str().expect("utf-8"),
+    ]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("image size"));
 }
@@ -107,10 +135,24 @@ fn elevation_and_tangential_maps_are_written() {
 fn exported_topography_round_trips_through_a_patient_file() {
     let dir = tempfile::tempdir().expect("temp dir");
     let csv = dir.path().join("m.csv");
-    let out = keratoplan(&["export-topography", "--patient", "assets/patients/astigmatic-irregular.json", "--format", "meridian-curvature", "--curvature", "axial", "--out", csv.to_str().expect("utf-8")]);
+    let out = keratoplan(&[
+        "export-topography",
+        "--patient",
+        "assets/patients/astigmatic-irregular.json",
+        "--format",
+        "meridian-curvature",
+        "--curvature",
+        "axial",
+        "--out",
+        csv.to_str().expect("utf-8"),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let patient = dir.path().join("p.json");
-    std::fs::write(&patient, r#"{"version": 1, "anterior": {"type": "topography", "file": "m.csv", "format": "meridian-curvature"}}"#).expect("write");
+    std::fs::write(
+        &patient,
+        r#"{"version": 1, "anterior": {"type": "topography", "file": "m.csv", "format": "meridian-curvature"}}"#,
+    )
+    .expect("write");
     let a = json(&["topo", "--patient", patient.to_str().expect("utf-8"), "--json"]);
     let b = json(&["topo", "--patient", "assets/patients/astigmatic-irregular.json", "--json"]);
     let d = (a["central_power_d"].as_f64().expect("n") - b["central_power_d"].as_f64().expect("n")).abs();

@@ -28,8 +28,17 @@ fn patch_test_passes_to_round_off() {
                 *x = [info.planar[0], info.planar[1], -0.55 * info.fraction];
             }
             if order == ElementOrder::Quadratic {
-                const MID: [(usize, usize, usize); 9] =
-                    [(6, 0, 1), (7, 1, 2), (8, 2, 0), (9, 3, 4), (10, 4, 5), (11, 5, 3), (12, 0, 3), (13, 1, 4), (14, 2, 5)];
+                const MID: [(usize, usize, usize); 9] = [
+                    (6, 0, 1),
+                    (7, 1, 2),
+                    (8, 2, 0),
+                    (9, 3, 4),
+                    (10, 4, 5),
+                    (11, 5, 3),
+                    (12, 0, 3),
+                    (13, 1, 4),
+                    (14, 2, 5),
+                ];
                 for e in 0..mesh.element_count() {
                     let el = mesh.element(e).to_vec();
                     for (m, a, b) in MID {
@@ -43,7 +52,11 @@ fn patch_test_passes_to_round_off() {
         let pattern = Pattern::new(&mesh, &dofs);
         let values = assemble(&mesh, &dofs, &pattern, &isotropic_d(3.0, 0.49));
         let a = [[1e-3, 2e-3, -1e-3], [0.5e-3, -1e-3, 3e-3], [2e-3, 1e-3, 1.5e-3]];
-        let u: Vec<f64> = mesh.nodes.iter().flat_map(|x| (0..3).map(move |i| (0..3).map(|j| a[i][j] * x[j]).sum::<f64>() + 0.01)).collect();
+        let u: Vec<f64> = mesh
+            .nodes
+            .iter()
+            .flat_map(|x| (0..3).map(move |i| (0..3).map(|j| a[i][j] * x[j]).sum::<f64>() + 0.01))
+            .collect();
         let f = symmetric_mul(&pattern, &values, &u);
         let mut on_boundary = vec![false; mesh.nodes.len()];
         for face in mesh.boundary_faces() {
@@ -59,7 +72,10 @@ fn patch_test_passes_to_round_off() {
             .fold(0.0f64, f64::max);
         assert!(scale > 0.0);
         println!("{order:?} flat {flat}: interior/boundary force {:.2e}", interior_worst / scale);
-        assert!(interior_worst < tolerance * scale, "{order:?} flat {flat}: interior force {interior_worst:e} vs boundary {scale:e}");
+        assert!(
+            interior_worst < tolerance * scale,
+            "{order:?} flat {flat}: interior force {interior_worst:e} vs boundary {scale:e}"
+        );
     }
 }
 
@@ -75,10 +91,18 @@ fn thick_sphere_matches_lame_within_a_tenth_of_a_percent() {
     eye.posterior = Posterior::ThicknessProfile { central_mm: t, peripheral_mm: t };
     let (e, p) = (3.0, eye.iop_mpa());
     let centre = [0.0, 0.0, -b];
-    for (order, nu, tolerance) in [(ElementOrder::Quadratic, 0.45, 1e-3), (ElementOrder::Linear, 0.45, 2e-2), (ElementOrder::Quadratic, 0.49, 1e-3), (ElementOrder::Linear, 0.49, 2e-2)] {
+    for (order, nu, tolerance) in [
+        (ElementOrder::Quadratic, 0.45, 1e-3),
+        (ElementOrder::Linear, 0.45, 2e-2),
+        (ElementOrder::Quadratic, 0.49, 1e-3),
+        (ElementOrder::Linear, 0.49, 2e-2),
+    ] {
         // Nearly incompressible too: neither element locks.
         eye.material = Material::Linear { young_mpa: e, poisson: nu };
-        let exact = |r: f64| p * a.powi(3) / (e * (b.powi(3) - a.powi(3))) * ((1.0 - 2.0 * nu) * r + (1.0 + nu) * b.powi(3) / (2.0 * r * r));
+        let exact = |r: f64| {
+            p * a.powi(3) / (e * (b.powi(3) - a.powi(3)))
+                * ((1.0 - 2.0 * nu) * r + (1.0 + nu) * b.powi(3) / (2.0 * r * r))
+        };
         let mesh = build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Standard, order)).expect("mesh");
         let dofs = DofMap::sliding_on_rays(&mesh, centre);
         let s = inflate_with(&mesh, &eye, &dofs, Ordering::NestedDissection, Par::Seq).expect("solves");
@@ -104,9 +128,11 @@ fn thick_sphere_matches_lame_within_a_tenth_of_a_percent() {
 #[test]
 fn unsupported_model_is_reported_singular() {
     let eye = Eye::default_eye();
-    let mesh = build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
+    let mesh =
+        build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
     let dofs = DofMap::unsupported(&mesh);
-    let err = inflate_with(&mesh, &eye, &dofs, Ordering::NestedDissection, Par::Seq).expect_err("rigid motions are free");
+    let err =
+        inflate_with(&mesh, &eye, &dofs, Ordering::NestedDissection, Par::Seq).expect_err("rigid motions are free");
     let msg = err.to_string();
     assert!(msg.contains("singular") || msg.contains("residual"), "{msg}");
 }
@@ -116,9 +142,16 @@ fn unsupported_model_is_reported_singular() {
 fn symbolic_analysis_is_reused_for_new_values() {
     use keratoplan::fem::SymbolicSystem;
     let eye = Eye::default_eye();
-    let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
+    let mesh =
+        build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
     let dofs = DofMap::new(&mesh, &eye, keratoplan::fem::State::Incised);
-    let system = SymbolicSystem::new(Pattern::new(&mesh, &dofs), &dofs.group_offset, &dofs.group_size, Ordering::NestedDissection).expect("symbolic");
+    let system = SymbolicSystem::new(
+        Pattern::new(&mesh, &dofs),
+        &dofs.group_offset,
+        &dofs.group_size,
+        Ordering::NestedDissection,
+    )
+    .expect("symbolic");
     let rhs = dofs.gather(&pressure_forces(&mesh, &mesh.posterior_faces(), eye.iop_mpa()));
     let mut first = None;
     for young in [3.0, 6.0] {

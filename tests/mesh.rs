@@ -140,7 +140,8 @@ fn check_opened(mesh: &Mesh) {
         if info.original == n {
             continue;
         }
-        let owner = mesh.cuts.iter().find(|c| is_on_path(info.planar, &c.path) && info.fraction < c.depth_fraction - 1e-9);
+        let owner =
+            mesh.cuts.iter().find(|c| is_on_path(info.planar, &c.path) && info.fraction < c.depth_fraction - 1e-9);
         assert!(owner.is_some(), "node {n} duplicated off the cuts at {:?} depth {}", info.planar, info.fraction);
     }
     for c in &mesh.cuts {
@@ -149,7 +150,8 @@ fn check_opened(mesh: &Mesh) {
             if meets_other {
                 continue;
             }
-            let copies = mesh.node_info.iter().filter(|i| (i.planar[0] - tip[0]).hypot(i.planar[1] - tip[1]) < 1e-9).count();
+            let copies =
+                mesh.node_info.iter().filter(|i| (i.planar[0] - tip[0]).hypot(i.planar[1] - tip[1]) < 1e-9).count();
             let levels = match mesh.order {
                 ElementOrder::Linear => mesh.layers() + 1,
                 ElementOrder::Quadratic => 2 * mesh.layers() + 1,
@@ -227,10 +229,12 @@ fn mesh_sizes_match_their_resolution() {
         assert!(q.layers >= 5);
         last = q.unknowns;
     }
-    let preview = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
+    let preview =
+        build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
     let q = preview.quality();
     assert!((10_000..40_000).contains(&q.unknowns), "preview unknowns {}", q.unknowns);
-    let standard = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Standard, ElementOrder::Quadratic)).expect("mesh");
+    let standard = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Standard, ElementOrder::Quadratic))
+        .expect("mesh");
     assert!(standard.quality().unknowns >= 150_000);
 }
 
@@ -239,7 +243,11 @@ fn vtu_export_lists_every_node_and_cell() {
     let eye = Eye::default_eye();
     let mesh = mesh_of(&eye, &Preset::Rk4.plan(), ElementOrder::Quadratic);
     let text = keratoplan::mesh::vtk::to_vtu(&mesh, &[]);
-    assert!(text.contains(&format!("NumberOfPoints=\"{}\" NumberOfCells=\"{}\"", mesh.nodes.len(), mesh.element_count())));
+    assert!(text.contains(&format!(
+        "NumberOfPoints=\"{}\" NumberOfCells=\"{}\"",
+        mesh.nodes.len(),
+        mesh.element_count()
+    )));
     let types = text.split("Name=\"types\"").nth(1).and_then(|s| s.split("</DataArray>").next()).expect("types array");
     assert_eq!(types.split_whitespace().filter(|t| *t == "26").count(), mesh.element_count());
 }

@@ -7,7 +7,8 @@ use keratoplan::cornea::surface::Surface;
 use keratoplan::cornea::{Conic, CurvatureKind, ElevationGrid, Eye, ReconstructedSurface, ToricConic};
 use keratoplan::optics::map::{elevation_map, power_map};
 use keratoplan::optics::{
-    CurvatureMethod, Map, MapQuantity, PolarGrid, axial_curvature, power_from_curvature, sample_meridian_curvature, sim_k,
+    CurvatureMethod, Map, MapQuantity, PolarGrid, axial_curvature, power_from_curvature, sample_meridian_curvature,
+    sim_k,
 };
 
 #[test]
@@ -34,7 +35,13 @@ fn principal_axial_power(radius: f64, q: f64, r: f64) -> f64 {
 #[test]
 fn sim_k_of_a_toric_gives_its_cylinder_and_axis() {
     for axis in [90.0, 0.0, 30.0, 135.0] {
-        let t = ToricConic { steep_radius_mm: 7.6, flat_radius_mm: 7.9, steep_axis_deg: axis, q_steep: -0.26, q_flat: -0.26 };
+        let t = ToricConic {
+            steep_radius_mm: 7.6,
+            flat_radius_mm: 7.9,
+            steep_axis_deg: axis,
+            q_steep: -0.26,
+            q_flat: -0.26,
+        };
         let k = sim_k(&t, 3.0, CurvatureMethod::Analytic);
         let (steep, flat) = (principal_axial_power(7.6, -0.26, 1.5), principal_axial_power(7.9, -0.26, 1.5));
         let d_axis = ((k.steep_axis_deg - axis + 90.0).rem_euclid(180.0) - 90.0).abs();
@@ -61,14 +68,17 @@ fn three_point_power_map_agrees_with_analytic_on_a_conic() {
 #[test]
 fn difference_map_of_two_spheres_is_their_power_difference() {
     let grid = PolarGrid::new(4.0, 41, 72);
-    let before = power_map(&Conic::new(7.8, 0.0), MapQuantity::AxialPower, &grid, CurvatureMethod::Analytic, "7.8").expect("map");
-    let after = power_map(&Conic::new(8.0, 0.0), MapQuantity::AxialPower, &grid, CurvatureMethod::Analytic, "8.0").expect("map");
+    let before = power_map(&Conic::new(7.8, 0.0), MapQuantity::AxialPower, &grid, CurvatureMethod::Analytic, "7.8")
+        .expect("map");
+    let after = power_map(&Conic::new(8.0, 0.0), MapQuantity::AxialPower, &grid, CurvatureMethod::Analytic, "8.0")
+        .expect("map");
     let d = Map::difference(&after, &before).expect("same grid");
     let expect = 337.5 / 8.0 - 337.5 / 7.8;
     assert!(d.values.iter().all(|v| (v - expect).abs() < 1e-9));
     assert!((d.value_at(1.234, -2.0).expect("inside") - expect).abs() < 1e-9);
     let other = PolarGrid::new(4.0, 40, 72);
-    let third = power_map(&Conic::new(8.0, 0.0), MapQuantity::AxialPower, &other, CurvatureMethod::Analytic, "x").expect("map");
+    let third =
+        power_map(&Conic::new(8.0, 0.0), MapQuantity::AxialPower, &other, CurvatureMethod::Analytic, "x").expect("map");
     assert!(Map::difference(&third, &before).is_err());
 }
 

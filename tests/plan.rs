@@ -2,7 +2,9 @@
 
 use keratoplan::cornea::Eye;
 use keratoplan::mesh::{ElementOrder, MeshOptions, Resolution, build};
-use keratoplan::plan::{CutPath, Depth, Incision, Plan, Preset, cuts_for, parse_plan, plan_to_json, validate_plan_file};
+use keratoplan::plan::{
+    CutPath, Depth, Incision, Plan, Preset, cuts_for, parse_plan, plan_to_json, validate_plan_file,
+};
 use proptest::prelude::*;
 
 fn plan(incisions: Vec<Incision>) -> Plan {
@@ -27,7 +29,14 @@ const D: Depth = Depth { depth_fraction: Some(0.9), depth_um: None };
 #[test]
 fn incision_types_make_the_right_curves() {
     let eye = Eye::default_eye();
-    let rk = Incision::Radial { count: 8, optical_zone_mm: 3.0, outer_diameter_mm: None, length_mm: Some(3.0), axis_deg: 10.0, depth: D };
+    let rk = Incision::Radial {
+        count: 8,
+        optical_zone_mm: 3.0,
+        outer_diameter_mm: None,
+        length_mm: Some(3.0),
+        axis_deg: 10.0,
+        depth: D,
+    };
     let cuts = cuts_for(&plan(vec![rk]), &eye).expect("valid");
     assert_eq!(cuts.len(), 8);
     for (k, c) in cuts.iter().enumerate() {
@@ -44,9 +53,16 @@ fn incision_types_make_the_right_curves() {
     let t = Incision::Transverse { length_mm: 3.0, distance_mm: 3.5, axis_deg: 90.0, paired: true, depth: D };
     let cuts = cuts_for(&plan(vec![t]), &eye).expect("valid");
     let CutPath::Polyline(p) = &cuts[1].path else { panic!("straight") };
-    assert!((p[0][1] + 3.5).abs() < 1e-12 && (p[1][1] + 3.5).abs() < 1e-12 && ((p[0][0] - p[1][0]).abs() - 3.0).abs() < 1e-12);
+    assert!(
+        (p[0][1] + 3.5).abs() < 1e-12
+            && (p[1][1] + 3.5).abs() < 1e-12
+            && ((p[0][0] - p[1][0]).abs() - 3.0).abs() < 1e-12
+    );
     // Depth in micrometres: the thinnest point of the path decides.
-    let um = Incision::Polyline { points_mm: vec![[1.0, 0.0], [5.0, 0.0]], depth: Depth { depth_fraction: None, depth_um: Some(500.0) } };
+    let um = Incision::Polyline {
+        points_mm: vec![[1.0, 0.0], [5.0, 0.0]],
+        depth: Depth { depth_fraction: None, depth_um: Some(500.0) },
+    };
     let cuts = cuts_for(&plan(vec![um]), &eye).expect("valid");
     assert!((cuts[0].depth_fraction - 0.5 / eye.posterior_below(1.0, 0.0).1).abs() < 1e-3);
 }
@@ -58,12 +74,22 @@ fn impossible_incisions_are_refused_with_reasons() {
     assert_names(&error_of(poly(vec![[-2.0, 0.1], [2.0, 0.1]], D)), &["optical axis"]);
     assert_names(&error_of(poly(vec![[2.0, 0.0], [2.0, 0.0]], D)), &["long"]);
     assert_names(&error_of(poly(vec![[2.0, 0.0], [3.0, 0.0]], Depth::fraction(0.995))), &["deeper than the 99 %"]);
-    assert_names(&error_of(poly(vec![[2.0, 0.0], [3.0, 0.0]], Depth { depth_fraction: None, depth_um: Some(900.0) })), &["deeper"]);
+    assert_names(
+        &error_of(poly(vec![[2.0, 0.0], [3.0, 0.0]], Depth { depth_fraction: None, depth_um: Some(900.0) })),
+        &["deeper"],
+    );
     assert_names(&error_of(poly(vec![[2.0, 0.0], [3.0, 0.0]], Depth::default())), &["give its depth"]);
     assert_names(&error_of(poly(vec![[2.0, 0.0], [4.0, 0.0], [4.0, 1.0], [3.0, -1.0]], D)), &["crosses itself"]);
     assert_names(&error_of(poly(vec![[2.0, f64::NAN], [4.0, 0.0]], D)), &["not a finite number"]);
     assert_names(
-        &error_of(Incision::Radial { count: 4, optical_zone_mm: 3.0, outer_diameter_mm: Some(2.0), length_mm: None, axis_deg: 0.0, depth: D }),
+        &error_of(Incision::Radial {
+            count: 4,
+            optical_zone_mm: 3.0,
+            outer_diameter_mm: Some(2.0),
+            length_mm: None,
+            axis_deg: 0.0,
+            depth: D,
+        }),
         &["incision 1 (radial)", "zero or negative length"],
     );
     assert_names(
@@ -81,7 +107,14 @@ fn crossing_incisions_are_allowed() {
     let eye = Eye::default_eye();
     let p = plan(vec![
         Incision::Polyline { points_mm: vec![[-3.0, 2.0], [3.0, 2.0]], depth: D },
-        Incision::Radial { count: 2, optical_zone_mm: 2.0, outer_diameter_mm: Some(8.0), length_mm: None, axis_deg: 90.0, depth: Depth::fraction(0.6) },
+        Incision::Radial {
+            count: 2,
+            optical_zone_mm: 2.0,
+            outer_diameter_mm: Some(8.0),
+            length_mm: None,
+            axis_deg: 90.0,
+            depth: Depth::fraction(0.6),
+        },
     ]);
     assert_eq!(cuts_for(&p, &eye).expect("crossings are allowed").len(), 3);
 }
@@ -97,9 +130,13 @@ fn plan_file_round_trips_and_reports_lines() {
     let plan = parse_plan("plan.json", text).expect("parses");
     let err = validate_plan_file(&plan, &Eye::default_eye(), "plan.json", text).expect_err("too deep").to_string();
     assert_names(&err, &["plan.json:4:", "field `incisions[1]`", "incision 2 (arcuate)", "deeper"]);
-    let err = parse_plan("plan.json", "{\"version\": 1, \"incisions\": [\n {\"type\": \"zigzag\"}]}").expect_err("bad type").to_string();
+    let err = parse_plan("plan.json", "{\"version\": 1, \"incisions\": [\n {\"type\": \"zigzag\"}]}")
+        .expect_err("bad type")
+        .to_string();
     assert_names(&err, &["plan.json:2:", "zigzag"]);
-    let err = parse_plan("plan.json", "{\"version\": 1, \"incisions\": [\n {\"type\": \"radial\", \"count\": 4,").expect_err("truncated").to_string();
+    let err = parse_plan("plan.json", "{\"version\": 1, \"incisions\": [\n {\"type\": \"radial\", \"count\": 4,")
+        .expect_err("truncated")
+        .to_string();
     assert_names(&err, &["plan.json:2:"]);
     let err = parse_plan("plan.json", "{\"version\": 3}").expect_err("version").to_string();
     assert_names(&err, &["field `version`"]);
@@ -109,14 +146,25 @@ fn incision() -> impl Strategy<Value = Incision> {
     let depth = (0.3..0.95f64).prop_map(Depth::fraction);
     prop_oneof![
         (1u32..=8, 2.5..5.0f64, 0.5..2.0f64, 0.0..360.0f64, depth.clone()).prop_map(|(count, oz, len, axis, depth)| {
-            Incision::Radial { count, optical_zone_mm: oz, outer_diameter_mm: None, length_mm: Some(len), axis_deg: axis, depth }
+            Incision::Radial {
+                count,
+                optical_zone_mm: oz,
+                outer_diameter_mm: None,
+                length_mm: Some(len),
+                axis_deg: axis,
+                depth,
+            }
         }),
-        (5.0..9.0f64, 20.0..120.0f64, 0.0..180.0f64, any::<bool>(), depth.clone()).prop_map(|(oz, arc, axis, paired, depth)| {
-            Incision::Arcuate { optical_zone_mm: oz, arc_deg: arc, axis_deg: axis, paired, depth }
-        }),
-        (1.0..3.0f64, 2.0..4.0f64, 0.0..180.0f64, any::<bool>(), depth.clone()).prop_map(|(l, d, axis, paired, depth)| {
-            Incision::Transverse { length_mm: l, distance_mm: d, axis_deg: axis, paired, depth }
-        }),
+        (5.0..9.0f64, 20.0..120.0f64, 0.0..180.0f64, any::<bool>(), depth.clone()).prop_map(
+            |(oz, arc, axis, paired, depth)| {
+                Incision::Arcuate { optical_zone_mm: oz, arc_deg: arc, axis_deg: axis, paired, depth }
+            }
+        ),
+        (1.0..3.0f64, 2.0..4.0f64, 0.0..180.0f64, any::<bool>(), depth.clone()).prop_map(
+            |(l, d, axis, paired, depth)| {
+                Incision::Transverse { length_mm: l, distance_mm: d, axis_deg: axis, paired, depth }
+            }
+        ),
         (1.0..4.5f64, 0.0..360.0f64, 0.5..1.5f64, -0.6..0.6f64, depth).prop_map(|(r, a, len, bend, depth)| {
             let a = a.to_radians();
             let p0 = [r * a.cos(), r * a.sin()];

@@ -18,7 +18,9 @@ fn worst_errors(truth: &dyn Surface, rebuilt: &dyn Surface) -> (f64, f64, f64) {
         for i in 0..=117 {
             let r = i as f64 * 0.05;
             let (x, y) = (r * phi.cos(), r * phi.sin());
-            let e = (power_from_curvature(axial_curvature(truth, x, y, phi)) - power_from_curvature(axial_curvature(rebuilt, x, y, phi))).abs();
+            let e = (power_from_curvature(axial_curvature(truth, x, y, phi))
+                - power_from_curvature(axial_curvature(rebuilt, x, y, phi)))
+            .abs();
             let et = (power_from_curvature(tangential_curvature(truth, x, y, phi))
                 - power_from_curvature(tangential_curvature(rebuilt, x, y, phi)))
             .abs();
@@ -39,7 +41,9 @@ fn round_trip(kind: CurvatureKind) {
         let data = sample_meridian_curvature(&surface, kind, &radii, 32);
         let rebuilt = ReconstructedSurface::from_meridians("generated", &data).expect("valid data");
         let (inner, outer, tangential) = worst_errors(&surface, &rebuilt);
-        println!("{kind:?} {name}: axial error {inner:.2e} D (8 mm), {outer:.2e} D (limbus); tangential {tangential:.2e} D");
+        println!(
+            "{kind:?} {name}: axial error {inner:.2e} D (8 mm), {outer:.2e} D (limbus); tangential {tangential:.2e} D"
+        );
         assert!(inner <= 0.01, "{name} ({kind:?}): axial power error {inner} D inside 8 mm");
         assert!(outer <= 0.05, "{name} ({kind:?}): axial power error {outer} D out to the limbus");
         // Elevation too: a few tenths of a micrometre.

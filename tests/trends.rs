@@ -89,10 +89,16 @@ fn seed_trends_hold() {
 fn central_change_converges_with_the_mesh() {
     let eye = Eye::default_eye();
     let plan = rk4(3.0, 9.0, 0.9);
-    let outs: Vec<_> = [Resolution::Preview, Resolution::Standard, Resolution::Fine].iter().map(|&r| outcome(&eye, &plan, r)).collect();
+    let outs: Vec<_> = [Resolution::Preview, Resolution::Standard, Resolution::Fine]
+        .iter()
+        .map(|&r| outcome(&eye, &plan, r))
+        .collect();
     let apex: Vec<f64> = outs.iter().map(|o| o.intact.apex_displacement_mm[2]).collect();
     assert!((apex[2] - apex[1]).abs() / apex[2] < 0.005, "intact apex displacement not converged: {apex:?}");
-    assert!((apex[2] - apex[1]).abs() <= (apex[1] - apex[0]).abs() + 1e-6, "intact apex displacement diverges: {apex:?}");
+    assert!(
+        (apex[2] - apex[1]).abs() <= (apex[1] - apex[0]).abs() + 1e-6,
+        "intact apex displacement diverges: {apex:?}"
+    );
     let c: Vec<f64> = outs.iter().map(|o| o.central_change_d).collect();
     assert!((c[2] - c[1]).abs() < 0.05, "finest two differ by {} D: {c:?}", (c[2] - c[1]).abs());
     assert!((c[2] - c[1]).abs() < (c[1] - c[0]).abs() + 0.01, "not converging: {c:?}");

@@ -104,13 +104,8 @@ mod tests {
 
     #[test]
     fn toric_principal_meridians_have_their_radii_at_the_apex() {
-        let t = ToricConic {
-            steep_radius_mm: 7.6,
-            flat_radius_mm: 7.9,
-            steep_axis_deg: 90.0,
-            q_steep: -0.2,
-            q_flat: -0.2,
-        };
+        let t =
+            ToricConic { steep_radius_mm: 7.6, flat_radius_mm: 7.9, steep_axis_deg: 90.0, q_steep: -0.2, q_flat: -0.2 };
         let k = t.principal_curvatures(0.0, 0.0);
         assert!((1.0 / k.k_max - 7.6).abs() < 1e-12);
         assert!((1.0 / k.k_min - 7.9).abs() < 1e-12);

@@ -50,7 +50,11 @@ pub fn parse_numeric_table(file: &str, text: &str, expected: &[&str]) -> Result<
                 if cells.len() != names.len() {
                     return Err(InputError::new(
                         file,
-                        format!("expected {} values, found {} (truncated or malformed row `{line}`)", names.len(), cells.len()),
+                        format!(
+                            "expected {} values, found {} (truncated or malformed row `{line}`)",
+                            names.len(),
+                            cells.len()
+                        ),
                     )
                     .at_line(line_no));
                 }
@@ -71,7 +75,10 @@ pub fn parse_numeric_table(file: &str, text: &str, expected: &[&str]) -> Result<
         }
     }
     let Some((_, header_line)) = columns else {
-        return Err(InputError::new(file, format!("no header line `{}` (empty or truncated file)", expected.join(","))));
+        return Err(InputError::new(
+            file,
+            format!("no header line `{}` (empty or truncated file)", expected.join(",")),
+        ));
     };
     if rows.is_empty() {
         return Err(InputError::new(file, "no data rows after the header (truncated file?)").at_line(header_line));

@@ -120,7 +120,8 @@ impl ElevationGrid {
     }
 
     pub fn to_csv(&self) -> String {
-        let mut out = String::from("# keratoplan elevation-grid\n# sag: mm into the eye, 0 at the apex\nx_mm,y_mm,sag_mm\n");
+        let mut out =
+            String::from("# keratoplan elevation-grid\n# sag: mm into the eye, 0 at the apex\nx_mm,y_mm,sag_mm\n");
         for (j, &y) in self.ys.iter().enumerate() {
             for (i, &x) in self.xs.iter().enumerate() {
                 out += &format!("{x},{y},{:.9}\n", self.f[j * self.xs.len() + i]);
@@ -168,7 +169,8 @@ impl Surface for ElevationGrid {
                     let k = jj * nx + ii;
                     let (vx, mx) = (wx[ai][dx], wx[ai + 2][dx]);
                     let (vy, my) = (wy[bj][dy], wy[bj + 2][dy]);
-                    acc += vx * vy * self.f[k] + vx * my * self.fyy[k] + mx * vy * self.fxx[k] + mx * my * self.fxxyy[k];
+                    acc +=
+                        vx * vy * self.f[k] + vx * my * self.fyy[k] + mx * vy * self.fxx[k] + mx * my * self.fxxyy[k];
                 }
             }
             out[o] = acc;

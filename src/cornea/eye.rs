@@ -17,9 +17,15 @@ pub enum AnteriorShape {
     Conic(Conic),
     Toric(ToricConic),
     /// Reconstructed from topographer curvature per meridian; `source` is the file it came from.
-    Topography { surface: Arc<ReconstructedSurface>, source: String },
+    Topography {
+        surface: Arc<ReconstructedSurface>,
+        source: String,
+    },
     /// Interpolated from a topographer elevation grid.
-    ElevationGrid { surface: Arc<ElevationGrid>, source: String },
+    ElevationGrid {
+        surface: Arc<ElevationGrid>,
+        source: String,
+    },
 }
 
 /// Zernike terms added to the anterior elevation over a normalisation disk.
@@ -60,7 +66,9 @@ impl Anterior {
             AnteriorShape::ElevationGrid { source, .. } => format!("elevation grid {source}"),
         };
         match &self.zernike {
-            Some(z) if !z.terms.is_empty() => format!("{base} + {} Zernike term(s) over {} mm", z.terms.len(), z.radius_mm),
+            Some(z) if !z.terms.is_empty() => {
+                format!("{base} + {} Zernike term(s) over {} mm", z.terms.len(), z.radius_mm)
+            }
             _ => base,
         }
     }

@@ -156,8 +156,7 @@ mod tests {
         let dy = (fv(x0, y0 + h) - fv(x0, y0 - h)) / (2.0 * h);
         let dxx = (fv(x0 + h, y0) - 2.0 * fv(x0, y0) + fv(x0 - h, y0)) / (h * h);
         let dyy = (fv(x0, y0 + h) - 2.0 * fv(x0, y0) + fv(x0, y0 - h)) / (h * h);
-        let dxy = (fv(x0 + h, y0 + h) - fv(x0 + h, y0 - h) - fv(x0 - h, y0 + h) + fv(x0 - h, y0 - h))
-            / (4.0 * h * h);
+        let dxy = (fv(x0 + h, y0 + h) - fv(x0 + h, y0 - h) - fv(x0 - h, y0 + h) + fv(x0 - h, y0 - h)) / (4.0 * h * h);
         assert!((j.dx - dx).abs() < 1e-8, "{} vs {dx}", j.dx);
         assert!((j.dy - dy).abs() < 1e-8);
         assert!((j.dxx - dxx).abs() < 1e-6, "{} vs {dxx}", j.dxx);

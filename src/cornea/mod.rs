@@ -1,7 +1,7 @@
 //! Corneal geometry: analytic surfaces, topography import and reconstruction, thickness, the patient's eye.
 
-mod csv_lines;
 pub mod conic;
+mod csv_lines;
 pub mod elevation_grid;
 pub mod eye;
 pub mod jet;

@@ -30,7 +30,10 @@ struct PatientFile {
 #[derive(Debug, Deserialize)]
 #[serde(tag = "type", rename_all = "kebab-case")]
 enum AnteriorSpec {
-    Conic { radius_mm: f64, q: Option<f64> },
+    Conic {
+        radius_mm: f64,
+        q: Option<f64>,
+    },
     Toric {
         flat_radius_mm: f64,
         steep_radius_mm: f64,
@@ -39,7 +42,10 @@ enum AnteriorSpec {
         q_flat: Option<f64>,
         q_steep: Option<f64>,
     },
-    Topography { file: String, format: TopographyFormat },
+    Topography {
+        file: String,
+        format: TopographyFormat,
+    },
 }
 
 #[derive(Debug, Clone, Copy, Deserialize)]
@@ -116,14 +122,17 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
     })?;
     let c = Checker { file, text };
     if spec.version != 1 {
-        return Err(c.err("version", format!("version {} is not supported (this program reads version 1)", spec.version)));
+        return Err(
+            c.err("version", format!("version {} is not supported (this program reads version 1)", spec.version))
+        );
     }
     let mut eye = Eye::default_eye();
     eye.name = spec.name.unwrap_or_else(|| {
         Path::new(file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "patient".into())
     });
     if let Some(d) = spec.limbus_diameter_mm {
-        eye.limbus_diameter_mm = c.range("limbus_diameter_mm", d, 8.0, 14.0, "the limbus (white-to-white) diameter in mm")?;
+        eye.limbus_diameter_mm =
+            c.range("limbus_diameter_mm", d, 8.0, 14.0, "the limbus (white-to-white) diameter in mm")?;
     }
     if let Some(a) = spec.anterior {
         eye.anterior.shape = match a {
@@ -133,7 +142,8 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
             )),
             AnteriorSpec::Toric { flat_radius_mm, steep_radius_mm, steep_axis_deg, q, q_flat, q_steep } => {
                 let flat = c.range("anterior.flat_radius_mm", flat_radius_mm, 5.0, 12.0, "the flat radius in mm")?;
-                let steep = c.range("anterior.steep_radius_mm", steep_radius_mm, 5.0, 12.0, "the steep radius in mm")?;
+                let steep =
+                    c.range("anterior.steep_radius_mm", steep_radius_mm, 5.0, 12.0, "the steep radius in mm")?;
                 if steep > flat {
                     return Err(c.err(
                         "anterior.steep_radius_mm",
@@ -144,7 +154,13 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
                 AnteriorShape::Toric(ToricConic {
                     steep_radius_mm: steep,
                     flat_radius_mm: flat,
-                    steep_axis_deg: c.range("anterior.steep_axis_deg", steep_axis_deg, 0.0, 180.0, "the steep axis in degrees")?,
+                    steep_axis_deg: c.range(
+                        "anterior.steep_axis_deg",
+                        steep_axis_deg,
+                        0.0,
+                        180.0,
+                        "the steep axis in degrees",
+                    )?,
                     q_steep: c.range("anterior.q_steep", q_steep.unwrap_or(q), -2.0, 2.0, "the asphericity Q")?,
                     q_flat: c.range("anterior.q_flat", q_flat.unwrap_or(q), -2.0, 2.0, "the asphericity Q")?,
                 })
@@ -198,7 +214,13 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
     if let Some(m) = spec.material {
         let MaterialSpec::Linear { young_mpa, poisson } = m;
         eye.material = Material::Linear {
-            young_mpa: c.range("material.young_mpa", young_mpa.unwrap_or(3.0), 0.01, 100.0, "Young's modulus in MPa")?,
+            young_mpa: c.range(
+                "material.young_mpa",
+                young_mpa.unwrap_or(3.0),
+                0.01,
+                100.0,
+                "Young's modulus in MPa",
+            )?,
             poisson: c.range("material.poisson", poisson.unwrap_or(0.45), 0.0, 0.499, "Poisson's ratio")?,
         };
     }
@@ -212,7 +234,12 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
     Ok(eye)
 }
 
-fn load_topography(c: &Checker<'_>, dir: &Path, topo: &str, format: TopographyFormat) -> Result<AnteriorShape, InputError> {
+fn load_topography(
+    c: &Checker<'_>,
+    dir: &Path,
+    topo: &str,
+    format: TopographyFormat,
+) -> Result<AnteriorShape, InputError> {
     let path = dir.join(topo);
     let text = std::fs::read_to_string(&path)
         .map_err(|e| c.err("anterior.file", format!("cannot read topography file {}: {e}", path.display())))?;

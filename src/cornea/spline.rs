@@ -134,7 +134,8 @@ impl CubicSpline {
         let prim = |tt: f64| {
             let a = (self.x[i + 1] - tt) / h;
             let b = (tt - self.x[i]) / h;
-            -h * a * a / 2.0 * yi + h * b * b / 2.0 * yj
+            -h * a * a / 2.0 * yi
+                + h * b * b / 2.0 * yj
                 + h * h * h / 6.0 * (-(a.powi(4) / 4.0 - a * a / 2.0) * mi + (b.powi(4) / 4.0 - b * b / 2.0) * mj)
         };
         self.cumulative[i] + prim(t) - prim(self.x[i])
@@ -147,9 +148,21 @@ pub fn quintic_hermite(h: f64, t: f64, left: [f64; 3], right: [f64; 3]) -> [f64;
     let u = t / h;
     let (u2, u3, u4, u5) = (u * u, u * u * u, u.powi(4), u.powi(5));
     // Basis functions and their u-derivatives.
-    let h0 = [1.0 - 10.0 * u3 + 15.0 * u4 - 6.0 * u5, -30.0 * u2 + 60.0 * u3 - 30.0 * u4, -60.0 * u + 180.0 * u2 - 120.0 * u3];
-    let h1 = [u - 6.0 * u3 + 8.0 * u4 - 3.0 * u5, 1.0 - 18.0 * u2 + 32.0 * u3 - 15.0 * u4, -36.0 * u + 96.0 * u2 - 60.0 * u3];
-    let h2 = [0.5 * u2 - 1.5 * u3 + 1.5 * u4 - 0.5 * u5, u - 4.5 * u2 + 6.0 * u3 - 2.5 * u4, 1.0 - 9.0 * u + 18.0 * u2 - 10.0 * u3];
+    let h0 = [
+        1.0 - 10.0 * u3 + 15.0 * u4 - 6.0 * u5,
+        -30.0 * u2 + 60.0 * u3 - 30.0 * u4,
+        -60.0 * u + 180.0 * u2 - 120.0 * u3,
+    ];
+    let h1 = [
+        u - 6.0 * u3 + 8.0 * u4 - 3.0 * u5,
+        1.0 - 18.0 * u2 + 32.0 * u3 - 15.0 * u4,
+        -36.0 * u + 96.0 * u2 - 60.0 * u3,
+    ];
+    let h2 = [
+        0.5 * u2 - 1.5 * u3 + 1.5 * u4 - 0.5 * u5,
+        u - 4.5 * u2 + 6.0 * u3 - 2.5 * u4,
+        1.0 - 9.0 * u + 18.0 * u2 - 10.0 * u3,
+    ];
     let h3 = [10.0 * u3 - 15.0 * u4 + 6.0 * u5, 30.0 * u2 - 60.0 * u3 + 30.0 * u4, 60.0 * u - 180.0 * u2 + 120.0 * u3];
     let h4 = [-4.0 * u3 + 7.0 * u4 - 3.0 * u5, -12.0 * u2 + 28.0 * u3 - 15.0 * u4, -24.0 * u + 84.0 * u2 - 60.0 * u3];
     let h5 = [0.5 * u3 - u4 + 0.5 * u5, 1.5 * u2 - 4.0 * u3 + 2.5 * u4, 3.0 * u - 12.0 * u2 + 10.0 * u3];
@@ -157,8 +170,12 @@ pub fn quintic_hermite(h: f64, t: f64, left: [f64; 3], right: [f64; 3]) -> [f64;
     let scale = [1.0, 1.0 / h, 1.0 / (h * h)];
     for (k, o) in out.iter_mut().enumerate() {
         *o = scale[k]
-            * (h0[k] * left[0] + h1[k] * h * left[1] + h2[k] * h * h * left[2]
-                + h3[k] * right[0] + h4[k] * h * right[1] + h5[k] * h * h * right[2]);
+            * (h0[k] * left[0]
+                + h1[k] * h * left[1]
+                + h2[k] * h * h * left[2]
+                + h3[k] * right[0]
+                + h4[k] * h * right[1]
+                + h5[k] * h * h * right[2]);
     }
     out
 }

@@ -115,10 +115,7 @@ pub fn normal_of(d: &Sag) -> [f64; 3] {
 
 pub fn meridian_slope_of(d: &Sag, phi_rad: f64) -> MeridianSlope {
     let (s, c) = phi_rad.sin_cos();
-    MeridianSlope {
-        s_r: d.sx * c + d.sy * s,
-        s_rr: d.sxx * c * c + 2.0 * d.sxy * c * s + d.syy * s * s,
-    }
+    MeridianSlope { s_r: d.sx * c + d.sy * s, s_rr: d.sxx * c * c + 2.0 * d.sxy * c * s + d.syy * s * s }
 }
 
 /// Shape operator of the graph (x, y, -s) with the outward normal: eigenvalues are the principal curvatures.

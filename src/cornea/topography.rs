@@ -65,8 +65,9 @@ impl MeridianCurvature {
                 }
             },
             None => {
-                return Err(InputError::new(file, "missing directive line `# curvature: axial|tangential`")
-                    .field("curvature"));
+                return Err(
+                    InputError::new(file, "missing directive line `# curvature: axial|tangential`").field("curvature")
+                );
             }
         };
         let unit = match table.directive("unit") {
@@ -104,7 +105,12 @@ impl MeridianCurvature {
             let m = match meridians.iter_mut().position(|m| (m.angle_deg - angle).abs() < 1e-6) {
                 Some(i) => &mut meridians[i],
                 None => {
-                    meridians.push(MeridianSamples { angle_deg: angle, radii_mm: vec![], curvature_per_mm: vec![], lines: vec![] });
+                    meridians.push(MeridianSamples {
+                        angle_deg: angle,
+                        radii_mm: vec![],
+                        curvature_per_mm: vec![],
+                        lines: vec![],
+                    });
                     let last = meridians.len() - 1;
                     &mut meridians[last]
                 }
@@ -122,7 +128,9 @@ impl MeridianCurvature {
                 if r < prev {
                     return Err(InputError::new(
                         file,
-                        format!("radii of meridian {angle} deg must increase: {r} mm follows {prev} mm (line {prev_line})"),
+                        format!(
+                            "radii of meridian {angle} deg must increase: {r} mm follows {prev} mm (line {prev_line})"
+                        ),
                     )
                     .at_line(*line)
                     .field("radius_mm"));
@@ -155,7 +163,10 @@ impl MeridianCurvature {
             if m.radii_mm[0] > 1.0 {
                 return Err(InputError::new(
                     file,
-                    format!("meridian {} deg starts at r = {} mm; the first sample must lie within 1 mm of the apex", m.angle_deg, m.radii_mm[0]),
+                    format!(
+                        "meridian {} deg starts at r = {} mm; the first sample must lie within 1 mm of the apex",
+                        m.angle_deg, m.radii_mm[0]
+                    ),
                 )
                 .with_line(first_line)
                 .field("radius_mm"));
@@ -163,7 +174,8 @@ impl MeridianCurvature {
         }
         let mut angles: Vec<f64> = self.meridians.iter().map(|m| m.angle_deg).collect();
         angles.sort_by(f64::total_cmp);
-        let gaps: Vec<f64> = angles.windows(2).map(|w| w[1] - w[0]).chain([angles[0] + 360.0 - angles[n - 1]]).collect();
+        let gaps: Vec<f64> =
+            angles.windows(2).map(|w| w[1] - w[0]).chain([angles[0] + 360.0 - angles[n - 1]]).collect();
         let min_gap = gaps.iter().copied().fold(f64::INFINITY, f64::min);
         let expected_n = (360.0 / min_gap).round() as usize;
         let step = 360.0 / n as f64;
@@ -385,14 +397,20 @@ impl Surface for ReconstructedSurface {
         let r = x.hypot(y).max(1e-6);
         let phi = if x.hypot(y) < 1e-6 { 0.0 } else { y.atan2(x) };
         let psi = phi - self.phi0;
-        let cs: Vec<(f64, f64)> = (0..=self.harmonics).map(|k| ((k as f64 * psi).cos(), (k as f64 * psi).sin())).collect();
+        let cs: Vec<(f64, f64)> =
+            (0..=self.harmonics).map(|k| ((k as f64 * psi).cos(), (k as f64 * psi).sin())).collect();
         let node = ((r / self.dr).floor() as usize).min(self.n_nodes - 2);
         let t = r - node as f64 * self.dr;
         let at = |nd: usize| [self.series(nd, 0, &cs), self.series(nd, 1, &cs), self.series(nd, 2, &cs)];
         let (left, right) = (at(node), at(node + 1));
         // Quantities indexed [radial derivative order][angular derivative order].
         let radial = |ang: usize| {
-            quintic_hermite(self.dr, t, [left[0][ang], left[1][ang], left[2][ang]], [right[0][ang], right[1][ang], right[2][ang]])
+            quintic_hermite(
+                self.dr,
+                t,
+                [left[0][ang], left[1][ang], left[2][ang]],
+                [right[0][ang], right[1][ang], right[2][ang]],
+            )
         };
         let [s, s_r, s_rr] = radial(0);
         let [s_p, s_rp, _] = radial(1);

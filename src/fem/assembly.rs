@@ -133,11 +133,13 @@ pub fn assemble(mesh: &Mesh, dofs: &DofMap, pattern: &Pattern, d: &[[f64; 6]; 6]
                             }
                             (Some(la), None) => {
                                 for j in 0..3 {
-                                    values[pattern.col_ptr[col0 + j] + base] += (0..3).map(|i| la[i] * block(i, j)).sum::<f64>();
+                                    values[pattern.col_ptr[col0 + j] + base] +=
+                                        (0..3).map(|i| la[i] * block(i, j)).sum::<f64>();
                                 }
                             }
                             (Some(la), Some(lb)) => {
-                                let v: f64 = (0..3).map(|i| (0..3).map(|j| la[i] * block(i, j) * lb[j]).sum::<f64>()).sum();
+                                let v: f64 =
+                                    (0..3).map(|i| (0..3).map(|j| la[i] * block(i, j) * lb[j]).sum::<f64>()).sum();
                                 values[pattern.col_ptr[col0] + base] += v;
                             }
                         }
@@ -159,11 +161,22 @@ pub fn pressure_forces(mesh: &Mesh, faces: &[FaceRef], p_mpa: f64) -> Vec<[f64; 
     let mut f = vec![[0.0; 3]; mesh.nodes.len()];
     // Triangle rule on the face (xi, eta) at zeta = -1 (the bottom face).
     let rule: Vec<([f64; 2], f64)> = match mesh.order {
-        ElementOrder::Linear => vec![([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0), ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0), ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0)],
+        ElementOrder::Linear => vec![
+            ([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0),
+            ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0),
+            ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0),
+        ],
         ElementOrder::Quadratic => {
             let (a, wa) = (0.445_948_490_915_965, 0.223_381_589_678_011 / 2.0);
             let (b, wb) = (0.091_576_213_509_771, 0.109_951_743_655_322 / 2.0);
-            vec![([a, a], wa), ([1.0 - 2.0 * a, a], wa), ([a, 1.0 - 2.0 * a], wa), ([b, b], wb), ([1.0 - 2.0 * b, b], wb), ([b, 1.0 - 2.0 * b], wb)]
+            vec![
+                ([a, a], wa),
+                ([1.0 - 2.0 * a, a], wa),
+                ([a, 1.0 - 2.0 * a], wa),
+                ([b, b], wb),
+                ([1.0 - 2.0 * b, b], wb),
+                ([b, 1.0 - 2.0 * b], wb),
+            ]
         }
     };
     for face in faces {
@@ -179,7 +192,11 @@ pub fn pressure_forces(mesh: &Mesh, faces: &[FaceRef], p_mpa: f64) -> Vec<[f64; 
                 }
             }
             // x_xi x x_eta points into the element (towards the top face): the direction pressure pushes.
-            let area = [dxi[1] * deta[2] - dxi[2] * deta[1], dxi[2] * deta[0] - dxi[0] * deta[2], dxi[0] * deta[1] - dxi[1] * deta[0]];
+            let area = [
+                dxi[1] * deta[2] - dxi[2] * deta[1],
+                dxi[2] * deta[0] - dxi[0] * deta[2],
+                dxi[0] * deta[1] - dxi[1] * deta[0],
+            ];
             for (k, &v) in el.iter().enumerate() {
                 if n[k].abs() < 1e-15 {
                     continue;

@@ -3,8 +3,8 @@
 //! rigidly about the tangent of the mid-thickness ring, one rotation unknown per column. For the intact
 //! cornea, the copies made when the cuts were opened are tied back to their originals.
 
-use crate::cornea::eye::Boundary;
 use crate::cornea::Eye;
+use crate::cornea::eye::Boundary;
 use crate::cornea::surface::Surface;
 use crate::mesh::Mesh;
 
@@ -159,7 +159,16 @@ impl DofMap {
             group_offset.push(unknowns);
             unknowns += s;
         }
-        DofMap { node_group, node_lever, group_offset, group_size, unknowns, columns: Vec::new(), state: State::Incised, boundary: Boundary::Hinged }
+        DofMap {
+            node_group,
+            node_lever,
+            group_offset,
+            group_size,
+            unknowns,
+            columns: Vec::new(),
+            state: State::Incised,
+            boundary: Boundary::Hinged,
+        }
     }
 
     /// Every node free (no support): for patch tests of the assembled operator.

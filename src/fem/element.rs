@@ -6,7 +6,8 @@ use crate::mesh::wedge::{ElementOrder, jacobian, shape};
 
 /// Quadrature for stiffness: 3 x 2 points for linear wedges, 3 x 3 for quadratic.
 pub fn stiffness_quadrature(order: ElementOrder) -> Vec<([f64; 3], f64)> {
-    let tri = [([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0), ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0), ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0)];
+    let tri =
+        [([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0), ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0), ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0)];
     let line: Vec<(f64, f64)> = match order {
         ElementOrder::Linear => vec![(-1.0 / 3f64.sqrt(), 1.0), (1.0 / 3f64.sqrt(), 1.0)],
         ElementOrder::Quadratic => {
@@ -29,9 +30,21 @@ pub fn gradients(order: ElementOrder, p: [f64; 3], coords: &[[f64; 3]]) -> (Vec<
     let (j, det) = jacobian(&dn, coords);
     // Inverse of J (columns: derivatives w.r.t. xi, eta, zeta).
     let inv = [
-        [(j[1][1] * j[2][2] - j[1][2] * j[2][1]) / det, (j[0][2] * j[2][1] - j[0][1] * j[2][2]) / det, (j[0][1] * j[1][2] - j[0][2] * j[1][1]) / det],
-        [(j[1][2] * j[2][0] - j[1][0] * j[2][2]) / det, (j[0][0] * j[2][2] - j[0][2] * j[2][0]) / det, (j[0][2] * j[1][0] - j[0][0] * j[1][2]) / det],
-        [(j[1][0] * j[2][1] - j[1][1] * j[2][0]) / det, (j[0][1] * j[2][0] - j[0][0] * j[2][1]) / det, (j[0][0] * j[1][1] - j[0][1] * j[1][0]) / det],
+        [
+            (j[1][1] * j[2][2] - j[1][2] * j[2][1]) / det,
+            (j[0][2] * j[2][1] - j[0][1] * j[2][2]) / det,
+            (j[0][1] * j[1][2] - j[0][2] * j[1][1]) / det,
+        ],
+        [
+            (j[1][2] * j[2][0] - j[1][0] * j[2][2]) / det,
+            (j[0][0] * j[2][2] - j[0][2] * j[2][0]) / det,
+            (j[0][2] * j[1][0] - j[0][0] * j[1][2]) / det,
+        ],
+        [
+            (j[1][0] * j[2][1] - j[1][1] * j[2][0]) / det,
+            (j[0][1] * j[2][0] - j[0][0] * j[2][1]) / det,
+            (j[0][0] * j[1][1] - j[0][1] * j[1][0]) / det,
+        ],
     ];
     // dN/dx_k = sum_c dN/dxi_c * dxi_c/dx_k, with dxi/dx = J^-1.
     let grads = dn
@@ -49,14 +62,7 @@ pub fn gradients(order: ElementOrder, p: [f64; 3], coords: &[[f64; 3]]) -> (Vec<
 
 /// Strain-displacement rows for one node's gradient g: 6 x 3 block.
 fn b_block(g: [f64; 3]) -> [[f64; 3]; 6] {
-    [
-        [g[0], 0.0, 0.0],
-        [0.0, g[1], 0.0],
-        [0.0, 0.0, g[2]],
-        [g[1], g[0], 0.0],
-        [0.0, g[2], g[1]],
-        [g[2], 0.0, g[0]],
-    ]
+    [[g[0], 0.0, 0.0], [0.0, g[1], 0.0], [0.0, 0.0, g[2]], [g[1], g[0], 0.0], [0.0, g[2], g[1]], [g[2], 0.0, g[0]]]
 }
 
 /// Element stiffness (dense, 3n x 3n, row-major) of an isotropic material with Lame constants given by
@@ -184,7 +190,9 @@ mod tests {
     fn distorted(order: ElementOrder) -> Vec<[f64; 3]> {
         node_coordinates(order)
             .iter()
-            .map(|p| [p[0] * 0.9 + 0.1 * p[1] + 0.02 * p[2], p[1] * 1.1 - 0.05 * p[0], 0.15 * p[2] + 0.03 * p[0] * p[1]])
+            .map(|p| {
+                [p[0] * 0.9 + 0.1 * p[1] + 0.02 * p[2], p[1] * 1.1 - 0.05 * p[0], 0.15 * p[2] + 0.03 * p[0] * p[1]]
+            })
             .collect()
     }
 

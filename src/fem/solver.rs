@@ -5,12 +5,14 @@
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltParams;
 use faer::perm::Perm;
-use faer::sparse::linalg::cholesky::{CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky};
+use faer::sparse::linalg::cholesky::{
+    CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
 
-use super::assembly::{Pattern, symmetric_mul};
 use super::FemError;
+use super::assembly::{Pattern, symmetric_mul};
 
 /// Fill-reducing ordering of the unknowns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
@@ -53,7 +55,11 @@ pub struct SymbolicSystem {
 
 impl std::fmt::Debug for SymbolicSystem {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SymbolicSystem").field("n", &self.pattern.n).field("nnz", &self.pattern.nnz()).field("factor_nnz", &self.cholesky.len_val()).finish()
+        f.debug_struct("SymbolicSystem")
+            .field("n", &self.pattern.n)
+            .field("nnz", &self.pattern.nnz())
+            .field("factor_nnz", &self.cholesky.len_val())
+            .finish()
     }
 }
 
@@ -63,7 +69,8 @@ fn nested_dissection(pattern: &Pattern, group_offset: &[usize], group_size: &[us
     if ng < 2 {
         return Ok((0..pattern.n).collect());
     }
-    let to_idx = |v: usize| metis_sys::idx_t::try_from(v).map_err(|_| FemError::Ordering("graph too large for METIS".into()));
+    let to_idx =
+        |v: usize| metis_sys::idx_t::try_from(v).map_err(|_| FemError::Ordering("graph too large for METIS".into()));
     let mut xadj = Vec::with_capacity(ng + 1);
     let mut adjncy = Vec::new();
     xadj.push(0);
@@ -107,13 +114,21 @@ fn nested_dissection(pattern: &Pattern, group_offset: &[usize], group_size: &[us
 }
 
 impl SymbolicSystem {
-    pub fn new(pattern: Pattern, group_offset: &[usize], group_size: &[usize], ordering: Ordering) -> Result<Self, FemError> {
+    pub fn new(
+        pattern: Pattern,
+        group_offset: &[usize],
+        group_size: &[usize],
+        ordering: Ordering,
+    ) -> Result<Self, FemError> {
         let n = pattern.n;
-        let symbolic_matrix = SymbolicSparseColMat::new_checked(n, n, pattern.col_ptr.clone(), None, pattern.row_idx.clone());
+        let symbolic_matrix =
+            SymbolicSparseColMat::new_checked(n, n, pattern.col_ptr.clone(), None, pattern.row_idx.clone());
         let params = CholeskySymbolicParams::default();
         let ordering = ordering.resolve(n);
         let cholesky = match ordering {
-            Ordering::Amd | Ordering::Auto => factorize_symbolic_cholesky(symbolic_matrix.as_ref(), Side::Upper, SymmetricOrdering::Amd, params),
+            Ordering::Amd | Ordering::Auto => {
+                factorize_symbolic_cholesky(symbolic_matrix.as_ref(), Side::Upper, SymmetricOrdering::Amd, params)
+            }
             Ordering::NestedDissection => {
                 let fwd = nested_dissection(&pattern, group_offset, group_size)?;
                 let mut inv = vec![0usize; n];
@@ -121,7 +136,12 @@ impl SymbolicSystem {
                     inv[old] = new;
                 }
                 let perm = Perm::<usize>::new_checked(fwd.into_boxed_slice(), inv.into_boxed_slice(), n);
-                factorize_symbolic_cholesky(symbolic_matrix.as_ref(), Side::Upper, SymmetricOrdering::Custom(perm.as_ref()), params)
+                factorize_symbolic_cholesky(
+                    symbolic_matrix.as_ref(),
+                    Side::Upper,
+                    SymmetricOrdering::Custom(perm.as_ref()),
+                    params,
+                )
             }
         }
         .map_err(|e| FemError::Factorisation(format!("symbolic analysis failed: {e:?}")))?;
@@ -144,8 +164,10 @@ impl SymbolicSystem {
         let n = self.pattern.n;
         let a = self.matrix(values);
         let mut l_values = vec![0.0f64; self.cholesky.len_val()];
-        let mut mem = MemBuffer::try_new(self.cholesky.factorize_numeric_llt_scratch::<f64>(par, Spec::<LltParams, f64>::default()))
-            .map_err(|_| FemError::Factorisation("out of memory for the factorisation workspace".into()))?;
+        let mut mem = MemBuffer::try_new(
+            self.cholesky.factorize_numeric_llt_scratch::<f64>(par, Spec::<LltParams, f64>::default()),
+        )
+        .map_err(|_| FemError::Factorisation("out of memory for the factorisation workspace".into()))?;
         let llt = self
             .cholesky
             .factorize_numeric_llt(&mut l_values, a, Side::Upper, Default::default(), par, MemStack::new(&mut mem), Default::default())

@@ -23,7 +23,8 @@ pub fn layer_fractions(base: usize, depths: &[f64]) -> Vec<f64> {
         if f.iter().any(|&x| (x - d).abs() < 1e-9) {
             continue;
         }
-        let nearest = (0..f.len()).filter(|&k| !fixed[k]).min_by(|&a, &b| (f[a] - d).abs().total_cmp(&(f[b] - d).abs()));
+        let nearest =
+            (0..f.len()).filter(|&k| !fixed[k]).min_by(|&a, &b| (f[a] - d).abs().total_cmp(&(f[b] - d).abs()));
         match nearest {
             Some(k) if (f[k] - d).abs() < 0.25 / base as f64 => {
                 f[k] = d;
@@ -64,7 +65,8 @@ fn planar_nodes(planar: &PlanarMesh, order: ElementOrder) -> PlanarNodes {
                     let (a, b) = (planar.points[key.0], planar.points[key.1]);
                     let mut m = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
                     // The limbus and arcuate cuts are circles: their mid-edge nodes go onto them, not the chord.
-                    let on_circle = |v: usize, r: f64| (planar.points[v][0].hypot(planar.points[v][1]) - r).abs() < 1e-9;
+                    let on_circle =
+                        |v: usize, r: f64| (planar.points[v][0].hypot(planar.points[v][1]) - r).abs() < 1e-9;
                     let circle = if planar.on_boundary[key.0] && planar.on_boundary[key.1] {
                         Some(planar.radius_mm)
                     } else {
@@ -114,7 +116,8 @@ pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, cuts: Vec<Cut>, options: &M
     let mut id_of: HashMap<(usize, usize), usize> = HashMap::new();
     for level in 0..n_levels {
         let f = level_fraction(level);
-        let count = if order == ElementOrder::Quadratic && level % 2 == 1 { pn.vertex_count } else { pn.positions.len() };
+        let count =
+            if order == ElementOrder::Quadratic && level % 2 == 1 { pn.vertex_count } else { pn.positions.len() };
         for p in 0..count {
             let (a, t) = columns[p];
             id_of.insert((p, level), nodes.len());

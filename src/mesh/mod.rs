@@ -59,7 +59,9 @@ pub enum MeshError {
     Triangulation(String),
     #[error("mesh options: {0}")]
     Options(String),
-    #[error("the mesh has {count} inverted element(s), the first at ({x:.3}, {y:.3}) mm, depth {depth:.2}; the geometry is too distorted to mesh")]
+    #[error(
+        "the mesh has {count} inverted element(s), the first at ({x:.3}, {y:.3}) mm, depth {depth:.2}; the geometry is too distorted to mesh"
+    )]
     Inverted { count: usize, x: f64, y: f64, depth: f64 },
 }
 
@@ -195,7 +197,12 @@ pub fn build_with_cuts(eye: &Eye, cuts: Vec<Cut>, options: &MeshOptions) -> Resu
     if let Some(&first) = inverted.first() {
         let el = mesh.element(first);
         let info = mesh.node_info[el[0]];
-        return Err(MeshError::Inverted { count: inverted.len(), x: info.planar[0], y: info.planar[1], depth: info.fraction });
+        return Err(MeshError::Inverted {
+            count: inverted.len(),
+            x: info.planar[0],
+            y: info.planar[1],
+            depth: info.fraction,
+        });
     }
     Ok(mesh)
 }

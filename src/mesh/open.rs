@@ -101,7 +101,8 @@ pub(super) fn open_cuts(mesh: &mut Mesh) -> usize {
         }
     }
     // Create the copies in id order, then rewire the elements.
-    let mut new_nodes: Vec<(usize, usize)> = replacements.iter().map(|&(e, slot, id)| (id, mesh.elements[e * npe + slot])).collect();
+    let mut new_nodes: Vec<(usize, usize)> =
+        replacements.iter().map(|&(e, slot, id)| (id, mesh.elements[e * npe + slot])).collect();
     new_nodes.sort_unstable();
     new_nodes.dedup();
     for (id, original) in new_nodes {

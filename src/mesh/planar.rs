@@ -119,7 +119,11 @@ fn snap_near_tips(paths: &mut [Vec<[f64; 2]>], clearance: f64) {
                     let (a, b) = (w[0], w[1]);
                     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
                     let len2 = dx * dx + dy * dy;
-                    let t = if len2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+                    let t = if len2 > 0.0 {
+                        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
                     let q = [a[0] + t * dx, a[1] + t * dy];
                     let d = (q[0] - p[0]).hypot(q[1] - p[1]);
                     if d < clearance && best.is_none_or(|(bd, _)| d < bd) {
@@ -143,7 +147,10 @@ fn clear_around(path: &mut Vec<[f64; 2]>, crossings: &[[f64; 2]], clearance: f64
         .map(|k| {
             let p = path[k];
             let is_crossing = crossings.iter().any(|c| (c[0] - p[0]).hypot(c[1] - p[1]) < SNAP_MM);
-            k == 0 || k == n - 1 || is_crossing || crossings.iter().all(|c| (c[0] - p[0]).hypot(c[1] - p[1]) >= clearance)
+            k == 0
+                || k == n - 1
+                || is_crossing
+                || crossings.iter().all(|c| (c[0] - p[0]).hypot(c[1] - p[1]) >= clearance)
         })
         .collect();
     let mut k = 0;
@@ -247,7 +254,8 @@ fn graded_samples(path: &crate::plan::CutPath, size: &SizeField) -> Vec<[f64; 2]
 pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<PlanarMesh, MeshError> {
     let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> = ConstrainedDelaunayTriangulation::new();
     let insert = |cdt: &mut ConstrainedDelaunayTriangulation<Point2<f64>>, p: [f64; 2]| {
-        cdt.insert(Point2::new(p[0], p[1])).map_err(|e| MeshError::Triangulation(format!("inserting ({:.4}, {:.4}): {e:?}", p[0], p[1])))
+        cdt.insert(Point2::new(p[0], p[1]))
+            .map_err(|e| MeshError::Triangulation(format!("inserting ({:.4}, {:.4}): {e:?}", p[0], p[1])))
     };
     // The limbus circle.
     let n_boundary = ((std::f64::consts::TAU * radius_mm / size.far_mm).ceil() as usize).max(24);

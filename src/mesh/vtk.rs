@@ -20,7 +20,10 @@ const VTK_LINEAR: [usize; 6] = [0, 1, 2, 3, 4, 5];
 const VTK_QUADRATIC: [usize; 15] = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14];
 
 fn write_array(out: &mut String, name: &str, components: usize, values: impl Iterator<Item = f64>) {
-    let _ = write!(out, "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{components}\" format=\"ascii\">\n          ");
+    let _ = write!(
+        out,
+        "        <DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{components}\" format=\"ascii\">\n          "
+    );
     for (i, v) in values.enumerate() {
         if i > 0 && i % 12 == 0 {
             out.push_str("\n          ");
@@ -42,7 +45,9 @@ pub fn to_vtu(mesh: &Mesh, fields: &[Field<'_>]) -> String {
     let _ = writeln!(out, "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{ne}\">", mesh.nodes.len());
     out.push_str("      <Points>\n");
     write_array(&mut out, "Points", 3, mesh.nodes.iter().flatten().copied());
-    out.push_str("      </Points>\n      <Cells>\n        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
+    out.push_str(
+        "      </Points>\n      <Cells>\n        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n",
+    );
     for e in 0..ne {
         let el = mesh.element(e);
         out.push_str("          ");
@@ -51,17 +56,26 @@ pub fn to_vtu(mesh: &Mesh, fields: &[Field<'_>]) -> String {
         }
         out.push('\n');
     }
-    out.push_str("        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n          ");
+    out.push_str(
+        "        </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n          ",
+    );
     for e in 0..ne {
         let _ = write!(out, "{} ", (e + 1) * map.len());
     }
-    out.push_str("\n        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n          ");
+    out.push_str(
+        "\n        </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n          ",
+    );
     for _ in 0..ne {
         let _ = write!(out, "{cell_type} ");
     }
     out.push_str("\n        </DataArray>\n      </Cells>\n      <PointData>\n");
     write_array(&mut out, "depth_fraction", 1, mesh.node_info.iter().map(|i| i.fraction));
-    write_array(&mut out, "duplicated", 1, mesh.node_info.iter().enumerate().map(|(k, i)| f64::from(u8::from(i.original != k))));
+    write_array(
+        &mut out,
+        "duplicated",
+        1,
+        mesh.node_info.iter().enumerate().map(|(k, i)| f64::from(u8::from(i.original != k))),
+    );
     for f in fields {
         match f {
             Field::PointScalar(name, v) => write_array(&mut out, name, 1, v.iter().copied()),

@@ -123,7 +123,11 @@ pub fn shape(order: ElementOrder, p: [f64; 3]) -> (Vec<f64>, Vec<[f64; 3]>) {
 pub fn quadrature(order: ElementOrder) -> Vec<([f64; 3], f64)> {
     let (tri, line): (Vec<([f64; 2], f64)>, Vec<(f64, f64)>) = match order {
         ElementOrder::Linear => (
-            vec![([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0), ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0), ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0)],
+            vec![
+                ([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0),
+                ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0),
+                ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0),
+            ],
             vec![(-1.0 / 3f64.sqrt(), 1.0), (1.0 / 3f64.sqrt(), 1.0)],
         ),
         ElementOrder::Quadratic => {
@@ -216,7 +220,8 @@ mod tests {
             let q = quadrature(order);
             assert!((q.iter().map(|(_, w)| w).sum::<f64>() - 1.0).abs() < 1e-12);
             // Volume of the unit wedge (triangle area 1/2 times height 1) through the Jacobian.
-            let coords: Vec<[f64; 3]> = node_coordinates(order).iter().map(|p| [p[0], p[1], 0.5 * (p[2] + 1.0)]).collect();
+            let coords: Vec<[f64; 3]> =
+                node_coordinates(order).iter().map(|p| [p[0], p[1], 0.5 * (p[2] + 1.0)]).collect();
             let v: f64 = q.iter().map(|(p, w)| w * jacobian(&shape(order, *p).1, &coords).1).sum();
             assert!((v - 0.5).abs() < 1e-12, "{v}");
         }

@@ -121,7 +121,15 @@ mod tests {
 
     #[test]
     fn power_vector_of_with_the_rule_cornea() {
-        let k = SimK { k1_d: 43.0, k2_d: 44.0, steep_axis_deg: 90.0, flat_axis_deg: 0.0, cylinder_d: 1.0, mean_k_d: 43.5, ring_diameter_mm: 3.0 };
+        let k = SimK {
+            k1_d: 43.0,
+            k2_d: 44.0,
+            steep_axis_deg: 90.0,
+            flat_axis_deg: 0.0,
+            cylinder_d: 1.0,
+            mean_k_d: 43.5,
+            ring_diameter_mm: 3.0,
+        };
         let v = PowerVector::from_sim_k(&k);
         assert!((v.j0_d + 0.5).abs() < 1e-12 && v.j45_d.abs() < 1e-12);
         // P(90) = M + J0 cos 180 = 44.

@@ -102,7 +102,8 @@ impl ColourScale {
     /// Diverging scale centred on zero for difference maps: a neutral bin around zero and a "nice" step so
     /// that `max_abs` falls within at most 8 bins each side. Ticks at bin centres (multiples of the step).
     pub fn diverging(max_abs: f64, unit: &str) -> Self {
-        let nice = [0.01, 0.02, 0.05, 0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 2.5, 5.0, 10.0, 20.0, 25.0, 50.0, 100.0, 200.0, 500.0];
+        let nice =
+            [0.01, 0.02, 0.05, 0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 2.5, 5.0, 10.0, 20.0, 25.0, 50.0, 100.0, 200.0, 500.0];
         let target = if max_abs.is_finite() && max_abs > 0.0 { max_abs } else { 1.0 };
         let step = nice.iter().copied().find(|s| target / s <= 8.0).unwrap_or(target / 8.0);
         let k = ((target / step - 0.5).ceil() as i64).max(1);

@@ -86,7 +86,18 @@ impl<S: Surface> DeformedSurface<S> {
                         continue;
                     }
                     let w = (1.0 - r2) * (1.0 - r2);
-                    let basis = [1.0, dx, dy, dx * dx, dx * dy, dy * dy, dx * dx * dx, dx * dx * dy, dx * dy * dy, dy * dy * dy];
+                    let basis = [
+                        1.0,
+                        dx,
+                        dy,
+                        dx * dx,
+                        dx * dy,
+                        dy * dy,
+                        dx * dx * dx,
+                        dx * dx * dy,
+                        dx * dy * dy,
+                        dy * dy * dy,
+                    ];
                     for a in 0..N {
                         atb[a] += w * basis[a] * self.delta[k];
                         for b in a..N {
@@ -106,7 +117,14 @@ impl<S: Surface> DeformedSurface<S> {
             }
         }
         let c = solve_spd(ata, atb)?;
-        Some(Sag { s: c[0], sx: c[1] * inv, sy: c[2] * inv, sxx: 2.0 * c[3] * inv * inv, sxy: c[4] * inv * inv, syy: 2.0 * c[5] * inv * inv })
+        Some(Sag {
+            s: c[0],
+            sx: c[1] * inv,
+            sy: c[2] * inv,
+            sxx: 2.0 * c[3] * inv * inv,
+            sxy: c[4] * inv * inv,
+            syy: 2.0 * c[5] * inv * inv,
+        })
     }
 }
 

@@ -103,7 +103,11 @@ pub fn keratometry(surface: &dyn Surface, diameter_mm: f64, axis_deg: f64) -> Ke
         let (a2, b2) = (ax * ax + ay * ay, bx * bx + by * by);
         let (cx, cy) = ((by * a2 - ay * b2) / d, (ax * b2 - bx * a2) / d);
         let radius = cx.hypot(cy) * if cy < 0.0 { 1.0 } else { -1.0 };
-        KeratometerReading { meridian_deg: deg.rem_euclid(180.0), radius_mm: radius, power_d: power_from_radius(radius) }
+        KeratometerReading {
+            meridian_deg: deg.rem_euclid(180.0),
+            radius_mm: radius,
+            power_d: power_from_radius(radius),
+        }
     };
     Keratometry { diameter_mm, horizontal: reading(axis_deg), vertical: reading(axis_deg + 90.0) }
 }
@@ -131,7 +135,8 @@ mod tests {
 
     #[test]
     fn toric_keratometer_reads_its_principal_meridians() {
-        let t = ToricConic { steep_radius_mm: 7.6, flat_radius_mm: 7.9, steep_axis_deg: 90.0, q_steep: 0.0, q_flat: 0.0 };
+        let t =
+            ToricConic { steep_radius_mm: 7.6, flat_radius_mm: 7.9, steep_axis_deg: 90.0, q_steep: 0.0, q_flat: 0.0 };
         let kt = keratometry(&t, 1.5, 0.0);
         // A circle through three points of a circular principal section is that circle.
         assert!((kt.horizontal.radius_mm - 7.9).abs() < 1e-9, "{kt:?}");

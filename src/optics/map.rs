@@ -102,9 +102,7 @@ impl Map {
         let tp = fp - fp.floor();
         let j1 = (j + 1) % g.meridians;
         let v = |jj: usize, ii: usize| self.value(jj, ii);
-        Some(
-            (1.0 - tp) * ((1.0 - tr) * v(j, i) + tr * v(j, i + 1)) + tp * ((1.0 - tr) * v(j1, i) + tr * v(j1, i + 1)),
-        )
+        Some((1.0 - tp) * ((1.0 - tr) * v(j, i) + tr * v(j, i + 1)) + tp * ((1.0 - tr) * v(j1, i) + tr * v(j1, i + 1)))
     }
 
     pub fn min_max(&self) -> (f64, f64) {
@@ -254,7 +252,10 @@ pub fn elevation_map(surface: &dyn Surface, grid: &PolarGrid, fit_radius_mm: f64
         unit: "um".into(),
         grid: grid.clone(),
         values,
-        source: format!("{source}; BFS R {radius:.3} mm fitted over {:.1} mm", 2.0 * fit_radius_mm.min(grid.max_radius_mm)),
+        source: format!(
+            "{source}; BFS R {radius:.3} mm fitted over {:.1} mm",
+            2.0 * fit_radius_mm.min(grid.max_radius_mm)
+        ),
         reference_sphere_mm: Some(radius),
     })
 }

@@ -173,7 +173,14 @@ pub fn render_map(map: &Map, scale: &ColourScale, title: &str, width: u32, heigh
     for (b, &c) in scale.colours.iter().enumerate() {
         let y1 = lb - b as f64 * bin_h;
         let y0 = y1 - bin_h;
-        fill_rect(&mut img, layout.legend_x, y0.round() as u32, layout.legend_x + layout.legend_width, y1.round() as u32, c);
+        fill_rect(
+            &mut img,
+            layout.legend_x,
+            y0.round() as u32,
+            layout.legend_x + layout.legend_width,
+            y1.round() as u32,
+            c,
+        );
     }
     let (lo, hi) = (scale.min(), scale.max());
     for tick in &scale.ticks {
@@ -182,7 +189,15 @@ pub fn render_map(map: &Map, scale: &ColourScale, title: &str, width: u32, heigh
         fill_rect(&mut img, tx, y.round() as u32, tx + 6, y.round() as u32 + 1, dark);
         text.draw(&mut img, &tick.label, (tx + 9) as f32, (y - 8.0) as f32, 14.0, dark, true);
     }
-    text.draw(&mut img, &scale.unit, layout.legend_x as f32, (layout.legend_top as f32 - 20.0).max(0.0), 15.0, dark, false);
+    text.draw(
+        &mut img,
+        &scale.unit,
+        layout.legend_x as f32,
+        (layout.legend_top as f32 - 20.0).max(0.0),
+        15.0,
+        dark,
+        false,
+    );
     Ok(img)
 }
 

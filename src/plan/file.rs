@@ -23,9 +23,12 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, InputError> {
         InputError::new(file, format!("invalid plan file: {e}")).with_line(line)
     })?;
     if spec.version != 1 {
-        return Err(InputError::new(file, format!("version {} is not supported (this program reads version 1)", spec.version))
-            .with_line(crate::error::json_line_of(text, "version"))
-            .field("version"));
+        return Err(InputError::new(
+            file,
+            format!("version {} is not supported (this program reads version 1)", spec.version),
+        )
+        .with_line(crate::error::json_line_of(text, "version"))
+        .field("version"));
     }
     let name = spec.name.unwrap_or_else(|| {
         Path::new(file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "plan".into())

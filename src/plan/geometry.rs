@@ -5,7 +5,11 @@
 pub enum CutPath {
     Polyline(Vec<[f64; 2]>),
     /// Arc of `radius` centred on the meridian `centre_deg`, spanning `arc_deg`.
-    Arc { radius: f64, centre_deg: f64, arc_deg: f64 },
+    Arc {
+        radius: f64,
+        centre_deg: f64,
+        arc_deg: f64,
+    },
 }
 
 impl CutPath {
@@ -55,10 +59,9 @@ impl CutPath {
 
     pub fn min_distance_to_origin(&self) -> f64 {
         match self {
-            CutPath::Polyline(pts) => pts
-                .windows(2)
-                .map(|w| point_segment_distance([0.0, 0.0], w[0], w[1]))
-                .fold(f64::INFINITY, f64::min),
+            CutPath::Polyline(pts) => {
+                pts.windows(2).map(|w| point_segment_distance([0.0, 0.0], w[0], w[1])).fold(f64::INFINITY, f64::min)
+            }
             CutPath::Arc { radius, .. } => *radius,
         }
     }

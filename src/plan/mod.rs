@@ -96,7 +96,8 @@ impl Incision {
 
     /// The curves this incision cuts along (before validation against an eye).
     pub fn paths(&self) -> Result<Vec<CutPath>, String> {
-        let finite = |v: f64, what: &str| if v.is_finite() { Ok(v) } else { Err(format!("{what} is not a finite number")) };
+        let finite =
+            |v: f64, what: &str| if v.is_finite() { Ok(v) } else { Err(format!("{what} is not a finite number")) };
         Ok(match *self {
             Incision::Radial { count, optical_zone_mm, outer_diameter_mm, length_mm, axis_deg, .. } => {
                 if !(1..=64).contains(&count) {
@@ -111,7 +112,9 @@ impl Incision {
                 };
                 finite(axis_deg, "axis_deg")?;
                 if r1 <= r0 {
-                    return Err(format!("the cut would have zero or negative length (from r = {r0} mm to r = {r1} mm)"));
+                    return Err(format!(
+                        "the cut would have zero or negative length (from r = {r0} mm to r = {r1} mm)"
+                    ));
                 }
                 (0..count)
                     .map(|k| {
@@ -125,7 +128,10 @@ impl Incision {
                 finite(axis_deg, "axis_deg")?;
                 let max = if paired { 180.0 } else { 359.0 };
                 if !(arc_deg > 0.0 && arc_deg < max) {
-                    return Err(format!("arc_deg {arc_deg} must lie in (0, {max}){}", if paired { " for a pair" } else { "" }));
+                    return Err(format!(
+                        "arc_deg {arc_deg} must lie in (0, {max}){}",
+                        if paired { " for a pair" } else { "" }
+                    ));
                 }
                 let mut out = vec![CutPath::Arc { radius, centre_deg: axis_deg, arc_deg }];
                 if paired {
@@ -215,7 +221,9 @@ pub fn describe_incision(i: &Incision) -> String {
             if *paired { "paired " } else { "" },
             depth_label(*depth)
         ),
-        Incision::Polyline { points_mm, depth } => format!("polyline of {} points, {}", points_mm.len(), depth_label(*depth)),
+        Incision::Polyline { points_mm, depth } => {
+            format!("polyline of {} points, {}", points_mm.len(), depth_label(*depth))
+        }
     }
 }
 
@@ -302,7 +310,11 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
             )));
         }
         if fraction < MIN_DEPTH_FRACTION {
-            return Err(err(format!("depth {:.1} % is shallower than the {:.0} % that can be meshed", fraction * 100.0, MIN_DEPTH_FRACTION * 100.0)));
+            return Err(err(format!(
+                "depth {:.1} % is shallower than the {:.0} % that can be meshed",
+                fraction * 100.0,
+                MIN_DEPTH_FRACTION * 100.0
+            )));
         }
         cuts.extend(paths.into_iter().map(|path| Cut { incision: index, path, depth_fraction: fraction }));
     }

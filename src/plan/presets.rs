@@ -53,7 +53,8 @@ impl Preset {
             axis_deg: 0.0,
             depth: d,
         };
-        let arcs = |arc_deg| Incision::Arcuate { optical_zone_mm: 7.0, arc_deg, axis_deg: 90.0, paired: true, depth: d };
+        let arcs =
+            |arc_deg| Incision::Arcuate { optical_zone_mm: 7.0, arc_deg, axis_deg: 90.0, paired: true, depth: d };
         let (name, incisions) = match self {
             Preset::Empty => ("empty plan", vec![]),
             Preset::Rk4 => ("RK 4 incisions, 3 mm optical zone", vec![rk(4)]),
@@ -67,9 +68,18 @@ impl Preset {
             ),
             Preset::RuizTrapezoid => {
                 // Two transverse cuts in the steep meridian joined by semi-radial cuts that converge outwards.
-                let mut v = vec![Incision::Transverse { length_mm: 3.0, distance_mm: 2.5, axis_deg: 90.0, paired: true, depth: d }];
+                let mut v = vec![Incision::Transverse {
+                    length_mm: 3.0,
+                    distance_mm: 2.5,
+                    axis_deg: 90.0,
+                    paired: true,
+                    depth: d,
+                }];
                 for (sx, sy) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)] {
-                    v.push(Incision::Polyline { points_mm: vec![[sx * 1.5, sy * 2.5], [sx * 1.0, sy * 4.5]], depth: d });
+                    v.push(Incision::Polyline {
+                        points_mm: vec![[sx * 1.5, sy * 2.5], [sx * 1.0, sy * 4.5]],
+                        depth: d,
+                    });
                 }
                 ("Ruiz trapezoidal keratotomy, steep meridian 90 deg", v)
             }
@@ -77,7 +87,13 @@ impl Preset {
                 // Six straight cuts around a 6 mm zone, corners left uncut so the centre stays attached.
                 let v = [30.0, 90.0, 150.0]
                     .iter()
-                    .map(|&axis_deg| Incision::Transverse { length_mm: 2.4, distance_mm: 3.0, axis_deg, paired: true, depth: d })
+                    .map(|&axis_deg| Incision::Transverse {
+                        length_mm: 2.4,
+                        distance_mm: 3.0,
+                        axis_deg,
+                        paired: true,
+                        depth: d,
+                    })
                     .collect();
                 ("hexagonal keratotomy, 6 mm zone", v)
             }

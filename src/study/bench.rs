@@ -47,7 +47,14 @@ pub fn run(runs: usize, standard: bool, mut report: impl FnMut(&BenchRow)) -> Re
     let eye = Eye::default_eye();
     let mut rows = Vec::new();
     let mut push = |case: &str, runs: usize, r: (usize, f64, f64)| {
-        let row = BenchRow { case: case.into(), unknowns: r.0, runs, median_s: r.1, min_s: r.2, peak_rss_mib: peak_rss_mib() };
+        let row = BenchRow {
+            case: case.into(),
+            unknowns: r.0,
+            runs,
+            median_s: r.1,
+            min_s: r.2,
+            peak_rss_mib: peak_rss_mib(),
+        };
         report(&row);
         rows.push(row);
     };
@@ -71,7 +78,9 @@ pub fn run(runs: usize, standard: bool, mut report: impl FnMut(&BenchRow)) -> Re
             push(
                 &format!("inflate: RK4 incised, standard (quadratic), {ordering:?}"),
                 1,
-                time_runs(1, || fem::inflate(&m, &eye, State::Incised, ordering).map(|s| s.unknowns).map_err(|e| e.to_string()))?,
+                time_runs(1, || {
+                    fem::inflate(&m, &eye, State::Incised, ordering).map(|s| s.unknowns).map_err(|e| e.to_string())
+                })?,
             );
         }
         let standard = SimulationOptions::new(Resolution::Standard);

@@ -18,7 +18,9 @@ use crate::mesh::{self, ElementOrder, Mesh, MeshError, MeshOptions, QualityRepor
 use crate::optics::deformed::DeformedSurface;
 use crate::optics::keratometry::{Keratometry, SimK, keratometry, sim_k};
 use crate::optics::map::power_map;
-use crate::optics::{Astigmatism, CurvatureMethod, Map, MapQuantity, PolarGrid, alpins, axial_curvature, power_from_curvature};
+use crate::optics::{
+    Astigmatism, CurvatureMethod, Map, MapQuantity, PolarGrid, alpins, axial_curvature, power_from_curvature,
+};
 use crate::plan::{Incision, Plan};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -50,7 +52,14 @@ impl SimulationOptions {
             Resolution::Preview => ElementOrder::Linear,
             _ => ElementOrder::Quadratic,
         };
-        Self { mesh: MeshOptions::new(resolution, order), ordering: Ordering::Auto, map_rings: 46, map_meridians: 72, map_radius_mm: 4.5, surface_fit_radius_mm: None }
+        Self {
+            mesh: MeshOptions::new(resolution, order),
+            ordering: Ordering::Auto,
+            map_rings: 46,
+            map_meridians: 72,
+            map_radius_mm: 4.5,
+            surface_fit_radius_mm: None,
+        }
     }
 }
 
@@ -182,7 +191,12 @@ fn ring_power(surface: &dyn Surface, deg: f64) -> f64 {
         / 2.0
 }
 
-pub fn simulate(eye: &Eye, plan: &Plan, options: &SimulationOptions, cancel: Option<&AtomicBool>) -> Result<Outcome, SimulationError> {
+pub fn simulate(
+    eye: &Eye,
+    plan: &Plan,
+    options: &SimulationOptions,
+    cancel: Option<&AtomicBool>,
+) -> Result<Outcome, SimulationError> {
     let t0 = Instant::now();
     let mesh = mesh::build(eye, plan, &options.mesh)?;
     check(cancel)?;
@@ -191,9 +205,14 @@ pub fn simulate(eye: &Eye, plan: &Plan, options: &SimulationOptions, cancel: Opt
     let (intact_dofs, incised_dofs) = (DofMap::new(&mesh, eye, State::Intact), DofMap::new(&mesh, eye, State::Incised));
     // The two inflations are independent. Small models run side by side (each factorisation sequential);
     // large ones one after the other, each factorisation parallel, so two factors never share the memory.
-    let solve = |dofs: &DofMap, par: Par, state: State| fem::inflate_with(&mesh, eye, dofs, options.ordering, par).map_err(fem_err(state));
+    let solve = |dofs: &DofMap, par: Par, state: State| {
+        fem::inflate_with(&mesh, eye, dofs, options.ordering, par).map_err(fem_err(state))
+    };
     let (intact, incised) = if incised_dofs.unknowns < 120_000 {
-        let (a, b) = rayon::join(|| solve(&intact_dofs, Par::Seq, State::Intact), || solve(&incised_dofs, Par::Seq, State::Incised));
+        let (a, b) = rayon::join(
+            || solve(&intact_dofs, Par::Seq, State::Intact),
+            || solve(&incised_dofs, Par::Seq, State::Incised),
+        );
         (a?, b?)
     } else {
         let a = solve(&intact_dofs, Par::rayon(0), State::Intact)?;
@@ -220,24 +239,33 @@ pub fn simulate(eye: &Eye, plan: &Plan, options: &SimulationOptions, cancel: Opt
     let (kt_before, kt_after) = (keratometry(&before, 1.5, 0.0), keratometry(&after, 1.5, 0.0));
     let central = |s: &dyn Surface| power_from_curvature(s.principal_curvatures(0.0, 0.0).mean());
     let (c_before, c_after) = (central(&before), central(&after));
-    let sia = alpins(Astigmatism::from_sim_k(&k_before), Astigmatism::from_sim_k(&k_after), Astigmatism::new(0.0, 0.0)).sia;
+    let sia =
+        alpins(Astigmatism::from_sim_k(&k_before), Astigmatism::from_sim_k(&k_after), Astigmatism::new(0.0, 0.0)).sia;
     let coupling_ratio = astigmatic_axis(plan).and_then(|axis| {
         let flattening = ring_power(&after, axis) - ring_power(&before, axis);
         let steepening = ring_power(&after, axis + 90.0) - ring_power(&before, axis + 90.0);
         (steepening.abs() > 1e-3).then(|| -flattening / steepening)
     });
     let source = format!("{}; {}", eye.name, plan.name);
-    let grid = PolarGrid::new(options.map_radius_mm.min(eye.limbus_radius_mm() - 0.3), options.map_rings, options.map_meridians);
+    let grid = PolarGrid::new(
+        options.map_radius_mm.min(eye.limbus_radius_mm() - 0.3),
+        options.map_rings,
+        options.map_meridians,
+    );
     let map_before = power_map(&before, MapQuantity::AxialPower, &grid, method, &format!("intact: {source}"));
     let map_after = power_map(&after, MapQuantity::AxialPower, &grid, method, &format!("incised: {source}"));
     let refractive_change_map = match (map_before, map_after) {
-        (Ok(b), Ok(a)) => Map::difference(&a, &b).map_err(|e| SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e.to_string()) })?,
-        (Err(e), _) | (_, Err(e)) => return Err(SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e.to_string()) }),
+        (Ok(b), Ok(a)) => Map::difference(&a, &b)
+            .map_err(|e| SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e.to_string()) })?,
+        (Err(e), _) | (_, Err(e)) => {
+            return Err(SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e.to_string()) });
+        }
     };
     let stress = fem::max_principal_stress(&mesh, eye, &incised.displacements).map_err(fem_err(State::Incised))?;
     let t3 = Instant::now();
     let apex = apex_node(&mesh);
-    let max_displacement_mm = incised.displacements.iter().map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()).fold(0.0, f64::max);
+    let max_displacement_mm =
+        incised.displacements.iter().map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()).fold(0.0, f64::max);
     let quality = mesh.quality();
     let outcome = Outcome {
         computed_from: ComputedFrom {
