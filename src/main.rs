@@ -221,10 +221,15 @@ fn main() -> Result<()> {
     match cli.command {
         None => {
             let eye = Eye::default_eye();
+            let plan = Preset::Rk4.plan();
             println!(
-                "keratoplan: built-in default eye (the desktop planner is not built yet; this is the headless pipeline)\n"
+                "keratoplan: built-in default eye and plan (the desktop planner is not built yet; this is the headless pipeline)\n"
             );
             print!("{}", TopographyReport::of(&eye, CurvatureMethod::Analytic).to_text());
+            println!();
+            let outcome = simulate(&eye, &plan, &SimulationOptions::new(Resolution::Standard), None)
+                .with_context(|| format!("simulating the default plan `{}`", plan.name))?;
+            print!("{}", outcome.to_text());
             println!("\nSee `keratoplan --help` for the commands.");
         }
         Some(Command::Topo { patient, json, method }) => {
