@@ -158,3 +158,96 @@ fn exported_topography_round_trips_through_a_patient_file() {
     let d = (a["central_power_d"].as_f64().expect("n") - b["central_power_d"].as_f64().expect("n")).abs();
     assert!(d < 0.01, "central power differs by {d} D");
 }
+
+#[test]
+fn simulate_json_has_every_documented_field() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let path = dir.path().join("out.json");
+    let out = keratoplan(&[
+        "simulate",
+        "--plan",
+        "assets/plans/arcs90-oz7.json",
+        "--mesh",
+        "preview",
+        "--json",
+        path.to_str().expect("utf-8"),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("json written")).expect("valid JSON");
+    for f in [
+        "central_change_d",
+        "induced_cylinder_d",
+        "induced_axis_deg",
+        "max_displacement_mm",
+        "max_principal_stress_mpa",
+        "unknowns",
+        "relative_residual",
+    ] {
+        assert!(v[f].is_number(), "{f} missing or not a number");
+    }
+    for f in ["horizontal", "vertical"] {
+        assert!(v["keratometric_change_d"][f].is_number());
+    }
+    for k in ["sim_k_before", "sim_k_after"] {
+        for f in ["k1_d", "k2_d", "steep_axis_deg"] {
+            assert!(v[k][f].is_number(), "{k}.{f}");
+        }
+    }
+    assert_eq!(v["apex_displacement_mm"].as_array().map(Vec::len), Some(3));
+    assert_eq!(v["intact"]["apex_displacement_mm"].as_array().map(Vec::len), Some(3));
+    assert!(v["intact"]["sim_k"]["k1_d"].is_number());
+    assert!(v["timings_s"]["total_s"].is_number());
+    assert!(v["relative_residual"].as_f64().expect("number") < 1e-8);
+    // Paired arcs at 90 deg flatten the vertical meridian and steepen the horizontal one (coupling).
+    let cr = v["coupling_ratio"].as_f64().expect("astigmatic plan has a coupling ratio");
+    assert!(cr > 0.0, "coupling ratio {cr}");
+    assert!(v["keratometric_change_d"]["vertical"].as_f64().expect("n") < 0.0);
+    let axis = v["induced_axis_deg"].as_f64().expect("n");
+    assert!(
+        ((axis - 90.0 + 90.0).rem_euclid(180.0) - 90.0).abs() < 5.0
+            || ((axis + 90.0).rem_euclid(180.0) - 90.0).abs() < 5.0,
+        "induced axis {axis}"
+    );
+    assert!(v["computed_from"]["plan"].as_str().expect("label").contains("arcs"));
+    let grid = &v["refractive_change_map"]["grid"];
+    let n = grid["rings"].as_u64().expect("n") * grid["meridians"].as_u64().expect("n");
+    assert_eq!(v["refractive_change_map"]["values"].as_array().map(Vec::len), Some(n as usize));
+    // An RK plan has no astigmatic incision: no coupling ratio.
+    let path = dir.path().join("rk.json");
+    let out = keratoplan(&["simulate", "--mesh", "preview", "--json", path.to_str().expect("utf-8")]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).expect("json")).expect("valid");
+    assert!(v["coupling_ratio"].is_null());
+    assert!(v["central_change_d"].as_f64().expect("n") < -0.5, "RK flattens the centre");
+}
+
+#[test]
+fn impossible_plan_is_refused_with_the_incision_named() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let plan = dir.path().join("bad.json");
+    std::fs::write(
+        &plan,
+        "{\"version\": 1, \"incisions\": [\n {\"type\": \"radial\", \"count\": 4, \"optical_zone_mm\": 3, \"outer_diameter_mm\": 9, \"depth_fraction\": 0.9},\n {\"type\": \"polyline\", \"points_mm\": [[0.2, 0], [3, 0]], \"depth_fraction\": 0.9}]}",
+    )
+    .expect("write");
+    let out = keratoplan(&["simulate", "--mesh", "preview", "--plan", plan.to_str().expect("utf-8")]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("bad.json:3") && err.contains("incision 2 (polyline)") && err.contains("optical axis"),
+        "{err}"
+    );
+    let out = keratoplan(&[
+        "export",
+        "--format",
+        "inp",
+        "--mesh",
+        "preview",
+        "--plan",
+        plan.to_str().expect("utf-8"),
+        "--out",
+        "/dev/null",
+    ]);
+    assert!(!out.status.success());
+}
