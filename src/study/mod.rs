@@ -18,9 +18,7 @@ use crate::mesh::{self, ElementOrder, Mesh, MeshError, MeshOptions, QualityRepor
 use crate::optics::deformed::DeformedSurface;
 use crate::optics::keratometry::{Keratometry, SimK, keratometry, sim_k};
 use crate::optics::map::power_map;
-use crate::optics::{
-    Astigmatism, CurvatureMethod, Map, MapQuantity, PolarGrid, alpins, axial_curvature, power_from_curvature,
-};
+use crate::optics::{Astigmatism, CurvatureMethod, Map, MapQuantity, PolarGrid, alpins, power_from_curvature};
 use crate::plan::{Incision, Plan};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -125,7 +123,8 @@ pub struct Outcome {
     /// Surgically induced astigmatism (Alpins SIA of Sim-K).
     pub induced_cylinder_d: f64,
     pub induced_axis_deg: f64,
-    /// Flattening in the incised meridian over steepening 90 deg away; null without astigmatic incisions.
+    /// Keratometric (1.5 mm) flattening in the incised meridian over the steepening 90 deg away; null without
+    /// arcuate or transverse incisions.
     pub coupling_ratio: Option<f64>,
     pub apex_displacement_mm: [f64; 3],
     pub max_displacement_mm: f64,
@@ -179,18 +178,6 @@ fn astigmatic_axis(plan: &Plan) -> Option<f64> {
     })
 }
 
-/// Mean axial power on the 3 mm ring along a meridian (both semi-meridians).
-fn ring_power(surface: &dyn Surface, deg: f64) -> f64 {
-    [deg, deg + 180.0]
-        .iter()
-        .map(|d| {
-            let phi = d.to_radians();
-            power_from_curvature(axial_curvature(surface, 1.5 * phi.cos(), 1.5 * phi.sin(), phi))
-        })
-        .sum::<f64>()
-        / 2.0
-}
-
 pub fn simulate(
     eye: &Eye,
     plan: &Plan,
@@ -241,9 +228,11 @@ pub fn simulate(
     let (c_before, c_after) = (central(&before), central(&after));
     let sia =
         alpins(Astigmatism::from_sim_k(&k_before), Astigmatism::from_sim_k(&k_after), Astigmatism::new(0.0, 0.0)).sia;
+    // Coupling ratio from the keratometer at 1.5 mm (the seed's measure) turned onto the incised meridian.
     let coupling_ratio = astigmatic_axis(plan).and_then(|axis| {
-        let flattening = ring_power(&after, axis) - ring_power(&before, axis);
-        let steepening = ring_power(&after, axis + 90.0) - ring_power(&before, axis + 90.0);
+        let (b, a) = (keratometry(&before, 1.5, axis), keratometry(&after, 1.5, axis));
+        let flattening = a.horizontal.power_d - b.horizontal.power_d;
+        let steepening = a.vertical.power_d - b.vertical.power_d;
         (steepening.abs() > 1e-3).then(|| -flattening / steepening)
     });
     let source = format!("{}; {}", eye.name, plan.name);
