@@ -11,4 +11,5 @@ pub use error::{Error, InputError, Result};
 pub mod fem;
 pub mod mesh;
 pub mod plan;
+pub mod render;
 pub mod study;

@@ -18,6 +18,7 @@ use keratoplan::optics::{
     ColourScale, CurvatureMethod, DiopterStep, MapQuantity, PolarGrid, sample_meridian_curvature,
 };
 use keratoplan::plan::{Cut, Plan, Preset, cuts_for, parse_plan, plan_to_json, validate_plan_file};
+use keratoplan::render::{Camera, CameraKind, Gpu, Renderer, Scene, View};
 use keratoplan::study::{SimulationOptions, simulate};
 
 #[derive(Parser)]
@@ -127,6 +128,30 @@ enum Command {
         order: ElementOrder,
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Render a result with the GPU (software adapter when there is none) and write a PNG, no window needed.
+    Render {
+        #[arg(long, default_value = "default")]
+        patient: String,
+        #[arg(long, default_value = "default")]
+        plan: String,
+        #[arg(long, value_enum, default_value_t = View::Refraction)]
+        view: View,
+        #[arg(long)]
+        out: PathBuf,
+        /// Image size WIDTHxHEIGHT in pixels.
+        #[arg(long, default_value = "1600x1000")]
+        size: String,
+        /// A second plan shown side by side with one shared colour scale.
+        #[arg(long)]
+        compare: Option<String>,
+        #[arg(long, value_enum, default_value_t = Resolution::Standard)]
+        mesh: Resolution,
+        #[arg(long, value_enum, default_value_t = CameraKind::Orbit)]
+        camera: CameraKind,
+        /// Displacement exaggeration so the gaping cuts show.
+        #[arg(long, default_value_t = 15.0)]
+        displacement_scale: f64,
     },
     /// Speed and memory figures on this machine (default eye), printed as a table.
     Bench {
@@ -329,6 +354,31 @@ fn main() -> Result<()> {
             }
             println!("wrote {}", out.display());
         }
+        Some(Command::Render { patient, plan, view, out, size, compare, mesh, camera, displacement_scale }) => {
+            let eye = load_eye(&patient)?;
+            let (w, h) = parse_size(&size)?;
+            if !(displacement_scale.is_finite() && (0.0..=1000.0).contains(&displacement_scale)) {
+                anyhow::bail!("--displacement-scale {displacement_scale}: must lie in [0, 1000]");
+            }
+            let options = SimulationOptions::new(mesh);
+            let mut scenes = Vec::new();
+            for p in std::iter::once(plan).chain(compare) {
+                let (plan, _) = load_plan_for(&p, &eye)?;
+                let outcome = simulate(&eye, &plan, &options, None)
+                    .with_context(|| format!("simulating plan `{}`", plan.name))?;
+                scenes.push(Scene::new(&outcome, &eye.anterior, &plan.name, view, displacement_scale));
+            }
+            let gpu = Gpu::new()?;
+            let renderer = Renderer::new(&gpu);
+            let cam = match camera {
+                CameraKind::Top => Camera::top(6.2),
+                CameraKind::Orbit => Camera::orbit(5.0),
+            };
+            let refs: Vec<&Scene> = scenes.iter().collect();
+            let img = keratoplan::render::export::compose(&gpu, &renderer, &refs, &cam, w, h)?;
+            keratoplan::render::export::write_png(&img, &out)?;
+            println!("wrote {} ({})", out.display(), gpu.adapter);
+        }
         Some(Command::Bench { runs, standard }) => {
             println!(
                 "{:<62} {:>9} {:>5} {:>10} {:>10} {:>10}",
@@ -342,6 +392,15 @@ fn main() -> Result<()> {
                 );
             })
             .map_err(anyhow::Error::msg)?;
+            if standard {
+                for r in keratoplan::render::bench::run(runs).map_err(anyhow::Error::msg)? {
+                    let mem = r.peak_rss_mib.map(|m| format!("{m:.0}")).unwrap_or_else(|| "?".into());
+                    println!(
+                        "{:<62} {:>9} {:>5} {:>10.3} {:>10.3} {:>10}",
+                        r.case, r.unknowns, r.runs, r.median_s, r.min_s, mem
+                    );
+                }
+            }
         }
         Some(Command::Plan { preset, check, patient, out }) => match (preset, check) {
             (Some(preset), None) => {

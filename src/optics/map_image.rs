@@ -166,39 +166,37 @@ pub fn render_map(map: &Map, scale: &ColourScale, title: &str, width: u32, heigh
     }
     let diameter = format!("{:.1} mm", 2.0 * r_mm);
     text.draw(&mut img, &diameter, 20.0, (height - 26) as f32, 14.0, [70, 70, 70], false);
-    // The legend: bins bottom (min) to top (max), equal heights.
+    draw_legend(&mut img, &text, scale, layout.legend_x, layout.legend_top, layout.legend_bottom, layout.legend_width);
+    Ok(img)
+}
+
+/// A colour legend: bins from the bottom (lowest) to the top, tick labels on the right, the unit above.
+pub fn draw_legend(
+    img: &mut RgbImage,
+    text: &TextPainter,
+    scale: &ColourScale,
+    x: u32,
+    top: u32,
+    bottom: u32,
+    width: u32,
+) {
+    let dark = [20, 20, 20];
     let n = scale.colours.len();
-    let (lt, lb) = (layout.legend_top as f64, layout.legend_bottom as f64);
+    let (lt, lb) = (top as f64, bottom as f64);
     let bin_h = (lb - lt) / n as f64;
     for (b, &c) in scale.colours.iter().enumerate() {
         let y1 = lb - b as f64 * bin_h;
         let y0 = y1 - bin_h;
-        fill_rect(
-            &mut img,
-            layout.legend_x,
-            y0.round() as u32,
-            layout.legend_x + layout.legend_width,
-            y1.round() as u32,
-            c,
-        );
+        fill_rect(img, x, y0.round() as u32, x + width, y1.round() as u32, c);
     }
     let (lo, hi) = (scale.min(), scale.max());
     for tick in &scale.ticks {
         let y = lb - (tick.value - lo) / (hi - lo) * (lb - lt);
-        let tx = layout.legend_x + layout.legend_width;
-        fill_rect(&mut img, tx, y.round() as u32, tx + 6, y.round() as u32 + 1, dark);
-        text.draw(&mut img, &tick.label, (tx + 9) as f32, (y - 8.0) as f32, 14.0, dark, true);
+        let tx = x + width;
+        fill_rect(img, tx, y.round() as u32, tx + 6, y.round() as u32 + 1, dark);
+        text.draw(img, &tick.label, (tx + 9) as f32, (y - 8.0) as f32, 14.0, dark, true);
     }
-    text.draw(
-        &mut img,
-        &scale.unit,
-        layout.legend_x as f32,
-        (layout.legend_top as f32 - 20.0).max(0.0),
-        15.0,
-        dark,
-        false,
-    );
-    Ok(img)
+    text.draw(img, &scale.unit, x as f32, (top as f32 - 20.0).max(0.0), 15.0, dark, false);
 }
 
 /// Render and write a PNG.

@@ -1,0 +1,81 @@
+//! A PNG that is readable on its own: the rendered panel(s), one shared colour legend, the view, the unit,
+//! the plan names and what the result was computed from.
+
+use std::path::Path;
+
+use image::{Rgb, RgbImage};
+
+use super::camera::Camera;
+use super::gpu::{Gpu, GpuError};
+use super::renderer::Renderer;
+use super::scene::Scene;
+use crate::error::Error;
+use crate::optics::map_image::{TextPainter, draw_legend};
+
+/// Where the parts of an exported picture lie.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PictureLayout {
+    pub width: u32,
+    pub height: u32,
+    pub title_h: u32,
+    pub legend_w: u32,
+    pub panels: u32,
+}
+
+impl PictureLayout {
+    pub fn new(width: u32, height: u32, panels: u32) -> Self {
+        Self { width, height, title_h: 78, legend_w: 150, panels: panels.max(1) }
+    }
+    /// Size of one rendered panel.
+    pub fn panel_size(&self) -> (u32, u32) {
+        ((self.width - self.legend_w) / self.panels, self.height - self.title_h)
+    }
+    /// Top-left corner of panel k.
+    pub fn panel_origin(&self, k: u32) -> (u32, u32) {
+        (k * self.panel_size().0, self.title_h)
+    }
+}
+
+/// Render the scenes side by side with one scale and compose the picture.
+pub fn compose(
+    gpu: &Gpu,
+    renderer: &Renderer,
+    scenes: &[&Scene],
+    camera: &Camera,
+    width: u32,
+    height: u32,
+) -> Result<RgbImage, Error> {
+    if !(400..=8192).contains(&width) || !(300..=8192).contains(&height) || scenes.is_empty() {
+        return Err(Error::Invalid(format!("image size {width}x{height} must lie within 400x300 .. 8192x8192")));
+    }
+    let view = scenes[0].view;
+    let scale = Scene::scale_for(view, scenes);
+    let layout = PictureLayout::new(width, height, scenes.len() as u32);
+    let (pw, ph) = layout.panel_size();
+    let mut img = RgbImage::from_pixel(width, height, Rgb([255, 255, 255]));
+    let text = TextPainter::new()?;
+    let dark = [20, 20, 20];
+    for (k, scene) in scenes.iter().enumerate() {
+        let frame = renderer.render(gpu, scene, camera, &scale, pw, ph);
+        let rgba = renderer.read_back(gpu, &frame).map_err(|e: GpuError| Error::Invalid(e.to_string()))?;
+        let (ox, oy) = layout.panel_origin(k as u32);
+        for (x, y, p) in rgba.enumerate_pixels() {
+            img.put_pixel(ox + x, oy + y, Rgb([p.0[0], p.0[1], p.0[2]]));
+        }
+        text.draw(&mut img, &scene.plan_name, (ox + 12) as f32, (oy + 8) as f32, 18.0, dark, false);
+    }
+    let title = format!("{} ({}), displacement x{}", view.title(), view.unit(), scenes[0].displacement_scale);
+    text.draw(&mut img, &title, 16.0, 8.0, 24.0, dark, false);
+    let from = format!("{} | {}", scenes[0].label, gpu.adapter);
+    text.draw(&mut img, &from, 16.0, 40.0, 14.0, [70, 70, 70], false);
+    let lx = width - layout.legend_w + 20;
+    draw_legend(&mut img, &text, &scale, lx, layout.title_h + 30, height - 20, 32);
+    Ok(img)
+}
+
+pub fn write_png(img: &RgbImage, out: &Path) -> Result<(), Error> {
+    img.save_with_format(out, image::ImageFormat::Png).map_err(|e| match e {
+        image::ImageError::IoError(source) => Error::Write { path: out.to_path_buf(), source },
+        other => Error::Image { path: out.to_path_buf(), message: other.to_string() },
+    })
+}

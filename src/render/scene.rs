@@ -1,0 +1,272 @@
+//! What the GPU draws, built on the CPU from an outcome: the displaced anterior surface and cut walls with a
+//! scalar per vertex, and overlay lines. No GPU types here, so scenes are testable anywhere.
+
+use crate::cornea::Anterior;
+use crate::cornea::surface::Surface;
+use crate::optics::deformed::DeformedSurface;
+use crate::optics::{ColourScale, DiopterStep, axial_curvature, power_from_curvature, tangential_curvature};
+use crate::plan::CutPath;
+use crate::study::Outcome;
+
+/// Which field colours the surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum View {
+    /// Axial refractive change, incised minus intact (D).
+    Refraction,
+    /// Displacement magnitude of the incised cornea (um).
+    Displacement,
+    /// Axial power of the incised cornea at IOP (D).
+    Axial,
+    /// Tangential power of the incised cornea at IOP (D).
+    Tangential,
+    /// Elevation of the incised cornea at IOP above its best-fit sphere (um, fitted over 8 mm).
+    Elevation,
+}
+
+impl View {
+    pub fn title(self) -> &'static str {
+        match self {
+            View::Refraction => "Refractive change (axial)",
+            View::Displacement => "Displacement magnitude",
+            View::Axial => "Axial power after surgery",
+            View::Tangential => "Tangential power after surgery",
+            View::Elevation => "Elevation above best-fit sphere after surgery",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            View::Displacement | View::Elevation => "um",
+            _ => "D",
+        }
+    }
+}
+
+/// One vertex of the surface mesh.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct SurfaceVertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub value: f32,
+    /// 0 surface, 1 cut wall.
+    pub kind: f32,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct LineVertex {
+    pub position: [f32; 3],
+    pub colour: [f32; 3],
+}
+
+/// A drawable scene in millimetres (displacements scaled), with the range of its values.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub vertices: Vec<SurfaceVertex>,
+    pub triangles: Vec<u32>,
+    pub lines: Vec<LineVertex>,
+    pub view: View,
+    pub displacement_scale: f64,
+    /// Finite values over the central 9 mm (for choosing a scale).
+    pub central_range: (f64, f64),
+    pub label: String,
+    pub plan_name: String,
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+impl Scene {
+    pub fn new(outcome: &Outcome, anterior: &Anterior, plan_name: &str, view: View, displacement_scale: f64) -> Self {
+        let f = &outcome.fields;
+        let mesh = &f.mesh;
+        let u = &f.incised.displacements;
+        let fit = outcome.computed_from.surface_fit_radius_mm;
+        let extent = mesh.planar.radius_mm;
+        let points: Vec<[f64; 2]> = f.anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
+        let surface = |s: &[[f64; 3]]| {
+            let uu: Vec<[f64; 3]> = f.anterior_nodes.iter().map(|&v| s[v]).collect();
+            DeformedSurface::new(anterior.clone(), points.clone(), &uu, fit, extent)
+        };
+        let after = surface(u);
+        let before = (view == View::Refraction).then(|| surface(&f.intact.displacements));
+        let sphere = (view == View::Elevation).then(|| crate::optics::map::best_fit_sphere(&after, 4.0));
+        let value_at = |node: usize| -> f64 {
+            let p = mesh.node_info[node].planar;
+            let phi = p[1].atan2(p[0]);
+            match view {
+                View::Displacement => {
+                    let d = u[node];
+                    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * 1e3
+                }
+                View::Axial => power_from_curvature(axial_curvature(&after, p[0], p[1], phi)),
+                View::Tangential => power_from_curvature(tangential_curvature(&after, p[0], p[1], phi)),
+                View::Elevation => {
+                    let (radius, z0) = sphere.unwrap_or((7.8, 0.0));
+                    let r2 = p[0] * p[0] + p[1] * p[1];
+                    let s_sphere = z0 + radius - (radius * radius - r2).max(0.0).sqrt();
+                    (s_sphere - after.sag(p[0], p[1]).s) * 1e3
+                }
+                View::Refraction => match &before {
+                    Some(b) => power_from_curvature(
+                        axial_curvature(&after, p[0], p[1], phi) - axial_curvature(b, p[0], p[1], phi),
+                    ),
+                    None => 0.0,
+                },
+            }
+        };
+        let position = |node: usize| {
+            let (x, d) = (mesh.nodes[node], u[node]);
+            [x[0] + displacement_scale * d[0], x[1] + displacement_scale * d[1], x[2] + displacement_scale * d[2]]
+        };
+        let mut vertices = Vec::new();
+        let mut triangles = Vec::new();
+        let mut index_of = std::collections::HashMap::new();
+        let mut range = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut add_vertex = |node: usize, kind: f32, vertices: &mut Vec<SurfaceVertex>| -> u32 {
+            *index_of.entry((node, kind.to_bits())).or_insert_with(|| {
+                let value = if kind > 0.5 { 0.0 } else { value_at(node) };
+                let p = position(node);
+                if kind < 0.5
+                    && value.is_finite()
+                    && mesh.node_info[node].planar[0].hypot(mesh.node_info[node].planar[1]) <= 4.5
+                {
+                    range = (range.0.min(value), range.1.max(value));
+                }
+                vertices.push(SurfaceVertex {
+                    position: [p[0] as f32, p[1] as f32, p[2] as f32],
+                    normal: [0.0; 3],
+                    value: value as f32,
+                    kind,
+                });
+                (vertices.len() - 1) as u32
+            })
+        };
+        let quadratic = mesh.order == crate::mesh::ElementOrder::Quadratic;
+        for face in mesh.anterior_faces() {
+            let n = mesh.face_nodes(face);
+            let tris: Vec<[usize; 3]> = if quadratic {
+                // 6-node triangle (corners 0-2, mids 3-5 on edges 0-1, 1-2, 2-0) as four triangles.
+                vec![[n[0], n[3], n[5]], [n[3], n[1], n[4]], [n[5], n[4], n[2]], [n[3], n[4], n[5]]]
+            } else {
+                vec![[n[0], n[1], n[2]]]
+            };
+            for t in tris {
+                for v in t {
+                    let i = add_vertex(v, 0.0, &mut vertices);
+                    triangles.push(i);
+                }
+            }
+        }
+        for &face in &mesh.cut_faces {
+            let n = mesh.face_nodes(face);
+            for t in [[n[0], n[1], n[2]], [n[0], n[2], n[3]]] {
+                for v in t {
+                    let i = add_vertex(v, 1.0, &mut vertices);
+                    triangles.push(i);
+                }
+            }
+        }
+        // Vertex normals: area-weighted face normals, oriented out of the eye (+z side) for the surface.
+        let mut normals = vec![[0.0f64; 3]; vertices.len()];
+        for t in triangles.chunks(3) {
+            let p: Vec<[f64; 3]> = t.iter().map(|&i| vertices[i as usize].position.map(f64::from)).collect();
+            let n = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+            for &i in t {
+                for k in 0..3 {
+                    normals[i as usize][k] += n[k];
+                }
+            }
+        }
+        for (v, n) in vertices.iter_mut().zip(&normals) {
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-30);
+            v.normal = [(n[0] / len) as f32, (n[1] / len) as f32, (n[2] / len) as f32];
+        }
+        let lines = overlay_lines(outcome, anterior, &after, displacement_scale);
+        if !range.0.is_finite() {
+            range = (0.0, 1.0);
+        }
+        Scene {
+            vertices,
+            triangles,
+            lines,
+            view,
+            displacement_scale,
+            central_range: range,
+            label: outcome.computed_from.label(),
+            plan_name: plan_name.to_string(),
+        }
+    }
+
+    /// The colour scale a view is read with, from the values of the scenes shown together.
+    pub fn scale_for(view: View, scenes: &[&Scene]) -> ColourScale {
+        let (lo, hi) = scenes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
+            (lo.min(s.central_range.0), hi.max(s.central_range.1))
+        });
+        match view {
+            View::Refraction => ColourScale::diverging(lo.abs().max(hi.abs()).max(0.05), "D"),
+            View::Displacement => ColourScale::diverging(hi.max(1e-3), "um"),
+            View::Elevation => ColourScale::diverging(lo.abs().max(hi.abs()).max(1e-3), "um"),
+            View::Axial | View::Tangential => ColourScale::absolute_diopter(DiopterStep::Half),
+        }
+    }
+}
+
+/// Incision outlines, the optical-zone circle of the first incision that has one, and the 0-180 and 90-270
+/// meridians, lying on the displaced surface.
+fn overlay_lines(
+    outcome: &Outcome,
+    anterior: &Anterior,
+    after: &DeformedSurface<Anterior>,
+    scale: f64,
+) -> Vec<LineVertex> {
+    let mesh = &outcome.fields.mesh;
+    let on_surface = |x: f64, y: f64| {
+        let s_ref = anterior.sag(x, y).s;
+        let s_def = after.sag(x, y).s;
+        // Displaced sag, exaggerated like the surface (its change scaled).
+        let z = -(s_ref + scale * (s_def - s_ref));
+        [x as f32, y as f32, z as f32]
+    };
+    let mut out = Vec::new();
+    let polyline = |pts: &[[f64; 2]], colour: [f32; 3], out: &mut Vec<LineVertex>| {
+        for w in pts.windows(2) {
+            out.push(LineVertex { position: on_surface(w[0][0], w[0][1]), colour });
+            out.push(LineVertex { position: on_surface(w[1][0], w[1][1]), colour });
+        }
+    };
+    for cut in &mesh.cuts {
+        polyline(&cut.path.sample(0.1), [0.05, 0.05, 0.05], &mut out);
+    }
+    let r = mesh.planar.radius_mm * 0.98;
+    // Meridians sampled densely so they follow the dome instead of cutting under it.
+    let n = 120;
+    let axis = |dx: f64, dy: f64| -> Vec<[f64; 2]> {
+        (0..=n)
+            .map(|k| {
+                let t = -r + 2.0 * r * k as f64 / n as f64;
+                [t * dx, t * dy]
+            })
+            .collect()
+    };
+    polyline(&axis(1.0, 0.0), [0.35, 0.35, 0.35], &mut out);
+    polyline(&axis(0.0, 1.0), [0.35, 0.35, 0.35], &mut out);
+    let zone = mesh.cuts.iter().find_map(|c| match &c.path {
+        CutPath::Arc { radius, .. } => Some(*radius),
+        CutPath::Polyline(p) => Some(p.iter().map(|q| q[0].hypot(q[1])).fold(f64::INFINITY, f64::min)),
+    });
+    if let Some(rz) = zone {
+        let circle: Vec<[f64; 2]> = (0..=180)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 180.0;
+                [rz * a.cos(), rz * a.sin()]
+            })
+            .collect();
+        polyline(&circle, [1.0, 1.0, 1.0], &mut out);
+    }
+    out
+}

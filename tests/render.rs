@@ -1,0 +1,159 @@
+//! GPU rendering on whatever adapter exists (in CI: Mesa's software lavapipe/llvmpipe): the refraction view
+//! of 4-incision RK shows the flattened centre in its legend bin's colour, four gaping cuts on the right
+//! meridians and the legend; it matches the committed reference within a perceptual tolerance; and the
+//! headless export needs no display.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use image::RgbImage;
+use keratoplan::cornea::Eye;
+use keratoplan::plan::Preset;
+use keratoplan::render::export::{PictureLayout, compose};
+use keratoplan::render::{Camera, Gpu, Renderer, Scene, View};
+use keratoplan::study::{SimulationOptions, simulate};
+
+fn gpu() -> Gpu {
+    Gpu::new().unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn rk4_picture(gpu: &Gpu, width: u32, height: u32) -> (RgbImage, Scene) {
+    let eye = Eye::default_eye();
+    let plan = Preset::Rk4.plan();
+    let outcome =
+        simulate(&eye, &plan, &SimulationOptions::new(keratoplan::mesh::Resolution::Preview), None).expect("simulates");
+    let scene = Scene::new(&outcome, &eye.anterior, &plan.name, View::Refraction, 15.0);
+    let renderer = Renderer::new(gpu);
+    let img = compose(gpu, &renderer, &[&scene], &Camera::top(6.2), width, height).expect("renders");
+    (img, scene)
+}
+
+fn close(a: [u8; 3], b: [u8; 3], tol: i32) -> bool {
+    (0..3).all(|k| (a[k] as i32 - b[k] as i32).abs() <= tol)
+}
+
+#[test]
+fn refraction_view_of_rk4_shows_centre_cuts_and_legend() {
+    let gpu = gpu();
+    let (w, h) = (900, 600);
+    let (img, scene) = rk4_picture(&gpu, w, h);
+    let layout = PictureLayout::new(w, h, 1);
+    let (pw, ph) = layout.panel_size();
+    let cam = Camera::top(6.2);
+    let at = |x: f32, y: f32| {
+        let (px, py) = cam.top_pixel(x, y, pw, ph);
+        img.get_pixel(px as u32, py as u32 + layout.title_h).0
+    };
+    let scale = Scene::scale_for(View::Refraction, &[&scene]);
+    // The apex value of the scene (the vertex nearest the axis) and its bin's colour.
+    let apex = scene
+        .vertices
+        .iter()
+        .filter(|v| v.kind < 0.5)
+        .min_by(|a, b| (a.position[0].hypot(a.position[1])).total_cmp(&b.position[0].hypot(b.position[1])))
+        .expect("vertices");
+    assert!(apex.value < -0.5, "RK flattens the centre: {}", apex.value);
+    let expected = scale.colour_of(f64::from(apex.value));
+    let centre = at(0.3, 0.3);
+    assert!(close(centre, expected, 8), "centre {centre:?} vs legend bin {expected:?}");
+    assert!(expected[2] > expected[0], "flattening is drawn blue");
+    // Four gaping cuts: dark wall pixels on the 0, 90, 180 and 270 deg meridians at r = 3.2 mm, none between.
+    let dark = |p: [u8; 3]| p[0] < 70 && p[1] < 70 && p[2] < 70;
+    let near_dark = |x: f32, y: f32| {
+        let (px, py) = cam.top_pixel(x, y, pw, ph);
+        (-4i32..=4).any(|d| {
+            let (qx, qy) = ((px as i32 + d) as u32, (py as i32 + d) as u32 + layout.title_h);
+            dark(img.get_pixel(qx, py as u32 + layout.title_h).0) || dark(img.get_pixel(px as u32, qy).0)
+        })
+    };
+    for deg in [0.0f32, 90.0, 180.0, 270.0] {
+        let (s, c) = deg.to_radians().sin_cos();
+        assert!(near_dark(3.2 * c, 3.2 * s), "no gaping cut at {deg} deg");
+    }
+    for deg in [45.0f32, 135.0, 225.0, 315.0] {
+        let (s, c) = deg.to_radians().sin_cos();
+        assert!(!near_dark(3.2 * c, 3.2 * s), "a dark gap where no cut is, at {deg} deg");
+    }
+    // The legend: its column shows the lowest and the highest bin colours.
+    let lx = w - layout.legend_w + 20 + 16;
+    assert!(close(img.get_pixel(lx, h - 24).0, scale.colours[0], 2), "legend bottom");
+    assert!(close(img.get_pixel(lx, layout.title_h + 34).0, scale.colours[scale.colours.len() - 1], 2), "legend top");
+}
+
+#[test]
+fn picture_matches_the_reference_within_tolerance() {
+    let gpu = gpu();
+    let (img, _) = rk4_picture(&gpu, 900, 600);
+    let reference_path = PathBuf::from("tests/reference/rk4_refraction_top.png");
+    let out_dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("render-test-output");
+    std::fs::create_dir_all(&out_dir).expect("output dir");
+    let reference = image::open(&reference_path)
+        .unwrap_or_else(|e| {
+            img.save(out_dir.join("rk4_refraction_top.actual.png")).ok();
+            panic!(
+                "no reference image {} ({e}); the actual image is in {}",
+                reference_path.display(),
+                out_dir.display()
+            )
+        })
+        .to_rgb8();
+    assert_eq!(reference.dimensions(), img.dimensions());
+    // Perceptual tolerance: software rasterisers differ in edge pixels and rounding, so count pixels whose
+    // colour moved by more than 48 (sum over channels) and allow 1.5 % of them.
+    let mut diff = RgbImage::new(img.width(), img.height());
+    let mut off = 0usize;
+    for (x, y, p) in img.enumerate_pixels() {
+        let q = reference.get_pixel(x, y);
+        let d: i32 = (0..3).map(|k| (p.0[k] as i32 - q.0[k] as i32).abs()).sum();
+        if d > 48 {
+            off += 1;
+        }
+        let v = (d.min(255)) as u8;
+        diff.put_pixel(x, y, image::Rgb([v, v, v]));
+    }
+    let fraction = off as f64 / (img.width() * img.height()) as f64;
+    if fraction > 0.015 {
+        img.save(out_dir.join("rk4_refraction_top.actual.png")).ok();
+        diff.save(out_dir.join("rk4_refraction_top.diff.png")).ok();
+        panic!(
+            "{:.2} % of pixels differ from the reference; actual and difference images written to {}",
+            fraction * 100.0,
+            out_dir.display()
+        );
+    }
+}
+
+#[test]
+fn headless_export_needs_no_display() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let out = dir.path().join("compare.png");
+    let run = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
+        .args([
+            "render",
+            "--mesh",
+            "preview",
+            "--view",
+            "displacement",
+            "--size",
+            "800x500",
+            "--compare",
+            "assets/plans/arcs60-oz7.json",
+        ])
+        .arg("--out")
+        .arg(&out)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("binary runs");
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let img = image::open(&out).expect("PNG written").to_rgb8();
+    assert_eq!(img.dimensions(), (800, 500));
+    // Two panels: each has a coloured (not white) cornea.
+    let layout = PictureLayout::new(800, 500, 2);
+    let (pw, ph) = layout.panel_size();
+    for k in 0..2 {
+        let (ox, oy) = layout.panel_origin(k);
+        let p = img.get_pixel(ox + pw / 2, oy + ph / 2).0;
+        assert!(p != [255, 255, 255], "panel {k} is empty");
+    }
+}
