@@ -1,13 +1,5 @@
 // Overlays: incision outlines, the optical zone, meridian axes. Flat colour per vertex.
 
-struct Uniforms {
-    view_proj: mat4x4<f32>,
-    light_dir: vec4<f32>,
-    scale: vec4<f32>,
-    wall_colour: vec4<f32>,
-};
-
-@group(0) @binding(0) var<uniform> u: Uniforms;
 
 struct VertexIn {
     @location(0) position: vec3<f32>,

@@ -1,15 +1,6 @@
 // The cornea: displaced anterior surface and cut walls, lit, coloured by a scalar through the colour-scale
 // texture (one texel per legend bin, nearest sampling, so bins stay crisp like a topographer's map).
 
-struct Uniforms {
-    view_proj: mat4x4<f32>,
-    light_dir: vec4<f32>,
-    // x: value at the scale's lower edge, y: at its upper edge, z: ambient light, w: unused.
-    scale: vec4<f32>,
-    wall_colour: vec4<f32>,
-};
-
-@group(0) @binding(0) var<uniform> u: Uniforms;
 @group(0) @binding(1) var scale_texture: texture_2d<f32>;
 @group(0) @binding(2) var scale_sampler: sampler;
 
