@@ -67,7 +67,7 @@ fn planar_nodes(planar: &PlanarMesh, order: ElementOrder) -> PlanarNodes {
                     // The limbus and arcuate cuts are circles: their mid-edge nodes go onto them, not the chord.
                     let on_circle =
                         |v: usize, r: f64| (planar.points[v][0].hypot(planar.points[v][1]) - r).abs() < 1e-9;
-                    let circle = if planar.on_boundary[key.0] && planar.on_boundary[key.1] {
+                    let circle = if planar.is_boundary_edge(key.0, key.1) {
                         Some(planar.radius_mm)
                     } else {
                         arc_edges.get(&key).copied().filter(|&r| on_circle(key.0, r) && on_circle(key.1, r))

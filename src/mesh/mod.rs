@@ -145,7 +145,7 @@ impl Mesh {
             let t = self.planar.triangles[self.element_triangle[e]];
             for k in 0..3 {
                 let (a, b) = (t[k], t[(k + 1) % 3]);
-                if self.planar.on_boundary[a] && self.planar.on_boundary[b] {
+                if self.planar.is_boundary_edge(a, b) {
                     out.push(FaceRef { element: e, face: 2 + k });
                 }
             }

@@ -19,6 +19,13 @@ pub struct SizeField {
     pub growth: f64,
 }
 
+impl PlanarMesh {
+    /// Whether the edge a-b lies on the limbus.
+    pub fn is_boundary_edge(&self, a: usize, b: usize) -> bool {
+        self.boundary_edges.contains(&(a.min(b), a.max(b)))
+    }
+}
+
 impl SizeField {
     fn at(&self, p: [f64; 2], cuts: &[Vec<[f64; 2]>], tips: &[[f64; 2]]) -> f64 {
         let mut h = self.far_mm;
@@ -54,6 +61,9 @@ pub struct PlanarMesh {
     pub cut_edges: Vec<CutEdge>,
     /// Points on the limbus circle.
     pub on_boundary: Vec<bool>,
+    /// Edges on the limbus (vertex pairs, smaller first). Two limbal vertices can also be joined by an
+    /// interior chord, so edges are recorded, not inferred from their ends.
+    pub boundary_edges: std::collections::HashSet<(usize, usize)>,
     pub radius_mm: f64,
 }
 
@@ -329,6 +339,7 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
     // Read back; boundary vertices are moved onto the circle (refinement splits boundary chords).
     let mut points = Vec::with_capacity(cdt.num_vertices());
     let mut on_boundary = vec![false; cdt.num_vertices()];
+    let mut boundary_edges = std::collections::HashSet::new();
     for v in cdt.vertices() {
         let p = v.position();
         points.push([p.x, p.y]);
@@ -360,6 +371,7 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
             None => {
                 on_boundary[ia] = true;
                 on_boundary[ib] = true;
+                boundary_edges.insert((ia.min(ib), ia.max(ib)));
             }
         }
     }
@@ -413,5 +425,5 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
             }
         }
     }
-    Ok(PlanarMesh { points, triangles, cut_edges, on_boundary, radius_mm })
+    Ok(PlanarMesh { points, triangles, cut_edges, on_boundary, boundary_edges, radius_mm })
 }
