@@ -3,6 +3,7 @@
 //! Data flows one way: `cornea` (the patient's geometry and material) -> mesh -> FE -> `optics` (maps,
 //! keratometry, astigmatism) -> pictures. Each stage is a pure function of the previous stage's output.
 
+pub mod app;
 pub mod cornea;
 pub mod error;
 pub mod optics;

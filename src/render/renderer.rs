@@ -59,11 +59,15 @@ impl Renderer {
         let device = &gpu.device;
         let surface_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("surface"),
-            source: wgpu::ShaderSource::Wgsl(concat!(include_str!("../../shaders/uniforms.wgsl"), include_str!("../../shaders/surface.wgsl")).into()),
+            source: wgpu::ShaderSource::Wgsl(
+                concat!(include_str!("../../shaders/uniforms.wgsl"), include_str!("../../shaders/surface.wgsl")).into(),
+            ),
         });
         let line_shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("lines"),
-            source: wgpu::ShaderSource::Wgsl(concat!(include_str!("../../shaders/uniforms.wgsl"), include_str!("../../shaders/lines.wgsl")).into()),
+            source: wgpu::ShaderSource::Wgsl(
+                concat!(include_str!("../../shaders/uniforms.wgsl"), include_str!("../../shaders/lines.wgsl")).into(),
+            ),
         });
         let uniform_entry = wgpu::BindGroupLayoutEntry {
             binding: 0,

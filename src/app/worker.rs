@@ -1,0 +1,147 @@
+//! The background solver: the UI submits versioned jobs and never waits; the worker thread owns its
+//! state, runs only the newest job, cancels a running job as soon as a newer one arrives (the pipeline
+//! checks the flag between stages), drops stale results, and publishes each result as an immutable value
+//! before asking for a repaint.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+use crate::cornea::Eye;
+use crate::plan::Plan;
+use crate::study::{Outcome, SimulationError, SimulationOptions, simulate};
+
+/// One simulation request; `revision` grows with every edit of the plan or the eye.
+#[derive(Debug, Clone)]
+pub struct Job {
+    pub revision: u64,
+    pub eye: Arc<Eye>,
+    pub plan: Plan,
+    pub options: SimulationOptions,
+}
+
+/// A finished job as the UI sees it.
+#[derive(Debug)]
+pub struct Published {
+    pub revision: u64,
+    pub result: Result<Outcome, SimulationError>,
+}
+
+struct Shared {
+    latest: Mutex<Option<Arc<Published>>>,
+    /// Revision now running (0: idle).
+    running: AtomicU64,
+    /// Cancel flag of the running job.
+    cancel: Mutex<Arc<AtomicBool>>,
+    /// Newest revision submitted.
+    newest: AtomicU64,
+}
+
+/// Handle owned by the UI; dropping it stops the thread after its current stage.
+pub struct Worker {
+    tx: Option<Sender<Job>>,
+    shared: Arc<Shared>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Worker {
+    /// Start the worker; `notify` is called (from the worker thread) after each publication, e.g. to
+    /// request a repaint.
+    pub fn spawn(notify: impl Fn() + Send + 'static) -> std::io::Result<Self> {
+        let (tx, rx) = channel::<Job>();
+        let shared = Arc::new(Shared {
+            latest: Mutex::new(None),
+            running: AtomicU64::new(0),
+            cancel: Mutex::new(Arc::new(AtomicBool::new(false))),
+            newest: AtomicU64::new(0),
+        });
+        let s = Arc::clone(&shared);
+        let thread = std::thread::Builder::new().name("keratoplan-solver".into()).spawn(move || run(rx, s, notify))?;
+        Ok(Worker { tx: Some(tx), shared, thread: Some(thread) })
+    }
+
+    /// Queue a job; a running older job is cancelled. Never blocks.
+    pub fn submit(&self, job: Job) {
+        self.shared.newest.fetch_max(job.revision, Ordering::SeqCst);
+        if let Ok(c) = self.shared.cancel.lock() {
+            let running = self.shared.running.load(Ordering::SeqCst);
+            if running != 0 && running < job.revision {
+                c.store(true, Ordering::SeqCst);
+            }
+        }
+        if let Some(tx) = &self.tx {
+            // A closed channel means the thread is gone; the job is then simply not run.
+            let _ = tx.send(job);
+        }
+    }
+
+    /// The newest published result, if any.
+    pub fn latest(&self) -> Option<Arc<Published>> {
+        self.shared.latest.lock().ok().and_then(|l| l.clone())
+    }
+
+    /// Revision being solved now, if any.
+    pub fn running(&self) -> Option<u64> {
+        match self.shared.running.load(Ordering::SeqCst) {
+            0 => None,
+            r => Some(r),
+        }
+    }
+
+    /// Whether the shown result is behind the newest submitted revision (the UI marks it "updating").
+    pub fn is_stale(&self) -> bool {
+        let newest = self.shared.newest.load(Ordering::SeqCst);
+        self.latest().is_none_or(|p| p.revision < newest)
+    }
+
+    /// Cancel whatever is running (the result will not be published).
+    pub fn cancel(&self) {
+        if let Ok(c) = self.shared.cancel.lock() {
+            c.store(true, Ordering::SeqCst);
+        }
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        self.cancel();
+        self.tx.take();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
+    while let Ok(mut job) = rx.recv() {
+        // Only the newest queued job matters.
+        while let Ok(newer) = rx.try_recv() {
+            if newer.revision >= job.revision {
+                job = newer;
+            }
+        }
+        let published = shared.latest.lock().ok().and_then(|l| l.as_ref().map(|p| p.revision)).unwrap_or(0);
+        if job.revision <= published || shared.newest.load(Ordering::SeqCst) > job.revision {
+            // Stale already: a newer job is queued or published.
+            continue;
+        }
+        let flag = Arc::new(AtomicBool::new(false));
+        if let Ok(mut c) = shared.cancel.lock() {
+            *c = Arc::clone(&flag);
+        }
+        shared.running.store(job.revision, Ordering::SeqCst);
+        let result = simulate(&job.eye, &job.plan, &job.options, Some(&flag));
+        shared.running.store(0, Ordering::SeqCst);
+        let cancelled = flag.load(Ordering::SeqCst) || matches!(result, Err(SimulationError::Cancelled));
+        if cancelled {
+            continue;
+        }
+        if let Ok(mut latest) = shared.latest.lock() {
+            if latest.as_ref().is_none_or(|p| p.revision < job.revision) {
+                *latest = Some(Arc::new(Published { revision: job.revision, result }));
+            }
+        }
+        notify();
+    }
+}

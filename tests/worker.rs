@@ -1,0 +1,71 @@
+//! The background worker: only the newest revision is published, a running job is cancelled by a newer one,
+//! errors are published with their revision, and the UI never blocks.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use keratoplan::app::worker::{Job, Worker};
+use keratoplan::cornea::Eye;
+use keratoplan::mesh::Resolution;
+use keratoplan::plan::{Depth, Incision, Plan, Preset};
+use keratoplan::study::SimulationOptions;
+
+fn wait_for(worker: &Worker, revision: u64, limit: Duration) -> Arc<keratoplan::app::worker::Published> {
+    let start = Instant::now();
+    loop {
+        if let Some(p) = worker.latest() {
+            if p.revision >= revision {
+                return p;
+            }
+        }
+        assert!(start.elapsed() < limit, "revision {revision} not published within {limit:?}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn job(revision: u64, plan: Plan, resolution: Resolution) -> Job {
+    Job { revision, eye: Arc::new(Eye::default_eye()), plan, options: SimulationOptions::new(resolution) }
+}
+
+#[test]
+fn newest_revision_wins_and_a_running_job_is_cancelled() {
+    let published = Arc::new(AtomicUsize::new(0));
+    let p = Arc::clone(&published);
+    let worker = Worker::spawn(move || {
+        p.fetch_add(1, Ordering::SeqCst);
+    })
+    .expect("thread");
+    // A slow standard solve, immediately superseded by a quick preview of another plan.
+    let t = Instant::now();
+    worker.submit(job(1, Preset::Rk8.plan(), Resolution::Standard));
+    std::thread::sleep(Duration::from_millis(50));
+    assert!(t.elapsed() < Duration::from_millis(500), "submit must not block");
+    worker.submit(job(2, Preset::Rk4.plan(), Resolution::Preview));
+    assert!(worker.is_stale());
+    let p2 = wait_for(&worker, 2, Duration::from_secs(60));
+    assert_eq!(p2.revision, 2);
+    let outcome = p2.result.as_ref().expect("preview solves");
+    assert!(outcome.computed_from.plan.contains("RK 4"));
+    assert!(!worker.is_stale());
+    // Revision 1 was cancelled: nothing older replaces 2, and at most one publication happened before it.
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(worker.latest().map(|p| p.revision), Some(2));
+    assert!(published.load(Ordering::SeqCst) <= 2);
+}
+
+#[test]
+fn errors_are_published_with_their_revision() {
+    let worker = Worker::spawn(|| {}).expect("thread");
+    let bad = Plan {
+        name: "into the axis".into(),
+        incisions: vec![Incision::Polyline { points_mm: vec![[0.1, 0.0], [2.0, 0.0]], depth: Depth::fraction(0.9) }],
+    };
+    worker.submit(job(7, bad, Resolution::Preview));
+    let p = wait_for(&worker, 7, Duration::from_secs(30));
+    let err = p.result.as_ref().expect_err("impossible plan").to_string();
+    assert!(err.contains("incision 1") && err.contains("optical axis"), "{err}");
+    // The next valid plan replaces it.
+    worker.submit(job(8, Preset::Rk4.plan(), Resolution::Preview));
+    assert!(wait_for(&worker, 8, Duration::from_secs(30)).result.is_ok());
+}
