@@ -81,6 +81,21 @@ pub fn inflate(mesh: &Mesh, eye: &Eye, state: State, ordering: Ordering) -> Resu
 /// Inflate with a given map of unknowns (boundary conditions and ties); `par` is the factorisation's
 /// parallelism (sequential when two inflations run side by side).
 pub fn inflate_with(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering, par: Par) -> Result<Solution, FemError> {
+    prepare(mesh, eye, dofs, ordering)?.factor_and_solve(dofs, par)
+}
+
+/// An assembled linear system waiting for its factorisation: pattern, symbolic analysis, stiffness values
+/// and load. Preparing is light on memory, factoring is not, so two models can be prepared side by side
+/// and factored one after the other.
+pub struct Prepared {
+    system: SymbolicSystem,
+    values: Vec<f64>,
+    rhs: Vec<f64>,
+    timings: SolveTimings,
+}
+
+/// Pattern, symbolic analysis, assembly and load of one inflation.
+pub fn prepare(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering) -> Result<Prepared, FemError> {
     let (e, nu) = elastic_constants(eye)?;
     let t0 = Instant::now();
     let pattern = assembly::Pattern::new(mesh, dofs);
@@ -92,23 +107,32 @@ pub fn inflate_with(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering, p
     let forces = assembly::pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa());
     let rhs = dofs.gather(&forces);
     let t3 = Instant::now();
-    let (mut x, residual) = system.solve(&values, &[rhs], par)?;
-    let t4 = Instant::now();
-    let u = dofs.expand(&x.remove(0));
-    Ok(Solution {
-        state: dofs.state,
-        displacements: u,
-        unknowns: dofs.unknowns,
-        relative_residual: residual,
-        factor_nnz: system.factor_nnz(),
-        ordering: system.ordering,
-        timings: SolveTimings {
-            pattern_s: (t1 - t0).as_secs_f64(),
-            symbolic_s: (t2 - t1).as_secs_f64(),
-            assemble_s: (t3 - t2).as_secs_f64(),
-            factor_solve_s: (t4 - t3).as_secs_f64(),
-        },
-    })
+    let timings = SolveTimings {
+        pattern_s: (t1 - t0).as_secs_f64(),
+        symbolic_s: (t2 - t1).as_secs_f64(),
+        assemble_s: (t3 - t2).as_secs_f64(),
+        factor_solve_s: 0.0,
+    };
+    Ok(Prepared { system, values, rhs, timings })
+}
+
+impl Prepared {
+    /// Factor, solve, check the residual and expand to nodal displacements.
+    pub fn factor_and_solve(self, dofs: &DofMap, par: Par) -> Result<Solution, FemError> {
+        let t3 = Instant::now();
+        let (mut x, residual) = self.system.solve(&self.values, &[self.rhs], par)?;
+        let mut timings = self.timings;
+        timings.factor_solve_s = t3.elapsed().as_secs_f64();
+        Ok(Solution {
+            state: dofs.state,
+            displacements: dofs.expand(&x.remove(0)),
+            unknowns: dofs.unknowns,
+            relative_residual: residual,
+            factor_nnz: self.system.factor_nnz(),
+            ordering: self.system.ordering,
+            timings,
+        })
+    }
 }
 
 /// Maximum principal stress (MPa) at each element's centroid.

@@ -191,7 +191,8 @@ pub fn simulate(
     let fem_err = |state| move |source| SimulationError::Fem { state, source };
     let (intact_dofs, incised_dofs) = (DofMap::new(&mesh, eye, State::Intact), DofMap::new(&mesh, eye, State::Incised));
     // The two inflations are independent. Small models run side by side (each factorisation sequential);
-    // large ones one after the other, each factorisation parallel, so two factors never share the memory.
+    // for large ones the light stages (pattern, ordering, assembly) run side by side and the factorisations
+    // one after the other, each parallel, so two factors never share the memory.
     let solve = |dofs: &DofMap, par: Par, state: State| {
         fem::inflate_with(&mesh, eye, dofs, options.ordering, par).map_err(fem_err(state))
     };
@@ -202,9 +203,15 @@ pub fn simulate(
         );
         (a?, b?)
     } else {
-        let a = solve(&intact_dofs, Par::rayon(0), State::Intact)?;
+        let (a, b) = rayon::join(
+            || fem::prepare(&mesh, eye, &intact_dofs, options.ordering).map_err(fem_err(State::Intact)),
+            || fem::prepare(&mesh, eye, &incised_dofs, options.ordering).map_err(fem_err(State::Incised)),
+        );
+        let (a, b) = (a?, b?);
         check(cancel)?;
-        (a, solve(&incised_dofs, Par::rayon(0), State::Incised)?)
+        let a = a.factor_and_solve(&intact_dofs, Par::rayon(0)).map_err(fem_err(State::Intact))?;
+        check(cancel)?;
+        (a, b.factor_and_solve(&incised_dofs, Par::rayon(0)).map_err(fem_err(State::Incised))?)
     };
     check(cancel)?;
     let t2 = Instant::now();
