@@ -34,6 +34,20 @@ impl TextPainter {
         text.chars().map(|c| scaled.h_advance(scaled.glyph_id(c))).sum()
     }
 
+    /// Split `text` at spaces into at most `max_lines` lines no wider than `width` (the last takes the rest).
+    pub fn wrap(&self, text: &str, size: f32, width: f32, max_lines: usize) -> Vec<String> {
+        let mut lines: Vec<String> = vec![String::new()];
+        for word in text.split(' ') {
+            let last = lines.last().map(|l| format!("{l} {word}")).unwrap_or_default();
+            if self.width(&last, size, false) > width && lines.len() < max_lines {
+                lines.push(word.to_string());
+            } else if let Some(l) = lines.last_mut() {
+                *l = last.trim_start().to_string();
+            }
+        }
+        lines
+    }
+
     /// Draw `text` with its top-left corner at (x, y).
     pub fn draw(&self, img: &mut RgbImage, text: &str, x: f32, y: f32, size: f32, colour: [u8; 3], mono: bool) {
         let font = if mono { &self.mono } else { &self.sans };
@@ -124,16 +138,7 @@ pub fn render_map(map: &Map, scale: &ColourScale, title: &str, width: u32, heigh
     let dark = [20, 20, 20];
     text.draw(&mut img, title, 20.0, 10.0, 26.0, dark, false);
     // The source line can be long; wrap it into at most two lines that fit the width.
-    let mut lines: Vec<String> = vec![String::new()];
-    for word in map.source.split(' ') {
-        let last = lines.last_mut().map(|l| format!("{l} {word}")).unwrap_or_default();
-        if text.width(&last, 15.0, false) > width as f32 - 40.0 && lines.len() < 2 {
-            lines.push(word.to_string());
-        } else if let Some(l) = lines.last_mut() {
-            *l = last.trim_start().to_string();
-        }
-    }
-    for (k, l) in lines.iter().enumerate() {
+    for (k, l) in text.wrap(&map.source, 15.0, width as f32 - 40.0, 2).iter().enumerate() {
         text.draw(&mut img, l, 20.0, 42.0 + 17.0 * k as f32, 15.0, [70, 70, 70], false);
     }
     // The map disc.

@@ -67,7 +67,9 @@ pub fn compose(
     let title = format!("{} ({}), displacement x{}", view.title(), view.unit(), scenes[0].displacement_scale);
     text.draw(&mut img, &title, 16.0, 8.0, 24.0, dark, false);
     let from = format!("{} | {}", scenes[0].label, gpu.adapter);
-    text.draw(&mut img, &from, 16.0, 40.0, 14.0, [70, 70, 70], false);
+    for (k, line) in text.wrap(&from, 13.0, width as f32 - 32.0, 2).iter().enumerate() {
+        text.draw(&mut img, line, 16.0, 38.0 + 15.0 * k as f32, 13.0, [70, 70, 70], false);
+    }
     let lx = width - layout.legend_w + 20;
     draw_legend(&mut img, &text, &scale, lx, layout.title_h + 30, height - 20, 32);
     Ok(img)
