@@ -1,5 +1,5 @@
-//! keratoplan command line. With no subcommand it runs the headless pipeline on the built-in default eye
-//! (the desktop planner will take over that role).
+//! keratoplan command line. With no subcommand it opens the desktop planner on the built-in default eye and
+//! plan; the subcommands are the headless tools.
 
 use std::path::{Path, PathBuf};
 
@@ -30,6 +30,26 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Open the desktop planner (what running keratoplan with no subcommand does).
+    Gui {
+        /// Plan A to open (a plan file); default: RK 4.
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        /// Mesh a settled plan is solved on (drags are always previewed on the preview mesh).
+        #[arg(long, value_enum, default_value_t = Resolution::Standard)]
+        mesh: Resolution,
+        /// Directory for screenshots (button or F12).
+        #[arg(long, default_value = ".")]
+        screenshot_dir: PathBuf,
+        /// Smoke test: once the first result is on screen, capture the window to this PNG and exit.
+        #[arg(long)]
+        screenshot_and_exit: Option<PathBuf>,
+        /// Do not read or write the autosave file.
+        #[arg(long)]
+        no_autosave: bool,
+    },
+    /// The headless pipeline on the default eye and plan: topography summary, then the simulated RK 4.
+    Pipeline,
     /// Topography summary of a patient: Sim-K, central power, keratometry, astigmatism.
     Topo {
         /// Patient file (JSON), or `default` for the built-in schematic eye.
@@ -241,15 +261,49 @@ fn parse_size(s: &str) -> Result<(u32, u32)> {
     Ok((w.trim().parse().context("--size width")?, h.trim().parse().context("--size height")?))
 }
 
+fn run_gui(
+    plan: Option<PathBuf>,
+    mesh: Resolution,
+    screenshot_dir: PathBuf,
+    screenshot_and_exit: Option<PathBuf>,
+    no_autosave: bool,
+) -> Result<()> {
+    let plan = match plan {
+        Some(p) => keratoplan::plan::load_plan(&p).with_context(|| format!("opening plan {}", p.display()))?,
+        None => Preset::Rk4.plan(),
+    };
+    let mut options = keratoplan::app::PlannerOptions::new(plan);
+    options.resolution = mesh;
+    options.screenshot_dir = screenshot_dir;
+    options.screenshot_and_exit = screenshot_and_exit.clone();
+    if no_autosave {
+        options.autosave = None;
+    }
+    let smoke = keratoplan::app::SmokeResult::default();
+    keratoplan::app::run(options, std::sync::Arc::clone(&smoke))
+        .map_err(|e| anyhow::anyhow!("the planner window failed: {e}"))?;
+    if screenshot_and_exit.is_some() {
+        let result = smoke.lock().map_err(|_| anyhow::anyhow!("smoke-test state poisoned"))?.take();
+        match result {
+            Some(Ok(path)) => println!("screenshot written to {}", path.display()),
+            Some(Err(e)) => anyhow::bail!("smoke test failed: {e}"),
+            None => anyhow::bail!("smoke test failed: the window closed before a screenshot was taken"),
+        }
+    }
+    Ok(())
+}
+
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        None => {
+        None => run_gui(None, Resolution::Standard, PathBuf::from("."), None, false)?,
+        Some(Command::Gui { plan, mesh, screenshot_dir, screenshot_and_exit, no_autosave }) => {
+            run_gui(plan, mesh, screenshot_dir, screenshot_and_exit, no_autosave)?
+        }
+        Some(Command::Pipeline) => {
             let eye = Eye::default_eye();
             let plan = Preset::Rk4.plan();
-            println!(
-                "keratoplan: built-in default eye and plan (the desktop planner is not built yet; this is the headless pipeline)\n"
-            );
+            println!("keratoplan: headless pipeline on the built-in default eye and plan\n");
             print!("{}", TopographyReport::of(&eye, CurvatureMethod::Analytic).to_text());
             println!();
             let outcome = simulate(&eye, &plan, &SimulationOptions::new(Resolution::Standard), None)

@@ -25,7 +25,7 @@ fn wait_for(worker: &Worker, revision: u64, limit: Duration) -> Arc<keratoplan::
 }
 
 fn job(revision: u64, plan: Plan, resolution: Resolution) -> Job {
-    Job { revision, eye: Arc::new(Eye::default_eye()), plan, options: SimulationOptions::new(resolution) }
+    Job::new(revision, Arc::new(Eye::default_eye()), plan, SimulationOptions::new(resolution))
 }
 
 #[test]
@@ -68,4 +68,44 @@ fn errors_are_published_with_their_revision() {
     // The next valid plan replaces it.
     worker.submit(job(8, Preset::Rk4.plan(), Resolution::Preview));
     assert!(wait_for(&worker, 8, Duration::from_secs(30)).result.is_ok());
+}
+
+#[test]
+fn a_non_preemptible_preview_finishes_before_the_next_job_runs() {
+    let worker = Worker::spawn(|| {}).expect("thread");
+    let mut first = job(1, Preset::Rk4.plan(), Resolution::Preview);
+    first.preemptible = false;
+    first.tag = 41;
+    worker.submit(first);
+    // Wait until it runs, then queue a newer one: the running preview must still be published.
+    let start = Instant::now();
+    while worker.running().is_none() && worker.latest().is_none() {
+        assert!(start.elapsed() < Duration::from_secs(30), "job 1 never started");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let mut second = job(2, Preset::Rk8.plan(), Resolution::Preview);
+    second.tag = 42;
+    worker.submit(second);
+    let mut saw_first = false;
+    let start = Instant::now();
+    loop {
+        if let Some(p) = worker.latest() {
+            if p.revision == 1 {
+                assert_eq!(p.tag, 41);
+                saw_first = true;
+            }
+            if p.revision == 2 {
+                assert_eq!(p.tag, 42);
+                assert!(
+                    p.plan.name.contains("RK 8") || p.plan.describe().contains("8 radial"),
+                    "{}",
+                    p.plan.describe()
+                );
+                break;
+            }
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "job 2 never published");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(saw_first, "the non-preemptible preview was cancelled instead of finishing");
 }

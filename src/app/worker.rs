@@ -19,12 +19,29 @@ pub struct Job {
     pub eye: Arc<Eye>,
     pub plan: Plan,
     pub options: SimulationOptions,
+    /// The caller's own label for what the job was made from (the planner: its model revision), echoed in
+    /// the publication so a result can be matched to the state it belongs to.
+    pub tag: u64,
+    /// Whether a newer job may cancel this one while it runs. Short preview solves are left to finish
+    /// while the user drags (otherwise a stream of mouse moves would cancel every one and nothing would
+    /// ever be shown); long solves are always cancelled by newer work.
+    pub preemptible: bool,
+}
+
+impl Job {
+    /// A preemptible job with tag 0.
+    pub fn new(revision: u64, eye: Arc<Eye>, plan: Plan, options: SimulationOptions) -> Self {
+        Self { revision, eye, plan, options, tag: 0, preemptible: true }
+    }
 }
 
 /// A finished job as the UI sees it.
 #[derive(Debug)]
 pub struct Published {
     pub revision: u64,
+    pub tag: u64,
+    pub plan: Plan,
+    pub options: SimulationOptions,
     pub result: Result<Outcome, SimulationError>,
 }
 
@@ -32,10 +49,14 @@ struct Shared {
     latest: Mutex<Option<Arc<Published>>>,
     /// Revision now running (0: idle).
     running: AtomicU64,
+    /// Whether the running job may be cancelled by a newer one.
+    running_preemptible: AtomicBool,
     /// Cancel flag of the running job.
     cancel: Mutex<Arc<AtomicBool>>,
     /// Newest revision submitted.
     newest: AtomicU64,
+    /// Jobs submitted and not yet taken up (run or dropped as stale).
+    pending: AtomicU64,
 }
 
 /// Handle owned by the UI; dropping it stops the thread after its current stage.
@@ -53,26 +74,32 @@ impl Worker {
         let shared = Arc::new(Shared {
             latest: Mutex::new(None),
             running: AtomicU64::new(0),
+            running_preemptible: AtomicBool::new(true),
             cancel: Mutex::new(Arc::new(AtomicBool::new(false))),
             newest: AtomicU64::new(0),
+            pending: AtomicU64::new(0),
         });
         let s = Arc::clone(&shared);
         let thread = std::thread::Builder::new().name("keratoplan-solver".into()).spawn(move || run(rx, s, notify))?;
         Ok(Worker { tx: Some(tx), shared, thread: Some(thread) })
     }
 
-    /// Queue a job; a running older job is cancelled. Never blocks.
+    /// Queue a job; a running older job is cancelled if it is preemptible. Never blocks.
     pub fn submit(&self, job: Job) {
         self.shared.newest.fetch_max(job.revision, Ordering::SeqCst);
         if let Ok(c) = self.shared.cancel.lock() {
             let running = self.shared.running.load(Ordering::SeqCst);
-            if running != 0 && running < job.revision {
+            let preemptible = self.shared.running_preemptible.load(Ordering::SeqCst);
+            if running != 0 && running < job.revision && preemptible {
                 c.store(true, Ordering::SeqCst);
             }
         }
         if let Some(tx) = &self.tx {
+            self.shared.pending.fetch_add(1, Ordering::SeqCst);
             // A closed channel means the thread is gone; the job is then simply not run.
-            let _ = tx.send(job);
+            if tx.send(job).is_err() {
+                self.shared.pending.fetch_sub(1, Ordering::SeqCst);
+            }
         }
     }
 
@@ -93,6 +120,11 @@ impl Worker {
     pub fn is_stale(&self) -> bool {
         let newest = self.shared.newest.load(Ordering::SeqCst);
         self.latest().is_none_or(|p| p.revision < newest)
+    }
+
+    /// Nothing running and nothing queued (a cancelled job leaves the worker idle, unpublished).
+    pub fn idle(&self) -> bool {
+        self.shared.pending.load(Ordering::SeqCst) == 0 && self.shared.running.load(Ordering::SeqCst) == 0
     }
 
     /// Cancel whatever is running (the result will not be published).
@@ -117,6 +149,7 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
     while let Ok(mut job) = rx.recv() {
         // Only the newest queued job matters.
         while let Ok(newer) = rx.try_recv() {
+            shared.pending.fetch_sub(1, Ordering::SeqCst);
             if newer.revision >= job.revision {
                 job = newer;
             }
@@ -124,24 +157,35 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
         let published = shared.latest.lock().ok().and_then(|l| l.as_ref().map(|p| p.revision)).unwrap_or(0);
         if job.revision <= published || shared.newest.load(Ordering::SeqCst) > job.revision {
             // Stale already: a newer job is queued or published.
+            shared.pending.fetch_sub(1, Ordering::SeqCst);
             continue;
         }
         let flag = Arc::new(AtomicBool::new(false));
         if let Ok(mut c) = shared.cancel.lock() {
             *c = Arc::clone(&flag);
         }
+        shared.running_preemptible.store(job.preemptible, Ordering::SeqCst);
         shared.running.store(job.revision, Ordering::SeqCst);
+        shared.pending.fetch_sub(1, Ordering::SeqCst);
         let result = simulate(&job.eye, &job.plan, &job.options, Some(&flag));
-        shared.running.store(0, Ordering::SeqCst);
         let cancelled = flag.load(Ordering::SeqCst) || matches!(result, Err(SimulationError::Cancelled));
         if cancelled {
+            shared.running.store(0, Ordering::SeqCst);
             continue;
         }
         if let Ok(mut latest) = shared.latest.lock() {
             if latest.as_ref().is_none_or(|p| p.revision < job.revision) {
-                *latest = Some(Arc::new(Published { revision: job.revision, result }));
+                *latest = Some(Arc::new(Published {
+                    revision: job.revision,
+                    tag: job.tag,
+                    plan: job.plan,
+                    options: job.options,
+                    result,
+                }));
             }
         }
+        // Idle only once the result is visible, so "idle" always means "everything finished is published".
+        shared.running.store(0, Ordering::SeqCst);
         notify();
     }
 }

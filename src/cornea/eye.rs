@@ -267,3 +267,55 @@ impl Surface for PosteriorSurface<'_> {
         normal_of(&self.sag(x, y))
     }
 }
+
+/// Built-in schematic eyes for the planner's patient panel (no patient file needed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SchematicEye {
+    /// R 7.72 mm, Q -0.26, 0.55/0.70 mm (the default eye).
+    Default,
+    /// A steep cornea: R 7.3 mm (46.2 D), Q -0.26.
+    Steep,
+    /// A flat cornea: R 8.2 mm (41.2 D), Q -0.26.
+    Flat,
+    /// With-the-rule astigmatism: steep 7.6 mm at 90 deg, flat 7.85 mm (about 1.4 D of cylinder).
+    WithTheRule,
+    /// A thin cornea: 0.48 mm centrally, 0.62 mm at the limbus.
+    Thin,
+}
+
+impl SchematicEye {
+    pub const ALL: [SchematicEye; 5] =
+        [SchematicEye::Default, SchematicEye::Steep, SchematicEye::Flat, SchematicEye::WithTheRule, SchematicEye::Thin];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            SchematicEye::Default => "default schematic eye",
+            SchematicEye::Steep => "steep schematic eye (R 7.3)",
+            SchematicEye::Flat => "flat schematic eye (R 8.2)",
+            SchematicEye::WithTheRule => "with-the-rule toric eye (7.6/7.85 @ 90)",
+            SchematicEye::Thin => "thin schematic eye (0.48/0.62 mm)",
+        }
+    }
+
+    pub fn eye(self) -> Eye {
+        let mut eye = Eye::default_eye();
+        eye.name = self.label().into();
+        match self {
+            SchematicEye::Default => {}
+            SchematicEye::Steep => eye.anterior.shape = AnteriorShape::Conic(Conic::new(7.3, -0.26)),
+            SchematicEye::Flat => eye.anterior.shape = AnteriorShape::Conic(Conic::new(8.2, -0.26)),
+            SchematicEye::WithTheRule => {
+                eye.anterior.shape = AnteriorShape::Toric(ToricConic {
+                    steep_radius_mm: 7.6,
+                    flat_radius_mm: 7.85,
+                    steep_axis_deg: 90.0,
+                    q_steep: -0.26,
+                    q_flat: -0.26,
+                })
+            }
+            SchematicEye::Thin => eye.posterior = Posterior::ThicknessProfile { central_mm: 0.48, peripheral_mm: 0.62 },
+        }
+        eye
+    }
+}

@@ -13,8 +13,8 @@ pub mod zernike;
 
 pub use conic::{Conic, ToricConic};
 pub use elevation_grid::ElevationGrid;
-pub use eye::{Anterior, AnteriorShape, Boundary, Eye, MMHG_TO_MPA, Material, Posterior, ZernikeSet};
-pub use patient::{load_patient, parse_patient};
+pub use eye::{Anterior, AnteriorShape, Boundary, Eye, MMHG_TO_MPA, Material, Posterior, SchematicEye, ZernikeSet};
+pub use patient::{eye_with_topography, load_patient, parse_patient};
 pub use surface::{PrincipalCurvatures, Sag, Surface};
 pub use topography::{CurvatureKind, CurvatureUnit, MeridianCurvature, MeridianSamples, ReconstructedSurface};
 pub use zernike::ZernikeTerm;

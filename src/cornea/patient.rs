@@ -292,3 +292,33 @@ pub fn validate_geometry(eye: &Eye, file: &str, text: &str) -> Result<(), InputE
     }
     Ok(())
 }
+
+/// `base` with its anterior surface replaced by a topography file (meridian-curvature CSV, else elevation-grid
+/// CSV, told apart by their headers), checked like a patient file's topography.
+pub fn eye_with_topography(base: &Eye, path: &Path) -> Result<Eye, Error> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), source })?;
+    let name = path.display().to_string();
+    let shape = match MeridianCurvature::parse(&name, &text) {
+        Ok(data) => {
+            let surface = ReconstructedSurface::from_meridians(&name, &data)?;
+            AnteriorShape::Topography { surface: Arc::new(surface), source: name.clone() }
+        }
+        Err(meridian_error) => match ElevationGrid::parse(&name, &text) {
+            Ok(grid) => AnteriorShape::ElevationGrid { surface: Arc::new(grid), source: name.clone() },
+            // Report the error of the format the file looks like it was meant to be.
+            Err(grid_error) => {
+                let looks_like_grid =
+                    text.lines().find(|l| !l.trim().is_empty() && !l.starts_with('#')).is_some_and(|l| {
+                        l.to_ascii_lowercase().contains("y_mm") || l.to_ascii_lowercase().contains("x_mm")
+                    });
+                return Err(if looks_like_grid { grid_error } else { meridian_error }.into());
+            }
+        },
+    };
+    let mut eye = base.clone();
+    eye.anterior = super::eye::Anterior { shape, zernike: None };
+    eye.name =
+        format!("{} (topography {})", base.name, path.file_name().map(|f| f.to_string_lossy()).unwrap_or_default());
+    validate_geometry(&eye, &name, &text)?;
+    Ok(eye)
+}

@@ -17,7 +17,7 @@ use crate::cornea::Eye;
 use crate::plan::{Cut, IncisionError, Plan, cuts_for};
 
 /// Mesh resolution knob.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Resolution {
     Preview,

@@ -1,0 +1,531 @@
+//! The side panels: patient, plan editor, numbers, meridian plot and the compare table. Thin immediate-mode
+//! code over `Planner`: every change goes through its methods.
+
+use eframe::egui::{self, Color32, RichText};
+use egui_plot::{Legend, Line, Plot};
+
+use crate::cornea::{Boundary, SchematicEye};
+use crate::mesh::Resolution;
+use crate::optics::{Astigmatism, PowerVector};
+use crate::plan::{Depth, Incision, Preset};
+use crate::study::Outcome;
+
+use super::state::Planner;
+use super::tools::Tool;
+use super::viewport::incision_label;
+
+/// What a panel asks the app to do that needs the window (file dialogs, prompts).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Request {
+    OpenPlan,
+    SavePlan,
+    SavePlanAs,
+    NewPlan,
+    LoadPatient,
+    LoadTopography,
+    LoadTypedPath(String),
+}
+
+pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &mut String, requests: &mut Vec<Request>) {
+    ui.heading("Patient");
+    let mut s = planner.settings.clone();
+    ui.label(RichText::new(&planner.eye.name).strong());
+    if let Some(p) = &s.patient_file {
+        ui.label(format!("patient file: {}", p.display()));
+    }
+    if let Some(p) = &s.topography_file {
+        ui.label(format!("topography: {}", p.display()));
+    }
+    ui.horizontal(|ui| {
+        let label = ui.label("Schematic eye");
+        egui::ComboBox::from_id_salt("schematic")
+            .selected_text(short_eye(s.schematic))
+            .show_ui(ui, |ui| {
+                for e in SchematicEye::ALL {
+                    if ui.selectable_label(s.schematic == e && s.patient_file.is_none(), e.label()).clicked() {
+                        s.schematic = e;
+                        s.patient_file = None;
+                        s.topography_file = None;
+                    }
+                }
+            })
+            .response
+            .labelled_by(label.id);
+    });
+    ui.horizontal(|ui| {
+        if ui.button("Load patient...").clicked() {
+            requests.push(Request::LoadPatient);
+        }
+        if ui.button("Load topography...").clicked() {
+            requests.push(Request::LoadTopography);
+        }
+    });
+    ui.horizontal(|ui| {
+        let label = ui.label("File path");
+        ui.add(egui::TextEdit::singleline(typed_path).hint_text(".json plan/patient or .csv").desired_width(140.0))
+            .labelled_by(label.id);
+        if ui.button("Load path").clicked() && !typed_path.trim().is_empty() {
+            requests.push(Request::LoadTypedPath(typed_path.trim().to_string()));
+        }
+    });
+    ui.separator();
+    egui::Grid::new("material").num_columns(2).show(ui, |ui| {
+        ui.label("Material");
+        ui.label("linear elastic, isotropic");
+        ui.end_row();
+        let label = ui.label("E (MPa)");
+        ui.add(egui::DragValue::new(&mut s.young_mpa).range(0.1..=50.0).speed(0.02).max_decimals(2))
+            .labelled_by(label.id);
+        ui.end_row();
+        let label = ui.label("Poisson's ratio");
+        ui.add(egui::DragValue::new(&mut s.poisson).range(0.0..=0.49).speed(0.002).max_decimals(3))
+            .labelled_by(label.id);
+        ui.end_row();
+        let label = ui.label("IOP (mmHg)");
+        ui.add(egui::DragValue::new(&mut s.iop_mmhg).range(5.0..=60.0).speed(0.1).max_decimals(1))
+            .labelled_by(label.id);
+        ui.end_row();
+        ui.label("Limbus");
+        ui.horizontal(|ui| {
+            ui.radio_value(&mut s.boundary, Boundary::Hinged, "hinged");
+            ui.radio_value(&mut s.boundary, Boundary::Clamped, "clamped");
+        });
+        ui.end_row();
+    });
+    if s != planner.settings {
+        planner.set_eye(s);
+    }
+    let mut res = planner.resolution;
+    ui.horizontal(|ui| {
+        ui.label("Mesh");
+        for (r, name) in
+            [(Resolution::Preview, "preview"), (Resolution::Standard, "standard"), (Resolution::Fine, "fine")]
+        {
+            ui.radio_value(&mut res, r, name);
+        }
+    });
+    planner.set_resolution(res);
+}
+
+fn short_eye(e: SchematicEye) -> &'static str {
+    match e {
+        SchematicEye::Default => "default",
+        SchematicEye::Steep => "steep",
+        SchematicEye::Flat => "flat",
+        SchematicEye::WithTheRule => "with-the-rule",
+        SchematicEye::Thin => "thin",
+    }
+}
+
+/// Sim-K of the intact cornea at IOP, from the result shown.
+pub fn intact_summary(ui: &mut egui::Ui, planner: &Planner) {
+    ui.label(RichText::new("Intact cornea at IOP").strong());
+    match planner.active_slot().outcome() {
+        Some(o) => {
+            let k = &o.intact.sim_k;
+            ui.label(format!(
+                "Sim-K {:.2} / {:.2} D @ {:.0} deg (cyl {:.2} D)",
+                k.k1_d, k.k2_d, k.steep_axis_deg, k.cylinder_d
+            ));
+            ui.label(format!(
+                "central power {:.2} D, apex uz {:.2} um",
+                o.intact.central_power_d,
+                o.intact.apex_displacement_mm[2] * 1e3
+            ));
+        }
+        None => {
+            ui.label("solving...");
+        }
+    }
+}
+
+pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Vec<Request>) {
+    ui.horizontal(|ui| {
+        ui.heading("Plan");
+        for k in 0..2 {
+            let dirty = if planner.slots[k].doc.is_dirty() { " *" } else { "" };
+            let name = format!("{}{dirty}", planner.slots[k].name);
+            if ui.selectable_label(planner.active == k, name).clicked() {
+                planner.active = k;
+            }
+        }
+    });
+    let k = planner.active;
+    let mut name = planner.slots[k].doc.plan.name.clone();
+    ui.horizontal(|ui| {
+        let label = ui.label("Name");
+        if ui.text_edit_singleline(&mut name).labelled_by(label.id).changed() {
+            let mut plan = planner.slots[k].doc.plan.clone();
+            plan.name = name.clone();
+            planner.edit(plan, Some("name"));
+        }
+    });
+    if let Some(p) = &planner.slots[k].doc.path {
+        ui.label(RichText::new(p.display().to_string()).small());
+    }
+    ui.horizontal(|ui| {
+        for (label, r) in [
+            ("New", Request::NewPlan),
+            ("Open...", Request::OpenPlan),
+            ("Save", Request::SavePlan),
+            ("Save as...", Request::SavePlanAs),
+        ] {
+            if ui.button(label).clicked() {
+                requests.push(r);
+            }
+        }
+    });
+    ui.horizontal(|ui| {
+        let undo = ui.add_enabled(planner.slots[k].doc.can_undo(), egui::Button::new("Undo"));
+        if undo.clicked() {
+            planner.undo();
+        }
+        let redo = ui.add_enabled(planner.slots[k].doc.can_redo(), egui::Button::new("Redo"));
+        if redo.clicked() {
+            planner.redo();
+        }
+    });
+    ui.label("Presets");
+    ui.horizontal_wrapped(|ui| {
+        for (label, p) in [
+            ("RK 4", Preset::Rk4),
+            ("RK 8", Preset::Rk8),
+            ("Arcs 45", Preset::Arcs45),
+            ("Arcs 60", Preset::Arcs60),
+            ("Arcs 90", Preset::Arcs90),
+            ("T-cuts", Preset::TCuts),
+            ("Ruiz", Preset::RuizTrapezoid),
+            ("Hexagonal", Preset::Hexagonal),
+            ("Empty", Preset::Empty),
+        ] {
+            if ui.button(label).clicked() {
+                planner.apply_preset(p);
+            }
+        }
+    });
+    ui.separator();
+    ui.label("Mouse tool");
+    ui.horizontal_wrapped(|ui| {
+        for t in Tool::ALL {
+            if ui.selectable_label(planner.tool == t, t.label()).clicked() {
+                planner.tool = t;
+            }
+        }
+    });
+    ui.horizontal(|ui| {
+        ui.checkbox(&mut planner.snap.enabled, "Snap (5 deg, OZ)");
+        let label = ui.label("OZ");
+        ui.add(egui::DragValue::new(&mut planner.snap.optical_zone_mm).range(1.0..=11.0).speed(0.05).suffix(" mm"))
+            .labelled_by(label.id);
+    });
+    ui.horizontal(|ui| {
+        let label = ui.label("New cut depth");
+        let mut pct = planner.new_depth.depth_fraction.unwrap_or(0.9) * 100.0;
+        if ui
+            .add(egui::DragValue::new(&mut pct).range(5.0..=99.0).speed(0.5).suffix(" %"))
+            .labelled_by(label.id)
+            .changed()
+        {
+            planner.new_depth = Depth::fraction(pct / 100.0);
+        }
+    });
+    ui.horizontal_wrapped(|ui| {
+        let d = planner.new_depth;
+        let oz = planner.snap.optical_zone_mm;
+        if ui.button("+ Radial").clicked() {
+            planner.add_incision(Incision::Radial {
+                count: 1,
+                optical_zone_mm: oz,
+                outer_diameter_mm: Some(10.0),
+                length_mm: None,
+                axis_deg: 0.0,
+                depth: d,
+            });
+        }
+        if ui.button("+ Arcuate").clicked() {
+            planner.add_incision(Incision::Arcuate {
+                optical_zone_mm: 7.0,
+                arc_deg: 45.0,
+                axis_deg: 90.0,
+                paired: false,
+                depth: d,
+            });
+        }
+        if ui.button("+ Transverse").clicked() {
+            planner.add_incision(Incision::Transverse {
+                length_mm: 3.0,
+                distance_mm: 3.5,
+                axis_deg: 90.0,
+                paired: false,
+                depth: d,
+            });
+        }
+        if ui.button("+ Polyline").clicked() {
+            planner.add_incision(Incision::Polyline { points_mm: vec![[2.0, 2.0], [3.0, 2.5], [4.0, 2.5]], depth: d });
+        }
+    });
+    ui.separator();
+    ui.label(format!("Incisions ({})", planner.slots[k].doc.plan.incisions.len()));
+    let labels: Vec<String> =
+        planner.slots[k].doc.plan.incisions.iter().enumerate().map(|(i, inc)| incision_label(i, inc)).collect();
+    for (i, label) in labels.iter().enumerate() {
+        let selected = planner.slots[k].selected == Some(i);
+        if ui.selectable_label(selected, label).clicked() {
+            planner.slots[k].selected = if selected { None } else { Some(i) };
+        }
+    }
+    if let Some(i) = planner.slots[k].selected {
+        if let Some(inc) = planner.slots[k].doc.plan.incisions.get(i).cloned() {
+            ui.separator();
+            ui.label(RichText::new(format!("Incision {} ({})", i + 1, inc.kind_name())).strong());
+            let mut edited = inc.clone();
+            let field = incision_editor(ui, &mut edited);
+            if edited != inc {
+                let mut plan = planner.slots[k].doc.plan.clone();
+                plan.incisions[i] = edited;
+                planner.edit(plan, Some(&format!("{i}.{}", field.unwrap_or("value"))));
+            }
+            if ui.button("Delete incision").clicked() {
+                planner.delete_selected();
+            }
+        }
+    }
+}
+
+/// Numeric fields of one incision; returns the name of the field changed.
+fn incision_editor(ui: &mut egui::Ui, inc: &mut Incision) -> Option<&'static str> {
+    let mut changed = None;
+    let num = |ui: &mut egui::Ui,
+               changed: &mut Option<&'static str>,
+               label: &'static str,
+               v: &mut f64,
+               range: std::ops::RangeInclusive<f64>,
+               speed: f64| {
+        let l = ui.label(label);
+        if ui.add(egui::DragValue::new(v).range(range).speed(speed).max_decimals(2)).labelled_by(l.id).changed() {
+            *changed = Some(label);
+        }
+        ui.end_row();
+    };
+    egui::Grid::new("incision").num_columns(2).show(ui, |ui| match inc {
+        Incision::Radial { count, optical_zone_mm, outer_diameter_mm, length_mm, axis_deg, depth } => {
+            let l = ui.label("count");
+            if ui.add(egui::DragValue::new(count).range(1..=16)).labelled_by(l.id).changed() {
+                changed = Some("count");
+            }
+            ui.end_row();
+            num(ui, &mut changed, "optical zone (mm)", optical_zone_mm, 1.0..=10.0, 0.02);
+            if let Some(d) = outer_diameter_mm {
+                num(ui, &mut changed, "outer diameter (mm)", d, 1.2..=11.5, 0.02);
+            } else if let Some(l) = length_mm {
+                num(ui, &mut changed, "length (mm)", l, 0.1..=5.0, 0.02);
+            }
+            num(ui, &mut changed, "axis (deg)", axis_deg, 0.0..=360.0, 0.5);
+            depth_editor(ui, depth, &mut changed);
+        }
+        Incision::Arcuate { optical_zone_mm, arc_deg, axis_deg, paired, depth } => {
+            num(ui, &mut changed, "diameter (mm)", optical_zone_mm, 1.0..=11.0, 0.02);
+            num(ui, &mut changed, "arc (deg)", arc_deg, 1.0..=179.0, 0.5);
+            num(ui, &mut changed, "axis (deg)", axis_deg, 0.0..=360.0, 0.5);
+            paired_row(ui, paired, &mut changed);
+            depth_editor(ui, depth, &mut changed);
+        }
+        Incision::Transverse { length_mm, distance_mm, axis_deg, paired, depth } => {
+            num(ui, &mut changed, "length (mm)", length_mm, 0.1..=8.0, 0.02);
+            num(ui, &mut changed, "distance (mm)", distance_mm, 0.0..=5.5, 0.02);
+            num(ui, &mut changed, "axis (deg)", axis_deg, 0.0..=360.0, 0.5);
+            paired_row(ui, paired, &mut changed);
+            depth_editor(ui, depth, &mut changed);
+        }
+        Incision::Polyline { points_mm, depth } => {
+            for (j, p) in points_mm.iter_mut().enumerate() {
+                ui.label(format!("point {}", j + 1));
+                ui.horizontal(|ui| {
+                    let lx = ui.label("x");
+                    let a = ui.add(egui::DragValue::new(&mut p[0]).speed(0.02).max_decimals(2)).labelled_by(lx.id);
+                    let ly = ui.label("y");
+                    let b = ui.add(egui::DragValue::new(&mut p[1]).speed(0.02).max_decimals(2)).labelled_by(ly.id);
+                    if a.changed() || b.changed() {
+                        changed = Some("point");
+                    }
+                });
+                ui.end_row();
+            }
+            depth_editor(ui, depth, &mut changed);
+        }
+    });
+    changed
+}
+
+fn paired_row(ui: &mut egui::Ui, paired: &mut bool, changed: &mut Option<&'static str>) {
+    ui.label("");
+    if ui.checkbox(paired, "paired (a second cut 180 deg away)").changed() {
+        *changed = Some("paired");
+    }
+    ui.end_row();
+}
+
+fn depth_editor(ui: &mut egui::Ui, depth: &mut Depth, changed: &mut Option<&'static str>) {
+    let label = ui.label("depth");
+    ui.horizontal(|ui| {
+        let mut um = depth.depth_um.is_some();
+        if ui.checkbox(&mut um, "in um").changed() {
+            *depth = if um { Depth { depth_fraction: None, depth_um: Some(500.0) } } else { Depth::fraction(0.9) };
+            *changed = Some("depth unit");
+        }
+        if let Some(f) = depth.depth_fraction.as_mut() {
+            let mut pct = *f * 100.0;
+            if ui
+                .add(egui::DragValue::new(&mut pct).range(5.0..=99.0).speed(0.5).suffix(" %"))
+                .labelled_by(label.id)
+                .changed()
+            {
+                *f = pct / 100.0;
+                *changed = Some("depth");
+            }
+        } else if let Some(um) = depth.depth_um.as_mut() {
+            if ui
+                .add(egui::DragValue::new(um).range(20.0..=900.0).speed(2.0).suffix(" um"))
+                .labelled_by(label.id)
+                .changed()
+            {
+                *changed = Some("depth");
+            }
+        }
+    });
+    ui.end_row();
+}
+
+/// The numbers of one result, in rows (label, value).
+pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
+    let k = |s: &crate::optics::keratometry::SimK| format!("{:.2} / {:.2} D @ {:.0}", s.k1_d, s.k2_d, s.steep_axis_deg);
+    let pv = |s: &crate::optics::keratometry::SimK| {
+        let p = PowerVector::from_sim_k(s);
+        format!("J0 {:+.2}, J45 {:+.2} D", p.j0_d, p.j45_d)
+    };
+    let pre = Astigmatism::from_sim_k(&o.sim_k_before);
+    let post = Astigmatism::from_sim_k(&o.sim_k_after);
+    vec![
+        ("Central change", format!("{:+.2} D", o.central_change_d)),
+        ("K change 1.5 mm H", format!("{:+.2} D", o.keratometric_change_d.horizontal)),
+        ("K change 1.5 mm V", format!("{:+.2} D", o.keratometric_change_d.vertical)),
+        ("Sim-K before", k(&o.sim_k_before)),
+        ("Sim-K after", k(&o.sim_k_after)),
+        ("Induced cylinder", format!("{:.2} D @ {:.0} deg", o.induced_cylinder_d, o.induced_axis_deg)),
+        ("Coupling ratio", o.coupling_ratio.map_or("-".into(), |c| format!("{c:.2}"))),
+        ("Astigmatism before", format!("{:.2} D @ {:.0}", pre.magnitude_d, pre.axis_deg)),
+        ("Astigmatism after", format!("{:.2} D @ {:.0}", post.magnitude_d, post.axis_deg)),
+        ("Power vector before", pv(&o.sim_k_before)),
+        ("Power vector after", pv(&o.sim_k_after)),
+        (
+            "Apex displacement",
+            format!(
+                "({:.2}, {:.2}, {:.2}) um",
+                o.apex_displacement_mm[0] * 1e3,
+                o.apex_displacement_mm[1] * 1e3,
+                o.apex_displacement_mm[2] * 1e3
+            ),
+        ),
+        ("Max displacement", format!("{:.2} um", o.max_displacement_mm * 1e3)),
+        ("Max principal stress", format!("{:.3} MPa", o.max_principal_stress_mpa)),
+        ("Unknowns", o.unknowns.to_string()),
+        ("Worst residual", format!("{:.1e}", o.relative_residual)),
+        ("Solve time", format!("{:.2} s", o.timings_s.total_s)),
+    ]
+}
+
+pub fn results_panel(ui: &mut egui::Ui, planner: &Planner, k: usize) {
+    let slot = &planner.slots[k];
+    ui.heading(format!("Results {}", slot.name));
+    let Some(o) = slot.outcome() else {
+        ui.label(slot.failure.clone().unwrap_or_else(|| "solving...".into()));
+        return;
+    };
+    let fresh = planner.freshness(k);
+    let status = match fresh {
+        super::state::Freshness::Current => RichText::new("up to date").color(Color32::DARK_GREEN),
+        super::state::Freshness::Refining => {
+            RichText::new("preview mesh; refining").color(Color32::from_rgb(200, 120, 0))
+        }
+        _ => RichText::new("updating: shows an earlier plan").color(Color32::from_rgb(200, 90, 0)),
+    };
+    ui.label(status);
+    ui.label(RichText::new(format!("computed from: {}", o.computed_from.label())).small());
+    egui::Grid::new(("numbers", k)).num_columns(2).striped(true).show(ui, |ui| {
+        for (label, value) in outcome_rows(o) {
+            ui.label(label);
+            ui.label(value);
+            ui.end_row();
+        }
+    });
+    if let Some(f) = &slot.failure {
+        ui.colored_label(Color32::RED, f);
+    }
+}
+
+/// Refractive change along the steep and flat meridians of the result (after surgery), in D against mm.
+pub fn meridian_profiles(o: &Outcome) -> [(String, Vec<[f64; 2]>); 2] {
+    let map = &o.refractive_change_map;
+    let steep = o.sim_k_after.steep_axis_deg;
+    let profile = |deg: f64| {
+        let (s, c) = deg.to_radians().sin_cos();
+        let rmax = map.grid.max_radius_mm;
+        (0..=120)
+            .filter_map(|i| {
+                let t = -rmax + 2.0 * rmax * i as f64 / 120.0;
+                map.value_at(t * c, t * s).map(|v| [t, v])
+            })
+            .collect::<Vec<_>>()
+    };
+    [
+        (format!("steep {steep:.0} deg"), profile(steep)),
+        (format!("flat {:.0} deg", (steep + 90.0).rem_euclid(180.0)), profile(steep + 90.0)),
+    ]
+}
+
+pub fn meridian_plot(ui: &mut egui::Ui, planner: &Planner, k: usize) {
+    let Some(o) = planner.slots[k].outcome() else { return };
+    ui.label(RichText::new("Refractive change along the meridians").strong());
+    let profiles = meridian_profiles(o);
+    Plot::new(("meridians", k))
+        .height(170.0)
+        .legend(Legend::default())
+        .x_axis_label("mm from apex")
+        .y_axis_label("D")
+        .show(ui, |plot| {
+            for (name, points) in profiles {
+                plot.line(Line::new(name, points));
+            }
+        });
+}
+
+/// Both plans' numbers side by side, with their difference where it is a number.
+pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) {
+    ui.heading("Compare A and B");
+    let (a, b) = (planner.slots[0].outcome(), planner.slots[1].outcome());
+    let (Some(a), Some(b)) = (a, b) else {
+        ui.label("waiting for both results...");
+        return;
+    };
+    let diff = |x: f64, y: f64| format!("{:+.2}", x - y);
+    let extra: Vec<(&str, String)> = vec![
+        ("Central change", diff(a.central_change_d, b.central_change_d)),
+        ("K change 1.5 mm H", diff(a.keratometric_change_d.horizontal, b.keratometric_change_d.horizontal)),
+        ("K change 1.5 mm V", diff(a.keratometric_change_d.vertical, b.keratometric_change_d.vertical)),
+        ("Induced cylinder", diff(a.induced_cylinder_d, b.induced_cylinder_d)),
+    ];
+    egui::Grid::new("compare").num_columns(4).striped(true).show(ui, |ui| {
+        ui.label("");
+        ui.label(RichText::new(format!("A: {}", a.computed_from.plan)).strong());
+        ui.label(RichText::new(format!("B: {}", b.computed_from.plan)).strong());
+        ui.label(RichText::new("A - B").strong());
+        ui.end_row();
+        for ((label, va), (_, vb)) in outcome_rows(a).into_iter().zip(outcome_rows(b)) {
+            ui.label(label);
+            ui.label(va);
+            ui.label(vb);
+            ui.label(extra.iter().find(|(l, _)| *l == label).map(|(_, d)| d.clone()).unwrap_or_default());
+            ui.end_row();
+        }
+    });
+}

@@ -1,0 +1,620 @@
+//! The planner's state, apart from any widget: the patient's eye, plans A and B with their histories, one
+//! background worker per plan, which result is shown and whether it is current. Every edit goes through
+//! here; egui code only reads it and calls these methods.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::cornea::{Eye, Material, SchematicEye, eye_with_topography, load_patient};
+use crate::error::Error;
+use crate::mesh::Resolution;
+use crate::plan::{Depth, Incision, Plan, Preset, cuts_for};
+use crate::study::{Outcome, SimulationOptions};
+
+use super::document::{Autosave, EyeSettings, PlanDocument, Session, SessionPlan};
+use super::tools::{Snap, Tool};
+use super::worker::{Job, Published, Worker};
+
+/// Results kept per plan, so undo and switching back show a solved plan at once.
+const CACHE_LIMIT: usize = 16;
+
+/// How the shown result relates to what is being edited.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Freshness {
+    /// Nothing solved yet.
+    None,
+    /// Solved for the current plan and eye at the chosen mesh resolution.
+    Current,
+    /// Solved for the current plan and eye on the preview mesh; the chosen resolution is being solved.
+    Refining,
+    /// Solved for an earlier plan or eye: the map does not show what is being edited.
+    Stale,
+}
+
+/// A message for the user, kept until dismissed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Message {
+    pub text: String,
+    pub error: bool,
+}
+
+/// One of the two plans (A and B) with its worker and results.
+pub struct Slot {
+    pub name: &'static str,
+    pub doc: PlanDocument,
+    worker: Worker,
+    next_job: u64,
+    /// The plan being drawn with the mouse (not yet part of the document).
+    pub draft: Option<Plan>,
+    /// The newest successful result (perhaps for an older plan; see `freshness`).
+    pub shown: Option<Arc<Published>>,
+    /// The newest publication looked at.
+    seen_job: u64,
+    /// (eye revision, plan, resolution) of a job whose preview must be followed by the chosen resolution.
+    refine: Option<(u64, Plan)>,
+    cache: Vec<(u64, Arc<Published>)>,
+    /// When the job now running was submitted (progress display).
+    pub submitted_at: Option<Instant>,
+    /// Index of the selected incision.
+    pub selected: Option<usize>,
+    /// The last solve failure for the current plan.
+    pub failure: Option<String>,
+    /// Resolution of the last non-preview job submitted.
+    last_resolution: Resolution,
+}
+
+impl Slot {
+    fn new(name: &'static str, plan: Plan, notify: impl Fn() + Send + 'static) -> std::io::Result<Self> {
+        Ok(Self {
+            name,
+            doc: PlanDocument::new(plan),
+            worker: Worker::spawn(notify)?,
+            next_job: 0,
+            draft: None,
+            shown: None,
+            seen_job: 0,
+            refine: None,
+            cache: vec![],
+            submitted_at: None,
+            selected: None,
+            failure: None,
+            last_resolution: Resolution::Standard,
+        })
+    }
+
+    /// The plan on screen: the draft while drawing, else the document's.
+    pub fn plan(&self) -> &Plan {
+        self.draft.as_ref().unwrap_or(&self.doc.plan)
+    }
+
+    pub fn outcome(&self) -> Option<&Outcome> {
+        self.shown.as_ref().and_then(|p| p.result.as_ref().ok())
+    }
+
+    /// Whether a solve for this plan is running.
+    pub fn solving(&self) -> Option<Resolution> {
+        self.worker.running().map(|_| self.running_resolution())
+    }
+
+    fn running_resolution(&self) -> Resolution {
+        // The worker runs the newest job it was given unless a preview is left to finish; the preview is
+        // what is running while a refinement is pending.
+        if self.refine.is_some() || self.draft.is_some() { Resolution::Preview } else { self.last_resolution }
+    }
+
+    /// Whether the worker has nothing running or queued.
+    pub fn idle(&self) -> bool {
+        self.worker.idle()
+    }
+
+    pub fn cancel(&mut self) {
+        self.worker.cancel();
+        self.refine = None;
+    }
+}
+
+/// The whole planner.
+pub struct Planner {
+    pub settings: EyeSettings,
+    pub eye: Arc<Eye>,
+    /// Grows with every change of the eye (material, IOP, boundary, patient).
+    pub eye_revision: u64,
+    /// The mesh resolution a settled plan is solved on (drags are always previewed on the preview mesh).
+    pub resolution: Resolution,
+    pub slots: [Slot; 2],
+    /// Which plan the editor and the mouse act on (0 = A, 1 = B).
+    pub active: usize,
+    pub compare: bool,
+    pub tool: Tool,
+    pub snap: Snap,
+    /// Depth of newly drawn incisions.
+    pub new_depth: Depth,
+    pub messages: Vec<Message>,
+    pub autosave: Option<Autosave>,
+    /// An autosave left by a run that did not exit cleanly, offered back to the user.
+    pub recovered: Option<Session>,
+}
+
+impl Planner {
+    /// A planner on the default eye with plan A = `plan` and plan B = paired 60 deg arcs. `notify` asks the
+    /// UI to repaint (called from the worker threads).
+    pub fn new(
+        plan: Plan,
+        resolution: Resolution,
+        autosave: Option<Autosave>,
+        notify: impl Fn() + Send + Sync + Clone + 'static,
+    ) -> std::io::Result<Self> {
+        let settings = EyeSettings::default();
+        let recovered = autosave.as_ref().and_then(|a| a.read()).and_then(Result::ok);
+        let mut planner = Self {
+            eye: Arc::new(SchematicEye::Default.eye()),
+            settings,
+            eye_revision: 1,
+            resolution,
+            slots: [Slot::new("A", plan, notify.clone())?, Slot::new("B", Preset::Arcs60.plan(), notify)?],
+            active: 0,
+            compare: false,
+            tool: Tool::Select,
+            snap: Snap::default(),
+            new_depth: Depth::fraction(0.9),
+            messages: vec![],
+            autosave,
+            recovered,
+        };
+        planner.resubmit_all();
+        Ok(planner)
+    }
+
+    pub fn active_slot(&self) -> &Slot {
+        &self.slots[self.active]
+    }
+
+    pub fn info(&mut self, text: impl Into<String>) {
+        self.messages.push(Message { text: text.into(), error: false });
+    }
+    pub fn error(&mut self, text: impl Into<String>) {
+        self.messages.push(Message { text: text.into(), error: true });
+    }
+
+    fn options(&self, resolution: Resolution) -> SimulationOptions {
+        SimulationOptions::new(resolution)
+    }
+
+    /// Check a plan against the eye (the message names the incision and why).
+    pub fn validate(&self, plan: &Plan) -> Result<(), String> {
+        cuts_for(plan, &self.eye).map(|_| ()).map_err(|e| e.to_string())
+    }
+
+    /// Apply an edit to the active plan if it is valid; otherwise say why and keep the plan as it was.
+    pub fn edit(&mut self, plan: Plan, field: Option<&str>) -> bool {
+        self.edit_slot(self.active, plan, field)
+    }
+
+    pub fn edit_slot(&mut self, k: usize, plan: Plan, field: Option<&str>) -> bool {
+        if plan == self.slots[k].doc.plan {
+            return true;
+        }
+        if let Err(e) = self.validate(&plan) {
+            self.error(format!("Plan {}: {e}. The plan was left as it was.", self.slots[k].name));
+            return false;
+        }
+        self.slots[k].doc.edit(plan, field);
+        let n = self.slots[k].doc.plan.incisions.len();
+        if self.slots[k].selected.is_some_and(|s| s >= n) {
+            self.slots[k].selected = n.checked_sub(1);
+        }
+        self.request(k);
+        self.write_autosave();
+        true
+    }
+
+    pub fn undo(&mut self) {
+        let k = self.active;
+        if self.slots[k].doc.undo() {
+            self.after_history(k);
+        }
+    }
+    pub fn redo(&mut self) {
+        let k = self.active;
+        if self.slots[k].doc.redo() {
+            self.after_history(k);
+        }
+    }
+    fn after_history(&mut self, k: usize) {
+        let n = self.slots[k].doc.plan.incisions.len();
+        if self.slots[k].selected.is_some_and(|s| s >= n) {
+            self.slots[k].selected = None;
+        }
+        self.request(k);
+        self.write_autosave();
+    }
+
+    /// Start or update a mouse-drawn draft of the active plan: solved on the preview mesh, jobs left to
+    /// finish so the map keeps following the pointer. An invalid draft is shown but not solved.
+    pub fn set_draft(&mut self, plan: Plan) -> Result<(), String> {
+        let k = self.active;
+        let check = self.validate(&plan);
+        if self.slots[k].draft.as_ref() == Some(&plan) {
+            return check;
+        }
+        self.slots[k].draft = Some(plan.clone());
+        if check.is_ok() {
+            self.submit(k, plan, Resolution::Preview, false);
+        }
+        check
+    }
+
+    /// End the drag: keep the draft as an edit if it is valid.
+    pub fn commit_draft(&mut self, field: &str) {
+        let k = self.active;
+        if let Some(plan) = self.slots[k].draft.take() {
+            if !self.edit_slot(k, plan, Some(field)) {
+                // The previous plan and result stay; make sure the worker is back on them.
+                self.request(k);
+            }
+        }
+    }
+
+    pub fn discard_draft(&mut self) {
+        let k = self.active;
+        if self.slots[k].draft.take().is_some() {
+            self.request(k);
+        }
+    }
+
+    /// Add an incision to the active plan and select it.
+    pub fn add_incision(&mut self, incision: Incision) {
+        let mut plan = self.slots[self.active].doc.plan.clone();
+        plan.incisions.push(incision);
+        let n = plan.incisions.len();
+        if self.edit(plan, None) {
+            self.slots[self.active].selected = Some(n - 1);
+        }
+    }
+
+    pub fn delete_selected(&mut self) {
+        let k = self.active;
+        if let Some(i) = self.slots[k].selected {
+            let mut plan = self.slots[k].doc.plan.clone();
+            if i < plan.incisions.len() {
+                plan.incisions.remove(i);
+                if self.edit(plan, None) {
+                    self.slots[k].selected = None;
+                }
+            }
+        }
+    }
+
+    pub fn apply_preset(&mut self, preset: Preset) {
+        let mut plan = preset.plan();
+        plan.name = self.slots[self.active].doc.plan.name.clone();
+        if plan.name.is_empty() || plan.name == "untitled" {
+            plan.name = preset.plan().name;
+        }
+        self.edit(plan, None);
+    }
+
+    /// Ask for a result of slot k's current plan: from the cache if there is one, else a preview solve
+    /// followed by the chosen resolution.
+    pub fn request(&mut self, k: usize) {
+        let plan = self.slots[k].plan().clone();
+        self.slots[k].failure = None;
+        if let Err(e) = self.validate(&plan) {
+            self.slots[k].failure = Some(e);
+            return;
+        }
+        if let Some(hit) = self.cached(k, &plan, self.resolution) {
+            self.slots[k].shown = Some(hit);
+            self.slots[k].refine = None;
+            self.cancel_outdated(k);
+            return;
+        }
+        if self.resolution == Resolution::Preview {
+            self.submit(k, plan, Resolution::Preview, true);
+            return;
+        }
+        if let Some(preview) = self.cached(k, &plan, Resolution::Preview) {
+            self.slots[k].shown = Some(preview);
+            self.submit(k, plan, self.resolution, true);
+        } else {
+            self.slots[k].refine = Some((self.eye_revision, plan.clone()));
+            self.submit(k, plan, Resolution::Preview, true);
+        }
+    }
+
+    /// A newer request made the running job pointless (its result is cached): cancel it.
+    fn cancel_outdated(&mut self, k: usize) {
+        if self.slots[k].worker.running().is_some() {
+            self.slots[k].worker.cancel();
+        }
+    }
+
+    fn cached(&self, k: usize, plan: &Plan, resolution: Resolution) -> Option<Arc<Published>> {
+        self.slots[k]
+            .cache
+            .iter()
+            .rev()
+            .find(|(eye, p)| *eye == self.eye_revision && p.plan == *plan && p.options.mesh.resolution == resolution)
+            .map(|(_, p)| Arc::clone(p))
+    }
+
+    fn submit(&mut self, k: usize, plan: Plan, resolution: Resolution, preemptible: bool) {
+        let options = self.options(resolution);
+        let slot = &mut self.slots[k];
+        slot.next_job += 1;
+        slot.submitted_at = Some(Instant::now());
+        if resolution != Resolution::Preview {
+            slot.last_resolution = resolution;
+        }
+        let mut job = Job::new(slot.next_job, Arc::clone(&self.eye), plan, options);
+        job.tag = self.eye_revision;
+        job.preemptible = preemptible;
+        slot.worker.submit(job);
+    }
+
+    fn resubmit_all(&mut self) {
+        for k in 0..2 {
+            self.slots[k].refine = None;
+            self.request(k);
+        }
+    }
+
+    /// Take in whatever the workers published since the last frame. Returns true if anything changed.
+    pub fn poll(&mut self) -> bool {
+        let mut changed = false;
+        for k in 0..2 {
+            let Some(p) = self.slots[k].worker.latest() else { continue };
+            if p.revision <= self.slots[k].seen_job {
+                continue;
+            }
+            self.slots[k].seen_job = p.revision;
+            changed = true;
+            let current = p.tag == self.eye_revision && p.plan == *self.slots[k].plan();
+            match &p.result {
+                Ok(_) => {
+                    let slot = &mut self.slots[k];
+                    slot.cache.push((p.tag, Arc::clone(&p)));
+                    if slot.cache.len() > CACHE_LIMIT {
+                        slot.cache.remove(0);
+                    }
+                    slot.shown = Some(Arc::clone(&p));
+                    if current {
+                        slot.failure = None;
+                    }
+                    let refine = slot.refine.as_ref().is_some_and(|(eye, plan)| {
+                        *eye == p.tag && *plan == p.plan && p.options.mesh.resolution == Resolution::Preview
+                    });
+                    if refine && current && slot.draft.is_none() {
+                        slot.refine = None;
+                        let plan = p.plan.clone();
+                        self.submit(k, plan, self.resolution, true);
+                    }
+                }
+                Err(e) => {
+                    if current {
+                        let msg = format!(
+                            "Plan {}: the solve failed: {e}. The last valid result is kept.",
+                            self.slots[k].name
+                        );
+                        self.slots[k].failure = Some(e.to_string());
+                        self.slots[k].refine = None;
+                        self.error(msg);
+                    }
+                }
+            }
+        }
+        changed
+    }
+
+    pub fn freshness(&self, k: usize) -> Freshness {
+        let slot = &self.slots[k];
+        let Some(p) = &slot.shown else { return Freshness::None };
+        if p.tag != self.eye_revision || p.plan != *slot.plan() {
+            return Freshness::Stale;
+        }
+        let res = p.options.mesh.resolution;
+        if slot.draft.is_some() || res == self.resolution { Freshness::Current } else { Freshness::Refining }
+    }
+
+    /// Whether either worker still has work for the plans on screen.
+    pub fn settled(&self) -> bool {
+        (0..2).all(|k| {
+            let s = &self.slots[k];
+            s.idle() && (s.failure.is_some() || self.freshness(k) == Freshness::Current)
+        })
+    }
+
+    pub fn cancel(&mut self, k: usize) {
+        self.slots[k].cancel();
+        self.info(format!("Plan {}: solve cancelled; the map shows the last finished result.", self.slots[k].name));
+    }
+
+    /// Re-solve slot k's plan (after a cancel).
+    pub fn resolve(&mut self, k: usize) {
+        self.slots[k].refine = None;
+        self.request(k);
+    }
+
+    // ---- the eye -------------------------------------------------------------------------------------
+
+    fn rebuild_eye(&mut self, settings: EyeSettings) -> Result<(), Error> {
+        let mut eye = match &settings.patient_file {
+            Some(p) => load_patient(p)?,
+            None => settings.schematic.eye(),
+        };
+        if let Some(t) = &settings.topography_file {
+            eye = eye_with_topography(&eye, t)?;
+        }
+        // A patient file sets its own material, IOP and boundary; the panel's values then follow it.
+        let from_file = settings.patient_file.is_some() && self.settings.patient_file != settings.patient_file;
+        let mut settings = settings;
+        if from_file {
+            let Material::Linear { young_mpa, poisson } = eye.material;
+            (settings.young_mpa, settings.poisson) = (young_mpa, poisson);
+            settings.iop_mmhg = eye.iop_mmhg;
+            settings.boundary = eye.boundary;
+        }
+        check_range("Young's modulus E", settings.young_mpa, 0.01, 100.0, "MPa")?;
+        check_range("Poisson's ratio", settings.poisson, 0.0, 0.49, "")?;
+        check_range("IOP", settings.iop_mmhg, 1.0, 80.0, "mmHg")?;
+        eye.material = Material::Linear { young_mpa: settings.young_mpa, poisson: settings.poisson };
+        eye.iop_mmhg = settings.iop_mmhg;
+        eye.boundary = settings.boundary;
+        self.eye = Arc::new(eye);
+        self.settings = settings;
+        self.eye_revision += 1;
+        for k in 0..2 {
+            if let Err(e) = self.validate(&self.slots[k].doc.plan.clone()) {
+                let msg = format!("Plan {} does not fit this eye: {e}", self.slots[k].name);
+                self.error(msg);
+            }
+        }
+        self.resubmit_all();
+        self.write_autosave();
+        Ok(())
+    }
+
+    /// Change the eye; on an error (a broken file, a value out of range) say so and keep the eye as it was.
+    pub fn set_eye(&mut self, settings: EyeSettings) -> bool {
+        if settings == self.settings {
+            return true;
+        }
+        match self.rebuild_eye(settings) {
+            Ok(()) => true,
+            Err(e) => {
+                self.error(format!("{e}. The eye was left as it was."));
+                false
+            }
+        }
+    }
+
+    pub fn set_resolution(&mut self, resolution: Resolution) {
+        if resolution != self.resolution {
+            self.resolution = resolution;
+            self.resubmit_all();
+            self.write_autosave();
+        }
+    }
+
+    // ---- files ---------------------------------------------------------------------------------------
+
+    /// Read and check a plan file; on an error say what and where, and return None (nothing changes).
+    pub fn read_plan(&mut self, path: &Path) -> Option<PlanDocument> {
+        match PlanDocument::open(path) {
+            Ok(doc) => match self.validate(&doc.plan) {
+                Ok(()) => Some(doc),
+                Err(e) => {
+                    self.error(format!("{}: {e}. The plan on screen was left as it was.", path.display()));
+                    None
+                }
+            },
+            Err(e) => {
+                self.error(format!("{e}. The plan on screen was left as it was."));
+                None
+            }
+        }
+    }
+
+    /// Put a read plan into slot k.
+    pub fn install_plan(&mut self, k: usize, doc: PlanDocument) {
+        self.slots[k].doc = doc;
+        self.slots[k].selected = None;
+        self.slots[k].draft = None;
+        self.request(k);
+        self.write_autosave();
+    }
+
+    pub fn open_plan(&mut self, k: usize, path: &Path) -> bool {
+        match self.read_plan(path) {
+            Some(doc) => {
+                self.install_plan(k, doc);
+                true
+            }
+            None => false,
+        }
+    }
+
+    pub fn save_plan(&mut self, k: usize, path: Option<PathBuf>) -> bool {
+        let Some(path) = path.or_else(|| self.slots[k].doc.path.clone()) else {
+            self.error(format!("Plan {} has no file yet: use Save as.", self.slots[k].name));
+            return false;
+        };
+        match self.slots[k].doc.save_as(&path) {
+            Ok(()) => {
+                self.info(format!("Saved plan {} to {}", self.slots[k].name, path.display()));
+                self.write_autosave();
+                true
+            }
+            Err(e) => {
+                self.error(e.to_string());
+                false
+            }
+        }
+    }
+
+    pub fn new_plan(&mut self, k: usize) {
+        self.slots[k].doc = PlanDocument::new(Plan::empty("untitled"));
+        self.slots[k].selected = None;
+        self.request(k);
+        self.write_autosave();
+    }
+
+    pub fn any_dirty(&self) -> bool {
+        self.slots.iter().any(|s| s.doc.is_dirty())
+    }
+
+    pub fn session(&self) -> Session {
+        Session {
+            version: 1,
+            eye: self.settings.clone(),
+            resolution: self.resolution,
+            plans: self.slots.iter().map(|s| SessionPlan::of(&s.doc)).collect(),
+        }
+    }
+
+    pub fn write_autosave(&mut self) {
+        let Some(a) = &self.autosave else { return };
+        if let Err(e) = a.write(&self.session()) {
+            let msg = format!("autosave failed: {e}");
+            if !self.messages.iter().any(|m| m.text == msg) {
+                self.error(msg);
+            }
+        }
+    }
+
+    /// Bring back the session a crashed run left.
+    pub fn restore_recovered(&mut self) {
+        let Some(session) = self.recovered.take() else { return };
+        for (k, sp) in session.plans.iter().enumerate().take(2) {
+            match sp.restore("autosave") {
+                Ok(doc) => {
+                    self.slots[k].doc = doc;
+                    self.slots[k].selected = None;
+                }
+                Err(e) => self.error(format!("autosaved plan {}: {e}", self.slots[k].name)),
+            }
+        }
+        self.resolution = session.resolution;
+        // set_eye resubmits when the eye changes; resubmit anyway for the restored plans.
+        self.set_eye(session.eye);
+        self.resubmit_all();
+        self.info("Restored the plans of the last session from the autosave.");
+        self.write_autosave();
+    }
+
+    /// A clean exit: nothing to recover next time.
+    pub fn exit_cleanly(&mut self) {
+        if let Some(a) = &self.autosave {
+            a.remove();
+        }
+    }
+}
+
+fn check_range(what: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), Error> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::Invalid(format!("{what} = {v} {unit} is outside {lo}..{hi} {unit}")))
+    }
+}

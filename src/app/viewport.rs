@@ -1,0 +1,415 @@
+//! The 3D viewport: the renderer's offscreen frame shown as an egui image (the same path the headless export
+//! uses), overlays of the plan being edited, and the mouse: drawing cuts, dragging handles, orbit and zoom.
+
+use std::sync::Arc;
+
+use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
+use eframe::egui_wgpu;
+
+use crate::optics::ColourScale;
+use crate::plan::Incision;
+use crate::render::{Camera, CameraKind, Frame, Gpu, Renderer, Scene, View};
+
+use super::pick::{Projection, surface_point};
+use super::state::{Freshness, Planner};
+use super::tools::{HandleKind, Tool, drag_handle, handle_near, handles, incision_from_drag, incision_near};
+use super::worker::Published;
+
+/// How results are drawn (shared by both panels in compare mode: linked cameras, one scale).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViewSettings {
+    pub view: View,
+    pub displacement_scale: f64,
+    pub camera: Camera,
+}
+
+impl Default for ViewSettings {
+    fn default() -> Self {
+        Self { view: View::Refraction, displacement_scale: 20.0, camera: Camera::top(6.3) }
+    }
+}
+
+pub const VIEWS: [View; 5] = [View::Refraction, View::Displacement, View::Axial, View::Tangential, View::Elevation];
+
+/// A scene built for one publication and view.
+struct CachedScene {
+    source: Arc<Published>,
+    view: View,
+    displacement_scale: f64,
+    scene: Arc<Scene>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+struct RenderKey {
+    scene: usize,
+    camera: Camera,
+    size: [u32; 2],
+    scale: (f64, f64, usize),
+}
+
+/// One panel's texture in egui.
+#[derive(Default)]
+struct PanelTexture {
+    id: Option<egui::TextureId>,
+    key: Option<RenderKey>,
+    frame: Option<Frame>,
+}
+
+/// A mouse drag in progress.
+#[derive(Debug, Clone)]
+pub struct Drag {
+    pub slot: usize,
+    pub start: [f64; 2],
+    pub trail: Vec<[f64; 2]>,
+    pub mode: DragMode,
+    /// Why the drafted incision cannot be made (shown beside the pointer).
+    pub problem: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DragMode {
+    Draw(Tool),
+    Handle { incision: usize, kind: HandleKind },
+    Orbit,
+}
+
+/// The GPU side of the window: the device egui draws with, our renderer, the panel textures.
+pub struct GpuView {
+    pub gpu: Gpu,
+    pub renderer: Renderer,
+    egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
+    scenes: [Option<CachedScene>; 2],
+    panels: [PanelTexture; 2],
+    /// Time of the last frame render (ms), for the status line.
+    pub last_render_ms: f64,
+}
+
+impl GpuView {
+    pub fn new(rs: &egui_wgpu::RenderState) -> Self {
+        let info = rs.adapter.get_info();
+        let gpu = Gpu {
+            device: rs.device.clone(),
+            queue: rs.queue.clone(),
+            adapter: format!("{} ({:?}, {:?})", info.name, info.backend, info.device_type),
+        };
+        let renderer = Renderer::new(&gpu);
+        Self {
+            gpu,
+            renderer,
+            egui_renderer: Arc::clone(&rs.renderer),
+            scenes: [None, None],
+            panels: [PanelTexture::default(), PanelTexture::default()],
+            last_render_ms: 0.0,
+        }
+    }
+
+    /// The scene of the result shown for slot k (rebuilt only when the result or the view changes).
+    pub fn scene(&mut self, planner: &Planner, k: usize, settings: &ViewSettings) -> Option<Arc<Scene>> {
+        let published = planner.slots[k].shown.as_ref()?;
+        let outcome = published.result.as_ref().ok()?;
+        let fresh = self.scenes[k].as_ref().is_some_and(|c| {
+            Arc::ptr_eq(&c.source, published)
+                && c.view == settings.view
+                && c.displacement_scale == settings.displacement_scale
+        });
+        if !fresh {
+            let name = format!("{} - {}", planner.slots[k].name, published.plan.name);
+            let scene = Scene::new(outcome, &planner.eye.anterior, &name, settings.view, settings.displacement_scale);
+            self.scenes[k] = Some(CachedScene {
+                source: Arc::clone(published),
+                view: settings.view,
+                displacement_scale: settings.displacement_scale,
+                scene: Arc::new(scene),
+            });
+        }
+        self.scenes[k].as_ref().map(|c| Arc::clone(&c.scene))
+    }
+
+    /// The texture of slot k's scene at the given size, re-rendered only when something changed.
+    fn texture(
+        &mut self,
+        k: usize,
+        scene: &Arc<Scene>,
+        camera: &Camera,
+        scale: &ColourScale,
+        size: [u32; 2],
+    ) -> Option<egui::TextureId> {
+        let key = RenderKey {
+            scene: Arc::as_ptr(scene) as usize,
+            camera: *camera,
+            size,
+            scale: (scale.min(), scale.max(), scale.colours.len()),
+        };
+        let panel = &mut self.panels[k];
+        if panel.key.as_ref() == Some(&key) && panel.id.is_some() {
+            return panel.id;
+        }
+        let t = std::time::Instant::now();
+        let frame = self.renderer.render(&self.gpu, scene, camera, scale, size[0], size[1]);
+        let view = frame.texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let mut egui_renderer = self.egui_renderer.write();
+        let id = match panel.id {
+            Some(id) => {
+                egui_renderer.update_egui_texture_from_wgpu_texture(
+                    &self.gpu.device,
+                    &view,
+                    wgpu::FilterMode::Linear,
+                    id,
+                );
+                id
+            }
+            None => egui_renderer.register_native_texture(&self.gpu.device, &view, wgpu::FilterMode::Linear),
+        };
+        panel.id = Some(id);
+        panel.key = Some(key);
+        panel.frame = Some(frame);
+        self.last_render_ms = t.elapsed().as_secs_f64() * 1e3;
+        Some(id)
+    }
+}
+
+/// What the viewport asks the app to do after the frame.
+#[derive(Debug, Default)]
+pub struct ViewportResponse {
+    pub hovered_mm: Option<[f64; 2]>,
+    /// Where the panel was drawn.
+    pub rect: Option<Rect>,
+}
+
+fn to_screen(rect: Rect, proj: &Projection, p: [f64; 3]) -> Option<Pos2> {
+    proj.to_pixel(p).map(|q| rect.min + Vec2::new(q[0], q[1]))
+}
+
+/// Draw one plan panel and handle its mouse input.
+#[allow(clippy::too_many_arguments)]
+pub fn show_panel(
+    ui: &mut egui::Ui,
+    planner: &mut Planner,
+    gpu: &mut GpuView,
+    settings: &mut ViewSettings,
+    k: usize,
+    scale: &ColourScale,
+    drag: &mut Option<Drag>,
+    size: Vec2,
+) -> ViewportResponse {
+    let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 0.0, Color32::WHITE);
+    let ppp = ui.ctx().pixels_per_point();
+    let px = [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
+    if let Some(scene) = gpu.scene(planner, k, settings) {
+        if let Some(id) = gpu.texture(k, &scene, &settings.camera, scale, px) {
+            painter.image(id, rect, Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+        }
+    }
+    let proj = Projection::new(&settings.camera, rect.width(), rect.height());
+    let eye = Arc::clone(&planner.eye);
+    let on_screen = |p: [f64; 2]| to_screen(rect, &proj, surface_point(&eye, p));
+
+    // Overlays: the plan being edited (it differs from the rendered one while a solve is pending), the
+    // optical-zone circle the tools snap to, and the selected incision's handles.
+    let fresh = planner.freshness(k);
+    let slot = &planner.slots[k];
+    let plan = slot.plan().clone();
+    let stale = !matches!(fresh, Freshness::Current | Freshness::Refining);
+    let cut_colour = if stale { Color32::from_rgb(230, 120, 0) } else { Color32::from_rgb(30, 30, 30) };
+    for (i, inc) in plan.incisions.iter().enumerate() {
+        let selected = k == planner.active && slot.selected == Some(i);
+        let stroke = if selected {
+            Stroke::new(3.0, Color32::from_rgb(0, 170, 255))
+        } else {
+            Stroke::new(if stale { 2.0 } else { 1.0 }, cut_colour)
+        };
+        if let Ok(paths) = inc.paths() {
+            for path in paths {
+                let pts: Vec<Pos2> = path.sample(0.1).into_iter().filter_map(on_screen).collect();
+                painter.add(egui::Shape::line(pts, stroke));
+            }
+        }
+    }
+    if k == planner.active && planner.tool != Tool::Select && planner.snap.enabled {
+        let r = 0.5 * planner.snap.optical_zone_mm;
+        let pts: Vec<Pos2> = (0..=120).filter_map(|j| on_screen(super::tools::polar(r, 3.0 * j as f64))).collect();
+        painter.add(egui::Shape::dashed_line(&pts, Stroke::new(1.0, Color32::from_rgb(0, 120, 200)), 4.0, 4.0));
+    }
+    if k == planner.active {
+        if let Some(inc) = slot.selected.and_then(|i| plan.incisions.get(i)) {
+            for h in handles(inc) {
+                if let Some(c) = on_screen(h.at) {
+                    let r = Rect::from_center_size(c, Vec2::splat(9.0));
+                    painter.rect_filled(r, 1.0, Color32::from_rgb(0, 170, 255));
+                    painter.rect_stroke(r, 1.0, Stroke::new(1.0, Color32::BLACK), StrokeKind::Outside);
+                }
+            }
+        }
+    }
+    let label = match fresh {
+        Freshness::None => "solving...".to_string(),
+        Freshness::Current => String::new(),
+        Freshness::Refining => format!("preview mesh - solving the {:?} mesh...", planner.resolution).to_lowercase(),
+        Freshness::Stale => "updating: the map shows an earlier plan".into(),
+    };
+    painter.text(
+        rect.left_top() + Vec2::new(8.0, 6.0),
+        egui::Align2::LEFT_TOP,
+        format!("{} - {}", slot.name, plan.name),
+        egui::FontId::proportional(15.0),
+        Color32::BLACK,
+    );
+    if !label.is_empty() {
+        painter.text(
+            rect.left_top() + Vec2::new(8.0, 26.0),
+            egui::Align2::LEFT_TOP,
+            label,
+            egui::FontId::proportional(14.0),
+            Color32::from_rgb(200, 90, 0),
+        );
+    }
+    if let Some(problem) = drag.as_ref().filter(|d| d.slot == k).and_then(|d| d.problem.clone()) {
+        painter.text(
+            rect.left_bottom() + Vec2::new(8.0, -8.0),
+            egui::Align2::LEFT_BOTTOM,
+            problem,
+            egui::FontId::proportional(14.0),
+            Color32::from_rgb(200, 0, 0),
+        );
+    }
+
+    let mut out = ViewportResponse { rect: Some(rect), ..Default::default() };
+    let pick = |pos: Pos2| proj.pick(&eye, [pos.x - rect.min.x, pos.y - rect.min.y]);
+    if let Some(pos) = response.hover_pos() {
+        out.hovered_mm = pick(pos);
+    }
+    // Zoom with the wheel, orbit with the secondary button (or the primary in Select mode on empty space).
+    if response.hovered() {
+        let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+        if scroll != 0.0 {
+            settings.camera.half_height_mm =
+                (settings.camera.half_height_mm * (-scroll * 0.002).exp()).clamp(1.0, 12.0);
+        }
+    }
+    if response.dragged_by(egui::PointerButton::Secondary) || response.dragged_by(egui::PointerButton::Middle) {
+        orbit(settings, response.drag_delta());
+    }
+    let press_origin = ui.input(|i| i.pointer.press_origin());
+    handle_primary(planner, settings, k, &response, press_origin, drag, &pick);
+    out
+}
+
+fn orbit(settings: &mut ViewSettings, delta: Vec2) {
+    let c = &mut settings.camera;
+    if c.kind == CameraKind::Top && delta.length() > 0.0 {
+        *c = Camera { kind: CameraKind::Orbit, ..*c };
+    }
+    c.azimuth_deg = (c.azimuth_deg - 0.4 * delta.x).rem_euclid(360.0);
+    c.elevation_deg = (c.elevation_deg + 0.4 * delta.y).clamp(5.0, 90.0);
+}
+
+fn handle_primary(
+    planner: &mut Planner,
+    settings: &mut ViewSettings,
+    k: usize,
+    response: &egui::Response,
+    press_origin: Option<Pos2>,
+    drag: &mut Option<Drag>,
+    pick: &dyn Fn(Pos2) -> Option<[f64; 2]>,
+) {
+    let primary = egui::PointerButton::Primary;
+    if response.drag_started_by(primary) {
+        let start = press_origin.and_then(pick);
+        if k != planner.active {
+            planner.active = k;
+        }
+        let mode = match (planner.tool, start) {
+            (Tool::Select, Some(p)) => {
+                let slot = &planner.slots[k];
+                let on_handle = slot
+                    .selected
+                    .and_then(|i| slot.doc.plan.incisions.get(i).map(|inc| (i, inc)))
+                    .and_then(|(i, inc)| handle_near(inc, p, 0.35).map(|kind| (i, kind)));
+                match on_handle {
+                    Some((incision, kind)) => DragMode::Handle { incision, kind },
+                    None => DragMode::Orbit,
+                }
+            }
+            (Tool::Select, None) | (_, None) => DragMode::Orbit,
+            (tool, Some(_)) => DragMode::Draw(tool),
+        };
+        *drag = Some(Drag { slot: k, start: start.unwrap_or([0.0, 0.0]), trail: vec![], mode, problem: None });
+    }
+    let Some(d) = drag.as_mut().filter(|d| d.slot == k) else {
+        if response.clicked() && planner.tool == Tool::Select {
+            select_at(planner, k, response, pick);
+        }
+        return;
+    };
+    if response.dragged_by(primary) {
+        match d.mode {
+            DragMode::Orbit => orbit(settings, response.drag_delta()),
+            DragMode::Draw(tool) => {
+                if let Some(p) = response.interact_pointer_pos().and_then(pick) {
+                    d.trail.push(p);
+                    let snap = planner.snap;
+                    if let Some(inc) = incision_from_drag(tool, d.start, p, &d.trail, &snap, planner.new_depth) {
+                        let mut plan = planner.slots[k].doc.plan.clone();
+                        plan.incisions.push(inc);
+                        d.problem = planner.set_draft(plan).err();
+                    }
+                }
+            }
+            DragMode::Handle { incision, kind } => {
+                if let Some(p) = response.interact_pointer_pos().and_then(pick) {
+                    let mut plan = planner.slots[k].doc.plan.clone();
+                    if let Some(moved) =
+                        plan.incisions.get(incision).and_then(|i| drag_handle(i, kind, p, &planner.snap))
+                    {
+                        plan.incisions[incision] = moved;
+                        d.problem = planner.set_draft(plan).err();
+                    }
+                }
+            }
+        }
+    }
+    if response.drag_stopped() {
+        let finished = drag.take();
+        if let Some(d) = finished {
+            match d.mode {
+                DragMode::Orbit => {}
+                DragMode::Draw(_) | DragMode::Handle { .. } => {
+                    if let Some(problem) = d.problem {
+                        planner.discard_draft();
+                        planner
+                            .error(format!("Plan {}: {problem}. The plan was left as it was.", planner.slots[k].name));
+                    } else {
+                        let drawn = matches!(d.mode, DragMode::Draw(_));
+                        planner.commit_draft(if drawn { "draw" } else { "handle" });
+                        if drawn {
+                            let n = planner.slots[k].doc.plan.incisions.len();
+                            planner.slots[k].selected = n.checked_sub(1);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn select_at(planner: &mut Planner, k: usize, response: &egui::Response, pick: &dyn Fn(Pos2) -> Option<[f64; 2]>) {
+    planner.active = k;
+    let hit = response
+        .interact_pointer_pos()
+        .and_then(pick)
+        .and_then(|p| incision_near(&planner.slots[k].doc.plan.incisions, p, 0.3));
+    planner.slots[k].selected = hit;
+}
+
+/// Screen position of a planar point in the last drawn panel rect (tests drive the mouse with this).
+pub fn panel_point(rect: Rect, settings: &ViewSettings, eye: &crate::cornea::Eye, p: [f64; 2]) -> Option<Pos2> {
+    let proj = Projection::new(&settings.camera, rect.width(), rect.height());
+    to_screen(rect, &proj, surface_point(eye, p))
+}
+
+/// Description of an incision for the editor list.
+pub fn incision_label(i: usize, inc: &Incision) -> String {
+    format!("{}. {}", i + 1, crate::plan::describe_incision(inc))
+}

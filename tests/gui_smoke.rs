@@ -1,0 +1,40 @@
+//! The real binary in a real window: under Xvfb it opens the planner, solves the default plan, draws a
+//! frame, captures the window to a PNG and exits cleanly.
+
+use std::process::Command;
+
+#[test]
+fn planner_window_starts_renders_screenshots_and_exits() {
+    let have_xvfb = Command::new("xvfb-run").arg("--help").output().is_ok();
+    assert!(have_xvfb, "xvfb-run not found: install the Debian packages xvfb and xauth (.ci/run does)");
+    let dir = tempfile::tempdir().expect("tmp");
+    let shot = dir.path().join("window.png");
+    let runtime = dir.path().join("runtime");
+    std::fs::create_dir(&runtime).expect("runtime dir");
+    let out = Command::new("timeout")
+        .args(["240", "xvfb-run", "-a", "-s", "-screen 0 1600x1000x24"])
+        .arg(env!("CARGO_BIN_EXE_keratoplan"))
+        .args(["gui", "--mesh", "preview", "--no-autosave", "--screenshot-and-exit"])
+        .arg(&shot)
+        .env("XDG_RUNTIME_DIR", &runtime)
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("xvfb-run starts");
+    let log = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "the planner did not exit cleanly ({}):\n{log}", out.status);
+    assert!(log.contains("screenshot written"), "{log}");
+    let img = image::open(&shot).expect("the screenshot is a PNG").to_rgb8();
+    assert!(img.width() >= 1000 && img.height() >= 700, "window size {}x{}", img.width(), img.height());
+    // The refractive-change map of RK 4 is on screen: many clearly blue pixels (flattening) in the middle.
+    let (w, h) = (img.width(), img.height());
+    let mut blue = 0;
+    for y in h / 4..3 * h / 4 {
+        for x in w / 4..3 * w / 4 {
+            let p = img.get_pixel(x, y).0;
+            if p[2] > 150 && p[2] as i32 - p[0] as i32 > 60 {
+                blue += 1;
+            }
+        }
+    }
+    assert!(blue > 5000, "the map should be on screen; {blue} blue pixels");
+}

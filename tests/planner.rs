@@ -1,0 +1,240 @@
+//! The desktop planner driven like a user would: egui_kittest with the wgpu renderer on the software
+//! adapter (lavapipe here), the real background workers, real solves on the preview mesh.
+
+use std::time::{Duration, Instant};
+
+use eframe::egui::{self, Key, Modifiers, Pos2, Vec2};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+
+use keratoplan::app::tools::polar;
+use keratoplan::app::viewport::panel_point;
+use keratoplan::app::{PlannerApp, PlannerOptions};
+use keratoplan::mesh::Resolution;
+use keratoplan::plan::{Incision, Preset};
+
+fn harness() -> Harness<'static, PlannerApp> {
+    Harness::builder().with_size(Vec2::new(1500.0, 920.0)).with_max_steps(10_000).wgpu().build_eframe(|cc| {
+        let mut options = PlannerOptions::new(Preset::Rk4.plan());
+        options.resolution = Resolution::Preview;
+        options.autosave = None;
+        PlannerApp::new(cc, options, Default::default()).expect("worker threads start")
+    })
+}
+
+/// Step the UI until both plans show results for what is being edited.
+fn settle(h: &mut Harness<'static, PlannerApp>, what: &str) {
+    let start = Instant::now();
+    loop {
+        h.step();
+        if h.state().planner.settled() {
+            h.step();
+            h.step();
+            return;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "{what}: results did not settle in 120 s");
+        std::thread::sleep(Duration::from_millis(15));
+    }
+}
+
+fn central(h: &Harness<'static, PlannerApp>, k: usize) -> f64 {
+    h.state().planner.slots[k].outcome().expect("a result is shown").central_change_d
+}
+
+fn screen(h: &Harness<'static, PlannerApp>, k: usize, p: [f64; 2]) -> Pos2 {
+    let app = h.state();
+    let rect = app.panel_rects[k].expect("the panel was drawn");
+    panel_point(rect, &app.view, &app.planner.eye, p).expect("point in front of the camera")
+}
+
+/// Press at `from`, move in steps to `to`, release.
+fn drag(h: &mut Harness<'static, PlannerApp>, from: [f64; 2], to: [f64; 2]) {
+    let p0 = screen(h, 0, from);
+    h.hover_at(p0);
+    h.step();
+    h.drag_at(p0);
+    h.step();
+    for s in 1..=8 {
+        let t = s as f64 / 8.0;
+        let p = screen(h, 0, [from[0] + t * (to[0] - from[0]), from[1] + t * (to[1] - from[1])]);
+        h.hover_at(p);
+        h.step();
+    }
+}
+
+fn drop_at(h: &mut Harness<'static, PlannerApp>, to: [f64; 2]) {
+    let p1 = screen(h, 0, to);
+    h.drop_at(p1);
+    h.step();
+}
+
+/// Pixels of the rendered window that differ by more than a small tolerance inside `rect`.
+fn changed_pixels(a: &image::RgbaImage, b: &image::RgbaImage, rect: egui::Rect, ppp: f32) -> usize {
+    let (x0, y0) = ((rect.min.x * ppp) as u32, (rect.min.y * ppp) as u32);
+    let (x1, y1) = (((rect.max.x * ppp) as u32).min(a.width()), ((rect.max.y * ppp) as u32).min(a.height()));
+    let mut n = 0;
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let (p, q) = (a.get_pixel(x, y).0, b.get_pixel(x, y).0);
+            let d: i32 = (0..3).map(|c| (p[c] as i32 - q[c] as i32).abs()).sum();
+            if d > 30 {
+                n += 1;
+            }
+        }
+    }
+    n
+}
+
+#[test]
+fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    let before = central(&h, 0);
+    assert!(before < -0.5, "RK 4 flattens the centre: {before}");
+    // The numbers panel shows the value.
+    h.get_by_label(&format!("{before:+.2} D"));
+    let image_before = h.render().expect("renders");
+    let rect = h.state().panel_rects[0].expect("viewport drawn");
+
+    h.get_by_label("Radial").click();
+    h.step();
+    assert_eq!(h.state().planner.tool, keratoplan::app::tools::Tool::Radial);
+    // A fifth cut on the 45 deg meridian from the 3 mm optical zone out to 10 mm.
+    drag(&mut h, polar(1.52, 45.0), polar(5.0, 45.0));
+    let draft = h.state().planner.slots[0].draft.clone().expect("a draft while dragging");
+    let n0 = Preset::Rk4.plan().incisions.len();
+    assert_eq!(draft.incisions.len(), n0 + 1);
+    // While the button is still down the preview solve of the draft arrives and the map follows it.
+    let start = Instant::now();
+    while h.state().planner.slots[0].shown.as_ref().is_none_or(|p| p.plan != draft) {
+        h.step();
+        assert!(start.elapsed() < Duration::from_secs(60), "the draft was never solved");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    drop_at(&mut h, polar(5.0, 45.0));
+    settle(&mut h, "after the drag");
+    let plan = h.state().planner.slots[0].doc.plan.clone();
+    assert_eq!(plan.incisions.len(), n0 + 1, "the drawn cut is part of the plan");
+    match &plan.incisions[n0] {
+        Incision::Radial { count: 1, optical_zone_mm, outer_diameter_mm: Some(d), axis_deg, .. } => {
+            assert_eq!(*optical_zone_mm, 3.0, "snapped onto the optical-zone circle");
+            assert!((d - 10.0).abs() < 0.05, "outer diameter {d}");
+            assert_eq!(*axis_deg, 45.0);
+        }
+        other => panic!("expected a radial cut, got {other:?}"),
+    }
+    let after = central(&h, 0);
+    assert!(after < before - 0.1, "a fifth radial cut flattens more: {before} -> {after}");
+    h.get_by_label(&format!("{after:+.2} D"));
+    let image_after = h.render().expect("renders");
+    let ppp = h.ctx.pixels_per_point();
+    let changed = changed_pixels(&image_before, &image_after, rect, ppp);
+    assert!(changed > 2000, "the map should change visibly; {changed} pixels changed");
+
+    // Undo restores the plan, the numbers and the picture.
+    h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
+    h.step();
+    settle(&mut h, "after undo");
+    assert_eq!(h.state().planner.slots[0].doc.plan, Preset::Rk4.plan());
+    assert_eq!(central(&h, 0), before);
+    h.get_by_label(&format!("{before:+.2} D"));
+    let image_undone = h.render().expect("renders");
+    let left = changed_pixels(&image_before, &image_undone, rect, ppp);
+    assert!(left < changed / 10, "undo should restore the map: {left} pixels still differ");
+    // And redo brings the cut back.
+    h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
+    h.step();
+    settle(&mut h, "after redo");
+    assert_eq!(central(&h, 0), after);
+}
+
+#[test]
+fn compare_view_shows_both_plans_with_one_scale_and_their_difference() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    h.get_by_label("Compare A | B").click();
+    h.step();
+    settle(&mut h, "compare");
+    let app = h.state();
+    assert!(app.planner.compare);
+    let (a, b) = (central(&h, 0), central(&h, 1));
+    assert!((a - b).abs() > 0.1, "RK 4 and paired arcs differ centrally: {a} vs {b}");
+    let (ra, rb) = (app.panel_rects[0].expect("A drawn"), app.panel_rects[1].expect("B drawn"));
+    assert!(ra.max.x <= rb.min.x + 1.0, "side by side: {ra:?} {rb:?}");
+    h.get_by_label("Compare A and B");
+    h.get_by_label(&format!("{:+.2}", a - b));
+    assert!(h.query_by_label_contains("A: RK 4").is_some());
+    assert!(h.query_by_label_contains("B: Paired arcuate").is_some() || h.query_by_label_contains("B: ").is_some());
+    // Linked cameras: zooming one panel zooms both (one camera is shared).
+    let before = h.state().view.camera.half_height_mm;
+    h.hover_at(rb.center());
+    h.event(egui::Event::MouseWheel {
+        unit: egui::MouseWheelUnit::Point,
+        delta: Vec2::new(0.0, 200.0),
+        phase: egui::TouchPhase::Move,
+        modifiers: Modifiers::NONE,
+        source: egui::MouseWheelSource::Wheel,
+    });
+    for _ in 0..20 {
+        h.step();
+    }
+    assert!(h.state().view.camera.half_height_mm < before, "zoom applies to the shared camera");
+}
+
+#[test]
+fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    let before = central(&h, 0);
+    let plan_before = h.state().planner.slots[0].doc.plan.clone();
+
+    // A radial cut drawn into the optical axis: refused with a message naming the incision.
+    h.get_by_label("Radial").click();
+    h.step();
+    drag(&mut h, polar(0.2, 30.0), polar(4.0, 30.0));
+    drop_at(&mut h, polar(4.0, 30.0));
+    settle(&mut h, "after the refused cut");
+    assert_eq!(h.state().planner.slots[0].doc.plan, plan_before);
+    assert_eq!(central(&h, 0), before);
+    assert!(h.query_by_label_contains("optical axis").is_some(), "a visible message says why");
+
+    // A broken plan file, typed into the path field.
+    let dir = tempfile::tempdir().expect("tmp");
+    let bad = dir.path().join("broken.json");
+    std::fs::write(&bad, "{\"version\": 1, \"incisions\": [ {\"type\": \"radial\", \"count\": 4,, } ]}\n")
+        .expect("write");
+    h.get_by_label("File path").focus();
+    h.step();
+    h.get_by_label("File path").type_text(&bad.display().to_string());
+    h.step();
+    let typed = h.get_by_label("File path").value();
+    assert_eq!(typed.as_deref(), Some(bad.display().to_string().as_str()), "the path was typed");
+    h.get_by_label("Load path").click();
+    h.step();
+    settle(&mut h, "after the broken file");
+    assert_eq!(h.state().planner.slots[0].doc.plan, plan_before);
+    assert_eq!(central(&h, 0), before);
+    let messages: Vec<String> = h.state().planner.messages.iter().map(|m| m.text.clone()).collect();
+    assert!(h.query_by_label_contains("broken.json").is_some(), "the message names the file: {messages:?}");
+    assert!(h.query_by_label_contains("line 1").is_some(), "and the line");
+
+    // Unsaved changes are not dropped without asking.
+    h.get_by_label("RK 8").click();
+    h.step();
+    assert!(h.state().planner.slots[0].doc.is_dirty());
+    let edited = h.state().planner.slots[0].doc.plan.clone();
+    h.get_by_label("New").click();
+    h.step();
+    h.step();
+    h.get_by_label("Unsaved changes");
+    h.get_by_label("Cancel").click();
+    h.step();
+    assert_eq!(h.state().planner.slots[0].doc.plan, edited, "cancel keeps the plan");
+    h.get_by_label("New").click();
+    h.step();
+    h.step();
+    h.get_by_label("Discard").click();
+    h.step();
+    assert!(h.state().planner.slots[0].doc.plan.incisions.is_empty(), "discard starts a new plan");
+    settle(&mut h, "after New");
+}
