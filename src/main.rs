@@ -47,6 +47,10 @@ enum Command {
         /// Do not read or write the autosave file.
         #[arg(long)]
         no_autosave: bool,
+        /// With --screenshot-and-exit: then re-solve plan A as RK 8 while repainting for this many seconds
+        /// and print the window's frame intervals.
+        #[arg(long)]
+        frame_report: Option<f64>,
     },
     /// The headless pipeline on the default eye and plan: topography summary, then the simulated RK 4.
     Pipeline,
@@ -267,6 +271,7 @@ fn run_gui(
     screenshot_dir: PathBuf,
     screenshot_and_exit: Option<PathBuf>,
     no_autosave: bool,
+    frame_report: Option<f64>,
 ) -> Result<()> {
     let plan = match plan {
         Some(p) => keratoplan::plan::load_plan(&p).with_context(|| format!("opening plan {}", p.display()))?,
@@ -278,6 +283,10 @@ fn run_gui(
     options.screenshot_and_exit = screenshot_and_exit.clone();
     if no_autosave {
         options.autosave = None;
+    }
+    if let Some(secs) = frame_report {
+        anyhow::ensure!(secs.is_finite() && secs > 0.0 && secs < 600.0, "--frame-report {secs}: give 0-600 seconds");
+        options.frame_report = Some(std::time::Duration::from_secs_f64(secs));
     }
     let smoke = keratoplan::app::SmokeResult::default();
     keratoplan::app::run(options, std::sync::Arc::clone(&smoke))
@@ -296,9 +305,9 @@ fn run_gui(
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        None => run_gui(None, Resolution::Standard, PathBuf::from("."), None, false)?,
-        Some(Command::Gui { plan, mesh, screenshot_dir, screenshot_and_exit, no_autosave }) => {
-            run_gui(plan, mesh, screenshot_dir, screenshot_and_exit, no_autosave)?
+        None => run_gui(None, Resolution::Standard, PathBuf::from("."), None, false, None)?,
+        Some(Command::Gui { plan, mesh, screenshot_dir, screenshot_and_exit, no_autosave, frame_report }) => {
+            run_gui(plan, mesh, screenshot_dir, screenshot_and_exit, no_autosave, frame_report)?
         }
         Some(Command::Pipeline) => {
             let eye = Eye::default_eye();

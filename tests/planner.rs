@@ -14,10 +14,15 @@ use keratoplan::mesh::Resolution;
 use keratoplan::plan::{Incision, Preset};
 
 fn harness() -> Harness<'static, PlannerApp> {
+    harness_in(std::env::temp_dir())
+}
+
+fn harness_in(screenshot_dir: std::path::PathBuf) -> Harness<'static, PlannerApp> {
     Harness::builder().with_size(Vec2::new(1500.0, 920.0)).with_max_steps(10_000).wgpu().build_eframe(|cc| {
         let mut options = PlannerOptions::new(Preset::Rk4.plan());
         options.resolution = Resolution::Preview;
         options.autosave = None;
+        options.screenshot_dir = screenshot_dir;
         PlannerApp::new(cc, options, Default::default()).expect("worker threads start")
     })
 }
@@ -150,7 +155,8 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
 
 #[test]
 fn compare_view_shows_both_plans_with_one_scale_and_their_difference() {
-    let mut h = harness();
+    let shots = tempfile::tempdir().expect("tmp");
+    let mut h = harness_in(shots.path().to_path_buf());
     settle(&mut h, "start-up");
     h.get_by_label("Compare A | B").click();
     h.step();
@@ -179,6 +185,15 @@ fn compare_view_shows_both_plans_with_one_scale_and_their_difference() {
         h.step();
     }
     assert!(h.state().view.camera.half_height_mm < before, "zoom applies to the shared camera");
+
+    // The screenshot button writes both panels through the offscreen export path.
+    h.get_by_label("Screenshot (F12)").click();
+    h.step();
+    let path = h.state().last_screenshot.clone().expect("a picture was written");
+    assert!(path.starts_with(shots.path()), "{} not in {}", path.display(), shots.path().display());
+    let img = image::open(&path).expect("PNG").to_rgb8();
+    assert_eq!((img.width(), img.height()), (2200, 1000), "two panels side by side with the legend");
+    h.get_by_label_contains("Picture written to");
 }
 
 #[test]

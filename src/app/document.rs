@@ -108,6 +108,13 @@ impl PlanDocument {
     }
 }
 
+fn read_session(path: &Path) -> Option<Result<Session, Error>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    Some(serde_json::from_str(&text).map_err(|e| {
+        Error::Input(crate::error::InputError::new(&path.display().to_string(), format!("unreadable autosave: {e}")))
+    }))
+}
+
 pub fn write_atomically(path: &Path, text: &str) -> Result<(), Error> {
     let tmp = path.with_extension("tmp-keratoplan");
     std::fs::write(&tmp, text).map_err(|source| Error::Write { path: tmp.clone(), source })?;
@@ -203,15 +210,33 @@ impl Autosave {
         write_atomically(&self.path, &text)
     }
 
-    /// The session left by a run that did not exit cleanly.
+    /// The session left by a run that did not exit cleanly (the file as it is, without moving it).
     pub fn read(&self) -> Option<Result<Session, Error>> {
-        let text = std::fs::read_to_string(&self.path).ok()?;
-        Some(serde_json::from_str(&text).map_err(|e| {
-            Error::Input(crate::error::InputError::new(
-                &self.path.display().to_string(),
-                format!("unreadable autosave: {e}"),
-            ))
-        }))
+        read_session(&self.path)
+    }
+
+    /// Where a crashed run's session is kept while the user decides: this run writes its own autosave
+    /// from the first edit, so the old one is moved aside rather than overwritten.
+    pub fn previous_path(&self) -> PathBuf {
+        self.path.with_file_name("autosave-previous.json")
+    }
+
+    /// Move a crashed run's autosave aside and return it (also one already moved aside by a run that
+    /// crashed before the user decided).
+    pub fn take_previous(&self) -> Option<Result<Session, Error>> {
+        let previous = self.previous_path();
+        if self.path.exists() {
+            if let Err(source) = std::fs::rename(&self.path, &previous) {
+                return Some(Err(Error::Write { path: previous, source }));
+            }
+        }
+        read_session(&previous)
+    }
+
+    /// The user restored or discarded the previous session.
+    pub fn forget_previous(&self) {
+        // Nothing to do if it is already gone.
+        let _ = std::fs::remove_file(self.previous_path());
     }
 
     pub fn remove(&self) {
@@ -277,7 +302,14 @@ mod tests {
         let restored = back.plans[0].restore("autosave").expect("plan parses");
         assert_eq!(restored.plan, Preset::Rk8.plan());
         assert!(restored.is_dirty(), "differs from the saved file");
-        autosave.remove();
+        // A new run moves the crashed run's file aside, so its own autosaves cannot overwrite it.
+        let previous = autosave.take_previous().expect("present").expect("parses");
+        assert_eq!(previous, session);
         assert!(autosave.read().is_none());
+        autosave.write(&Session { plans: vec![], ..session.clone() }).expect("writes");
+        assert_eq!(autosave.take_previous().expect("still offered").expect("parses").plans.len(), 0);
+        autosave.forget_previous();
+        autosave.remove();
+        assert!(autosave.read().is_none() && autosave.take_previous().is_none());
     }
 }

@@ -42,6 +42,9 @@ pub struct PlannerOptions {
     pub screenshot_and_exit: Option<PathBuf>,
     /// Give up (exit with an error) if the smoke test has not finished after this long.
     pub smoke_timeout: Duration,
+    /// Smoke test: after the screenshot, switch plan A to RK 8 and repaint continuously for this long while
+    /// it is solved, then report the frame intervals (the window's real frame times, painting included).
+    pub frame_report: Option<Duration>,
 }
 
 impl PlannerOptions {
@@ -53,33 +56,37 @@ impl PlannerOptions {
             screenshot_dir: PathBuf::from("."),
             screenshot_and_exit: None,
             smoke_timeout: Duration::from_secs(300),
+            frame_report: None,
         }
     }
 }
 
-/// Frame times over the last few seconds (shown in the status bar; the UI must stay under 50 ms).
+/// How long building a frame takes on the UI thread (panels, scene building, the offscreen render and
+/// its hand-over to egui), over the last 120 frames; the UI must stay under 50 ms while solves run.
 #[derive(Debug, Default)]
 pub struct FrameStats {
     times_ms: Vec<f64>,
-    last: Option<Instant>,
-    /// Worst interval between frames while a solve was running (ms).
+    started: Option<Instant>,
+    /// Worst frame while a solve was running (ms), and how many such frames there were.
     pub worst_during_solve_ms: f64,
+    pub frames_during_solve: usize,
 }
 
 impl FrameStats {
-    fn tick(&mut self, solving: bool) {
-        let now = Instant::now();
-        if let Some(last) = self.last {
-            let ms = now.duration_since(last).as_secs_f64() * 1e3;
-            self.times_ms.push(ms);
-            if self.times_ms.len() > 120 {
-                self.times_ms.remove(0);
-            }
-            if solving {
-                self.worst_during_solve_ms = self.worst_during_solve_ms.max(ms);
-            }
+    fn begin(&mut self) {
+        self.started = Some(Instant::now());
+    }
+    fn end(&mut self, solving: bool) {
+        let Some(t) = self.started.take() else { return };
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        self.times_ms.push(ms);
+        if self.times_ms.len() > 120 {
+            self.times_ms.remove(0);
         }
-        self.last = Some(now);
+        if solving {
+            self.worst_during_solve_ms = self.worst_during_solve_ms.max(ms);
+            self.frames_during_solve += 1;
+        }
     }
     pub fn median_ms(&self) -> f64 {
         let mut v = self.times_ms.clone();
@@ -101,7 +108,7 @@ pub type SmokeResult = Arc<Mutex<Option<Result<PathBuf, String>>>>;
 
 pub struct PlannerApp {
     pub planner: Planner,
-    gpu: Option<GpuView>,
+    pub gpu: Option<GpuView>,
     pub view: ViewSettings,
     drag: Option<Drag>,
     typed_path: String,
@@ -116,6 +123,8 @@ pub struct PlannerApp {
     smoke_started: Instant,
     smoke_requested: bool,
     close_confirmed: bool,
+    /// Frame intervals measured for `frame_report` (ms), with the time the measurement began.
+    frame_report: Option<(Instant, Option<Instant>, Vec<f64>)>,
     /// The last screenshot written.
     pub last_screenshot: Option<PathBuf>,
 }
@@ -142,14 +151,13 @@ impl PlannerApp {
             smoke_started: Instant::now(),
             smoke_requested: false,
             close_confirmed: false,
+            frame_report: None,
             last_screenshot: None,
         };
         if app.gpu.is_none() {
             app.planner.error("No wgpu device: the 3D view is unavailable (run with the wgpu renderer; install mesa-vulkan-drivers and libvulkan1 for a software adapter).");
         }
-        if app.planner.recovered.is_none() {
-            app.planner.write_autosave();
-        }
+        app.planner.write_autosave();
         Ok(app)
     }
 
@@ -554,9 +562,8 @@ impl PlannerApp {
             if ui.button("Restore them").clicked() {
                 self.planner.restore_recovered();
             }
-            if ui.button("Discard").clicked() {
-                self.planner.recovered = None;
-                self.planner.write_autosave();
+            if ui.button("Discard them").clicked() {
+                self.planner.discard_recovered();
             }
         });
     }
@@ -581,8 +588,51 @@ impl PlannerApp {
                 ctx2.request_repaint();
             });
         }
-        let done = self.smoke.lock().ok().is_some_and(|s| s.is_some());
-        if done {
+        let done = self.smoke.lock().ok().is_some_and(|s| s.as_ref().is_some_and(|r| r.is_ok()));
+        let failed = self.smoke.lock().ok().is_some_and(|s| s.as_ref().is_some_and(|r| r.is_err()));
+        if done && !failed {
+            if let Some(span) = self.options.frame_report {
+                if self.frame_report.is_none() {
+                    self.planner.apply_preset(crate::plan::Preset::Rk8);
+                    self.frame_report = Some((Instant::now(), None, vec![]));
+                }
+                if let Some((began, last, intervals)) = self.frame_report.as_mut() {
+                    let now = Instant::now();
+                    if let Some(l) = last {
+                        intervals.push(now.duration_since(*l).as_secs_f64() * 1e3);
+                    }
+                    *last = Some(now);
+                    if began.elapsed() < span {
+                        ctx.request_repaint();
+                        return;
+                    }
+                    if self.close_confirmed {
+                        return;
+                    }
+                    let mut v = intervals.clone();
+                    v.sort_by(f64::total_cmp);
+                    let q = |f: f64| v.get(((v.len() as f64 * f) as usize).min(v.len().saturating_sub(1))).copied();
+                    let solving: Vec<String> = self
+                        .planner
+                        .slots
+                        .iter()
+                        .filter_map(|s| s.solving().map(|r| format!("{} {r:?}", s.name)))
+                        .collect();
+                    eprintln!(
+                        "frame report over {:.1} s while plan A was re-solved (still solving: {}): {} frames, interval median {:.1} ms, p95 {:.1} ms, max {:.1} ms; egui pass median {:.1} ms",
+                        span.as_secs_f64(),
+                        if solving.is_empty() { "nothing".into() } else { solving.join(", ") },
+                        v.len(),
+                        q(0.5).unwrap_or(f64::NAN),
+                        q(0.95).unwrap_or(f64::NAN),
+                        v.last().copied().unwrap_or(f64::NAN),
+                        self.frames.median_ms()
+                    );
+                }
+            }
+            self.close_confirmed = true;
+            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+        } else if failed {
             self.close_confirmed = true;
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
@@ -652,8 +702,8 @@ fn legend(ui: &mut egui::Ui, scale: &ColourScale, view: View) {
 impl eframe::App for PlannerApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
-        let solving = self.planner.slots.iter().any(|s| s.solving().is_some());
-        self.frames.tick(solving);
+        self.frames.begin();
+        self.planner.scene_hint = Some((self.view.view, self.view.displacement_scale));
         self.planner.poll();
         self.shortcuts(&ctx);
         if ctx.input(|i| i.viewport().close_requested()) && !self.close_confirmed {
@@ -686,7 +736,7 @@ impl eframe::App for PlannerApp {
                         tools::angle_deg(p)
                     ));
                 }
-                ui.label(format!("frame {:.1} ms", self.frames.median_ms()));
+                ui.label(format!("UI frame {:.1} ms", self.frames.median_ms()));
                 if let Some(g) = &self.gpu {
                     ui.label(format!("render {:.1} ms on {}", g.last_render_ms, g.gpu.adapter));
                 }
@@ -711,16 +761,21 @@ impl eframe::App for PlannerApp {
                 }
             });
         });
-        egui::CentralPanel::default().show(ui, |ui| self.viewports(ui));
+        // No panel fill under the viewport: the rendered frame covers it (fill rate is what a software
+        // rasterizer is short of).
+        let central = egui::Frame::NONE.inner_margin(4.0);
+        egui::CentralPanel::default().frame(central).show(ui, |ui| self.viewports(ui));
         for r in requests {
             self.handle_request(r);
         }
         self.prompt(&ctx);
         self.smoke_test(&ctx);
-        if self.planner.slots.iter().any(|s| !s.idle()) {
+        let busy = self.planner.slots.iter().any(|s| !s.idle());
+        if busy {
             // Keep the progress display moving; results themselves arrive with a repaint request.
             ctx.request_repaint_after(Duration::from_millis(100));
         }
+        self.frames.end(busy);
     }
 
     fn on_exit(&mut self) {
@@ -734,6 +789,9 @@ pub fn run(options: PlannerOptions, smoke: SmokeResult) -> Result<(), eframe::Er
     let native = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default().with_title("keratoplan").with_inner_size([1500.0, 920.0]),
         renderer: eframe::Renderer::Wgpu,
+        // The maps are binned colours (nothing to band); dithering only costs per-pixel work, which a
+        // software rasterizer has little of.
+        dithering: false,
         ..Default::default()
     };
     eframe::run_native(

@@ -17,7 +17,7 @@ use super::tools::{Snap, Tool};
 use super::worker::{Job, Published, Worker};
 
 /// Results kept per plan, so undo and switching back show a solved plan at once.
-const CACHE_LIMIT: usize = 16;
+const CACHE_LIMIT: usize = 8;
 
 /// How the shown result relates to what is being edited.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -134,6 +134,8 @@ pub struct Planner {
     pub autosave: Option<Autosave>,
     /// An autosave left by a run that did not exit cleanly, offered back to the user.
     pub recovered: Option<Session>,
+    /// View and displacement scale the workers build scenes for (the viewport's current ones).
+    pub scene_hint: Option<(crate::render::View, f64)>,
 }
 
 impl Planner {
@@ -146,7 +148,11 @@ impl Planner {
         notify: impl Fn() + Send + Sync + Clone + 'static,
     ) -> std::io::Result<Self> {
         let settings = EyeSettings::default();
-        let recovered = autosave.as_ref().and_then(|a| a.read()).and_then(Result::ok);
+        let (recovered, unreadable) = match autosave.as_ref().and_then(|a| a.take_previous()) {
+            Some(Ok(session)) => (Some(session), None),
+            Some(Err(e)) => (None, Some(e)),
+            None => (None, None),
+        };
         let mut planner = Self {
             eye: Arc::new(SchematicEye::Default.eye()),
             settings,
@@ -161,7 +167,11 @@ impl Planner {
             messages: vec![],
             autosave,
             recovered,
+            scene_hint: None,
         };
+        if let Some(e) = unreadable {
+            planner.error(format!("The last session's autosave could not be read: {e}"));
+        }
         planner.resubmit_all();
         Ok(planner)
     }
@@ -350,6 +360,7 @@ impl Planner {
         let mut job = Job::new(slot.next_job, Arc::clone(&self.eye), plan, options);
         job.tag = self.eye_revision;
         job.preemptible = preemptible;
+        job.scene = self.scene_hint;
         slot.worker.submit(job);
     }
 
@@ -586,6 +597,9 @@ impl Planner {
     /// Bring back the session a crashed run left.
     pub fn restore_recovered(&mut self) {
         let Some(session) = self.recovered.take() else { return };
+        if let Some(a) = &self.autosave {
+            a.forget_previous();
+        }
         for (k, sp) in session.plans.iter().enumerate().take(2) {
             match sp.restore("autosave") {
                 Ok(doc) => {
@@ -601,6 +615,13 @@ impl Planner {
         self.resubmit_all();
         self.info("Restored the plans of the last session from the autosave.");
         self.write_autosave();
+    }
+
+    pub fn discard_recovered(&mut self) {
+        self.recovered = None;
+        if let Some(a) = &self.autosave {
+            a.forget_previous();
+        }
     }
 
     /// A clean exit: nothing to recover next time.

@@ -82,6 +82,8 @@ pub struct GpuView {
     panels: [PanelTexture; 2],
     /// Time of the last frame render (ms), for the status line.
     pub last_render_ms: f64,
+    /// Offscreen renders so far (a panel is re-rendered only when its result, view, camera or size changes).
+    pub renders: u64,
 }
 
 impl GpuView {
@@ -100,6 +102,7 @@ impl GpuView {
             scenes: [None, None],
             panels: [PanelTexture::default(), PanelTexture::default()],
             last_render_ms: 0.0,
+            renders: 0,
         }
     }
 
@@ -113,13 +116,20 @@ impl GpuView {
                 && c.displacement_scale == settings.displacement_scale
         });
         if !fresh {
-            let name = format!("{} - {}", planner.slots[k].name, published.plan.name);
-            let scene = Scene::new(outcome, &planner.eye.anterior, &name, settings.view, settings.displacement_scale);
+            // The worker built it already if it knew the view; else build it here (after a view change), from
+            // the eye the result was computed for.
+            let prebuilt = published.scene.as_ref().and_then(|(view, scale, scene)| {
+                (*view == settings.view && *scale == settings.displacement_scale).then(|| Arc::clone(scene))
+            });
+            let scene = prebuilt.unwrap_or_else(|| {
+                let (view, scale) = (settings.view, settings.displacement_scale);
+                Arc::new(Scene::new(outcome, &published.eye.anterior, &published.plan.name, view, scale))
+            });
             self.scenes[k] = Some(CachedScene {
                 source: Arc::clone(published),
                 view: settings.view,
                 displacement_scale: settings.displacement_scale,
-                scene: Arc::new(scene),
+                scene,
             });
         }
         self.scenes[k].as_ref().map(|c| Arc::clone(&c.scene))
@@ -164,6 +174,7 @@ impl GpuView {
         panel.key = Some(key);
         panel.frame = Some(frame);
         self.last_render_ms = t.elapsed().as_secs_f64() * 1e3;
+        self.renders += 1;
         Some(id)
     }
 }
@@ -194,12 +205,16 @@ pub fn show_panel(
 ) -> ViewportResponse {
     let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
     let painter = ui.painter_at(rect);
-    painter.rect_filled(rect, 0.0, Color32::WHITE);
     let ppp = ui.ctx().pixels_per_point();
     let px = [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
-    if let Some(scene) = gpu.scene(planner, k, settings) {
-        if let Some(id) = gpu.texture(k, &scene, &settings.camera, scale, px) {
+    let texture = gpu.scene(planner, k, settings).and_then(|scene| gpu.texture(k, &scene, &settings.camera, scale, px));
+    // One layer of pixels only: on a software rasterizer every full-panel layer costs tens of milliseconds.
+    match texture {
+        Some(id) => {
             painter.image(id, rect, Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+        }
+        None => {
+            painter.rect_filled(rect, 0.0, Color32::WHITE);
         }
     }
     let proj = Projection::new(&settings.camera, rect.width(), rect.height());

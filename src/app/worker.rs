@@ -9,7 +9,9 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use crate::cornea::Eye;
+use crate::mesh::Resolution;
 use crate::plan::Plan;
+use crate::render::{Scene, View};
 use crate::study::{Outcome, SimulationError, SimulationOptions, simulate};
 
 /// One simulation request; `revision` grows with every edit of the plan or the eye.
@@ -26,12 +28,15 @@ pub struct Job {
     /// while the user drags (otherwise a stream of mouse moves would cancel every one and nothing would
     /// ever be shown); long solves are always cancelled by newer work.
     pub preemptible: bool,
+    /// Build the picture's scene for this view and displacement scale on the worker too, so the UI thread
+    /// does not spend a frame on it (tens of milliseconds on the standard mesh).
+    pub scene: Option<(View, f64)>,
 }
 
 impl Job {
-    /// A preemptible job with tag 0.
+    /// A preemptible job with tag 0 and no scene.
     pub fn new(revision: u64, eye: Arc<Eye>, plan: Plan, options: SimulationOptions) -> Self {
-        Self { revision, eye, plan, options, tag: 0, preemptible: true }
+        Self { revision, eye, plan, options, tag: 0, preemptible: true, scene: None }
     }
 }
 
@@ -39,11 +44,18 @@ impl Job {
 #[derive(Debug)]
 pub struct Published {
     pub revision: u64,
+    /// The eye and plan the result was computed from.
+    pub eye: Arc<Eye>,
     pub tag: u64,
     pub plan: Plan,
     pub options: SimulationOptions,
     pub result: Result<Outcome, SimulationError>,
+    /// The scene asked for in the job: (view, displacement scale, scene).
+    pub scene: Option<(View, f64, Arc<Scene>)>,
 }
+
+/// Held by the worker running a solve on the standard or fine mesh.
+static LARGE_SOLVE: Mutex<()> = Mutex::new(());
 
 struct Shared {
     latest: Mutex<Option<Arc<Published>>>,
@@ -80,7 +92,17 @@ impl Worker {
             pending: AtomicU64::new(0),
         });
         let s = Arc::clone(&shared);
-        let thread = std::thread::Builder::new().name("keratoplan-solver".into()).spawn(move || run(rx, s, notify))?;
+        // The solver's own thread pool, at a lower scheduling priority than the UI: a solve takes every core
+        // it can get, and the window (including a software rasterizer's threads) must still draw frames.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .thread_name(|i| format!("keratoplan-solve-{i}"))
+            .start_handler(|_| lower_priority())
+            .build()
+            .map_err(std::io::Error::other)?;
+        let thread = std::thread::Builder::new().name("keratoplan-solver".into()).spawn(move || {
+            lower_priority();
+            pool.install(|| run(rx, s, notify))
+        })?;
         Ok(Worker { tx: Some(tx), shared, thread: Some(thread) })
     }
 
@@ -167,7 +189,23 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
         shared.running_preemptible.store(job.preemptible, Ordering::SeqCst);
         shared.running.store(job.revision, Ordering::SeqCst);
         shared.pending.fetch_sub(1, Ordering::SeqCst);
+        // One large solve at a time in the whole program: plans A and B factoring the standard mesh side
+        // by side would double the peak memory (about 2 GiB each) and finish no sooner on a few cores.
+        let _large = (job.options.mesh.resolution != Resolution::Preview)
+            .then(|| LARGE_SOLVE.lock().unwrap_or_else(std::sync::PoisonError::into_inner));
+        if flag.load(Ordering::SeqCst) {
+            // Cancelled while waiting for the other plan's solve.
+            shared.running.store(0, Ordering::SeqCst);
+            continue;
+        }
         let result = simulate(&job.eye, &job.plan, &job.options, Some(&flag));
+        let scene = match (&result, job.scene) {
+            (Ok(outcome), Some((view, scale))) => {
+                let name = job.plan.name.clone();
+                Some((view, scale, Arc::new(Scene::new(outcome, &job.eye.anterior, &name, view, scale))))
+            }
+            _ => None,
+        };
         let cancelled = flag.load(Ordering::SeqCst) || matches!(result, Err(SimulationError::Cancelled));
         if cancelled {
             shared.running.store(0, Ordering::SeqCst);
@@ -177,15 +215,27 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             if latest.as_ref().is_none_or(|p| p.revision < job.revision) {
                 *latest = Some(Arc::new(Published {
                     revision: job.revision,
+                    eye: Arc::clone(&job.eye),
                     tag: job.tag,
                     plan: job.plan,
                     options: job.options,
                     result,
+                    scene,
                 }));
             }
         }
         // Idle only once the result is visible, so "idle" always means "everything finished is published".
         shared.running.store(0, Ordering::SeqCst);
         notify();
+    }
+}
+
+/// Lower the calling thread's scheduling priority (nice 10), so solver threads yield to the UI.
+fn lower_priority() {
+    #[cfg(target_os = "linux")]
+    // SAFETY: setpriority only reads its arguments; on Linux `who = 0` with PRIO_PROCESS names the calling
+    // thread. A failure (not permitted) just leaves the priority as it was.
+    unsafe {
+        libc::setpriority(libc::PRIO_PROCESS, 0, 10);
     }
 }
