@@ -255,11 +255,11 @@ impl Planner {
         check
     }
 
-    /// End the drag: keep the draft as an edit if it is valid.
-    pub fn commit_draft(&mut self, field: &str) {
+    /// End the drag: keep the draft as an edit if it is valid (each drag is one undo step).
+    pub fn commit_draft(&mut self) {
         let k = self.active;
         if let Some(plan) = self.slots[k].draft.take() {
-            if !self.edit_slot(k, plan, Some(field)) {
+            if !self.edit_slot(k, plan, None) {
                 // The previous plan and result stay; make sure the worker is back on them.
                 self.request(k);
             }
@@ -296,13 +296,9 @@ impl Planner {
         }
     }
 
+    /// Replace the active plan by a preset (one undo step; the preset's name comes with it).
     pub fn apply_preset(&mut self, preset: Preset) {
-        let mut plan = preset.plan();
-        plan.name = self.slots[self.active].doc.plan.name.clone();
-        if plan.name.is_empty() || plan.name == "untitled" {
-            plan.name = preset.plan().name;
-        }
-        self.edit(plan, None);
+        self.edit(preset.plan(), None);
     }
 
     /// Ask for a result of slot k's current plan: from the cache if there is one, else a preview solve

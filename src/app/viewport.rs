@@ -397,7 +397,7 @@ fn handle_primary(
                             .error(format!("Plan {}: {problem}. The plan was left as it was.", planner.slots[k].name));
                     } else {
                         let drawn = matches!(d.mode, DragMode::Draw(_));
-                        planner.commit_draft(if drawn { "draw" } else { "handle" });
+                        planner.commit_draft();
                         if drawn {
                             let n = planner.slots[k].doc.plan.incisions.len();
                             planner.slots[k].selected = n.checked_sub(1);

@@ -24,9 +24,10 @@ pub struct Job {
     /// The caller's own label for what the job was made from (the planner: its model revision), echoed in
     /// the publication so a result can be matched to the state it belongs to.
     pub tag: u64,
-    /// Whether a newer job may cancel this one while it runs. Short preview solves are left to finish
-    /// while the user drags (otherwise a stream of mouse moves would cancel every one and nothing would
-    /// ever be shown); long solves are always cancelled by newer work.
+    /// Whether a newer job may always cancel this one while it runs. A non-preemptible job (a preview
+    /// while the user drags) is cancelled only if the worker published a result less than `FRESH` ago:
+    /// the map then keeps moving (a stream of mouse moves cannot starve it) and, when results have been
+    /// flowing, the newest position is solved at once instead of after the one before it.
     pub preemptible: bool,
     /// Build the picture's scene for this view and displacement scale on the worker too, so the UI thread
     /// does not spend a frame on it (tens of milliseconds on the standard mesh).
@@ -54,6 +55,9 @@ pub struct Published {
     pub scene: Option<(View, f64, Arc<Scene>)>,
 }
 
+/// How recent the last publication must be for a newer job to cancel a non-preemptible one.
+pub const FRESH: std::time::Duration = std::time::Duration::from_millis(400);
+
 /// Held by the worker running a solve on the standard or fine mesh.
 static LARGE_SOLVE: Mutex<()> = Mutex::new(());
 
@@ -69,6 +73,8 @@ struct Shared {
     newest: AtomicU64,
     /// Jobs submitted and not yet taken up (run or dropped as stale).
     pending: AtomicU64,
+    /// When the last result was published.
+    published_at: Mutex<Option<std::time::Instant>>,
 }
 
 /// Handle owned by the UI; dropping it stops the thread after its current stage.
@@ -90,6 +96,7 @@ impl Worker {
             cancel: Mutex::new(Arc::new(AtomicBool::new(false))),
             newest: AtomicU64::new(0),
             pending: AtomicU64::new(0),
+            published_at: Mutex::new(None),
         });
         let s = Arc::clone(&shared);
         // The solver's own thread pool, at a lower scheduling priority than the UI: a solve takes every core
@@ -111,7 +118,8 @@ impl Worker {
         self.shared.newest.fetch_max(job.revision, Ordering::SeqCst);
         if let Ok(c) = self.shared.cancel.lock() {
             let running = self.shared.running.load(Ordering::SeqCst);
-            let preemptible = self.shared.running_preemptible.load(Ordering::SeqCst);
+            let fresh = self.shared.published_at.lock().ok().and_then(|t| *t).is_some_and(|t| t.elapsed() < FRESH);
+            let preemptible = self.shared.running_preemptible.load(Ordering::SeqCst) || fresh;
             if running != 0 && running < job.revision && preemptible {
                 c.store(true, Ordering::SeqCst);
             }
@@ -223,6 +231,9 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
                     scene,
                 }));
             }
+        }
+        if let Ok(mut t) = shared.published_at.lock() {
+            *t = Some(std::time::Instant::now());
         }
         // Idle only once the result is visible, so "idle" always means "everything finished is published".
         shared.running.store(0, Ordering::SeqCst);
