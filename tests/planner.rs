@@ -213,12 +213,24 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     assert_eq!(central(&h, 0), before);
     assert!(h.query_by_label_contains("optical axis").is_some(), "a visible message says why");
 
-    // A broken plan file, typed into the path field.
+    // Saving to a typed path (no file dialog needed), then a broken plan file typed into the same field.
     let dir = tempfile::tempdir().expect("tmp");
+    let saved = dir.path().join("saved.json");
+    h.get_by_label("File path").focus();
+    h.step();
+    h.get_by_label("File path").type_text(&saved.display().to_string());
+    h.step();
+    h.get_by_label("Save to File path").click();
+    h.step();
+    let text = std::fs::read_to_string(&saved).expect("the plan was written");
+    assert_eq!(keratoplan::plan::parse_plan("saved.json", &text).expect("valid plan file"), plan_before);
+    assert!(!h.state().planner.slots[0].doc.is_dirty());
     let bad = dir.path().join("broken.json");
     std::fs::write(&bad, "{\"version\": 1, \"incisions\": [ {\"type\": \"radial\", \"count\": 4,, } ]}\n")
         .expect("write");
     h.get_by_label("File path").focus();
+    h.step();
+    h.key_press_modifiers(Modifiers::COMMAND, Key::A);
     h.step();
     h.get_by_label("File path").type_text(&bad.display().to_string());
     h.step();

@@ -208,31 +208,34 @@ impl PlannerApp {
         match r {
             Request::NewPlan => self.guard(Pending::NewPlan(k)),
             Request::OpenPlan => {
-                if let Some(p) = pick_file("Open plan", &["json"], false) {
+                if let Some(p) = self.pick_file("Open plan", &["json"], false) {
                     self.open_plan(k, &p);
                 }
             }
             Request::SavePlan => {
                 if self.planner.slots[k].doc.path.is_some() {
                     self.planner.save_plan(k, None);
-                } else if let Some(p) = pick_file("Save plan", &["json"], true) {
+                } else if let Some(p) = self.pick_file("Save plan", &["json"], true) {
                     self.planner.save_plan(k, Some(p));
                 }
             }
             Request::SavePlanAs => {
-                if let Some(p) = pick_file("Save plan as", &["json"], true) {
+                if let Some(p) = self.pick_file("Save plan as", &["json"], true) {
                     self.planner.save_plan(k, Some(p));
                 }
             }
             Request::LoadPatient => {
-                if let Some(p) = pick_file("Load patient", &["json"], false) {
+                if let Some(p) = self.pick_file("Load patient", &["json"], false) {
                     self.load_patient(p);
                 }
             }
             Request::LoadTopography => {
-                if let Some(p) = pick_file("Load topography", &["csv"], false) {
+                if let Some(p) = self.pick_file("Load topography", &["csv"], false) {
                     self.load_topography(p);
                 }
+            }
+            Request::SaveTypedPath(text) => {
+                self.planner.save_plan(k, Some(PathBuf::from(text)));
             }
             Request::LoadTypedPath(text) => {
                 let p = PathBuf::from(text);
@@ -245,6 +248,19 @@ impl PlannerApp {
                 }
             }
         }
+    }
+
+    /// A native file dialog (xdg-desktop-portal). rfd cannot tell a cancelled dialog from a desktop without
+    /// a portal, so an empty answer says how to go on without one.
+    fn pick_file(&mut self, title: &str, extensions: &[&str], save: bool) -> Option<PathBuf> {
+        let chosen = pick_file(title, extensions, save);
+        if chosen.is_none() {
+            self.planner.info(format!(
+                "{title}: no file chosen. If no dialog appeared, this desktop has no xdg-desktop-portal: type the path into File path and press {}.",
+                if save { "Save to File path" } else { "Load path" }
+            ));
+        }
+        chosen
     }
 
     /// Read the file first (a broken one is reported and changes nothing), then ask before replacing
@@ -660,8 +676,7 @@ fn is_plan_file(p: &Path) -> bool {
     std::fs::read_to_string(p).is_ok_and(|t| t.contains("\"incisions\""))
 }
 
-/// A native file dialog (xdg-desktop-portal); None if cancelled or no portal is running (the typed-path
-/// field then does the job).
+/// A native file dialog (xdg-desktop-portal); None if cancelled or no portal is running.
 fn pick_file(title: &str, extensions: &[&str], save: bool) -> Option<PathBuf> {
     let dialog = rfd::FileDialog::new().set_title(title).add_filter(extensions.join(", "), extensions);
     if save { dialog.save_file() } else { dialog.pick_file() }
@@ -748,7 +763,7 @@ impl eframe::App for PlannerApp {
                 panels::intact_summary(ui, &self.planner);
                 self.intact_map(ui);
                 ui.separator();
-                panels::plan_panel(ui, &mut self.planner, &mut requests);
+                panels::plan_panel(ui, &mut self.planner, &self.typed_path, &mut requests);
             });
         });
         egui::Panel::right("results").default_size(330.0).show(ui, |ui| {

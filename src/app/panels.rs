@@ -24,6 +24,7 @@ pub enum Request {
     LoadPatient,
     LoadTopography,
     LoadTypedPath(String),
+    SaveTypedPath(String),
 }
 
 pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &mut String, requests: &mut Vec<Request>) {
@@ -139,7 +140,7 @@ pub fn intact_summary(ui: &mut egui::Ui, planner: &Planner) {
     }
 }
 
-pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Vec<Request>) {
+pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, requests: &mut Vec<Request>) {
     ui.horizontal(|ui| {
         ui.heading("Plan");
         for k in 0..2 {
@@ -175,6 +176,11 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Vec<R
             }
         }
     });
+    let path = typed_path.trim();
+    let save_typed = ui.add_enabled(!path.is_empty(), egui::Button::new("Save to File path"));
+    if save_typed.clicked() {
+        requests.push(Request::SaveTypedPath(path.to_string()));
+    }
     ui.horizontal(|ui| {
         let undo = ui.add_enabled(planner.slots[k].doc.can_undo(), egui::Button::new("Undo"));
         if undo.clicked() {
