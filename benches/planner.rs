@@ -85,13 +85,13 @@ fn drag(h: &mut Harness<'static, PlannerApp>, axis: f64, moves: usize, render: b
     follow_ms
 }
 
-/// Step until both plans are settled, rendering every 100 ms (the window's repaint rate while solving).
+/// Step until both plans are settled, rendering every 500 ms (the window's repaint rate while solving).
 fn settle(h: &mut Harness<'static, PlannerApp>, f: &mut Frames) -> f64 {
     let start = Instant::now();
     let mut last_render = Instant::now();
     frame(h, f);
     while !h.state().planner.settled() {
-        let render = last_render.elapsed() >= Duration::from_millis(100);
+        let render = last_render.elapsed() >= Duration::from_millis(500);
         if render {
             last_render = Instant::now();
         }

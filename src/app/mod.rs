@@ -372,9 +372,10 @@ impl PlannerApp {
             for k in 0..2 {
                 let slot = &self.planner.slots[k];
                 if let Some(res) = slot.solving() {
-                    ui.spinner();
+                    // No spinner: its animation repaints every frame, and on a software rasterizer those
+                    // frames take the CPU the solver needs. The elapsed time ticks twice a second instead.
                     let secs = slot.submitted_at.map(|t| t.elapsed().as_secs_f64()).unwrap_or(0.0);
-                    ui.label(format!("{} solving {:?} mesh {:.1} s", slot.name, res, secs).to_lowercase());
+                    ui.label(format!("{} solving {:?} mesh {:.0} s", slot.name, res, secs).to_lowercase());
                     if ui.button(format!("Cancel {}", slot.name)).clicked() {
                         self.planner.cancel(k);
                     }
@@ -652,7 +653,7 @@ impl PlannerApp {
             self.close_confirmed = true;
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
-        ctx.request_repaint_after(Duration::from_millis(50));
+        ctx.request_repaint_after(Duration::from_millis(250));
     }
 
     fn finish_smoke(&mut self, ctx: &egui::Context, result: Result<PathBuf, String>) {
@@ -734,11 +735,14 @@ impl eframe::App for PlannerApp {
         }
 
         let mut requests = Vec::new();
-        egui::Panel::top("toolbar").show(ui, |ui| {
+        // Panels are not filled: the window is cleared to the panel colour instead (`clear_color`), which
+        // costs nothing, while every filled pixel costs shader time on a software rasterizer.
+        let panel_frame = egui::Frame::side_top_panel(ui.style()).fill(Color32::TRANSPARENT);
+        egui::Panel::top("toolbar").frame(panel_frame.clone()).show(ui, |ui| {
             self.recovered_banner(ui);
             self.toolbar(ui);
         });
-        egui::Panel::bottom("status").show(ui, |ui| {
+        egui::Panel::bottom("status").frame(panel_frame.clone()).show(ui, |ui| {
             self.messages(ui);
             ui.horizontal(|ui| {
                 let hover: Option<[f64; 2]> = ctx.data(|d| d.get_temp(egui::Id::unique("hover-mm")));
@@ -757,7 +761,7 @@ impl eframe::App for PlannerApp {
                 }
             });
         });
-        egui::Panel::left("editor").default_size(330.0).show(ui, |ui| {
+        egui::Panel::left("editor").frame(panel_frame.clone()).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().id_salt("left").show(ui, |ui| {
                 panels::patient_panel(ui, &mut self.planner, &mut self.typed_path, &mut requests);
                 panels::intact_summary(ui, &self.planner);
@@ -766,7 +770,7 @@ impl eframe::App for PlannerApp {
                 panels::plan_panel(ui, &mut self.planner, &self.typed_path, &mut requests);
             });
         });
-        egui::Panel::right("results").default_size(330.0).show(ui, |ui| {
+        egui::Panel::right("results").frame(panel_frame.clone()).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().id_salt("right").show(ui, |ui| {
                 let slots: Vec<usize> = if self.planner.compare { vec![0, 1] } else { vec![self.planner.active] };
                 for k in slots {
@@ -787,10 +791,14 @@ impl eframe::App for PlannerApp {
         self.smoke_test(&ctx);
         let busy = self.planner.slots.iter().any(|s| !s.idle());
         if busy {
-            // Keep the progress display moving; results themselves arrive with a repaint request.
-            ctx.request_repaint_after(Duration::from_millis(100));
+            // Keep the elapsed time moving; results themselves arrive with a repaint request.
+            ctx.request_repaint_after(Duration::from_millis(500));
         }
         self.frames.end(busy);
+    }
+
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        visuals.panel_fill.to_normalized_gamma_f32()
     }
 
     fn on_exit(&mut self) {
