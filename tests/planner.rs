@@ -116,6 +116,10 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
         assert!(start.elapsed() < Duration::from_secs(60), "the draft was never solved");
         std::thread::sleep(Duration::from_millis(10));
     }
+    h.step();
+    let follow = h.state().planner.slots[0].follow_ms.expect("the drag latency is measured");
+    assert!(follow > 0.0 && follow < 60_000.0, "{follow}");
+    h.get_by_label(&format!("map followed the last drag in {follow:.0} ms"));
     drop_at(&mut h, polar(5.0, 45.0));
     settle(&mut h, "after the drag");
     let plan = h.state().planner.slots[0].doc.plan.clone();

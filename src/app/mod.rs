@@ -756,6 +756,9 @@ impl eframe::App for PlannerApp {
                     ));
                 }
                 ui.label(format!("UI frame {:.1} ms", self.frames.median_ms()));
+                if let Some(ms) = self.planner.active_slot().follow_ms {
+                    ui.label(format!("map followed the last drag in {ms:.0} ms"));
+                }
                 if let Some(g) = &self.gpu {
                     ui.label(format!("render {:.1} ms on {}", g.last_render_ms, g.gpu.adapter));
                 }

@@ -62,6 +62,11 @@ pub struct Slot {
     pub failure: Option<String>,
     /// Resolution of the last non-preview job submitted.
     last_resolution: Resolution,
+    /// When the current draft was made (the pointer move that made it).
+    draft_at: Option<Instant>,
+    /// How long the map took to show the draft of the last pointer move that it showed (ms): the
+    /// drag latency, shown in the status bar.
+    pub follow_ms: Option<f64>,
 }
 
 impl Slot {
@@ -80,6 +85,8 @@ impl Slot {
             selected: None,
             failure: None,
             last_resolution: Resolution::Standard,
+            draft_at: None,
+            follow_ms: None,
         })
     }
 
@@ -249,6 +256,7 @@ impl Planner {
             return check;
         }
         self.slots[k].draft = Some(plan.clone());
+        self.slots[k].draft_at = Some(Instant::now());
         if check.is_ok() {
             self.submit(k, plan, Resolution::Preview, false);
         }
@@ -388,6 +396,9 @@ impl Planner {
                     slot.shown = Some(Arc::clone(&p));
                     if current {
                         slot.failure = None;
+                    }
+                    if slot.draft.as_ref() == Some(&p.plan) {
+                        slot.follow_ms = slot.draft_at.map(|t| t.elapsed().as_secs_f64() * 1e3);
                     }
                     let refine = slot.refine.as_ref().is_some_and(|(eye, plan)| {
                         *eye == p.tag && *plan == p.plan && p.options.mesh.resolution == Resolution::Preview
