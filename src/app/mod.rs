@@ -5,29 +5,33 @@
 //! on it. The worker thread owns each solve; the UI only ever reads published, immutable results.
 
 pub mod document;
+mod files;
 pub mod panels;
 pub mod pick;
+mod pictures;
+mod smoke;
 pub mod state;
 pub mod tools;
 pub mod viewport;
 pub mod worker;
 
-use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+pub use smoke::{FrameStats, SmokeResult};
+
+use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use eframe::egui::{self, Color32, RichText, Vec2};
+use eframe::egui::{self, Color32, RichText};
 
-use crate::optics::map_image::render_map;
-use crate::optics::{ColourScale, Map};
 use crate::plan::Plan;
 use crate::render::export::{compose, write_png};
-use crate::render::{Camera, CameraKind, Scene, View};
+use crate::render::{Camera, CameraKind, Scene};
 
 use self::document::Autosave;
+use self::files::Pending;
 use self::panels::Request;
 use self::state::{Freshness, Planner};
-use self::viewport::{Drag, GpuView, VIEWS, ViewSettings, show_panel};
+use self::viewport::{Drag, GpuView, VIEWS, ViewSettings};
 
 /// How the planner starts.
 #[derive(Debug, Clone)]
@@ -60,51 +64,6 @@ impl PlannerOptions {
         }
     }
 }
-
-/// How long building a frame takes on the UI thread (panels, scene building, the offscreen render and
-/// its hand-over to egui), over the last 120 frames; the UI must stay under 50 ms while solves run.
-#[derive(Debug, Default)]
-pub struct FrameStats {
-    times_ms: Vec<f64>,
-    started: Option<Instant>,
-    /// Worst frame while a solve was running (ms), and how many such frames there were.
-    pub worst_during_solve_ms: f64,
-    pub frames_during_solve: usize,
-}
-
-impl FrameStats {
-    fn begin(&mut self) {
-        self.started = Some(Instant::now());
-    }
-    fn end(&mut self, solving: bool) {
-        let Some(t) = self.started.take() else { return };
-        let ms = t.elapsed().as_secs_f64() * 1e3;
-        self.times_ms.push(ms);
-        if self.times_ms.len() > 120 {
-            self.times_ms.remove(0);
-        }
-        if solving {
-            self.worst_during_solve_ms = self.worst_during_solve_ms.max(ms);
-            self.frames_during_solve += 1;
-        }
-    }
-    pub fn median_ms(&self) -> f64 {
-        let mut v = self.times_ms.clone();
-        v.sort_by(f64::total_cmp);
-        v.get(v.len() / 2).copied().unwrap_or(0.0)
-    }
-}
-
-/// An action waiting for the user's answer to "discard unsaved changes?".
-#[derive(Debug, Clone)]
-enum Pending {
-    Close,
-    NewPlan(usize),
-    OpenPlan(usize, Box<document::PlanDocument>),
-}
-
-/// Outcome of the smoke test, read by `main` after the window closes.
-pub type SmokeResult = Arc<Mutex<Option<Result<PathBuf, String>>>>;
 
 pub struct PlannerApp {
     pub planner: Planner,
@@ -200,104 +159,6 @@ impl PlannerApp {
                 self.planner.error(format!("Picture export failed: {e}"));
                 None
             }
-        }
-    }
-
-    fn handle_request(&mut self, r: Request) {
-        let k = self.planner.active;
-        match r {
-            Request::NewPlan => self.guard(Pending::NewPlan(k)),
-            Request::OpenPlan => {
-                if let Some(p) = self.pick_file("Open plan", &["json"], false) {
-                    self.open_plan(k, &p);
-                }
-            }
-            Request::SavePlan => {
-                if self.planner.slots[k].doc.path.is_some() {
-                    self.planner.save_plan(k, None);
-                } else if let Some(p) = self.pick_file("Save plan", &["json"], true) {
-                    self.planner.save_plan(k, Some(p));
-                }
-            }
-            Request::SavePlanAs => {
-                if let Some(p) = self.pick_file("Save plan as", &["json"], true) {
-                    self.planner.save_plan(k, Some(p));
-                }
-            }
-            Request::LoadPatient => {
-                if let Some(p) = self.pick_file("Load patient", &["json"], false) {
-                    self.load_patient(p);
-                }
-            }
-            Request::LoadTopography => {
-                if let Some(p) = self.pick_file("Load topography", &["csv"], false) {
-                    self.load_topography(p);
-                }
-            }
-            Request::SaveTypedPath(text) => {
-                self.planner.save_plan(k, Some(PathBuf::from(text)));
-            }
-            Request::LoadTypedPath(text) => {
-                let p = PathBuf::from(text);
-                if p.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv")) {
-                    self.load_topography(p);
-                } else if is_plan_file(&p) {
-                    self.open_plan(k, &p);
-                } else {
-                    self.load_patient(p);
-                }
-            }
-        }
-    }
-
-    /// A native file dialog (xdg-desktop-portal). rfd cannot tell a cancelled dialog from a desktop without
-    /// a portal, so an empty answer says how to go on without one.
-    fn pick_file(&mut self, title: &str, extensions: &[&str], save: bool) -> Option<PathBuf> {
-        let chosen = pick_file(title, extensions, save);
-        if chosen.is_none() {
-            self.planner.info(format!(
-                "{title}: no file chosen. If no dialog appeared, this desktop has no xdg-desktop-portal: type the path into File path and press {}.",
-                if save { "Save to File path" } else { "Load path" }
-            ));
-        }
-        chosen
-    }
-
-    /// Read the file first (a broken one is reported and changes nothing), then ask before replacing
-    /// unsaved work.
-    fn open_plan(&mut self, k: usize, p: &Path) {
-        if let Some(doc) = self.planner.read_plan(p) {
-            self.guard(Pending::OpenPlan(k, Box::new(doc)));
-        }
-    }
-
-    fn load_patient(&mut self, p: PathBuf) {
-        let mut s = self.planner.settings.clone();
-        s.patient_file = Some(p);
-        s.topography_file = None;
-        self.planner.set_eye(s);
-    }
-
-    fn load_topography(&mut self, p: PathBuf) {
-        let mut s = self.planner.settings.clone();
-        s.topography_file = Some(p);
-        self.planner.set_eye(s);
-    }
-
-    /// Run an action that would drop unsaved changes only after asking.
-    fn guard(&mut self, action: Pending) {
-        let dirty = match &action {
-            Pending::Close => self.planner.any_dirty(),
-            Pending::NewPlan(k) | Pending::OpenPlan(k, _) => self.planner.slots[*k].doc.is_dirty(),
-        };
-        if dirty { self.pending = Some(action) } else { self.perform(action) }
-    }
-
-    fn perform(&mut self, action: Pending) {
-        match action {
-            Pending::Close => self.close_confirmed = true,
-            Pending::NewPlan(k) => self.planner.new_plan(k),
-            Pending::OpenPlan(k, doc) => self.planner.install_plan(k, *doc),
         }
     }
 
@@ -403,315 +264,6 @@ impl PlannerApp {
         if let Some(i) = dismiss {
             self.planner.messages.remove(i);
         }
-    }
-
-    fn intact_map(&mut self, ui: &mut egui::Ui) {
-        let rev = self.planner.eye_revision;
-        if self.intact_map.as_ref().is_none_or(|(r, _)| *r != rev) {
-            let eye = &self.planner.eye;
-            let grid = crate::optics::PolarGrid::new(eye.limbus_radius_mm() * 0.95, 40, 72);
-            let map = crate::optics::map::power_map(
-                &eye.anterior,
-                crate::optics::MapQuantity::AxialPower,
-                &grid,
-                crate::optics::CurvatureMethod::Analytic,
-                &eye.name,
-            );
-            let image = map.and_then(|m| {
-                render_map(
-                    &m,
-                    &ColourScale::absolute_diopter(crate::optics::DiopterStep::Half),
-                    "Axial power (no IOP)",
-                    420,
-                    320,
-                )
-            });
-            match image {
-                Ok(img) => {
-                    let c = egui::ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw());
-                    let tex = ui.ctx().load_texture("intact-map", c, egui::TextureOptions::LINEAR);
-                    self.intact_map = Some((rev, tex));
-                }
-                Err(e) => {
-                    self.planner.error(format!("intact map: {e}"));
-                    self.intact_map = None;
-                    return;
-                }
-            }
-        }
-        if let Some((_, tex)) = &self.intact_map {
-            ui.add(egui::Image::new(tex).max_width(ui.available_width().min(300.0)));
-        }
-    }
-
-    fn difference_view(&mut self, ui: &mut egui::Ui, size: Vec2) {
-        let (Some(a), Some(b)) = (self.planner.slots[0].shown.clone(), self.planner.slots[1].shown.clone()) else {
-            ui.label("difference: waiting for both results");
-            return;
-        };
-        let key = (Arc::as_ptr(&a) as usize, Arc::as_ptr(&b) as usize);
-        if self.difference.as_ref().is_none_or(|(k, _)| *k != key) {
-            let (Ok(oa), Ok(ob)) = (&a.result, &b.result) else { return };
-            let img = Map::difference(&oa.refractive_change_map, &ob.refractive_change_map).and_then(|mut d| {
-                d.source = format!("A: {} | B: {}", oa.computed_from.label(), ob.computed_from.label());
-                let (lo, hi) = d.min_max();
-                let scale = ColourScale::diverging(lo.abs().max(hi.abs()).max(0.05), "D");
-                render_map(&d, &scale, "Refractive change, A minus B (D)", 640, 520)
-            });
-            match img {
-                Ok(img) => {
-                    let c = egui::ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw());
-                    self.difference = Some((key, ui.ctx().load_texture("difference", c, egui::TextureOptions::LINEAR)));
-                }
-                Err(e) => {
-                    self.planner.error(format!("difference map: {e}"));
-                    return;
-                }
-            }
-        }
-        if let Some((_, tex)) = &self.difference {
-            let aspect = tex.aspect_ratio();
-            let w = size.x.min(size.y * aspect);
-            ui.add(egui::Image::new(tex).fit_to_exact_size(Vec2::new(w, w / aspect)));
-        }
-    }
-
-    fn viewports(&mut self, ui: &mut egui::Ui) {
-        let Some(gpu) = self.gpu.as_mut() else {
-            ui.label("No GPU device: the 3D view is unavailable.");
-            return;
-        };
-        let avail = ui.available_size();
-        let compare = self.planner.compare;
-        let slots: Vec<usize> = if compare { vec![0, 1] } else { vec![self.planner.active] };
-        // One colour scale for everything shown together.
-        let scenes: Vec<Arc<Scene>> = slots.iter().filter_map(|&k| gpu.scene(&self.planner, k, &self.view)).collect();
-        let refs: Vec<&Scene> = scenes.iter().map(|s| s.as_ref()).collect();
-        let scale =
-            if refs.is_empty() { ColourScale::diverging(1.0, "D") } else { Scene::scale_for(self.view.view, &refs) };
-        let legend_w = 90.0;
-        let (panel_w, panel_h) = if compare {
-            ((avail.x - legend_w) / 2.0 - 4.0, avail.y * 0.62)
-        } else {
-            (avail.x - legend_w - 4.0, avail.y - 4.0)
-        };
-        let size = Vec2::new(panel_w.max(200.0), panel_h.max(150.0));
-        ui.horizontal_top(|ui| {
-            for &k in &slots {
-                let r = show_panel(ui, &mut self.planner, gpu, &mut self.view, k, &scale, &mut self.drag, size);
-                self.panel_rects[k] = r.rect;
-                if let Some(p) = r.hovered_mm {
-                    ui.ctx().data_mut(|d| d.insert_temp(egui::Id::unique("hover-mm"), p));
-                }
-            }
-            legend(ui, &scale, self.view.view);
-        });
-        if compare {
-            ui.horizontal_top(|ui| {
-                let h = ui.available_height();
-                self.difference_view(ui, Vec2::new(h * 1.3, h));
-                ui.vertical(|ui| {
-                    egui::ScrollArea::vertical().id_salt("compare-table").show(ui, |ui| {
-                        panels::compare_table(ui, &self.planner);
-                    });
-                });
-            });
-        }
-    }
-
-    fn prompt(&mut self, ctx: &egui::Context) {
-        let Some(action) = self.pending.clone() else { return };
-        let mut answer = None;
-        egui::Modal::new(egui::Id::unique("unsaved")).show(ctx, |ui| {
-            ui.heading("Unsaved changes");
-            let which: Vec<&str> = match &action {
-                Pending::Close => self.planner.slots.iter().filter(|s| s.doc.is_dirty()).map(|s| s.name).collect(),
-                Pending::NewPlan(k) | Pending::OpenPlan(k, _) => vec![self.planner.slots[*k].name],
-            };
-            ui.label(format!("Plan {} has changes that are not saved to a file.", which.join(" and ")));
-            ui.horizontal(|ui| {
-                if ui.button("Save").clicked() {
-                    answer = Some("save");
-                }
-                if ui.button("Discard").clicked() {
-                    answer = Some("discard");
-                }
-                if ui.button("Cancel").clicked() {
-                    answer = Some("cancel");
-                }
-            });
-        });
-        match answer {
-            Some("save") => {
-                let ks: Vec<usize> = match &action {
-                    Pending::Close => (0..2).filter(|&k| self.planner.slots[k].doc.is_dirty()).collect(),
-                    Pending::NewPlan(k) | Pending::OpenPlan(k, _) => vec![*k],
-                };
-                let mut all_saved = true;
-                for k in ks {
-                    let path =
-                        self.planner.slots[k].doc.path.clone().or_else(|| pick_file("Save plan", &["json"], true));
-                    all_saved &= path.is_some() && self.planner.save_plan(k, path);
-                }
-                self.pending = None;
-                if all_saved {
-                    self.perform(action);
-                }
-            }
-            Some("discard") => {
-                self.pending = None;
-                self.perform(action);
-            }
-            Some(_) => self.pending = None,
-            None => {}
-        }
-    }
-
-    fn recovered_banner(&mut self, ui: &mut egui::Ui) {
-        if self.planner.recovered.is_none() {
-            return;
-        }
-        ui.horizontal(|ui| {
-            ui.label(
-                RichText::new("The last session did not exit cleanly; its plans were autosaved.")
-                    .color(Color32::from_rgb(160, 80, 0)),
-            );
-            if ui.button("Restore them").clicked() {
-                self.planner.restore_recovered();
-            }
-            if ui.button("Discard them").clicked() {
-                self.planner.discard_recovered();
-            }
-        });
-    }
-
-    fn smoke_test(&mut self, ctx: &egui::Context) {
-        let Some(out) = self.options.screenshot_and_exit.clone() else { return };
-        if self.smoke_started.elapsed() > self.options.smoke_timeout {
-            self.finish_smoke(ctx, Err(format!("no result on screen after {:?}", self.options.smoke_timeout)));
-            return;
-        }
-        let shown = self.planner.freshness(self.planner.active) == Freshness::Current
-            && self.panel_rects[self.planner.active].is_some();
-        if shown && !self.smoke_requested {
-            self.smoke_requested = true;
-            let smoke = Arc::clone(&self.smoke);
-            let ctx2 = ctx.clone();
-            ctx.request_screenshot(move |image| {
-                let result = save_color_image(&image, &out);
-                if let Ok(mut s) = smoke.lock() {
-                    *s = Some(result);
-                }
-                ctx2.request_repaint();
-            });
-        }
-        let done = self.smoke.lock().ok().is_some_and(|s| s.as_ref().is_some_and(|r| r.is_ok()));
-        let failed = self.smoke.lock().ok().is_some_and(|s| s.as_ref().is_some_and(|r| r.is_err()));
-        if done && !failed {
-            if let Some(span) = self.options.frame_report {
-                if self.frame_report.is_none() {
-                    self.planner.apply_preset(crate::plan::Preset::Rk8);
-                    self.frame_report = Some((Instant::now(), None, vec![]));
-                }
-                if let Some((began, last, intervals)) = self.frame_report.as_mut() {
-                    let now = Instant::now();
-                    if let Some(l) = last {
-                        intervals.push(now.duration_since(*l).as_secs_f64() * 1e3);
-                    }
-                    *last = Some(now);
-                    if began.elapsed() < span {
-                        ctx.request_repaint();
-                        return;
-                    }
-                    if self.close_confirmed {
-                        return;
-                    }
-                    let mut v = intervals.clone();
-                    v.sort_by(f64::total_cmp);
-                    let q = |f: f64| v.get(((v.len() as f64 * f) as usize).min(v.len().saturating_sub(1))).copied();
-                    let solving: Vec<String> = self
-                        .planner
-                        .slots
-                        .iter()
-                        .filter_map(|s| s.solving().map(|r| format!("{} {r:?}", s.name)))
-                        .collect();
-                    eprintln!(
-                        "frame report over {:.1} s while plan A was re-solved (still solving: {}): {} frames, interval median {:.1} ms, p95 {:.1} ms, max {:.1} ms; egui pass median {:.1} ms",
-                        span.as_secs_f64(),
-                        if solving.is_empty() { "nothing".into() } else { solving.join(", ") },
-                        v.len(),
-                        q(0.5).unwrap_or(f64::NAN),
-                        q(0.95).unwrap_or(f64::NAN),
-                        v.last().copied().unwrap_or(f64::NAN),
-                        self.frames.median_ms()
-                    );
-                }
-            }
-            self.close_confirmed = true;
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-        } else if failed {
-            self.close_confirmed = true;
-            ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-        }
-        ctx.request_repaint_after(Duration::from_millis(250));
-    }
-
-    fn finish_smoke(&mut self, ctx: &egui::Context, result: Result<PathBuf, String>) {
-        if let Ok(mut s) = self.smoke.lock() {
-            *s = Some(result);
-        }
-        self.close_confirmed = true;
-        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
-    }
-}
-
-fn save_color_image(image: &egui::ColorImage, out: &Path) -> Result<PathBuf, String> {
-    let [w, h] = image.size;
-    let rgba: Vec<u8> = image.pixels.iter().flat_map(|c| c.to_array()).collect();
-    let img = image::RgbaImage::from_raw(w as u32, h as u32, rgba).ok_or("screenshot has the wrong size")?;
-    img.save(out).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
-    Ok(out.to_path_buf())
-}
-
-fn is_plan_file(p: &Path) -> bool {
-    std::fs::read_to_string(p).is_ok_and(|t| t.contains("\"incisions\""))
-}
-
-/// A native file dialog (xdg-desktop-portal); None if cancelled or no portal is running.
-fn pick_file(title: &str, extensions: &[&str], save: bool) -> Option<PathBuf> {
-    let dialog = rfd::FileDialog::new().set_title(title).add_filter(extensions.join(", "), extensions);
-    if save { dialog.save_file() } else { dialog.pick_file() }
-}
-
-/// The colour legend beside the viewport: one box per bin, ticks where the scale puts them (as on the PNG).
-fn legend(ui: &mut egui::Ui, scale: &ColourScale, view: View) {
-    let h = (ui.available_height() * 0.8).max(120.0);
-    let (rect, _) = ui.allocate_exact_size(Vec2::new(86.0, h + 30.0), egui::Sense::hover());
-    let painter = ui.painter_at(rect);
-    let text_colour = ui.visuals().text_color();
-    painter.text(rect.left_top(), egui::Align2::LEFT_TOP, view.unit(), egui::FontId::proportional(14.0), text_colour);
-    let (top, bottom) = (rect.top() + 22.0, rect.top() + 22.0 + h);
-    let n = scale.colours.len().max(1);
-    let bin_h = h / n as f32;
-    for (b, c) in scale.colours.iter().enumerate() {
-        let y1 = bottom - b as f32 * bin_h;
-        let r = egui::Rect::from_min_max(egui::pos2(rect.left(), y1 - bin_h), egui::pos2(rect.left() + 20.0, y1));
-        painter.rect_filled(r, 0.0, Color32::from_rgb(c[0], c[1], c[2]));
-    }
-    let (lo, hi) = (scale.min(), scale.max());
-    for tick in &scale.ticks {
-        let y = bottom - ((tick.value - lo) / (hi - lo)) as f32 * (bottom - top);
-        painter.line_segment(
-            [egui::pos2(rect.left() + 20.0, y), egui::pos2(rect.left() + 25.0, y)],
-            egui::Stroke::new(1.0, text_colour),
-        );
-        painter.text(
-            egui::pos2(rect.left() + 28.0, y),
-            egui::Align2::LEFT_CENTER,
-            &tick.label,
-            egui::FontId::monospace(11.0),
-            text_colour,
-        );
     }
 }
 

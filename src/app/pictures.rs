@@ -1,0 +1,161 @@
+//! The pictures of the window: the viewport panels (one plan, or A and B on one camera and one colour
+//! scale), the legend, the A minus B map and the intact cornea's map.
+
+use std::sync::Arc;
+
+use eframe::egui::{self, Color32, Vec2};
+
+use super::PlannerApp;
+use super::panels;
+use super::viewport::show_panel;
+use crate::optics::map_image::render_map;
+use crate::optics::{ColourScale, Map};
+use crate::render::{Scene, View};
+
+/// The colour legend beside the viewport: one box per bin, ticks where the scale puts them (as on the PNG).
+fn legend(ui: &mut egui::Ui, scale: &ColourScale, view: View) {
+    let h = (ui.available_height() * 0.8).max(120.0);
+    let (rect, _) = ui.allocate_exact_size(Vec2::new(86.0, h + 30.0), egui::Sense::hover());
+    let painter = ui.painter_at(rect);
+    let text_colour = ui.visuals().text_color();
+    painter.text(rect.left_top(), egui::Align2::LEFT_TOP, view.unit(), egui::FontId::proportional(14.0), text_colour);
+    let (top, bottom) = (rect.top() + 22.0, rect.top() + 22.0 + h);
+    let n = scale.colours.len().max(1);
+    let bin_h = h / n as f32;
+    for (b, c) in scale.colours.iter().enumerate() {
+        let y1 = bottom - b as f32 * bin_h;
+        let r = egui::Rect::from_min_max(egui::pos2(rect.left(), y1 - bin_h), egui::pos2(rect.left() + 20.0, y1));
+        painter.rect_filled(r, 0.0, Color32::from_rgb(c[0], c[1], c[2]));
+    }
+    let (lo, hi) = (scale.min(), scale.max());
+    for tick in &scale.ticks {
+        let y = bottom - ((tick.value - lo) / (hi - lo)) as f32 * (bottom - top);
+        painter.line_segment(
+            [egui::pos2(rect.left() + 20.0, y), egui::pos2(rect.left() + 25.0, y)],
+            egui::Stroke::new(1.0, text_colour),
+        );
+        painter.text(
+            egui::pos2(rect.left() + 28.0, y),
+            egui::Align2::LEFT_CENTER,
+            &tick.label,
+            egui::FontId::monospace(11.0),
+            text_colour,
+        );
+    }
+}
+
+impl PlannerApp {
+    pub(super) fn intact_map(&mut self, ui: &mut egui::Ui) {
+        let rev = self.planner.eye_revision;
+        if self.intact_map.as_ref().is_none_or(|(r, _)| *r != rev) {
+            let eye = &self.planner.eye;
+            let grid = crate::optics::PolarGrid::new(eye.limbus_radius_mm() * 0.95, 40, 72);
+            let map = crate::optics::map::power_map(
+                &eye.anterior,
+                crate::optics::MapQuantity::AxialPower,
+                &grid,
+                crate::optics::CurvatureMethod::Analytic,
+                &eye.name,
+            );
+            let image = map.and_then(|m| {
+                render_map(
+                    &m,
+                    &ColourScale::absolute_diopter(crate::optics::DiopterStep::Half),
+                    "Axial power (no IOP)",
+                    420,
+                    320,
+                )
+            });
+            match image {
+                Ok(img) => {
+                    let c = egui::ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw());
+                    let tex = ui.ctx().load_texture("intact-map", c, egui::TextureOptions::LINEAR);
+                    self.intact_map = Some((rev, tex));
+                }
+                Err(e) => {
+                    self.planner.error(format!("intact map: {e}"));
+                    self.intact_map = None;
+                    return;
+                }
+            }
+        }
+        if let Some((_, tex)) = &self.intact_map {
+            ui.add(egui::Image::new(tex).max_width(ui.available_width().min(300.0)));
+        }
+    }
+
+    pub(super) fn difference_view(&mut self, ui: &mut egui::Ui, size: Vec2) {
+        let (Some(a), Some(b)) = (self.planner.slots[0].shown.clone(), self.planner.slots[1].shown.clone()) else {
+            ui.label("difference: waiting for both results");
+            return;
+        };
+        let key = (Arc::as_ptr(&a) as usize, Arc::as_ptr(&b) as usize);
+        if self.difference.as_ref().is_none_or(|(k, _)| *k != key) {
+            let (Ok(oa), Ok(ob)) = (&a.result, &b.result) else { return };
+            let img = Map::difference(&oa.refractive_change_map, &ob.refractive_change_map).and_then(|mut d| {
+                d.source = format!("A: {} | B: {}", oa.computed_from.label(), ob.computed_from.label());
+                let (lo, hi) = d.min_max();
+                let scale = ColourScale::diverging(lo.abs().max(hi.abs()).max(0.05), "D");
+                render_map(&d, &scale, "Refractive change, A minus B (D)", 640, 520)
+            });
+            match img {
+                Ok(img) => {
+                    let c = egui::ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw());
+                    self.difference = Some((key, ui.ctx().load_texture("difference", c, egui::TextureOptions::LINEAR)));
+                }
+                Err(e) => {
+                    self.planner.error(format!("difference map: {e}"));
+                    return;
+                }
+            }
+        }
+        if let Some((_, tex)) = &self.difference {
+            let aspect = tex.aspect_ratio();
+            let w = size.x.min(size.y * aspect);
+            ui.add(egui::Image::new(tex).fit_to_exact_size(Vec2::new(w, w / aspect)));
+        }
+    }
+
+    pub(super) fn viewports(&mut self, ui: &mut egui::Ui) {
+        let Some(gpu) = self.gpu.as_mut() else {
+            ui.label("No GPU device: the 3D view is unavailable.");
+            return;
+        };
+        let avail = ui.available_size();
+        let compare = self.planner.compare;
+        let slots: Vec<usize> = if compare { vec![0, 1] } else { vec![self.planner.active] };
+        // One colour scale for everything shown together.
+        let scenes: Vec<Arc<Scene>> = slots.iter().filter_map(|&k| gpu.scene(&self.planner, k, &self.view)).collect();
+        let refs: Vec<&Scene> = scenes.iter().map(|s| s.as_ref()).collect();
+        let scale =
+            if refs.is_empty() { ColourScale::diverging(1.0, "D") } else { Scene::scale_for(self.view.view, &refs) };
+        let legend_w = 90.0;
+        let (panel_w, panel_h) = if compare {
+            ((avail.x - legend_w) / 2.0 - 4.0, avail.y * 0.62)
+        } else {
+            (avail.x - legend_w - 4.0, avail.y - 4.0)
+        };
+        let size = Vec2::new(panel_w.max(200.0), panel_h.max(150.0));
+        ui.horizontal_top(|ui| {
+            for &k in &slots {
+                let r = show_panel(ui, &mut self.planner, gpu, &mut self.view, k, &scale, &mut self.drag, size);
+                self.panel_rects[k] = r.rect;
+                if let Some(p) = r.hovered_mm {
+                    ui.ctx().data_mut(|d| d.insert_temp(egui::Id::unique("hover-mm"), p));
+                }
+            }
+            legend(ui, &scale, self.view.view);
+        });
+        if compare {
+            ui.horizontal_top(|ui| {
+                let h = ui.available_height();
+                self.difference_view(ui, Vec2::new(h * 1.3, h));
+                ui.vertical(|ui| {
+                    egui::ScrollArea::vertical().id_salt("compare-table").show(ui, |ui| {
+                        panels::compare_table(ui, &self.planner);
+                    });
+                });
+            });
+        }
+    }
+}
