@@ -365,7 +365,7 @@ impl eframe::App for PlannerApp {
 /// Open the planner window. `smoke` receives the smoke test's outcome when `screenshot_and_exit` is set.
 pub fn run(options: PlannerOptions, smoke: SmokeResult) -> Result<(), eframe::Error> {
     let native = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_title("keratoplan").with_inner_size([1500.0, 920.0]),
+        viewport: egui::ViewportBuilder::default().with_title("keratoplan").with_inner_size([1280.0, 800.0]),
         renderer: eframe::Renderer::Wgpu,
         // The maps are binned colours (nothing to band); dithering only costs per-pixel work, which a
         // software rasterizer has little of.
