@@ -156,8 +156,17 @@ fn symbolic_analysis_is_reused_for_new_values() {
     let mut first = None;
     for young in [3.0, 6.0] {
         let values = assemble(&mesh, &dofs, &system.pattern, &isotropic_d(young, 0.45));
-        let (x, residual) = system.solve(&values, std::slice::from_ref(&rhs), Par::Seq).expect("solves");
+        let (x, residual, method) = system.solve(&values, std::slice::from_ref(&rhs), Par::Seq).expect("solves");
         assert!(residual < 1e-10);
+        // The single-precision factor preconditions conjugate gradients, which converge in a few steps.
+        assert!(
+            matches!(method, keratoplan::fem::Method::PreconditionedCg { iterations } if iterations <= 10),
+            "{method:?}"
+        );
+        let (direct, _) = system.solve_direct(&values, std::slice::from_ref(&rhs), Par::Seq).expect("direct");
+        let scale = direct[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let gap = direct[0].iter().zip(&x[0]).map(|(a, b)| (a - b).abs()).fold(0.0f64, f64::max);
+        assert!(gap < 1e-9 * scale, "preconditioned CG and the direct solve differ by {gap:e} (max |u| {scale:e})");
         match &first {
             None => first = Some(x[0].clone()),
             Some(f) => {

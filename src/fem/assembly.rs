@@ -6,7 +6,7 @@
 use rayon::prelude::*;
 
 use super::dofs::DofMap;
-use super::element::stiffness;
+use super::element::stiffness_into;
 use crate::mesh::wedge::{ElementOrder, FACE_BOTTOM, shape};
 use crate::mesh::{FaceRef, Mesh};
 
@@ -75,6 +75,24 @@ impl Pattern {
         Pattern { n: dofs.unknowns, col_ptr, row_idx, neighbours, prefix, group_graph: adj }
     }
 
+    /// A pattern of one-unknown groups from its upper-triangle columns (for solver tests on small matrices).
+    #[cfg(test)]
+    pub(crate) fn from_upper_columns(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Self {
+        let mut group_graph = vec![Vec::new(); n];
+        for j in 0..n {
+            for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
+                if i != j {
+                    group_graph[i].push(j);
+                    group_graph[j].push(i);
+                }
+            }
+        }
+        for g in group_graph.iter_mut() {
+            g.sort_unstable();
+        }
+        Pattern { n, col_ptr, row_idx, neighbours: Vec::new(), prefix: Vec::new(), group_graph }
+    }
+
     pub fn nnz(&self) -> usize {
         self.row_idx.len()
     }
@@ -89,71 +107,83 @@ impl Pattern {
 
 /// Numeric values of the stiffness matrix on `pattern`, elements assembled in parallel.
 pub fn assemble(mesh: &Mesh, dofs: &DofMap, pattern: &Pattern, d: &[[f64; 6]; 6]) -> Vec<f64> {
-    let threads = rayon::current_num_threads().max(1);
+    assemble_many(mesh, &[(dofs, pattern)], d).remove(0)
+}
+
+/// Elements integrated per batch: enough to keep both cores busy, small enough to stay in cache.
+const BATCH: usize = 128;
+
+/// The stiffness values of several models of one mesh (the intact and the incised cornea: same elements,
+/// different unknowns). Each element matrix is integrated once, in parallel batches, and then scattered into
+/// every system, each system by one thread, so no thread needs a private copy of a whole matrix.
+pub fn assemble_many(mesh: &Mesh, systems: &[(&DofMap, &Pattern)], d: &[[f64; 6]; 6]) -> Vec<Vec<f64>> {
     let ne = mesh.element_count();
-    let chunk = ne.div_ceil(threads);
     let npe = mesh.order.nodes_per_element();
-    let partials: Vec<Vec<f64>> = (0..threads)
-        .into_par_iter()
-        .map(|t| {
-            let mut values = vec![0.0; pattern.nnz()];
-            for e in t * chunk..((t + 1) * chunk).min(ne) {
-                let el = mesh.element(e);
-                let coords: Vec<[f64; 3]> = el.iter().map(|&v| mesh.nodes[v]).collect();
-                let ke = stiffness(mesh.order, &coords, d);
-                let ndof = 3 * npe;
-                for a in 0..npe {
-                    let Some(ga) = dofs.node_group[el[a]] else { continue };
-                    let la = dofs.node_lever[el[a]];
-                    for b in 0..npe {
-                        let Some(gb) = dofs.node_group[el[b]] else { continue };
-                        if ga > gb {
-                            continue;
-                        }
-                        let lb = dofs.node_lever[el[b]];
-                        let block = |i: usize, j: usize| ke[(3 * a + i) * ndof + 3 * b + j];
-                        // One search per block: entry (i, j) then sits at column start + row offset + i.
-                        let Some(base) = pattern.block_base(ga, gb) else { continue };
-                        let col0 = dofs.group_offset[gb];
-                        match (la, lb) {
-                            (None, None) => {
-                                for j in 0..3 {
-                                    let start = pattern.col_ptr[col0 + j] + base;
-                                    let imax = if ga == gb { j } else { 2 };
-                                    for i in 0..=imax {
-                                        values[start + i] += block(i, j);
-                                    }
-                                }
-                            }
-                            (None, Some(lb)) => {
-                                let start = pattern.col_ptr[col0] + base;
-                                for i in 0..3 {
-                                    values[start + i] += (0..3).map(|j| block(i, j) * lb[j]).sum::<f64>();
-                                }
-                            }
-                            (Some(la), None) => {
-                                for j in 0..3 {
-                                    values[pattern.col_ptr[col0 + j] + base] +=
-                                        (0..3).map(|i| la[i] * block(i, j)).sum::<f64>();
-                                }
-                            }
-                            (Some(la), Some(lb)) => {
-                                let v: f64 =
-                                    (0..3).map(|i| (0..3).map(|j| la[i] * block(i, j) * lb[j]).sum::<f64>()).sum();
-                                values[pattern.col_ptr[col0] + base] += v;
-                            }
+    let ndof = 3 * npe;
+    let mut values: Vec<Vec<f64>> = systems.iter().map(|(_, p)| vec![0.0; p.nnz()]).collect();
+    let mut batch = vec![0.0; BATCH * ndof * ndof];
+    for first in (0..ne).step_by(BATCH) {
+        let last = (first + BATCH).min(ne);
+        batch[..(last - first) * ndof * ndof].par_chunks_mut(ndof * ndof).enumerate().for_each(|(i, ke)| {
+            let coords: Vec<[f64; 3]> = mesh.element(first + i).iter().map(|&v| mesh.nodes[v]).collect();
+            stiffness_into(mesh.order, &coords, d, ke);
+        });
+        let batch = &batch;
+        values.par_iter_mut().zip(systems.par_iter()).for_each(|(values, &(dofs, pattern))| {
+            for e in first..last {
+                let ke = &batch[(e - first) * ndof * ndof..(e - first + 1) * ndof * ndof];
+                scatter(mesh.element(e), ke, dofs, pattern, values);
+            }
+        });
+    }
+    values
+}
+
+/// Add one element matrix (dense, row-major, 3 unknowns per node) into the upper triangle `values`.
+fn scatter(el: &[usize], ke: &[f64], dofs: &DofMap, pattern: &Pattern, values: &mut [f64]) {
+    let npe = el.len();
+    let ndof = 3 * npe;
+    for a in 0..npe {
+        let Some(ga) = dofs.node_group[el[a]] else { continue };
+        let la = dofs.node_lever[el[a]];
+        for b in 0..npe {
+            let Some(gb) = dofs.node_group[el[b]] else { continue };
+            if ga > gb {
+                continue;
+            }
+            let lb = dofs.node_lever[el[b]];
+            let block = |i: usize, j: usize| ke[(3 * a + i) * ndof + 3 * b + j];
+            // One search per block: entry (i, j) then sits at column start + row offset + i.
+            let Some(base) = pattern.block_base(ga, gb) else { continue };
+            let col0 = dofs.group_offset[gb];
+            match (la, lb) {
+                (None, None) => {
+                    for j in 0..3 {
+                        let start = pattern.col_ptr[col0 + j] + base;
+                        let imax = if ga == gb { j } else { 2 };
+                        for i in 0..=imax {
+                            values[start + i] += block(i, j);
                         }
                     }
                 }
+                (None, Some(lb)) => {
+                    let start = pattern.col_ptr[col0] + base;
+                    for i in 0..3 {
+                        values[start + i] += (0..3).map(|j| block(i, j) * lb[j]).sum::<f64>();
+                    }
+                }
+                (Some(la), None) => {
+                    for j in 0..3 {
+                        values[pattern.col_ptr[col0 + j] + base] += (0..3).map(|i| la[i] * block(i, j)).sum::<f64>();
+                    }
+                }
+                (Some(la), Some(lb)) => {
+                    let v: f64 = (0..3).map(|i| (0..3).map(|j| la[i] * block(i, j) * lb[j]).sum::<f64>()).sum();
+                    values[pattern.col_ptr[col0] + base] += v;
+                }
             }
-            values
-        })
-        .collect();
-    let mut total = vec![0.0; pattern.nnz()];
-    for p in partials {
-        total.par_iter_mut().zip(p.par_iter()).for_each(|(t, v)| *t += v);
+        }
     }
-    total
 }
 
 /// Consistent nodal forces of a pressure `p_mpa` on the posterior faces, pushing into the cornea.

@@ -71,11 +71,20 @@ fn b_block(g: [f64; 3]) -> [[f64; 3]; 6] {
 /// modulus, gv the gradient used for the volumetric strain (its element mean for B-bar): twenty times fewer
 /// operations than B^T D B.
 pub fn stiffness(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6]) -> Vec<f64> {
+    let ndof = 3 * coords.len();
+    let mut k = vec![0.0; ndof * ndof];
+    stiffness_into(order, coords, d, &mut k);
+    k
+}
+
+/// `stiffness` written into `k` (length (3n)^2, overwritten). Only the blocks with a <= b are integrated;
+/// the others are their transposes, which halves the work.
+pub fn stiffness_into(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6], k: &mut [f64]) {
     let n = coords.len();
     let ndof = 3 * n;
     let (lambda, mu) = (d[0][1], d[3][3]);
     let kappa = lambda + 2.0 * mu / 3.0;
-    let mut k = vec![0.0; ndof * ndof];
+    k.fill(0.0);
     let q = stiffness_quadrature(order);
     let at_points: Vec<(Vec<[f64; 3]>, f64)> = q
         .iter()
@@ -84,57 +93,50 @@ pub fn stiffness(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6]) ->
             (g, det * w)
         })
         .collect();
-    let gbar: Option<Vec<[f64; 3]>> = (order == ElementOrder::Linear).then(|| {
-        let vol: f64 = at_points.iter().map(|(_, w)| w).sum();
-        (0..n)
-            .map(|a| {
-                let mut s = [0.0; 3];
-                for (g, w) in &at_points {
-                    for c in 0..3 {
-                        s[c] += g[a][c] * w;
+    let bbar = order == ElementOrder::Linear;
+    // The volumetric gradient for B-bar: the element mean of each node's gradient (times the volume).
+    let vol: f64 = at_points.iter().map(|(_, w)| w).sum();
+    let gbar: Vec<[f64; 3]> = (0..n)
+        .map(|a| {
+            let mut s = [0.0; 3];
+            for (g, w) in &at_points {
+                for c in 0..3 {
+                    s[c] += g[a][c] * w;
+                }
+            }
+            [s[0] / vol, s[1] / vol, s[2] / vol]
+        })
+        .collect();
+    for a in 0..n {
+        for b in a..n {
+            let mut block = [[0.0f64; 3]; 3];
+            if bbar {
+                // Volumetric part, constant over the element: kappa V gbar_a gbar_b^T.
+                for (i, row) in block.iter_mut().enumerate() {
+                    for (j, v) in row.iter_mut().enumerate() {
+                        *v = kappa * vol * gbar[a][i] * gbar[b][j];
                     }
                 }
-                [s[0] / vol, s[1] / vol, s[2] / vol]
-            })
-            .collect()
-    });
-    if let Some(gb) = &gbar {
-        // Volumetric part, constant over the element: kappa V gbar_a gbar_b^T.
-        let vol: f64 = at_points.iter().map(|(_, w)| w).sum();
-        for a in 0..n {
-            for b in 0..n {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        k[(3 * a + i) * ndof + 3 * b + j] += kappa * vol * gb[a][i] * gb[b][j];
+            }
+            for (g, w) in &at_points {
+                let (ga, gb) = (g[a], g[b]);
+                let dot = (ga[0] * gb[0] + ga[1] * gb[1] + ga[2] * gb[2]) * mu * w;
+                let vol_factor = if bbar { -(2.0 / 3.0) * mu } else { kappa - (2.0 / 3.0) * mu };
+                for (i, row) in block.iter_mut().enumerate() {
+                    for (j, v) in row.iter_mut().enumerate() {
+                        *v += (mu * ga[j] * gb[i] + vol_factor * ga[i] * gb[j]) * w;
                     }
+                    row[i] += dot;
+                }
+            }
+            for i in 0..3 {
+                for j in 0..3 {
+                    k[(3 * a + i) * ndof + 3 * b + j] = block[i][j];
+                    k[(3 * b + j) * ndof + 3 * a + i] = block[i][j];
                 }
             }
         }
     }
-    for (g, w) in &at_points {
-        for a in 0..n {
-            let ga = g[a];
-            for b in 0..n {
-                let gb = g[b];
-                let dot = ga[0] * gb[0] + ga[1] * gb[1] + ga[2] * gb[2];
-                let row = 3 * a;
-                for i in 0..3 {
-                    let base = (row + i) * ndof + 3 * b;
-                    for j in 0..3 {
-                        let mut v = mu * (ga[j] * gb[i] - (2.0 / 3.0) * ga[i] * gb[j]);
-                        if i == j {
-                            v += mu * dot;
-                        }
-                        if gbar.is_none() {
-                            v += kappa * ga[i] * gb[j];
-                        }
-                        k[base + j] += v * w;
-                    }
-                }
-            }
-        }
-    }
-    k
 }
 
 /// The textbook B^T D B element stiffness (no B-bar), kept to check the closed form against.

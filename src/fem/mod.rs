@@ -10,11 +10,13 @@ pub mod solver;
 
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use serde::Serialize;
 
 pub use dofs::{DofMap, State};
 pub use faer::Par;
-pub use solver::{MAX_RELATIVE_RESIDUAL, Ordering, SymbolicSystem};
+pub use solver::{MAX_RELATIVE_RESIDUAL, Method, Ordering, SymbolicSystem};
 
 use crate::cornea::{Eye, Material};
 use crate::mesh::Mesh;
@@ -40,6 +42,7 @@ pub enum FemError {
 pub struct SolveTimings {
     pub pattern_s: f64,
     pub symbolic_s: f64,
+    /// The assembly pass, shared by the models prepared together (`prepare_many`).
     pub assemble_s: f64,
     pub factor_solve_s: f64,
 }
@@ -54,6 +57,8 @@ pub struct Solution {
     pub factor_nnz: usize,
     /// The ordering actually used (`Auto` resolved).
     pub ordering: Ordering,
+    /// How the system was solved.
+    pub method: Method,
     pub timings: SolveTimings,
 }
 
@@ -96,31 +101,61 @@ pub struct Prepared {
 
 /// Pattern, symbolic analysis, assembly and load of one inflation.
 pub fn prepare(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering) -> Result<Prepared, FemError> {
-    let (e, nu) = elastic_constants(eye)?;
-    let t0 = Instant::now();
-    let pattern = assembly::Pattern::new(mesh, dofs);
-    let t1 = Instant::now();
-    let system = SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, ordering)?;
+    prepare_many(mesh, eye, &[dofs], ordering).remove(0)
+}
+
+/// `prepare` for several models of one mesh (the intact and the incised cornea): patterns and symbolic
+/// analyses side by side, then one assembly pass that integrates each element once for all of them.
+/// One result per model, in order.
+pub fn prepare_many(mesh: &Mesh, eye: &Eye, dofs: &[&DofMap], ordering: Ordering) -> Vec<Result<Prepared, FemError>> {
+    let (e, nu) = match elastic_constants(eye) {
+        Ok(c) => c,
+        Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
+    };
+    let analysed: Vec<Result<(SymbolicSystem, SolveTimings), FemError>> = dofs
+        .par_iter()
+        .map(|dofs| {
+            let t0 = Instant::now();
+            let pattern = assembly::Pattern::new(mesh, dofs);
+            let t1 = Instant::now();
+            let system = SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, ordering)?;
+            let timings = SolveTimings {
+                pattern_s: (t1 - t0).as_secs_f64(),
+                symbolic_s: t1.elapsed().as_secs_f64(),
+                ..SolveTimings::default()
+            };
+            Ok((system, timings))
+        })
+        .collect();
     let t2 = Instant::now();
     let d = material::isotropic_d(e, nu);
-    let values = assembly::assemble(mesh, dofs, &system.pattern, &d);
+    let ready: Vec<(&DofMap, &SymbolicSystem)> =
+        dofs.iter().zip(&analysed).filter_map(|(d, a)| a.as_ref().ok().map(|(s, _)| (*d, s))).collect();
+    let pairs: Vec<(&DofMap, &assembly::Pattern)> = ready.iter().map(|(d, s)| (*d, &s.pattern)).collect();
+    let mut values = assembly::assemble_many(mesh, &pairs, &d).into_iter();
     let forces = assembly::pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa());
-    let rhs = dofs.gather(&forces);
-    let t3 = Instant::now();
-    let timings = SolveTimings {
-        pattern_s: (t1 - t0).as_secs_f64(),
-        symbolic_s: (t2 - t1).as_secs_f64(),
-        assemble_s: (t3 - t2).as_secs_f64(),
-        factor_solve_s: 0.0,
-    };
-    Ok(Prepared { system, values, rhs, timings })
+    let assemble_s = t2.elapsed().as_secs_f64();
+    dofs.iter()
+        .zip(analysed)
+        .map(|(dofs, analysed)| {
+            let (system, mut timings) = analysed?;
+            timings.assemble_s = assemble_s;
+            let values = values.next().ok_or_else(|| FemError::Invalid("assembly lost a model".into()))?;
+            Ok(Prepared { system, values, rhs: dofs.gather(&forces), timings })
+        })
+        .collect()
 }
 
 impl Prepared {
+    /// Non-zeros its Cholesky factor will have.
+    pub fn factor_nnz(&self) -> usize {
+        self.system.factor_nnz()
+    }
+
     /// Factor, solve, check the residual and expand to nodal displacements.
     pub fn factor_and_solve(self, dofs: &DofMap, par: Par) -> Result<Solution, FemError> {
         let t3 = Instant::now();
-        let (mut x, residual) = self.system.solve(&self.values, &[self.rhs], par)?;
+        let (mut x, residual, method) = self.system.solve(&self.values, &[self.rhs], par)?;
         let mut timings = self.timings;
         timings.factor_solve_s = t3.elapsed().as_secs_f64();
         Ok(Solution {
@@ -130,6 +165,7 @@ impl Prepared {
             relative_residual: residual,
             factor_nnz: self.system.factor_nnz(),
             ordering: self.system.ordering,
+            method,
             timings,
         })
     }

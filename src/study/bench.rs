@@ -42,6 +42,24 @@ fn time_runs(runs: usize, mut f: impl FnMut() -> Result<usize, String>) -> Resul
     Ok((unknowns, times[times.len() / 2], times[0]))
 }
 
+/// Median and minimum of each stage of a simulate over runs; stages the two inflations run side by side
+/// report the slower of the two.
+fn stage_rows(runs: &[super::Timings]) -> Vec<(&'static str, (f64, f64))> {
+    let stat = |f: &dyn Fn(&super::Timings) -> f64| {
+        let mut v: Vec<f64> = runs.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        (v.get(v.len() / 2).copied().unwrap_or(0.0), v.first().copied().unwrap_or(0.0))
+    };
+    vec![
+        ("mesh", stat(&|t| t.mesh_s)),
+        ("pattern", stat(&|t| t.intact.pattern_s.max(t.incised.pattern_s))),
+        ("symbolic analysis", stat(&|t| t.intact.symbolic_s.max(t.incised.symbolic_s))),
+        ("assembly (both models)", stat(&|t| t.intact.assemble_s)),
+        ("factor + solve", stat(&|t| t.intact.factor_solve_s.max(t.incised.factor_solve_s))),
+        ("optics", stat(&|t| t.optics_s)),
+    ]
+}
+
 /// Run the benchmark cases on the default eye; `standard` adds the standard-mesh cases (slow).
 pub fn run(runs: usize, standard: bool, mut report: impl FnMut(&BenchRow)) -> Result<Vec<BenchRow>, String> {
     let eye = Eye::default_eye();
@@ -67,11 +85,16 @@ pub fn run(runs: usize, standard: bool, mut report: impl FnMut(&BenchRow)) -> Re
         time_runs(runs, || mesh::build(&eye, &rk8, &opts).map(|m| 3 * m.nodes.len()).map_err(|e| e.to_string()))?,
     );
     let preview = SimulationOptions::new(Resolution::Preview);
-    push(
-        "simulate: RK4, preview (linear), both inflations + map",
-        runs,
-        time_runs(runs, || simulate(&eye, &rk4, &preview, None).map(|o| o.unknowns).map_err(|e| e.to_string()))?,
-    );
+    let mut stages = Vec::new();
+    let r = time_runs(runs, || {
+        let o = simulate(&eye, &rk4, &preview, None).map_err(|e| e.to_string())?;
+        stages.push(o.timings_s);
+        Ok(o.unknowns)
+    })?;
+    push("simulate: RK4, preview (linear), both inflations + map", runs, r);
+    for (name, rows) in stage_rows(&stages) {
+        push(&format!("  stage: {name}"), runs, (r.0, rows.0, rows.1));
+    }
     if standard {
         let m = mesh::build(&eye, &rk4, &opts).map_err(|e| e.to_string())?;
         for ordering in [Ordering::NestedDissection, Ordering::Amd] {

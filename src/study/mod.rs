@@ -85,6 +85,9 @@ pub struct Timings {
     pub solve_s: f64,
     pub intact_factor_solve_s: f64,
     pub incised_factor_solve_s: f64,
+    /// Per stage of each inflation: pattern, symbolic analysis, assembly, factorisation and solve.
+    pub intact: fem::SolveTimings,
+    pub incised: fem::SolveTimings,
     pub optics_s: f64,
     pub total_s: f64,
 }
@@ -100,6 +103,15 @@ pub struct ComputedFrom {
     pub ordering: Ordering,
     /// Radius (mm) of the moving-least-squares fit that smooths the deformed surface.
     pub surface_fit_radius_mm: f64,
+    /// How each model's linear system was solved.
+    pub solver: Solvers,
+}
+
+/// The solve method of the two models.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Solvers {
+    pub intact: fem::Method,
+    pub incised: fem::Method,
 }
 
 impl ComputedFrom {
@@ -152,6 +164,10 @@ pub struct Fields {
     pub anterior_nodes: Vec<usize>,
 }
 
+/// Factor entries of the two models above which they are factored one after the other: 400M entries are
+/// 1.6 GB in single precision (the standard mesh needs 250M).
+const SIDE_BY_SIDE_FACTOR_ENTRIES: usize = 400_000_000;
+
 fn check(cancel: Option<&AtomicBool>) -> Result<(), SimulationError> {
     match cancel {
         Some(c) if c.load(AtomicOrdering::Relaxed) => Err(SimulationError::Cancelled),
@@ -190,25 +206,22 @@ pub fn simulate(
     let t1 = Instant::now();
     let fem_err = |state| move |source| SimulationError::Fem { state, source };
     let (intact_dofs, incised_dofs) = (DofMap::new(&mesh, eye, State::Intact), DofMap::new(&mesh, eye, State::Incised));
-    // The two inflations are independent. Small models run side by side (each factorisation sequential);
-    // for large ones the light stages (pattern, ordering, assembly) run side by side and the factorisations
-    // one after the other, each parallel, so two factors never share the memory.
-    let solve = |dofs: &DofMap, par: Par, state: State| {
-        fem::inflate_with(&mesh, eye, dofs, options.ordering, par).map_err(fem_err(state))
-    };
-    let (intact, incised) = if incised_dofs.unknowns < 120_000 {
+    // The two models share the mesh: their patterns and orderings are analysed side by side and each
+    // element matrix is integrated once for both. The two factorisations also run side by side, each on
+    // one core (faer's parallel factorisation gains little on two cores: 4.5 s against 4.7 s sequential on
+    // the standard mesh), unless their factors together would be too large to hold at once.
+    let mut prepared = fem::prepare_many(&mesh, eye, &[&intact_dofs, &incised_dofs], options.ordering).into_iter();
+    let mut next =
+        |state| prepared.next().unwrap_or(Err(FemError::Invalid("missing model".into()))).map_err(fem_err(state));
+    let (a, b) = (next(State::Intact)?, next(State::Incised)?);
+    check(cancel)?;
+    let (intact, incised) = if a.factor_nnz() + b.factor_nnz() <= SIDE_BY_SIDE_FACTOR_ENTRIES {
         let (a, b) = rayon::join(
-            || solve(&intact_dofs, Par::Seq, State::Intact),
-            || solve(&incised_dofs, Par::Seq, State::Incised),
+            || a.factor_and_solve(&intact_dofs, Par::Seq).map_err(fem_err(State::Intact)),
+            || b.factor_and_solve(&incised_dofs, Par::Seq).map_err(fem_err(State::Incised)),
         );
         (a?, b?)
     } else {
-        let (a, b) = rayon::join(
-            || fem::prepare(&mesh, eye, &intact_dofs, options.ordering).map_err(fem_err(State::Intact)),
-            || fem::prepare(&mesh, eye, &incised_dofs, options.ordering).map_err(fem_err(State::Incised)),
-        );
-        let (a, b) = (a?, b?);
-        check(cancel)?;
         let a = a.factor_and_solve(&intact_dofs, Par::rayon(0)).map_err(fem_err(State::Intact))?;
         check(cancel)?;
         (a, b.factor_and_solve(&incised_dofs, Par::rayon(0)).map_err(fem_err(State::Incised))?)
@@ -272,6 +285,7 @@ pub fn simulate(
             element_order: options.mesh.order,
             ordering: incised.ordering,
             surface_fit_radius_mm: fit_radius,
+            solver: Solvers { intact: intact.method, incised: incised.method },
         },
         central_change_d: c_after - c_before,
         keratometric_change_d: MeridianChange {
@@ -295,6 +309,8 @@ pub fn simulate(
             solve_s: (t2 - t1).as_secs_f64(),
             intact_factor_solve_s: intact.timings.factor_solve_s,
             incised_factor_solve_s: incised.timings.factor_solve_s,
+            intact: intact.timings,
+            incised: incised.timings,
             optics_s: (t3 - t2).as_secs_f64(),
             total_s: (Instant::now() - t0).as_secs_f64(),
         },
