@@ -6,7 +6,7 @@
 use rayon::prelude::*;
 
 use super::dofs::DofMap;
-use super::element::stiffness_into;
+use super::element::{MAX_NODES, stiffness_into};
 use crate::mesh::wedge::{ElementOrder, FACE_BOTTOM, shape};
 use crate::mesh::{FaceRef, Mesh};
 
@@ -120,13 +120,17 @@ pub fn assemble_many(mesh: &Mesh, systems: &[(&DofMap, &Pattern)], d: &[[f64; 6]
     let ne = mesh.element_count();
     let npe = mesh.order.nodes_per_element();
     let ndof = 3 * npe;
-    let mut values: Vec<Vec<f64>> = systems.iter().map(|(_, p)| vec![0.0; p.nnz()]).collect();
+    let mut values: Vec<Vec<f64>> = systems.iter().map(|(_, p)| written_zeros(p.nnz())).collect();
     let mut batch = vec![0.0; BATCH * ndof * ndof];
     for first in (0..ne).step_by(BATCH) {
         let last = (first + BATCH).min(ne);
         batch[..(last - first) * ndof * ndof].par_chunks_mut(ndof * ndof).enumerate().for_each(|(i, ke)| {
-            let coords: Vec<[f64; 3]> = mesh.element(first + i).iter().map(|&v| mesh.nodes[v]).collect();
-            stiffness_into(mesh.order, &coords, d, ke);
+            let el = mesh.element(first + i);
+            let mut coords = [[0.0; 3]; MAX_NODES];
+            for (c, &v) in coords.iter_mut().zip(el) {
+                *c = mesh.nodes[v];
+            }
+            stiffness_into(mesh.order, &coords[..el.len()], d, ke);
         });
         let batch = &batch;
         values.par_iter_mut().zip(systems.par_iter()).for_each(|(values, &(dofs, pattern))| {
@@ -137,6 +141,15 @@ pub fn assemble_many(mesh: &Mesh, systems: &[(&DofMap, &Pattern)], d: &[[f64; 6]
         });
     }
     values
+}
+
+/// A vector of zeros that are really written. `vec![0.0; n]` maps the kernel's shared zero page, so the
+/// first `+=` on each page is a copy-on-write fault that flushes the TLB of every core running this
+/// process; on two cores that cost a fifth of the preview's assembly.
+pub(crate) fn written_zeros(n: usize) -> Vec<f64> {
+    let mut v = Vec::with_capacity(n);
+    v.resize(n, 0.0);
+    v
 }
 
 /// Add one element matrix (dense, row-major, 3 unknowns per node) into the upper triangle `values`.

@@ -75,8 +75,15 @@ impl DofMap {
         let mut node_lever = vec![None; n];
         let mut group_size = Vec::new();
         let mut columns = Vec::new();
-        // Free nodes first (ties for the intact state resolved below).
-        for v in 0..n {
+        // Free nodes first (ties for the intact state resolved below), numbered column by column through
+        // the thickness: an element's nodes then get nearby unknowns, which keeps assembly in cache (the
+        // mesh numbers nodes level by level, a whole layer apart).
+        let mut by_column: Vec<usize> = (0..n).collect();
+        by_column.sort_by(|&a, &b| {
+            let (ia, ib) = (&mesh.node_info[a], &mesh.node_info[b]);
+            ia.planar_node.cmp(&ib.planar_node).then(ia.fraction.total_cmp(&ib.fraction)).then(a.cmp(&b))
+        });
+        for v in by_column {
             let original = mesh.node_info[v].original;
             if is_limbal[v] || (state == State::Intact && original != v) {
                 continue;

@@ -2,6 +2,8 @@
 //! element) so a nearly incompressible stroma (nu up to 0.49) does not lock; quadratic wedges use the 9-point
 //! rule (3 triangle points x 3 Gauss points), as CalculiX's C3D15.
 
+use std::sync::OnceLock;
+
 use crate::mesh::wedge::{ElementOrder, jacobian, shape};
 
 /// Quadrature for stiffness: 3 x 2 points for linear wedges, 3 x 3 for quadratic.
@@ -29,23 +31,7 @@ pub fn gradients(order: ElementOrder, p: [f64; 3], coords: &[[f64; 3]]) -> (Vec<
     let (_, dn) = shape(order, p);
     let (j, det) = jacobian(&dn, coords);
     // Inverse of J (columns: derivatives w.r.t. xi, eta, zeta).
-    let inv = [
-        [
-            (j[1][1] * j[2][2] - j[1][2] * j[2][1]) / det,
-            (j[0][2] * j[2][1] - j[0][1] * j[2][2]) / det,
-            (j[0][1] * j[1][2] - j[0][2] * j[1][1]) / det,
-        ],
-        [
-            (j[1][2] * j[2][0] - j[1][0] * j[2][2]) / det,
-            (j[0][0] * j[2][2] - j[0][2] * j[2][0]) / det,
-            (j[0][2] * j[1][0] - j[0][0] * j[1][2]) / det,
-        ],
-        [
-            (j[1][0] * j[2][1] - j[1][1] * j[2][0]) / det,
-            (j[0][1] * j[2][0] - j[0][0] * j[2][1]) / det,
-            (j[0][0] * j[1][1] - j[0][1] * j[1][0]) / det,
-        ],
-    ];
+    let inv = inverse(&j, det);
     // dN/dx_k = sum_c dN/dxi_c * dxi_c/dx_k, with dxi/dx = J^-1.
     let grads = dn
         .iter()
@@ -77,6 +63,33 @@ pub fn stiffness(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6]) ->
     k
 }
 
+/// Most nodes an element has (the 15-node wedge).
+pub const MAX_NODES: usize = 15;
+const MAX_POINTS: usize = 9;
+
+/// The stiffness quadrature with the shape function derivatives at its points, which are the same for
+/// every element and so are evaluated once per order.
+struct Rule {
+    weights: Vec<f64>,
+    derivatives: Vec<Vec<[f64; 3]>>,
+}
+
+fn rule(order: ElementOrder) -> &'static Rule {
+    static LINEAR: OnceLock<Rule> = OnceLock::new();
+    static QUADRATIC: OnceLock<Rule> = OnceLock::new();
+    let cell = match order {
+        ElementOrder::Linear => &LINEAR,
+        ElementOrder::Quadratic => &QUADRATIC,
+    };
+    cell.get_or_init(|| {
+        let q = stiffness_quadrature(order);
+        Rule {
+            weights: q.iter().map(|(_, w)| *w).collect(),
+            derivatives: q.iter().map(|(p, _)| shape(order, *p).1).collect(),
+        }
+    })
+}
+
 /// `stiffness` written into `k` (length (3n)^2, overwritten). Only the blocks with a <= b are integrated;
 /// the others are their transposes, which halves the work.
 pub fn stiffness_into(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6], k: &mut [f64]) {
@@ -84,29 +97,37 @@ pub fn stiffness_into(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6
     let ndof = 3 * n;
     let (lambda, mu) = (d[0][1], d[3][3]);
     let kappa = lambda + 2.0 * mu / 3.0;
-    k.fill(0.0);
-    let q = stiffness_quadrature(order);
-    let at_points: Vec<(Vec<[f64; 3]>, f64)> = q
-        .iter()
-        .map(|(p, w)| {
-            let (g, det) = gradients(order, *p, coords);
-            (g, det * w)
-        })
-        .collect();
+    let rule = rule(order);
+    let points = rule.weights.len().min(MAX_POINTS);
+    // Physical gradients and weight x det J at each point, on the stack.
+    let mut grads = [[[0.0f64; 3]; MAX_NODES]; MAX_POINTS];
+    let mut wdet = [0.0f64; MAX_POINTS];
+    for q in 0..points {
+        let dn = &rule.derivatives[q];
+        let (j, det) = jacobian(dn, coords);
+        let inv = inverse(&j, det);
+        for a in 0..n.min(MAX_NODES) {
+            let d = dn[a];
+            for c in 0..3 {
+                grads[q][a][c] = d[0] * inv[0][c] + d[1] * inv[1][c] + d[2] * inv[2][c];
+            }
+        }
+        wdet[q] = det * rule.weights[q];
+    }
     let bbar = order == ElementOrder::Linear;
-    // The volumetric gradient for B-bar: the element mean of each node's gradient (times the volume).
-    let vol: f64 = at_points.iter().map(|(_, w)| w).sum();
-    let gbar: Vec<[f64; 3]> = (0..n)
-        .map(|a| {
-            let mut s = [0.0; 3];
-            for (g, w) in &at_points {
+    // The volumetric gradient for B-bar: the element mean of each node's gradient.
+    let vol: f64 = wdet[..points].iter().sum();
+    let mut gbar = [[0.0f64; 3]; MAX_NODES];
+    if bbar {
+        for (a, gb) in gbar.iter_mut().enumerate().take(n) {
+            for q in 0..points {
                 for c in 0..3 {
-                    s[c] += g[a][c] * w;
+                    gb[c] += grads[q][a][c] * wdet[q] / vol;
                 }
             }
-            [s[0] / vol, s[1] / vol, s[2] / vol]
-        })
-        .collect();
+        }
+    }
+    let vol_factor = if bbar { -(2.0 / 3.0) * mu } else { kappa - (2.0 / 3.0) * mu };
     for a in 0..n {
         for b in a..n {
             let mut block = [[0.0f64; 3]; 3];
@@ -118,13 +139,13 @@ pub fn stiffness_into(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6
                     }
                 }
             }
-            for (g, w) in &at_points {
-                let (ga, gb) = (g[a], g[b]);
+            for q in 0..points {
+                let (ga, gb, w) = (grads[q][a], grads[q][b], wdet[q]);
                 let dot = (ga[0] * gb[0] + ga[1] * gb[1] + ga[2] * gb[2]) * mu * w;
-                let vol_factor = if bbar { -(2.0 / 3.0) * mu } else { kappa - (2.0 / 3.0) * mu };
+                let (mw, vw) = (mu * w, vol_factor * w);
                 for (i, row) in block.iter_mut().enumerate() {
                     for (j, v) in row.iter_mut().enumerate() {
-                        *v += (mu * ga[j] * gb[i] + vol_factor * ga[i] * gb[j]) * w;
+                        *v += mw * ga[j] * gb[i] + vw * ga[i] * gb[j];
                     }
                     row[i] += dot;
                 }
@@ -137,6 +158,27 @@ pub fn stiffness_into(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6
             }
         }
     }
+}
+
+/// Inverse of a 3 x 3 matrix with determinant `det`.
+fn inverse(j: &[[f64; 3]; 3], det: f64) -> [[f64; 3]; 3] {
+    [
+        [
+            (j[1][1] * j[2][2] - j[1][2] * j[2][1]) / det,
+            (j[0][2] * j[2][1] - j[0][1] * j[2][2]) / det,
+            (j[0][1] * j[1][2] - j[0][2] * j[1][1]) / det,
+        ],
+        [
+            (j[1][2] * j[2][0] - j[1][0] * j[2][2]) / det,
+            (j[0][0] * j[2][2] - j[0][2] * j[2][0]) / det,
+            (j[0][2] * j[1][0] - j[0][0] * j[1][2]) / det,
+        ],
+        [
+            (j[1][0] * j[2][1] - j[1][1] * j[2][0]) / det,
+            (j[0][1] * j[2][0] - j[0][0] * j[2][1]) / det,
+            (j[0][0] * j[1][1] - j[0][1] * j[1][0]) / det,
+        ],
+    ]
 }
 
 /// The textbook B^T D B element stiffness (no B-bar), kept to check the closed form against.
