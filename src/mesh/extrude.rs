@@ -113,19 +113,20 @@ pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, cuts: Vec<Cut>, options: &M
     };
     let mut nodes = Vec::new();
     let mut node_info = Vec::new();
-    let mut id_of: HashMap<(usize, usize), usize> = HashMap::new();
+    // Nodes level by level; level_start[level] + p is planar node p's node on that level.
+    let mut level_start = Vec::with_capacity(n_levels);
     for level in 0..n_levels {
         let f = level_fraction(level);
         let count =
             if order == ElementOrder::Quadratic && level % 2 == 1 { pn.vertex_count } else { pn.positions.len() };
+        level_start.push(nodes.len());
         for p in 0..count {
             let (a, t) = columns[p];
-            id_of.insert((p, level), nodes.len());
             node_info.push(NodeInfo { planar: pn.positions[p], fraction: f, original: nodes.len(), planar_node: p });
             nodes.push([a[0] + f * t[0], a[1] + f * t[1], a[2] + f * t[2]]);
         }
     }
-    let id = |p: usize, level: usize| id_of[&(p, level)];
+    let id = |p: usize, level: usize| level_start[level] + p;
     let npe = order.nodes_per_element();
     let mut elements = Vec::with_capacity(planar.triangles.len() * layers * npe);
     let mut element_layer = Vec::new();

@@ -8,11 +8,19 @@ use std::collections::{HashMap, HashSet};
 use super::wedge::{face_corners, faces};
 use super::{FaceRef, Mesh};
 
-type FaceKey = Vec<usize>;
+/// A face's corner nodes, sorted; triangles end with usize::MAX. A fixed array, so building the face map
+/// allocates nothing per face.
+type FaceKey = [usize; 4];
 
 fn face_key(mesh: &Mesh, f: FaceRef) -> FaceKey {
-    let nodes = mesh.face_nodes(f);
-    let mut k: Vec<usize> = nodes[..face_corners(f.face)].to_vec();
+    key_of(mesh.face_nodes(f)[..face_corners(f.face)].iter().copied())
+}
+
+fn key_of(corners: impl Iterator<Item = usize>) -> FaceKey {
+    let mut k = [usize::MAX; 4];
+    for (slot, v) in k.iter_mut().zip(corners) {
+        *slot = v;
+    }
     k.sort_unstable();
     k
 }
@@ -133,10 +141,7 @@ pub(super) fn open_cuts(mesh: &mut Mesh) -> usize {
 
 /// Face key in terms of original (pre-duplication) node ids.
 fn face_key_original(mesh: &Mesh, f: FaceRef) -> FaceKey {
-    let nodes = mesh.face_nodes(f);
-    let mut k: Vec<usize> = nodes[..face_corners(f.face)].iter().map(|&n| mesh.node_info[n].original).collect();
-    k.sort_unstable();
-    k
+    key_of(mesh.face_nodes(f)[..face_corners(f.face)].iter().map(|&n| mesh.node_info[n].original))
 }
 
 /// Faces that belong to exactly one element.

@@ -4,7 +4,7 @@
 use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation};
 
 use super::MeshError;
-use crate::plan::{Cut, point_segment_distance, segments_intersect};
+use crate::plan::{Cut, point_segment_distance, point_segment_distance_squared, segments_intersect};
 
 /// Target sizes of the in-plane mesh (mm).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,15 +28,21 @@ impl PlanarMesh {
 
 impl SizeField {
     fn at(&self, p: [f64; 2], cuts: &[Vec<[f64; 2]>], tips: &[[f64; 2]]) -> f64 {
-        let mut h = self.far_mm;
+        // Sizes grow with distance (growth >= 0), so the nearest cut and tip decide: compare squared
+        // distances and take one root each (the size field is evaluated for every refined triangle).
+        let mut cut_d2 = f64::INFINITY;
         for pts in cuts {
             for w in pts.windows(2) {
-                let d = point_segment_distance(p, w[0], w[1]);
-                h = h.min(self.cut_mm + self.growth * d);
+                cut_d2 = cut_d2.min(point_segment_distance_squared(p, w[0], w[1]));
             }
         }
-        for t in tips {
-            h = h.min(self.tip_mm + self.growth * (p[0] - t[0]).hypot(p[1] - t[1]));
+        let tip_d2 = tips.iter().map(|t| (p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).fold(f64::INFINITY, f64::min);
+        let mut h = self.far_mm;
+        if cut_d2.is_finite() {
+            h = h.min(self.cut_mm + self.growth * cut_d2.sqrt());
+        }
+        if tip_d2.is_finite() {
+            h = h.min(self.tip_mm + self.growth * tip_d2.sqrt());
         }
         h
     }

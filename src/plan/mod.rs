@@ -5,7 +5,7 @@ mod geometry;
 mod presets;
 
 pub use file::{load_plan, parse_plan, plan_to_json};
-pub use geometry::{CutPath, point_segment_distance, segments_intersect};
+pub use geometry::{CutPath, point_segment_distance, point_segment_distance_squared, segments_intersect};
 pub use presets::Preset;
 
 use serde::{Deserialize, Serialize};

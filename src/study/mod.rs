@@ -175,6 +175,16 @@ fn check(cancel: Option<&AtomicBool>) -> Result<(), SimulationError> {
     }
 }
 
+/// What is measured on one deformed anterior surface.
+struct SurfaceOptics {
+    sim_k: SimK,
+    keratometry: Keratometry,
+    /// The keratometer turned onto the astigmatic incisions' meridian, for the coupling ratio.
+    on_axis: Option<Keratometry>,
+    central_power_d: f64,
+    map: Result<Map, String>,
+}
+
 /// The anterior node nearest the apex (the apex is a mesh vertex, so this is it).
 pub fn apex_node(mesh: &Mesh) -> usize {
     (0..mesh.nodes.len())
@@ -240,37 +250,49 @@ pub fn simulate(
         let u: Vec<[f64; 3]> = anterior_nodes.iter().map(|&v| s.displacements[v]).collect();
         DeformedSurface::<Anterior>::new(eye.anterior.clone(), points.clone(), &u, fit_radius, eye.limbus_radius_mm())
     };
-    let (before, after) = (surface(&intact), surface(&incised));
     let method = CurvatureMethod::Analytic;
-    let (k_before, k_after) = (sim_k(&before, 3.0, method), sim_k(&after, 3.0, method));
-    let (kt_before, kt_after) = (keratometry(&before, 1.5, 0.0), keratometry(&after, 1.5, 0.0));
-    let central = |s: &dyn Surface| power_from_curvature(s.principal_curvatures(0.0, 0.0).mean());
-    let (c_before, c_after) = (central(&before), central(&after));
-    let sia =
-        alpins(Astigmatism::from_sim_k(&k_before), Astigmatism::from_sim_k(&k_after), Astigmatism::new(0.0, 0.0)).sia;
-    // Coupling ratio from the keratometer at 1.5 mm (the seed's measure) turned onto the incised meridian.
-    let coupling_ratio = astigmatic_axis(plan).and_then(|axis| {
-        let (b, a) = (keratometry(&before, 1.5, axis), keratometry(&after, 1.5, axis));
-        let flattening = a.horizontal.power_d - b.horizontal.power_d;
-        let steepening = a.vertical.power_d - b.vertical.power_d;
-        (steepening.abs() > 1e-3).then(|| -flattening / steepening)
-    });
+    let axis = astigmatic_axis(plan);
     let source = format!("{}; {}", eye.name, plan.name);
     let grid = PolarGrid::new(
         options.map_radius_mm.min(eye.limbus_radius_mm() - 0.3),
         options.map_rings,
         options.map_meridians,
     );
-    let map_before = power_map(&before, MapQuantity::AxialPower, &grid, method, &format!("intact: {source}"));
-    let map_after = power_map(&after, MapQuantity::AxialPower, &grid, method, &format!("incised: {source}"));
-    let refractive_change_map = match (map_before, map_after) {
+    // Everything measured on one deformed anterior surface; the two surfaces are measured side by side.
+    let measure = |s: &Solution, label: &str| {
+        let surface = surface(s);
+        SurfaceOptics {
+            sim_k: sim_k(&surface, 3.0, method),
+            keratometry: keratometry(&surface, 1.5, 0.0),
+            on_axis: axis.map(|axis| keratometry(&surface, 1.5, axis)),
+            central_power_d: power_from_curvature(surface.principal_curvatures(0.0, 0.0).mean()),
+            map: power_map(&surface, MapQuantity::AxialPower, &grid, method, &format!("{label}: {source}"))
+                .map_err(|e| e.to_string()),
+        }
+    };
+    let ((before, after), stress) = rayon::join(
+        || rayon::join(|| measure(&intact, "intact"), || measure(&incised, "incised")),
+        || fem::max_principal_stress(&mesh, eye, &incised.displacements),
+    );
+    let stress = stress.map_err(fem_err(State::Incised))?;
+    let (k_before, k_after) = (before.sim_k, after.sim_k);
+    let (kt_before, kt_after) = (before.keratometry, after.keratometry);
+    let (c_before, c_after) = (before.central_power_d, after.central_power_d);
+    let sia =
+        alpins(Astigmatism::from_sim_k(&k_before), Astigmatism::from_sim_k(&k_after), Astigmatism::new(0.0, 0.0)).sia;
+    // Coupling ratio from the keratometer at 1.5 mm (the seed's measure) turned onto the incised meridian.
+    let coupling_ratio = before.on_axis.zip(after.on_axis).and_then(|(b, a)| {
+        let flattening = a.horizontal.power_d - b.horizontal.power_d;
+        let steepening = a.vertical.power_d - b.vertical.power_d;
+        (steepening.abs() > 1e-3).then(|| -flattening / steepening)
+    });
+    let refractive_change_map = match (before.map, after.map) {
         (Ok(b), Ok(a)) => Map::difference(&a, &b)
             .map_err(|e| SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e.to_string()) })?,
         (Err(e), _) | (_, Err(e)) => {
-            return Err(SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e.to_string()) });
+            return Err(SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e) });
         }
     };
-    let stress = fem::max_principal_stress(&mesh, eye, &incised.displacements).map_err(fem_err(State::Incised))?;
     let t3 = Instant::now();
     let apex = apex_node(&mesh);
     let max_displacement_mm =
