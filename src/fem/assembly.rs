@@ -93,6 +93,15 @@ impl Pattern {
         Pattern { n, col_ptr, row_idx, neighbours: Vec::new(), prefix: Vec::new(), group_graph }
     }
 
+    /// Frees the block index (neighbours, offsets, group graph) once the matrix is assembled and ordered;
+    /// what stays is the compressed columns the factorisation and the residual check read. Only
+    /// `fem::prepare_many` calls this, on systems it never assembles again.
+    pub(crate) fn release_assembly_index(&mut self) {
+        self.neighbours = Vec::new();
+        self.prefix = Vec::new();
+        self.group_graph = Vec::new();
+    }
+
     pub fn nnz(&self) -> usize {
         self.row_idx.len()
     }

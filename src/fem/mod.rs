@@ -138,7 +138,8 @@ pub fn prepare_many(mesh: &Mesh, eye: &Eye, dofs: &[&DofMap], ordering: Ordering
     dofs.iter()
         .zip(analysed)
         .map(|(dofs, analysed)| {
-            let (system, mut timings) = analysed?;
+            let (mut system, mut timings) = analysed?;
+            system.pattern.release_assembly_index();
             timings.assemble_s = assemble_s;
             let values = values.next().ok_or_else(|| FemError::Invalid("assembly lost a model".into()))?;
             Ok(Prepared { system, values, rhs: dofs.gather(&forces), timings })

@@ -9,7 +9,7 @@ use faer::sparse::linalg::amd;
 use faer::sparse::linalg::cholesky::{
     CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
 };
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side, Spec};
 
 use super::FemError;
@@ -77,7 +77,6 @@ impl std::fmt::Display for Method {
 /// A pattern with its symbolic factorisation.
 pub struct SymbolicSystem {
     pub pattern: Pattern,
-    symbolic_matrix: SymbolicSparseColMat<usize>,
     cholesky: SymbolicCholesky<usize>,
     pub ordering: Ordering,
 }
@@ -175,8 +174,6 @@ impl SymbolicSystem {
         ordering: Ordering,
     ) -> Result<Self, FemError> {
         let n = pattern.n;
-        let symbolic_matrix =
-            SymbolicSparseColMat::new_checked(n, n, pattern.col_ptr.clone(), None, pattern.row_idx.clone());
         let params = CholeskySymbolicParams::default();
         let ordering = ordering.resolve(n);
         let fwd = match ordering {
@@ -189,13 +186,13 @@ impl SymbolicSystem {
         }
         let perm = Perm::<usize>::new_checked(fwd.into_boxed_slice(), inv.into_boxed_slice(), n);
         let cholesky = factorize_symbolic_cholesky(
-            symbolic_matrix.as_ref(),
+            pattern_ref(&pattern),
             Side::Upper,
             SymmetricOrdering::Custom(perm.as_ref()),
             params,
         )
         .map_err(|e| FemError::Factorisation(format!("symbolic analysis failed: {e:?}")))?;
-        Ok(Self { pattern, symbolic_matrix, cholesky, ordering })
+        Ok(Self { pattern, cholesky, ordering })
     }
 
     /// Non-zeros of the Cholesky factor.
@@ -234,7 +231,7 @@ impl SymbolicSystem {
         if single.iter().any(|v| !v.is_finite()) {
             return Ok(None);
         }
-        let a = SparseColMatRef::new(self.symbolic_matrix.as_ref(), &single[..]);
+        let a = SparseColMatRef::new(pattern_ref(&self.pattern), &single[..]);
         let mut l_values = vec![0.0f32; self.cholesky.len_val()];
         let mut mem = MemBuffer::try_new(
             self.cholesky.factorize_numeric_llt_scratch::<f32>(par, Spec::<LltParams, f32>::default()),
@@ -251,6 +248,8 @@ impl SymbolicSystem {
         ) else {
             return Ok(None);
         };
+        // The factor holds its own copy of the values.
+        drop(single);
         let mut solve_mem = MemBuffer::try_new(llt.solve_in_place_scratch::<f32>(1, par))
             .map_err(|_| FemError::Factorisation("out of memory for the solve workspace".into()))?;
         let mut z_single = faer::Mat::<f32>::zeros(n, 1);
@@ -316,7 +315,7 @@ impl SymbolicSystem {
     /// The double-precision factorisation and a direct solve (the fallback of `solve`, and its reference).
     pub fn solve_direct(&self, values: &[f64], rhs: &[Vec<f64>], par: Par) -> Result<(Vec<Vec<f64>>, f64), FemError> {
         let n = self.pattern.n;
-        let a = SparseColMatRef::new(self.symbolic_matrix.as_ref(), values);
+        let a = SparseColMatRef::new(pattern_ref(&self.pattern), values);
         let mut l_values = vec![0.0f64; self.cholesky.len_val()];
         let mut mem = MemBuffer::try_new(
             self.cholesky.factorize_numeric_llt_scratch::<f64>(par, Spec::<LltParams, f64>::default()),
@@ -354,6 +353,12 @@ impl SymbolicSystem {
         }
         Ok((out, worst))
     }
+}
+
+/// The pattern as faer's symbolic matrix, borrowed rather than copied (on the standard mesh a copy is 72 MB
+/// per model). `Pattern::new` builds sorted, in-range columns, which faer checks again here.
+fn pattern_ref(pattern: &Pattern) -> SymbolicSparseColMatRef<'_, usize> {
+    SymbolicSparseColMatRef::new_checked(pattern.n, pattern.n, &pattern.col_ptr, None, &pattern.row_idx)
 }
 
 /// ||K u - f|| / ||f|| (||K u|| when f is zero).
