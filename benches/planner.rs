@@ -4,6 +4,7 @@
 //! how long UI frames took (each frame = egui pass + our offscreen render + egui's wgpu render) while solves
 //! ran: during the drag (preview mesh) and after the release (standard mesh).
 
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use eframe::egui::Vec2;
@@ -53,8 +54,8 @@ fn frame_maybe_render(h: &mut Harness<'static, PlannerApp>, f: &mut Frames, rend
 
 /// Drag a radial cut out from the optical zone and sweep its outer end round: `moves` pointer moves 33 ms
 /// apart (30 Hz), the button kept down at the end until the map shows the last draft. Returns the time from
-/// the last move to that frame (ms).
-fn drag(h: &mut Harness<'static, PlannerApp>, axis: f64, moves: usize, render: bool, f: &mut Frames) -> f64 {
+/// the last move to that frame, and how long the shown preview's simulate took (ms).
+fn drag(h: &mut Harness<'static, PlannerApp>, axis: f64, moves: usize, render: bool, f: &mut Frames) -> (f64, f64) {
     let rect = h.state().panel_rects[0].expect("viewport");
     let at = |h: &Harness<'static, PlannerApp>, p: [f64; 2]| {
         let app = h.state();
@@ -74,15 +75,32 @@ fn drag(h: &mut Harness<'static, PlannerApp>, axis: f64, moves: usize, render: b
         std::thread::sleep(Duration::from_millis(33).saturating_sub(last_move.elapsed()));
     }
     let draft = h.state().planner.slots[0].draft.clone().expect("drafting");
+    // Once the pointer rests, a real window draws a frame only when something changes: when the worker
+    // publishes (it requests a repaint) and at the 2 Hz tick while a solve runs. Render the same frames
+    // here; drawing continuously would take the cores the solve needs.
+    let shown = |h: &Harness<'static, PlannerApp>| h.state().planner.slots[0].shown.as_ref().map(Arc::as_ptr);
+    let (mut last_shown, mut last_render) = (shown(h), Instant::now());
     while h.state().planner.slots[0].shown.as_ref().is_none_or(|p| p.plan != draft) {
-        frame_maybe_render(h, f, render);
+        let t = Instant::now();
+        h.step();
+        f.pass.push(t.elapsed().as_secs_f64() * 1e3);
+        if render && (shown(h) != last_shown || last_render.elapsed() >= Duration::from_millis(500)) {
+            let _ = h.render();
+            f.whole.push(t.elapsed().as_secs_f64() * 1e3);
+            (last_shown, last_render) = (shown(h), Instant::now());
+        }
         std::thread::sleep(Duration::from_millis(2));
         assert!(last_move.elapsed() < Duration::from_secs(60), "the draft was never shown");
     }
+    if render {
+        // The frame that shows it.
+        frame(h, f);
+    }
+    let solve_s = h.state().planner.slots[0].outcome().map_or(f64::NAN, |o| o.timings_s.total_s);
     let follow_ms = last_move.elapsed().as_secs_f64() * 1e3;
     h.drop_at(at(h, polar(5.0, axis + 10.0)));
     frame_maybe_render(h, f, render);
-    follow_ms
+    (follow_ms, solve_s * 1e3)
 }
 
 /// Step until both plans are settled, rendering every 500 ms (the window's repaint rate while solving).
@@ -102,6 +120,9 @@ fn settle(h: &mut Harness<'static, PlannerApp>, f: &mut Frames) -> f64 {
     start.elapsed().as_secs_f64()
 }
 
+/// Drags of each kind.
+const DRAGS: usize = 6;
+
 fn main() {
     let mut h = Harness::builder().with_size(Vec2::new(1500.0, 920.0)).with_max_steps(4).wgpu().build_eframe(|cc| {
         let mut options = PlannerOptions::new(Preset::Rk4.plan());
@@ -118,13 +139,25 @@ fn main() {
     h.state_mut().planner.tool = Tool::Radial;
     // Two drags: the UI thread's own work only, then with egui's window rendered (and read back) at every
     // pointer move; each followed by the standard solve of the released plan.
-    let mut drag_plain = Frames::default();
-    let follow_plain = drag(&mut h, 30.0, 40, false, &mut drag_plain);
-    let mut after = Frames::default();
-    let standard_s = settle(&mut h, &mut after);
-    let mut drag_rendered = Frames::default();
-    let follow_rendered = drag(&mut h, 120.0, 40, true, &mut drag_rendered);
-    settle(&mut h, &mut after);
+    // Several drags of each kind (the follow time depends on where in a running solve the last move
+    // falls), each released and its standard solve awaited before the next.
+    let (mut drag_plain, mut drag_rendered, mut after) = (Frames::default(), Frames::default(), Frames::default());
+    let (mut follow_plain, mut follow_rendered, mut standard) = (Vec::new(), Vec::new(), Vec::new());
+    let mut preview_ms = Vec::new();
+    for k in 0..DRAGS {
+        let axis = 20.0 + 30.0 * k as f64;
+        for (render, follow, frames) in
+            [(false, &mut follow_plain, &mut drag_plain), (true, &mut follow_rendered, &mut drag_rendered)]
+        {
+            let (ms, solve_ms) = drag(&mut h, axis + if render { 180.0 } else { 0.0 }, 40, render, frames);
+            follow.push(ms);
+            preview_ms.push(solve_ms);
+            standard.push(settle(&mut h, &mut after));
+            // Back to RK 4, so every drag adds its cut to the same plan (the undone plan's result is cached).
+            h.state_mut().planner.undo();
+            settle(&mut h, &mut after);
+        }
+    }
 
     let label = h.state().planner.slots[0].outcome().map(|o| o.computed_from.label()).unwrap_or_default();
     println!("planner responsiveness, standard resolution, 1500x920 window, software adapter (lavapipe)");
@@ -145,9 +178,22 @@ fn main() {
             println!("{:<62} {:>7} {m:>8.1} {p95:>8.1} {max:>8.1}", format!("{name}: {part}"), v.len());
         }
     }
-    println!("{:<62} {follow_plain:>9.0} ms", "map shows the dragged cut after the last move (UI work only)");
-    println!("{:<62} {follow_rendered:>9.0} ms", "map shows the dragged cut after the last move (rendered)");
-    println!("{:<62} {standard_s:>9.1} s", "release to standard result on screen");
+    println!("{:<62} {:>7} {:>8} {:>8} {:>8}", "after the last mouse move (ms)", "drags", "median", "p95", "max");
+    for (name, v) in [
+        ("map shows the dragged cut (UI work only)", &follow_plain),
+        ("map shows the dragged cut (window rendered)", &follow_rendered),
+    ] {
+        let (m, p95, max) = stats(v);
+        println!("{name:<62} {:>7} {m:>8.0} {p95:>8.0} {max:>8.0}", v.len());
+    }
+    let (m, p95, max) = stats(&preview_ms);
+    println!(
+        "{:<62} {:>7} {m:>8.0} {p95:>8.0} {max:>8.0}",
+        "  the shown preview's simulate (inside the window)",
+        preview_ms.len()
+    );
+    let (standard_s, _, standard_max) = stats(&standard);
+    println!("{:<62} {standard_s:>9.1} s (max {standard_max:.1} s)", "release to standard result on screen");
     println!("{:<62} {startup_s:>9.1} s", "start-up to both standard results");
     println!("{:<62} {:>9.0} MiB", "peak memory (VmHWM)", peak_rss_mib().unwrap_or(f64::NAN));
 }

@@ -156,7 +156,7 @@ fn symbolic_analysis_is_reused_for_new_values() {
     let mut first = None;
     for young in [3.0, 6.0] {
         let values = assemble(&mesh, &dofs, &system.pattern, &isotropic_d(young, 0.45));
-        let (x, residual, method) = system.solve(&values, std::slice::from_ref(&rhs), Par::Seq).expect("solves");
+        let (x, residual, method) = system.solve(&values, std::slice::from_ref(&rhs), Par::Seq, None).expect("solves");
         assert!(residual < 1e-10);
         // The single-precision factor preconditions conjugate gradients, which converge in a few steps.
         assert!(

@@ -109,3 +109,35 @@ fn a_non_preemptible_preview_finishes_before_the_next_job_runs() {
     }
     assert!(saw_first, "the non-preemptible preview was cancelled instead of finishing");
 }
+
+/// A drag's non-preemptible job is not cancelled by the next position, but `cancel_stale` (the pointer came
+/// to rest on a newer position) stops it: only the newer one is published.
+#[test]
+fn cancel_stale_stops_a_non_preemptible_job_behind_a_newer_one() {
+    let publications = Arc::new(AtomicUsize::new(0));
+    let p = Arc::clone(&publications);
+    let worker = Worker::spawn(move || {
+        p.fetch_add(1, Ordering::SeqCst);
+    })
+    .expect("thread");
+    // A standard solve takes seconds here, so it is surely still running when cancelled.
+    let mut first = job(1, Preset::Rk4.plan(), Resolution::Standard);
+    first.preemptible = false;
+    worker.submit(first);
+    let start = Instant::now();
+    while worker.running() != Some(1) {
+        assert!(start.elapsed() < Duration::from_secs(30), "job 1 never started");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(!worker.cancel_stale(), "nothing newer was submitted yet, so nothing is stale");
+    let mut second = job(2, Preset::Rk8.plan(), Resolution::Preview);
+    second.preemptible = false;
+    worker.submit(second);
+    std::thread::sleep(Duration::from_millis(50));
+    assert_eq!(worker.running(), Some(1), "a newer non-preemptible job must not cancel the running one");
+    assert!(worker.cancel_stale(), "job 1 is behind job 2");
+    let published = wait_for(&worker, 2, Duration::from_secs(60));
+    assert_eq!(published.revision, 2);
+    assert!(published.result.is_ok());
+    assert_eq!(publications.load(Ordering::SeqCst), 1, "the stale job was published too");
+}

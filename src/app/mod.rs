@@ -273,6 +273,10 @@ impl eframe::App for PlannerApp {
         self.frames.begin();
         self.planner.scene_hint = Some((self.view.view, self.view.displacement_scale));
         self.planner.poll();
+        if let Some(wait) = self.planner.rest_check() {
+            // Look again when the pointer will have rested, even if nothing else asks for a frame.
+            ctx.request_repaint_after(wait);
+        }
         self.shortcuts(&ctx);
         if ctx.input(|i| i.viewport().close_requested()) && !self.close_confirmed {
             if self.planner.any_dirty() {

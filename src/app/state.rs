@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::cornea::{Eye, Material, SchematicEye, eye_with_topography, load_patient};
 use crate::error::Error;
@@ -18,6 +18,10 @@ use super::worker::{Job, Published, Worker};
 
 /// Results kept per plan, so undo and switching back show a solved plan at once.
 const CACHE_LIMIT: usize = 8;
+
+/// A drag whose pointer has not moved for this long has come to rest (while it moves, the pointer reports
+/// every 8 to 16 ms).
+pub const DRAG_REST: Duration = Duration::from_millis(40);
 
 /// How the shown result relates to what is being edited.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -64,6 +68,8 @@ pub struct Slot {
     last_resolution: Resolution,
     /// When the current draft was made (the pointer move that made it).
     draft_at: Option<Instant>,
+    /// Whether `rest_check` has acted on the current draft.
+    rest_handled: bool,
     /// How long the map took to show the draft of the last pointer move that it showed (ms): the
     /// drag latency, shown in the status bar.
     pub follow_ms: Option<f64>,
@@ -86,6 +92,7 @@ impl Slot {
             failure: None,
             last_resolution: Resolution::Standard,
             draft_at: None,
+            rest_handled: false,
             follow_ms: None,
         })
     }
@@ -257,6 +264,7 @@ impl Planner {
         }
         self.slots[k].draft = Some(plan.clone());
         self.slots[k].draft_at = Some(Instant::now());
+        self.slots[k].rest_handled = false;
         if check.is_ok() {
             self.submit(k, plan, Resolution::Preview, false);
         }
@@ -373,6 +381,23 @@ impl Planner {
             self.slots[k].refine = None;
             self.request(k);
         }
+    }
+
+    /// While a drag's draft has rested for `DRAG_REST` (the pointer stopped), the newest position is the
+    /// only one worth solving: cancel an older drag preview still running instead of waiting for it. Called
+    /// every frame; returns how long until the rest is reached, for the caller to schedule a frame then.
+    pub fn rest_check(&mut self) -> Option<Duration> {
+        let slot = &mut self.slots[self.active];
+        let (Some(_), Some(at)) = (&slot.draft, slot.draft_at) else { return None };
+        let rested = at.elapsed();
+        if rested < DRAG_REST {
+            return Some(DRAG_REST - rested);
+        }
+        if !slot.rest_handled {
+            slot.rest_handled = true;
+            slot.worker.cancel_stale();
+        }
+        None
     }
 
     /// Take in whatever the workers published since the last frame. Returns true if anything changed.

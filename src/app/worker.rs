@@ -1,6 +1,6 @@
 //! The background solver: the UI submits versioned jobs and never waits; the worker thread owns its
 //! state, runs only the newest job, cancels a running job as soon as a newer one arrives (the pipeline
-//! checks the flag between stages), drops stale results, and publishes each result as an immutable value
+//! checks the flag between stages and solver iterations), drops stale results, and publishes each result as an immutable value
 //! before asking for a repaint.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -24,10 +24,9 @@ pub struct Job {
     /// The caller's own label for what the job was made from (the planner: its model revision), echoed in
     /// the publication so a result can be matched to the state it belongs to.
     pub tag: u64,
-    /// Whether a newer job may always cancel this one while it runs. A non-preemptible job (a preview
-    /// while the user drags) is cancelled only if the worker published a result less than `FRESH` ago:
-    /// the map then keeps moving (a stream of mouse moves cannot starve it) and, when results have been
-    /// flowing, the newest position is solved at once instead of after the one before it.
+    /// Whether a newer job cancels this one while it runs. A non-preemptible job (a preview while the user
+    /// drags) runs to the end, so a stream of mouse moves cannot starve the map; `Worker::cancel_stale`
+    /// stops it once the pointer rests on a newer position.
     pub preemptible: bool,
     /// Build the picture's scene for this view and displacement scale on the worker too, so the UI thread
     /// does not spend a frame on it (tens of milliseconds on the standard mesh).
@@ -55,9 +54,6 @@ pub struct Published {
     pub scene: Option<(View, f64, Arc<Scene>)>,
 }
 
-/// How recent the last publication must be for a newer job to cancel a non-preemptible one.
-pub const FRESH: std::time::Duration = std::time::Duration::from_millis(400);
-
 /// Held by the worker running a solve on the standard or fine mesh.
 static LARGE_SOLVE: Mutex<()> = Mutex::new(());
 
@@ -73,8 +69,6 @@ struct Shared {
     newest: AtomicU64,
     /// Jobs submitted and not yet taken up (run or dropped as stale).
     pending: AtomicU64,
-    /// When the last result was published.
-    published_at: Mutex<Option<std::time::Instant>>,
 }
 
 /// Handle owned by the UI; dropping it stops the thread after its current stage.
@@ -96,7 +90,6 @@ impl Worker {
             cancel: Mutex::new(Arc::new(AtomicBool::new(false))),
             newest: AtomicU64::new(0),
             pending: AtomicU64::new(0),
-            published_at: Mutex::new(None),
         });
         let s = Arc::clone(&shared);
         // The solver's own thread pool, at a lower scheduling priority than the UI: a solve takes every core
@@ -118,9 +111,7 @@ impl Worker {
         self.shared.newest.fetch_max(job.revision, Ordering::SeqCst);
         if let Ok(c) = self.shared.cancel.lock() {
             let running = self.shared.running.load(Ordering::SeqCst);
-            let fresh = self.shared.published_at.lock().ok().and_then(|t| *t).is_some_and(|t| t.elapsed() < FRESH);
-            let preemptible = self.shared.running_preemptible.load(Ordering::SeqCst) || fresh;
-            if running != 0 && running < job.revision && preemptible {
+            if running != 0 && running < job.revision && self.shared.running_preemptible.load(Ordering::SeqCst) {
                 c.store(true, Ordering::SeqCst);
             }
         }
@@ -157,6 +148,19 @@ impl Worker {
         self.shared.pending.load(Ordering::SeqCst) == 0 && self.shared.running.load(Ordering::SeqCst) == 0
     }
 
+    /// Cancel the running job if a newer one has been submitted, preemptible or not (the planner calls
+    /// this when the pointer rests during a drag: only the newest position matters then). Returns whether
+    /// a job was cancelled.
+    pub fn cancel_stale(&self) -> bool {
+        let Ok(c) = self.shared.cancel.lock() else { return false };
+        let running = self.shared.running.load(Ordering::SeqCst);
+        let stale = running != 0 && running < self.shared.newest.load(Ordering::SeqCst);
+        if stale {
+            c.store(true, Ordering::SeqCst);
+        }
+        stale
+    }
+
     /// Cancel whatever is running (the result will not be published).
     pub fn cancel(&self) {
         if let Ok(c) = self.shared.cancel.lock() {
@@ -191,11 +195,14 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             continue;
         }
         let flag = Arc::new(AtomicBool::new(false));
-        if let Ok(mut c) = shared.cancel.lock() {
+        // The flag and the running revision change together under the lock, so a cancel decided on the
+        // old revision can never hit the new job's flag.
+        {
+            let mut c = shared.cancel.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
             *c = Arc::clone(&flag);
+            shared.running_preemptible.store(job.preemptible, Ordering::SeqCst);
+            shared.running.store(job.revision, Ordering::SeqCst);
         }
-        shared.running_preemptible.store(job.preemptible, Ordering::SeqCst);
-        shared.running.store(job.revision, Ordering::SeqCst);
         shared.pending.fetch_sub(1, Ordering::SeqCst);
         // One large solve at a time in the whole program: plans A and B factoring the standard mesh side
         // by side would double the peak memory (about 2 GiB each) and finish no sooner on a few cores.
@@ -232,21 +239,22 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
                 }));
             }
         }
-        if let Ok(mut t) = shared.published_at.lock() {
-            *t = Some(std::time::Instant::now());
-        }
         // Idle only once the result is visible, so "idle" always means "everything finished is published".
         shared.running.store(0, Ordering::SeqCst);
         notify();
     }
 }
 
-/// Lower the calling thread's scheduling priority (nice 10), so solver threads yield to the UI.
+/// Lower the calling thread's scheduling priority so solver threads yield to the UI: SCHED_IDLE (the
+/// thread runs only on cores nothing else wants), else nice 10.
 fn lower_priority() {
     #[cfg(target_os = "linux")]
-    // SAFETY: setpriority only reads its arguments; on Linux `who = 0` with PRIO_PROCESS names the calling
-    // thread. A failure (not permitted) just leaves the priority as it was.
+    // SAFETY: sched_setscheduler and setpriority only read their arguments; pid/who 0 names the calling
+    // thread on Linux. A failure (not permitted) just leaves the policy as it was.
     unsafe {
-        libc::setpriority(libc::PRIO_PROCESS, 0, 10);
+        let param = libc::sched_param { sched_priority: 0 };
+        if libc::sched_setscheduler(0, libc::SCHED_IDLE, &param) != 0 {
+            libc::setpriority(libc::PRIO_PROCESS, 0, 10);
+        }
     }
 }

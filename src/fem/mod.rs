@@ -8,6 +8,7 @@ pub mod inp;
 pub mod material;
 pub mod solver;
 
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -86,7 +87,7 @@ pub fn inflate(mesh: &Mesh, eye: &Eye, state: State, ordering: Ordering) -> Resu
 /// Inflate with a given map of unknowns (boundary conditions and ties); `par` is the factorisation's
 /// parallelism (sequential when two inflations run side by side).
 pub fn inflate_with(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering, par: Par) -> Result<Solution, FemError> {
-    prepare(mesh, eye, dofs, ordering)?.factor_and_solve(dofs, par)
+    prepare(mesh, eye, dofs, ordering)?.factor_and_solve(dofs, par, None)
 }
 
 /// An assembled linear system waiting for its factorisation: pattern, symbolic analysis, stiffness values
@@ -101,13 +102,21 @@ pub struct Prepared {
 
 /// Pattern, symbolic analysis, assembly and load of one inflation.
 pub fn prepare(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering) -> Result<Prepared, FemError> {
-    prepare_many(mesh, eye, &[dofs], ordering).remove(0)
+    prepare_many(mesh, eye, &[dofs], ordering, None).remove(0)
 }
 
 /// `prepare` for several models of one mesh (the intact and the incised cornea): patterns and symbolic
 /// analyses side by side, then one assembly pass that integrates each element once for all of them.
 /// One result per model, in order.
-pub fn prepare_many(mesh: &Mesh, eye: &Eye, dofs: &[&DofMap], ordering: Ordering) -> Vec<Result<Prepared, FemError>> {
+///
+/// `cancel` is checked between the analyses and the assembly.
+pub fn prepare_many(
+    mesh: &Mesh,
+    eye: &Eye,
+    dofs: &[&DofMap],
+    ordering: Ordering,
+    cancel: Option<&AtomicBool>,
+) -> Vec<Result<Prepared, FemError>> {
     let (e, nu) = match elastic_constants(eye) {
         Ok(c) => c,
         Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
@@ -127,6 +136,9 @@ pub fn prepare_many(mesh: &Mesh, eye: &Eye, dofs: &[&DofMap], ordering: Ordering
             Ok((system, timings))
         })
         .collect();
+    if let Err(err) = solver::check(cancel) {
+        return dofs.iter().map(|_| Err(err.clone())).collect();
+    }
     let t2 = Instant::now();
     let d = material::isotropic_d(e, nu);
     let ready: Vec<(&DofMap, &SymbolicSystem)> =
@@ -154,9 +166,9 @@ impl Prepared {
     }
 
     /// Factor, solve, check the residual and expand to nodal displacements.
-    pub fn factor_and_solve(self, dofs: &DofMap, par: Par) -> Result<Solution, FemError> {
+    pub fn factor_and_solve(self, dofs: &DofMap, par: Par, cancel: Option<&AtomicBool>) -> Result<Solution, FemError> {
         let t3 = Instant::now();
-        let (mut x, residual, method) = self.system.solve(&self.values, &[self.rhs], par)?;
+        let (mut x, residual, method) = self.system.solve(&self.values, &[self.rhs], par, cancel)?;
         let mut timings = self.timings;
         timings.factor_solve_s = t3.elapsed().as_secs_f64();
         Ok(Solution {

@@ -2,6 +2,8 @@
 //! per pattern and reused for every numeric factorisation on it; every solve's relative residual is
 //! checked against the assembled matrix.
 
+use std::sync::atomic::AtomicBool;
+
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltParams;
 use faer::perm::Perm;
@@ -210,8 +212,18 @@ impl SymbolicSystem {
     /// solve also lands; measured on the cornea models, the displacements agree to 1e-12). When single
     /// precision cannot factor the matrix, or the iterations stall, the double-precision factorisation
     /// solves it directly.
-    pub fn solve(&self, values: &[f64], rhs: &[Vec<f64>], par: Par) -> Result<(Vec<Vec<f64>>, f64, Method), FemError> {
-        if let Some((x, residual, iterations)) = self.solve_preconditioned(values, rhs, par)? {
+    ///
+    /// `cancel` is checked before and after the factorisation and at every iteration, so a solve nobody
+    /// waits for any more stops within one stage (the factorisation itself cannot be interrupted).
+    pub fn solve(
+        &self,
+        values: &[f64],
+        rhs: &[Vec<f64>],
+        par: Par,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<(Vec<Vec<f64>>, f64, Method), FemError> {
+        check(cancel)?;
+        if let Some((x, residual, iterations)) = self.solve_preconditioned(values, rhs, par, cancel)? {
             return Ok((x, residual, Method::PreconditionedCg { iterations }));
         }
         let (x, residual) = self.solve_direct(values, rhs, par)?;
@@ -225,6 +237,7 @@ impl SymbolicSystem {
         values: &[f64],
         rhs: &[Vec<f64>],
         par: Par,
+        cancel: Option<&AtomicBool>,
     ) -> Result<Option<(Vec<Vec<f64>>, f64, usize)>, FemError> {
         let n = self.pattern.n;
         let single: Vec<f32> = values.iter().map(|&v| v as f32).collect();
@@ -250,6 +263,7 @@ impl SymbolicSystem {
         };
         // The factor holds its own copy of the values.
         drop(single);
+        check(cancel)?;
         let mut solve_mem = MemBuffer::try_new(llt.solve_in_place_scratch::<f32>(1, par))
             .map_err(|_| FemError::Factorisation("out of memory for the solve workspace".into()))?;
         let mut z_single = faer::Mat::<f32>::zeros(n, 1);
@@ -280,6 +294,7 @@ impl SymbolicSystem {
                     break;
                 }
                 iterations += 1;
+                check(cancel)?;
                 let q = symmetric_mul(&self.pattern, values, &p);
                 let pq = dot(&p, &q);
                 if !(pq.is_finite() && pq > 0.0) {
@@ -355,6 +370,14 @@ impl SymbolicSystem {
     }
 }
 
+/// `FemError::Cancelled` once the flag is set.
+pub fn check(cancel: Option<&AtomicBool>) -> Result<(), FemError> {
+    match cancel {
+        Some(c) if c.load(std::sync::atomic::Ordering::Relaxed) => Err(FemError::Cancelled),
+        _ => Ok(()),
+    }
+}
+
 /// The pattern as faer's symbolic matrix, borrowed rather than copied (on the standard mesh a copy is 72 MB
 /// per model). `Pattern::new` builds sorted, in-range columns, which faer checks again here.
 fn pattern_ref(pattern: &Pattern) -> SymbolicSparseColMatRef<'_, usize> {
@@ -382,7 +405,7 @@ mod tests {
         let off = 1.0 - 1e-10;
         let values = vec![1.0, off, 1.0];
         let rhs = vec![1.0, -1.0];
-        let (x, residual, method) = system.solve(&values, std::slice::from_ref(&rhs), Par::Seq).expect("solves");
+        let (x, residual, method) = system.solve(&values, std::slice::from_ref(&rhs), Par::Seq, None).expect("solves");
         assert_eq!(method, Method::Direct);
         assert!(residual < 1e-6, "{residual}");
         // Exact: x = (1, -1) / (1 - off).
@@ -394,7 +417,7 @@ mod tests {
     fn a_singular_matrix_is_an_error_not_a_panic() {
         let pattern = Pattern::from_upper_columns(2, vec![0, 1, 3], vec![0, 0, 1]);
         let system = SymbolicSystem::new(pattern, &[0, 1], &[1, 1], Ordering::Amd).expect("symbolic");
-        let err = system.solve(&[1.0, 1.0, 1.0], &[vec![1.0, 0.0]], Par::Seq).expect_err("singular");
+        let err = system.solve(&[1.0, 1.0, 1.0], &[vec![1.0, 0.0]], Par::Seq, None).expect_err("singular");
         assert!(matches!(err, FemError::Singular(_)), "{err:?}");
     }
 }

@@ -214,27 +214,34 @@ pub fn simulate(
     let mesh = mesh::build(eye, plan, &options.mesh)?;
     check(cancel)?;
     let t1 = Instant::now();
-    let fem_err = |state| move |source| SimulationError::Fem { state, source };
-    let (intact_dofs, incised_dofs) = (DofMap::new(&mesh, eye, State::Intact), DofMap::new(&mesh, eye, State::Incised));
+    let fem_err = |state| {
+        move |source| match source {
+            FemError::Cancelled => SimulationError::Cancelled,
+            source => SimulationError::Fem { state, source },
+        }
+    };
+    let (intact_dofs, incised_dofs) =
+        rayon::join(|| DofMap::new(&mesh, eye, State::Intact), || DofMap::new(&mesh, eye, State::Incised));
     // The two models share the mesh: their patterns and orderings are analysed side by side and each
     // element matrix is integrated once for both. The two factorisations also run side by side, each on
     // one core (faer's parallel factorisation gains little on two cores: 4.5 s against 4.7 s sequential on
     // the standard mesh), unless their factors together would be too large to hold at once.
-    let mut prepared = fem::prepare_many(&mesh, eye, &[&intact_dofs, &incised_dofs], options.ordering).into_iter();
+    let mut prepared =
+        fem::prepare_many(&mesh, eye, &[&intact_dofs, &incised_dofs], options.ordering, cancel).into_iter();
     let mut next =
         |state| prepared.next().unwrap_or(Err(FemError::Invalid("missing model".into()))).map_err(fem_err(state));
     let (a, b) = (next(State::Intact)?, next(State::Incised)?);
     check(cancel)?;
     let (intact, incised) = if a.factor_nnz() + b.factor_nnz() <= SIDE_BY_SIDE_FACTOR_ENTRIES {
         let (a, b) = rayon::join(
-            || a.factor_and_solve(&intact_dofs, Par::Seq).map_err(fem_err(State::Intact)),
-            || b.factor_and_solve(&incised_dofs, Par::Seq).map_err(fem_err(State::Incised)),
+            || a.factor_and_solve(&intact_dofs, Par::Seq, cancel).map_err(fem_err(State::Intact)),
+            || b.factor_and_solve(&incised_dofs, Par::Seq, cancel).map_err(fem_err(State::Incised)),
         );
         (a?, b?)
     } else {
-        let a = a.factor_and_solve(&intact_dofs, Par::rayon(0)).map_err(fem_err(State::Intact))?;
+        let a = a.factor_and_solve(&intact_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Intact))?;
         check(cancel)?;
-        (a, b.factor_and_solve(&incised_dofs, Par::rayon(0)).map_err(fem_err(State::Incised))?)
+        (a, b.factor_and_solve(&incised_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Incised))?)
     };
     check(cancel)?;
     let t2 = Instant::now();
