@@ -28,14 +28,20 @@ fn job(revision: u64, plan: Plan, resolution: Resolution) -> Job {
     Job::new(revision, Arc::new(Eye::default_eye()), plan, SimulationOptions::new(resolution))
 }
 
-#[test]
-fn newest_revision_wins_and_a_running_job_is_cancelled() {
-    let published = Arc::new(AtomicUsize::new(0));
-    let p = Arc::clone(&published);
+/// A worker and the number of publications it has notified.
+fn counting_worker() -> (Worker, Arc<AtomicUsize>) {
+    let count = Arc::new(AtomicUsize::new(0));
+    let c = Arc::clone(&count);
     let worker = Worker::spawn(move || {
-        p.fetch_add(1, Ordering::SeqCst);
+        c.fetch_add(1, Ordering::SeqCst);
     })
     .expect("thread");
+    (worker, count)
+}
+
+#[test]
+fn newest_revision_wins_and_a_running_job_is_cancelled() {
+    let (worker, published) = counting_worker();
     // A slow standard solve, immediately superseded by a quick preview of another plan.
     let t = Instant::now();
     worker.submit(job(1, Preset::Rk8.plan(), Resolution::Standard));
@@ -114,12 +120,7 @@ fn a_non_preemptible_preview_finishes_before_the_next_job_runs() {
 /// to rest on a newer position) stops it: only the newer one is published.
 #[test]
 fn cancel_stale_stops_a_non_preemptible_job_behind_a_newer_one() {
-    let publications = Arc::new(AtomicUsize::new(0));
-    let p = Arc::clone(&publications);
-    let worker = Worker::spawn(move || {
-        p.fetch_add(1, Ordering::SeqCst);
-    })
-    .expect("thread");
+    let (worker, publications) = counting_worker();
     // A standard solve takes seconds here, so it is surely still running when cancelled.
     let mut first = job(1, Preset::Rk4.plan(), Resolution::Standard);
     first.preemptible = false;
