@@ -436,8 +436,21 @@ pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
         ("Max principal stress", format!("{:.3} MPa", o.max_principal_stress_mpa)),
         ("Unknowns", o.unknowns.to_string()),
         ("Worst residual", format!("{:.1e}", o.relative_residual)),
+        ("Solver", solver_label(&o.computed_from.solver)),
         ("Solve time", format!("{:.2} s", o.timings_s.total_s)),
     ]
+}
+
+/// How the two models were solved, in a table cell's width.
+fn solver_label(s: &crate::study::Solvers) -> String {
+    use crate::fem::Method;
+    match (s.intact, s.incised) {
+        (Method::PreconditionedCg { iterations: a }, Method::PreconditionedCg { iterations: b }) => {
+            format!("f32 Cholesky + CG, {a}/{b} it.")
+        }
+        (Method::Direct, Method::Direct) => "f64 Cholesky".to_string(),
+        (a, b) => format!("intact: {a}; incised: {b}"),
+    }
 }
 
 pub fn results_panel(ui: &mut egui::Ui, planner: &Planner, k: usize) {
