@@ -414,6 +414,21 @@ mod tests {
     }
 
     #[test]
+    fn a_cancelled_solve_stops_with_cancelled() {
+        let pattern = Pattern::from_upper_columns(2, vec![0, 1, 3], vec![0, 0, 1]);
+        let system = SymbolicSystem::new(pattern, &[0, 1], &[1, 1], Ordering::Amd).expect("symbolic");
+        let cancel = AtomicBool::new(true);
+        let err = system.solve(&[2.0, 0.5, 2.0], &[vec![1.0, 0.0]], Par::Seq, Some(&cancel)).expect_err("cancelled");
+        assert_eq!(err, FemError::Cancelled);
+        cancel.store(false, std::sync::atomic::Ordering::Relaxed);
+        let (x, _, method) =
+            system.solve(&[2.0, 0.5, 2.0], &[vec![1.0, 0.0]], Par::Seq, Some(&cancel)).expect("solves");
+        assert!(matches!(method, Method::PreconditionedCg { .. }), "{method:?}");
+        // [[2, 0.5], [0.5, 2]]^-1 (1, 0) = (2, -0.5) / 3.75.
+        assert!((x[0][0] - 2.0 / 3.75).abs() < 1e-12 && (x[0][1] + 0.5 / 3.75).abs() < 1e-12, "{x:?}");
+    }
+
+    #[test]
     fn a_singular_matrix_is_an_error_not_a_panic() {
         let pattern = Pattern::from_upper_columns(2, vec![0, 1, 3], vec![0, 0, 1]);
         let system = SymbolicSystem::new(pattern, &[0, 1], &[1, 1], Ordering::Amd).expect("symbolic");
