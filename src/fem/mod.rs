@@ -78,10 +78,12 @@ pub fn elastic_constants(eye: &Eye) -> Result<(f64, f64), FemError> {
     Ok((young_mpa, poisson))
 }
 
-/// Inflate the mesh (intact or incised) by the eye's IOP.
+/// Inflate the mesh (intact or incised) by the eye's IOP. The factorisation runs on one core: faer's parallel
+/// one was slower on the standard mesh with two cores (3.4-3.8 s against 3.0-3.2 s), and the two models of a
+/// simulate are factored side by side anyway.
 pub fn inflate(mesh: &Mesh, eye: &Eye, state: State, ordering: Ordering) -> Result<Solution, FemError> {
     let dofs = DofMap::new(mesh, eye, state);
-    inflate_with(mesh, eye, &dofs, ordering, Par::rayon(0))
+    inflate_with(mesh, eye, &dofs, ordering, Par::Seq)
 }
 
 /// Inflate with a given map of unknowns (boundary conditions and ties); `par` is the factorisation's
