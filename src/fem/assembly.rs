@@ -27,23 +27,7 @@ pub struct Pattern {
 impl Pattern {
     pub fn new(mesh: &Mesh, dofs: &DofMap) -> Self {
         let ng = dofs.group_size.len();
-        let mut adj: Vec<Vec<usize>> = vec![Vec::new(); ng];
-        for e in 0..mesh.element_count() {
-            let mut groups: Vec<usize> = mesh.element(e).iter().filter_map(|&v| dofs.node_group[v]).collect();
-            groups.sort_unstable();
-            groups.dedup();
-            for &a in &groups {
-                for &b in &groups {
-                    if a != b {
-                        adj[a].push(b);
-                    }
-                }
-            }
-        }
-        for a in adj.iter_mut() {
-            a.sort_unstable();
-            a.dedup();
-        }
+        let adj = group_adjacency(mesh, dofs);
         let mut neighbours = Vec::with_capacity(ng);
         let mut prefix = Vec::with_capacity(ng);
         let mut col_ptr = Vec::with_capacity(dofs.unknowns + 1);
@@ -112,6 +96,60 @@ impl Pattern {
         let k = self.neighbours[g].binary_search(&h).ok()?;
         Some(self.prefix[g][k])
     }
+}
+
+/// `items[offset[i]..offset[i + 1]]` lists what belongs to key i (compressed rows built by counting).
+fn compressed(keys: usize, pairs: impl Iterator<Item = (usize, usize)> + Clone) -> (Vec<usize>, Vec<usize>) {
+    let mut offset = vec![0usize; keys + 1];
+    for (k, _) in pairs.clone() {
+        offset[k + 1] += 1;
+    }
+    for i in 0..keys {
+        offset[i + 1] += offset[i];
+    }
+    let mut fill = offset.clone();
+    let mut items = vec![0usize; offset[keys]];
+    for (k, v) in pairs {
+        items[fill[k]] = v;
+        fill[k] += 1;
+    }
+    (offset, items)
+}
+
+/// For each group, the other groups it shares an element with (sorted). Each group walks the elements of its
+/// nodes with a marker array, in parallel over groups: no per-element pair lists to sort and merge.
+fn group_adjacency(mesh: &Mesh, dofs: &DofMap) -> Vec<Vec<usize>> {
+    let ng = dofs.group_size.len();
+    let npe = mesh.order.nodes_per_element();
+    let ne = mesh.element_count();
+    let (node_elements_at, node_elements) =
+        compressed(mesh.nodes.len(), (0..ne).flat_map(|e| mesh.element(e).iter().map(move |&v| (v, e))));
+    let (group_nodes_at, group_nodes) =
+        compressed(ng, dofs.node_group.iter().enumerate().filter_map(|(v, g)| g.map(|g| (g, v))));
+    (0..ng)
+        .into_par_iter()
+        .map_init(
+            || vec![usize::MAX; ng],
+            |marker, g| {
+                marker[g] = g;
+                let mut out = Vec::new();
+                for &v in &group_nodes[group_nodes_at[g]..group_nodes_at[g + 1]] {
+                    for &e in &node_elements[node_elements_at[v]..node_elements_at[v + 1]] {
+                        for &w in &mesh.elements[e * npe..(e + 1) * npe] {
+                            if let Some(h) = dofs.node_group[w] {
+                                if marker[h] != g {
+                                    marker[h] = g;
+                                    out.push(h);
+                                }
+                            }
+                        }
+                    }
+                }
+                out.sort_unstable();
+                out
+            },
+        )
+        .collect()
 }
 
 /// Numeric values of the stiffness matrix on `pattern`, elements assembled in parallel.
@@ -276,4 +314,37 @@ pub fn symmetric_mul(pattern: &Pattern, values: &[f64], x: &[f64]) -> Vec<f64> {
         }
     }
     y
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cornea::Eye;
+    use crate::fem::State;
+    use crate::mesh::{MeshOptions, Resolution, build};
+    use crate::plan::Preset;
+
+    /// The marker walk finds exactly the groups that share an element, for the tied (intact) and the opened
+    /// (incised) unknowns alike.
+    #[test]
+    fn group_adjacency_is_the_element_sharing_relation() {
+        let eye = Eye::default_eye();
+        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
+            .expect("mesh");
+        for state in [State::Intact, State::Incised] {
+            let dofs = DofMap::new(&mesh, &eye, state);
+            let mut expected: Vec<Vec<usize>> = vec![Vec::new(); dofs.group_size.len()];
+            for e in 0..mesh.element_count() {
+                let groups: Vec<usize> = mesh.element(e).iter().filter_map(|&v| dofs.node_group[v]).collect();
+                for &a in &groups {
+                    expected[a].extend(groups.iter().copied().filter(|&b| b != a));
+                }
+            }
+            for list in expected.iter_mut() {
+                list.sort_unstable();
+                list.dedup();
+            }
+            assert_eq!(group_adjacency(&mesh, &dofs), expected, "{state:?}");
+        }
+    }
 }
