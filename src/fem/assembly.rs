@@ -6,7 +6,7 @@
 use rayon::prelude::*;
 
 use super::dofs::DofMap;
-use super::element::{MAX_NODES, stiffness_into};
+use super::element::stiffness_into;
 use crate::mesh::wedge::{ElementOrder, FACE_BOTTOM, shape};
 use crate::mesh::{FaceRef, Mesh};
 
@@ -172,12 +172,8 @@ pub fn assemble_many(mesh: &Mesh, systems: &[(&DofMap, &Pattern)], d: &[[f64; 6]
     for first in (0..ne).step_by(BATCH) {
         let last = (first + BATCH).min(ne);
         batch[..(last - first) * ndof * ndof].par_chunks_mut(ndof * ndof).enumerate().for_each(|(i, ke)| {
-            let el = mesh.element(first + i);
-            let mut coords = [[0.0; 3]; MAX_NODES];
-            for (c, &v) in coords.iter_mut().zip(el) {
-                *c = mesh.nodes[v];
-            }
-            stiffness_into(mesh.order, &coords[..el.len()], d, ke);
+            let (coords, n) = mesh.element_coords(first + i);
+            stiffness_into(mesh.order, &coords[..n], d, ke);
         });
         let batch = &batch;
         values.par_iter_mut().zip(systems.par_iter()).for_each(|(values, &(dofs, pattern))| {

@@ -63,8 +63,7 @@ pub fn stiffness(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6]) ->
     k
 }
 
-/// Most nodes an element has (the 15-node wedge).
-pub const MAX_NODES: usize = 15;
+pub use crate::mesh::wedge::MAX_NODES;
 const MAX_POINTS: usize = 9;
 
 /// The stiffness quadrature with the shape function derivatives at its points, which are the same for

@@ -191,11 +191,15 @@ pub fn max_principal_stress(mesh: &Mesh, eye: &Eye, u: &[[f64; 3]]) -> Result<Ve
     let (e, nu) = elastic_constants(eye)?;
     let d = material::isotropic_d(e, nu);
     Ok((0..mesh.element_count())
+        .into_par_iter()
         .map(|el| {
             let nodes = mesh.element(el);
-            let coords: Vec<[f64; 3]> = nodes.iter().map(|&v| mesh.nodes[v]).collect();
-            let ue: Vec<[f64; 3]> = nodes.iter().map(|&v| u[v]).collect();
-            let s = element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords, &ue, &d);
+            let (coords, n) = mesh.element_coords(el);
+            let mut ue = [[0.0; 3]; element::MAX_NODES];
+            for (x, &v) in ue.iter_mut().zip(nodes) {
+                *x = u[v];
+            }
+            let s = element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords[..n], &ue[..n], &d);
             material::principal_values(s)[0]
         })
         .collect())

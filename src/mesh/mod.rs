@@ -13,6 +13,8 @@ pub use planar::{CutEdge, PlanarMesh, SizeField};
 pub use quality::QualityReport;
 pub use wedge::ElementOrder;
 
+use rayon::prelude::*;
+
 use crate::cornea::Eye;
 use crate::plan::{Cut, IncisionError, Plan, cuts_for};
 
@@ -164,15 +166,29 @@ impl Mesh {
         open::boundary_faces(self)
     }
     /// Volume (mm^3) by Gauss quadrature of the isoparametric elements.
+    /// Corner (and mid-edge) coordinates of an element, on the stack: the per-element loops over the
+    /// whole mesh run on every solve, where a heap allocation per element showed in profiles.
+    pub fn element_coords(&self, e: usize) -> ([[f64; 3]; wedge::MAX_NODES], usize) {
+        let mut coords = [[0.0; 3]; wedge::MAX_NODES];
+        let nodes = self.element(e);
+        for (c, &n) in coords.iter_mut().zip(nodes) {
+            *c = self.nodes[n];
+        }
+        (coords, nodes.len())
+    }
+
     pub fn volume(&self) -> f64 {
         let q = wedge::quadrature(self.order);
         let shapes: Vec<_> = q.iter().map(|(p, w)| (wedge::shape(self.order, *p).1, *w)).collect();
-        (0..self.element_count())
+        // Element volumes in parallel, summed in element order so the total does not depend on scheduling.
+        let volumes: Vec<f64> = (0..self.element_count())
+            .into_par_iter()
             .map(|e| {
-                let coords: Vec<[f64; 3]> = self.element(e).iter().map(|&n| self.nodes[n]).collect();
-                shapes.iter().map(|(d, w)| w * wedge::jacobian(d, &coords).1).sum::<f64>()
+                let (coords, n) = self.element_coords(e);
+                shapes.iter().map(|(d, w)| w * wedge::jacobian(d, &coords[..n]).1).sum::<f64>()
             })
-            .sum()
+            .collect();
+        volumes.iter().sum()
     }
     pub fn quality(&self) -> QualityReport {
         quality::report(self)

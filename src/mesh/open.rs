@@ -13,7 +13,8 @@ use super::{FaceRef, Mesh};
 type FaceKey = [usize; 4];
 
 fn face_key(mesh: &Mesh, f: FaceRef) -> FaceKey {
-    key_of(mesh.face_nodes(f)[..face_corners(f.face)].iter().copied())
+    let el = mesh.element(f.element);
+    key_of(faces(mesh.order)[f.face][..face_corners(f.face)].iter().map(|&k| el[k]))
 }
 
 fn key_of(corners: impl Iterator<Item = usize>) -> FaceKey {
@@ -26,11 +27,19 @@ fn key_of(corners: impl Iterator<Item = usize>) -> FaceKey {
 }
 
 fn face_map(mesh: &Mesh) -> HashMap<FaceKey, Vec<FaceRef>> {
-    let mut map: HashMap<FaceKey, Vec<FaceRef>> = HashMap::with_capacity(mesh.element_count() * 3);
+    face_map_where(mesh, |_| true)
+}
+
+/// The faces whose key passes `keep`, by key.
+fn face_map_where(mesh: &Mesh, keep: impl Fn(&FaceKey) -> bool) -> HashMap<FaceKey, Vec<FaceRef>> {
+    let mut map: HashMap<FaceKey, Vec<FaceRef>> = HashMap::new();
     for element in 0..mesh.element_count() {
         for face in 0..5 {
             let f = FaceRef { element, face };
-            map.entry(face_key(mesh, f)).or_default().push(f);
+            let key = face_key(mesh, f);
+            if keep(&key) {
+                map.entry(key).or_default().push(f);
+            }
         }
     }
     map
@@ -50,17 +59,22 @@ pub(super) fn open_cuts(mesh: &mut Mesh) -> usize {
     if mesh.cut_faces.is_empty() {
         return 0;
     }
-    let faces_of = face_map(mesh);
     let cut_keys: HashSet<FaceKey> = mesh.cut_faces.iter().map(|&f| face_key(mesh, f)).collect();
     let mut on_cut: Vec<usize> = mesh.cut_faces.iter().flat_map(|&f| mesh.face_nodes(f)).collect();
     on_cut.sort_unstable();
     on_cut.dedup();
-    let on_cut_set: HashSet<usize> = on_cut.iter().copied().collect();
+    let mut is_on_cut = vec![false; mesh.nodes.len()];
+    for &n in &on_cut {
+        is_on_cut[n] = true;
+    }
+    // Only faces touching a cut node are ever looked up (the faces around a cut node, and each cut face's
+    // partner): a map of those alone is a small fraction of all faces.
+    let faces_of = face_map_where(mesh, |key| key.iter().any(|&v| v != usize::MAX && is_on_cut[v]));
     let npe = mesh.order.nodes_per_element();
     let mut elements_of: HashMap<usize, Vec<usize>> = HashMap::new();
     for e in 0..mesh.element_count() {
         for &n in mesh.element(e) {
-            if on_cut_set.contains(&n) {
+            if is_on_cut[n] {
                 elements_of.entry(n).or_default().push(e);
             }
         }

@@ -1,5 +1,6 @@
 //! Mesh quality: sizes, angles, aspect ratios, inverted elements.
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use super::wedge::{jacobian, node_coordinates, shape};
@@ -62,10 +63,12 @@ pub(super) fn inverted_list(mesh: &Mesh) -> Vec<usize> {
     let mut points = node_coordinates(mesh.order);
     points.push([1.0 / 3.0, 1.0 / 3.0, 0.0]);
     let derivs: Vec<_> = points.iter().map(|p| shape(mesh.order, *p).1).collect();
+    // Checked on every mesh build; in parallel (rayon keeps the element order in the list).
     (0..mesh.element_count())
+        .into_par_iter()
         .filter(|&e| {
-            let coords: Vec<[f64; 3]> = mesh.element(e).iter().map(|&n| mesh.nodes[n]).collect();
-            derivs.iter().any(|d| jacobian(d, &coords).1 <= 0.0)
+            let (coords, n) = mesh.element_coords(e);
+            derivs.iter().any(|d| jacobian(d, &coords[..n]).1 <= 0.0)
         })
         .collect()
 }

@@ -22,6 +22,9 @@ impl ElementOrder {
     }
 }
 
+/// Most nodes an element has (the 15-node wedge).
+pub const MAX_NODES: usize = 15;
+
 /// Local faces, corners first (outward normal by the right-hand rule), then mid-edge nodes.
 pub const FACE_BOTTOM: usize = 0;
 pub const FACE_TOP: usize = 1;

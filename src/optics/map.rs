@@ -1,5 +1,6 @@
 //! Maps of a surface quantity on a polar grid, and difference maps.
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use super::curvature::{CurvatureMethod, axial_curvature, tangential_curvature, three_point_meridian};
@@ -147,27 +148,29 @@ pub fn power_map(
     }
     check_extent(surface, grid)?;
     let radii = grid.radii();
-    let mut values = Vec::with_capacity(grid.len());
-    for j in 0..grid.meridians {
+    // Meridians in parallel: on a deformed surface every point is a local surface fit, and the map of
+    // each solve is on the path from the plan to the picture.
+    let meridian = |j: usize| -> Vec<f64> {
         let phi = grid.angle_deg(j).to_radians();
         match method {
-            CurvatureMethod::Analytic => {
-                for &r in &radii {
+            CurvatureMethod::Analytic => radii
+                .iter()
+                .map(|&r| {
                     let (x, y) = (r * phi.cos(), r * phi.sin());
                     let k = match quantity {
                         MapQuantity::AxialPower => axial_curvature(surface, x, y, phi),
                         _ => tangential_curvature(surface, x, y, phi),
                     };
-                    values.push(power_from_curvature(k));
-                }
-            }
-            CurvatureMethod::ThreePointCircle => {
-                for (kt, ka) in three_point_meridian(surface, phi, &radii) {
-                    values.push(power_from_curvature(if quantity == MapQuantity::AxialPower { ka } else { kt }));
-                }
-            }
+                    power_from_curvature(k)
+                })
+                .collect(),
+            CurvatureMethod::ThreePointCircle => three_point_meridian(surface, phi, &radii)
+                .into_iter()
+                .map(|(kt, ka)| power_from_curvature(if quantity == MapQuantity::AxialPower { ka } else { kt }))
+                .collect(),
         }
-    }
+    };
+    let values: Vec<f64> = (0..grid.meridians).into_par_iter().map(meridian).collect::<Vec<_>>().concat();
     let method_label = match method {
         CurvatureMethod::Analytic => "analytic curvature",
         CurvatureMethod::ThreePointCircle => "three-point circle",
