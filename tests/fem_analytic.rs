@@ -104,8 +104,8 @@ fn thick_sphere_matches_lame_within_a_tenth_of_a_percent() {
                 * ((1.0 - 2.0 * nu) * r + (1.0 + nu) * b.powi(3) / (2.0 * r * r))
         };
         let mesh = build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Standard, order)).expect("mesh");
-        let dofs = DofMap::sliding_on_rays(&mesh, centre);
-        let s = inflate_with(&mesh, &eye, &dofs, Ordering::NestedDissection, Par::Seq).expect("solves");
+        let mut dofs = DofMap::sliding_on_rays(&mesh, centre);
+        let s = inflate_with(&mesh, &eye, &mut dofs, Ordering::NestedDissection, Par::Seq).expect("solves");
         let mut worst = 0.0f64;
         for (x, u) in mesh.nodes.iter().zip(&s.displacements) {
             let d = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
@@ -130,9 +130,9 @@ fn unsupported_model_is_reported_singular() {
     let eye = Eye::default_eye();
     let mesh =
         build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
-    let dofs = DofMap::unsupported(&mesh);
+    let mut dofs = DofMap::unsupported(&mesh);
     let err =
-        inflate_with(&mesh, &eye, &dofs, Ordering::NestedDissection, Par::Seq).expect_err("rigid motions are free");
+        inflate_with(&mesh, &eye, &mut dofs, Ordering::NestedDissection, Par::Seq).expect_err("rigid motions are free");
     let msg = err.to_string();
     assert!(msg.contains("singular") || msg.contains("residual"), "{msg}");
 }
@@ -140,18 +140,11 @@ fn unsupported_model_is_reported_singular() {
 /// The symbolic analysis is reused for a new material on the same pattern, and the answer scales as 1/E.
 #[test]
 fn symbolic_analysis_is_reused_for_new_values() {
-    use keratoplan::fem::SymbolicSystem;
     let eye = Eye::default_eye();
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
-    let dofs = DofMap::new(&mesh, &eye, keratoplan::fem::State::Incised);
-    let system = SymbolicSystem::new(
-        Pattern::new(&mesh, &dofs),
-        &dofs.group_offset,
-        &dofs.group_size,
-        Ordering::NestedDissection,
-    )
-    .expect("symbolic");
+    let mut dofs = DofMap::new(&mesh, &eye, keratoplan::fem::State::Incised);
+    let (system, _) = keratoplan::fem::analyse(&mesh, &mut dofs, Ordering::NestedDissection).expect("symbolic");
     let rhs = dofs.gather(&pressure_forces(&mesh, &mesh.posterior_faces(), eye.iop_mpa()));
     let mut first = None;
     for young in [3.0, 6.0] {

@@ -1,4 +1,4 @@
-//! The stiffness matrix (upper triangle, compressed sparse columns) and the pressure load.
+//! The stiffness matrix (lower triangle, compressed sparse columns) and the pressure load.
 //!
 //! The pattern is built once per (mesh, unknowns) from group adjacency: a node's three unknowns or a hinge
 //! column's rotation form a group, so each element scatters whole blocks found by one binary search.
@@ -10,58 +10,61 @@ use super::element::stiffness_into;
 use crate::mesh::wedge::{ElementOrder, FACE_BOTTOM, shape};
 use crate::mesh::{FaceRef, Mesh};
 
-/// Sparsity of the upper triangle of the stiffness matrix.
+/// Sparsity of the lower triangle of the stiffness matrix (what faer's supernodal factorisation reads).
 #[derive(Debug, Clone)]
 pub struct Pattern {
     pub n: usize,
     pub col_ptr: Vec<usize>,
     pub row_idx: Vec<usize>,
-    /// For each group: its lower-or-equal neighbour groups (sorted; the group itself last).
+    /// For each group: its higher-numbered neighbour groups (sorted).
     neighbours: Vec<Vec<usize>>,
     /// For each group: prefix sums of the neighbour group sizes (same length as `neighbours`).
     prefix: Vec<Vec<usize>>,
-    /// Group adjacency (symmetric, without self), for orderings.
+    /// Group adjacency (symmetric, without self), for orderings and the symbolic analysis.
     pub group_graph: Vec<Vec<usize>>,
 }
 
 impl Pattern {
+    /// The pattern of the unknowns as `dofs` numbers them.
     pub fn new(mesh: &Mesh, dofs: &DofMap) -> Self {
+        Self::from_groups(group_adjacency(mesh, dofs), dofs)
+    }
+
+    /// The pattern from the group adjacency (symmetric, sorted lists, without self) in `dofs`' numbering.
+    /// Column j of group g holds the group's own unknowns from j on, then every unknown of each
+    /// higher-numbered neighbour group: whole blocks, so an element scatters a block after one search.
+    pub fn from_groups(adj: Vec<Vec<usize>>, dofs: &DofMap) -> Self {
         let ng = dofs.group_size.len();
-        let adj = group_adjacency(mesh, dofs);
         let mut neighbours = Vec::with_capacity(ng);
         let mut prefix = Vec::with_capacity(ng);
         let mut col_ptr = Vec::with_capacity(dofs.unknowns + 1);
         let mut row_idx = Vec::new();
         col_ptr.push(0);
-        for g in 0..ng {
-            let mut lower: Vec<usize> = adj[g].iter().copied().filter(|&h| h < g).collect();
-            lower.push(g);
-            let mut pre = Vec::with_capacity(lower.len());
+        for (g, nb) in adj.iter().enumerate() {
+            let higher: Vec<usize> = nb.iter().copied().filter(|&h| h > g).collect();
+            let mut pre = Vec::with_capacity(higher.len());
             let mut acc = 0;
-            for &h in &lower {
+            for &h in &higher {
                 pre.push(acc);
                 acc += dofs.group_size[h];
             }
+            let own = dofs.group_offset[g]..dofs.group_offset[g] + dofs.group_size[g];
             for local in 0..dofs.group_size[g] {
-                for &h in &lower[..lower.len() - 1] {
-                    for k in 0..dofs.group_size[h] {
-                        row_idx.push(dofs.group_offset[h] + k);
-                    }
-                }
-                for k in 0..=local {
-                    row_idx.push(dofs.group_offset[g] + k);
+                row_idx.extend(own.start + local..own.end);
+                for &h in &higher {
+                    row_idx.extend(dofs.group_offset[h]..dofs.group_offset[h] + dofs.group_size[h]);
                 }
                 col_ptr.push(row_idx.len());
             }
-            neighbours.push(lower);
+            neighbours.push(higher);
             prefix.push(pre);
         }
         Pattern { n: dofs.unknowns, col_ptr, row_idx, neighbours, prefix, group_graph: adj }
     }
 
-    /// A pattern of one-unknown groups from its upper-triangle columns (for solver tests on small matrices).
+    /// A pattern of one-unknown groups from its lower-triangle columns (for solver tests on small matrices).
     #[cfg(test)]
-    pub(crate) fn from_upper_columns(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Self {
+    pub(crate) fn from_lower_columns(n: usize, col_ptr: Vec<usize>, row_idx: Vec<usize>) -> Self {
         let mut group_graph = vec![Vec::new(); n];
         for j in 0..n {
             for &i in &row_idx[col_ptr[j]..col_ptr[j + 1]] {
@@ -90,8 +93,8 @@ impl Pattern {
         self.row_idx.len()
     }
 
-    /// Offset of row group `h` within every column of group `g` (h <= g): entry (h, i; g, j) is at
-    /// col_ptr[offset(g) + j] + block_base + i.
+    /// Offset of row group `h` after the diagonal part of every column of group `g` (h > g): entry
+    /// (h, i; g, j) is at col_ptr[offset(g) + j] + (size(g) - j) + block_base + i.
     fn block_base(&self, h: usize, g: usize) -> Option<usize> {
         let k = self.neighbours[g].binary_search(&h).ok()?;
         Some(self.prefix[g][k])
@@ -118,7 +121,7 @@ fn compressed(keys: usize, pairs: impl Iterator<Item = (usize, usize)> + Clone) 
 
 /// For each group, the other groups it shares an element with (sorted). Each group walks the elements of its
 /// nodes with a marker array, in parallel over groups: no per-element pair lists to sort and merge.
-fn group_adjacency(mesh: &Mesh, dofs: &DofMap) -> Vec<Vec<usize>> {
+pub(crate) fn group_adjacency(mesh: &Mesh, dofs: &DofMap) -> Vec<Vec<usize>> {
     let ng = dofs.group_size.len();
     let npe = mesh.order.nodes_per_element();
     let ne = mesh.element_count();
@@ -149,6 +152,22 @@ fn group_adjacency(mesh: &Mesh, dofs: &DofMap) -> Vec<Vec<usize>> {
                 out
             },
         )
+        .collect()
+}
+
+/// The group graph in a new numbering: group `new_to_old[k]` becomes k (lists sorted again).
+pub(crate) fn relabel_groups(graph: Vec<Vec<usize>>, new_to_old: &[usize]) -> Vec<Vec<usize>> {
+    let mut old_to_new = vec![0; graph.len()];
+    for (new, &old) in new_to_old.iter().enumerate() {
+        old_to_new[old] = new;
+    }
+    new_to_old
+        .par_iter()
+        .map(|&old| {
+            let mut nb: Vec<usize> = graph[old].iter().map(|&h| old_to_new[h]).collect();
+            nb.sort_unstable();
+            nb
+        })
         .collect()
 }
 
@@ -195,7 +214,7 @@ pub(crate) fn written_zeros(n: usize) -> Vec<f64> {
     v
 }
 
-/// Add one element matrix (dense, row-major, 3 unknowns per node) into the upper triangle `values`.
+/// Add one element matrix (dense, row-major, 3 unknowns per node) into the lower triangle `values`.
 fn scatter(el: &[usize], ke: &[f64], dofs: &DofMap, pattern: &Pattern, values: &mut [f64]) {
     let npe = el.len();
     let ndof = 3 * npe;
@@ -204,38 +223,50 @@ fn scatter(el: &[usize], ke: &[f64], dofs: &DofMap, pattern: &Pattern, values: &
         let la = dofs.node_lever[el[a]];
         for b in 0..npe {
             let Some(gb) = dofs.node_group[el[b]] else { continue };
-            if ga > gb {
+            if ga < gb {
                 continue;
             }
             let lb = dofs.node_lever[el[b]];
             let block = |i: usize, j: usize| ke[(3 * a + i) * ndof + 3 * b + j];
-            // One search per block: entry (i, j) then sits at column start + row offset + i.
-            let Some(base) = pattern.block_base(ga, gb) else { continue };
-            let col0 = dofs.group_offset[gb];
+            // One search per block; then (row unknown i of ga, column unknown j of gb) sits at `at(i, j)`.
+            let base = if ga == gb {
+                None
+            } else {
+                match pattern.block_base(ga, gb) {
+                    Some(base) => Some(base),
+                    None => continue,
+                }
+            };
+            let (col0, size) = (dofs.group_offset[gb], dofs.group_size[gb]);
+            let at = |i: usize, j: usize| {
+                let start = pattern.col_ptr[col0 + j];
+                match base {
+                    None => start + i - j,
+                    Some(base) => start + (size - j) + base + i,
+                }
+            };
             match (la, lb) {
                 (None, None) => {
                     for j in 0..3 {
-                        let start = pattern.col_ptr[col0 + j] + base;
-                        let imax = if ga == gb { j } else { 2 };
-                        for i in 0..=imax {
-                            values[start + i] += block(i, j);
+                        let imin = if base.is_none() { j } else { 0 };
+                        for i in imin..3 {
+                            values[at(i, j)] += block(i, j);
                         }
                     }
                 }
                 (None, Some(lb)) => {
-                    let start = pattern.col_ptr[col0] + base;
                     for i in 0..3 {
-                        values[start + i] += (0..3).map(|j| block(i, j) * lb[j]).sum::<f64>();
+                        values[at(i, 0)] += (0..3).map(|j| block(i, j) * lb[j]).sum::<f64>();
                     }
                 }
                 (Some(la), None) => {
                     for j in 0..3 {
-                        values[pattern.col_ptr[col0 + j] + base] += (0..3).map(|i| la[i] * block(i, j)).sum::<f64>();
+                        values[at(0, j)] += (0..3).map(|i| la[i] * block(i, j)).sum::<f64>();
                     }
                 }
                 (Some(la), Some(lb)) => {
                     let v: f64 = (0..3).map(|i| (0..3).map(|j| la[i] * block(i, j) * lb[j]).sum::<f64>()).sum();
-                    values[pattern.col_ptr[col0] + base] += v;
+                    values[at(0, 0)] += v;
                 }
             }
         }
@@ -296,7 +327,7 @@ pub fn pressure_forces(mesh: &Mesh, faces: &[FaceRef], p_mpa: f64) -> Vec<[f64; 
     f
 }
 
-/// y = A x for the symmetric matrix stored as its upper triangle.
+/// y = A x for the symmetric matrix stored as one triangle.
 pub fn symmetric_mul(pattern: &Pattern, values: &[f64], x: &[f64]) -> Vec<f64> {
     let mut y = vec![0.0; pattern.n];
     for j in 0..pattern.n {

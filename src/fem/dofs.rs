@@ -45,6 +45,18 @@ pub struct DofMap {
     pub boundary: Boundary,
 }
 
+/// First unknown of each group.
+fn offsets(group_size: &[usize]) -> Vec<usize> {
+    let mut acc = 0;
+    group_size
+        .iter()
+        .map(|&s| {
+            acc += s;
+            acc - s
+        })
+        .collect()
+}
+
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
@@ -125,12 +137,8 @@ impl DofMap {
                 columns.push(HingeColumn { pivot, axis, nodes: members });
             }
         }
-        let mut group_offset = Vec::with_capacity(group_size.len());
-        let mut unknowns = 0;
-        for &s in &group_size {
-            group_offset.push(unknowns);
-            unknowns += s;
-        }
+        let group_offset = offsets(&group_size);
+        let unknowns = group_size.iter().sum();
         DofMap { node_group, node_lever, group_offset, group_size, unknowns, columns, state, boundary: eye.boundary }
     }
 
@@ -160,12 +168,8 @@ impl DofMap {
                 group_size.push(1);
             }
         }
-        let mut group_offset = Vec::with_capacity(group_size.len());
-        let mut unknowns = 0;
-        for &s in &group_size {
-            group_offset.push(unknowns);
-            unknowns += s;
-        }
+        let group_offset = offsets(&group_size);
+        let unknowns = group_size.iter().sum();
         DofMap {
             node_group,
             node_lever,
@@ -191,6 +195,23 @@ impl DofMap {
             state: State::Incised,
             boundary: Boundary::Hinged,
         }
+    }
+
+    /// Renumber the groups so that group `new_to_old[k]` becomes group k; the unknowns follow the groups.
+    /// Numbering the unknowns in elimination order lets the factorisation work on the matrix as assembled,
+    /// with no permuted copy of it. `new_to_old` must be a permutation of the groups.
+    pub fn renumber(&mut self, new_to_old: &[usize]) {
+        let ng = self.group_size.len();
+        debug_assert_eq!(new_to_old.len(), ng);
+        let mut old_to_new = vec![0; ng];
+        for (new, &old) in new_to_old.iter().enumerate() {
+            old_to_new[old] = new;
+        }
+        for g in self.node_group.iter_mut().flatten() {
+            *g = old_to_new[*g];
+        }
+        self.group_size = new_to_old.iter().map(|&old| self.group_size[old]).collect();
+        self.group_offset = offsets(&self.group_size);
     }
 
     /// The unknowns and coefficients a node's displacement component k depends on (none when clamped).

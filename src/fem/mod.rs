@@ -82,13 +82,19 @@ pub fn elastic_constants(eye: &Eye) -> Result<(f64, f64), FemError> {
 /// one was slower on the standard mesh with two cores (3.4-3.8 s against 3.0-3.2 s), and the two models of a
 /// simulate are factored side by side anyway.
 pub fn inflate(mesh: &Mesh, eye: &Eye, state: State, ordering: Ordering) -> Result<Solution, FemError> {
-    let dofs = DofMap::new(mesh, eye, state);
-    inflate_with(mesh, eye, &dofs, ordering, Par::Seq)
+    let mut dofs = DofMap::new(mesh, eye, state);
+    inflate_with(mesh, eye, &mut dofs, ordering, Par::Seq)
 }
 
-/// Inflate with a given map of unknowns (boundary conditions and ties); `par` is the factorisation's
-/// parallelism (sequential when two inflations run side by side).
-pub fn inflate_with(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering, par: Par) -> Result<Solution, FemError> {
+/// Inflate with a given map of unknowns (boundary conditions and ties; renumbered in elimination order);
+/// `par` is the factorisation's parallelism (sequential when two inflations run side by side).
+pub fn inflate_with(
+    mesh: &Mesh,
+    eye: &Eye,
+    dofs: &mut DofMap,
+    ordering: Ordering,
+    par: Par,
+) -> Result<Solution, FemError> {
     prepare(mesh, eye, dofs, ordering)?.factor_and_solve(dofs, par, None)
 }
 
@@ -102,20 +108,42 @@ pub struct Prepared {
     timings: SolveTimings,
 }
 
-/// Pattern, symbolic analysis, assembly and load of one inflation.
-pub fn prepare(mesh: &Mesh, eye: &Eye, dofs: &DofMap, ordering: Ordering) -> Result<Prepared, FemError> {
-    prepare_many(mesh, eye, &[dofs], ordering, None).remove(0)
+/// Pattern, symbolic analysis, assembly and load of one inflation (`dofs` renumbered in elimination order).
+pub fn prepare(mesh: &Mesh, eye: &Eye, dofs: &mut DofMap, ordering: Ordering) -> Result<Prepared, FemError> {
+    prepare_many(mesh, eye, &mut [dofs], ordering, None).remove(0)
 }
 
-/// `prepare` for several models of one mesh (the intact and the incised cornea): patterns and symbolic
-/// analyses side by side, then one assembly pass that integrates each element once for all of them.
-/// One result per model, in order.
+/// Order the unknowns of `dofs` for the factorisation (`ordering` resolved by size), renumber them in that
+/// order, and build the pattern and its symbolic factorisation, with the time of each part.
+pub fn analyse(mesh: &Mesh, dofs: &mut DofMap, ordering: Ordering) -> Result<(SymbolicSystem, SolveTimings), FemError> {
+    let t0 = Instant::now();
+    let graph = assembly::group_adjacency(mesh, dofs);
+    let t1 = Instant::now();
+    let ordering = ordering.resolve(dofs.unknowns);
+    let order = solver::order_groups(&graph, &dofs.group_size, ordering)?;
+    dofs.renumber(&order);
+    let t2 = Instant::now();
+    let pattern = assembly::Pattern::from_groups(assembly::relabel_groups(graph, &order), dofs);
+    let t3 = Instant::now();
+    let system = SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, ordering)?;
+    let timings = SolveTimings {
+        pattern_s: (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64(),
+        symbolic_s: (t2 - t1).as_secs_f64() + t3.elapsed().as_secs_f64(),
+        ..SolveTimings::default()
+    };
+    Ok((system, timings))
+}
+
+/// `prepare` for several models of one mesh (the intact and the incised cornea): orderings, patterns and
+/// symbolic analyses side by side, then one assembly pass that integrates each element once for all of
+/// them. Each model's unknowns are renumbered in its elimination order, so the factorisation reads the
+/// matrix as assembled. One result per model, in order.
 ///
 /// `cancel` is checked between the analyses and the assembly.
 pub fn prepare_many(
     mesh: &Mesh,
     eye: &Eye,
-    dofs: &[&DofMap],
+    dofs: &mut [&mut DofMap],
     ordering: Ordering,
     cancel: Option<&AtomicBool>,
 ) -> Vec<Result<Prepared, FemError>> {
@@ -123,28 +151,15 @@ pub fn prepare_many(
         Ok(c) => c,
         Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
     };
-    let analysed: Vec<Result<(SymbolicSystem, SolveTimings), FemError>> = dofs
-        .par_iter()
-        .map(|dofs| {
-            let t0 = Instant::now();
-            let pattern = assembly::Pattern::new(mesh, dofs);
-            let t1 = Instant::now();
-            let system = SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, ordering)?;
-            let timings = SolveTimings {
-                pattern_s: (t1 - t0).as_secs_f64(),
-                symbolic_s: t1.elapsed().as_secs_f64(),
-                ..SolveTimings::default()
-            };
-            Ok((system, timings))
-        })
-        .collect();
+    let analysed: Vec<Result<(SymbolicSystem, SolveTimings), FemError>> =
+        dofs.par_iter_mut().map(|dofs| analyse(mesh, dofs, ordering)).collect();
     if let Err(err) = solver::check(cancel) {
         return dofs.iter().map(|_| Err(err.clone())).collect();
     }
     let t2 = Instant::now();
     let d = material::isotropic_d(e, nu);
     let ready: Vec<(&DofMap, &SymbolicSystem)> =
-        dofs.iter().zip(&analysed).filter_map(|(d, a)| a.as_ref().ok().map(|(s, _)| (*d, s))).collect();
+        dofs.iter().zip(&analysed).filter_map(|(d, a)| a.as_ref().ok().map(|(s, _)| (&**d, s))).collect();
     let pairs: Vec<(&DofMap, &assembly::Pattern)> = ready.iter().map(|(d, s)| (*d, &s.pattern)).collect();
     let mut values = assembly::assemble_many(mesh, &pairs, &d).into_iter();
     let forces = assembly::pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa());

@@ -6,13 +6,15 @@ use std::sync::atomic::AtomicBool;
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltParams;
-use faer::perm::Perm;
 use faer::sparse::linalg::amd;
-use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+use faer::sparse::linalg::cholesky::simplicial::EliminationTreeRef;
+use faer::sparse::linalg::cholesky::supernodal::{
+    SupernodalLltRef, SymbolicSupernodalCholesky, factorize_supernodal_numeric_llt,
+    factorize_supernodal_numeric_llt_scratch, factorize_supernodal_symbolic_cholesky,
+    factorize_supernodal_symbolic_cholesky_scratch,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par, Side, Spec};
+use faer::{Conj, MatMut, Par, Spec};
 
 use super::FemError;
 use super::assembly::{Pattern, symmetric_mul};
@@ -78,8 +80,9 @@ impl std::fmt::Display for Method {
 
 /// A pattern with its symbolic factorisation.
 pub struct SymbolicSystem {
+    /// The pattern, its unknowns numbered in elimination order.
     pub pattern: Pattern,
-    cholesky: SymbolicCholesky<usize>,
+    cholesky: SymbolicSupernodalCholesky<usize>,
     pub ordering: Ordering,
 }
 
@@ -93,18 +96,28 @@ impl std::fmt::Debug for SymbolicSystem {
     }
 }
 
-/// Nested-dissection permutation (new -> old) of the unknowns from METIS on the group graph.
-fn nested_dissection(pattern: &Pattern, group_offset: &[usize], group_size: &[usize]) -> Result<Vec<usize>, FemError> {
-    let ng = pattern.group_graph.len();
+/// The groups in elimination order (new -> old) for a fill-reducing `ordering` (resolved) of the group graph.
+/// A node's three unknowns share their pattern, so ordering groups gives the fill of ordering unknowns on a
+/// graph nine times smaller.
+pub fn order_groups(graph: &[Vec<usize>], group_size: &[usize], ordering: Ordering) -> Result<Vec<usize>, FemError> {
+    match ordering {
+        Ordering::NestedDissection => nested_dissection(graph, group_size),
+        Ordering::Amd | Ordering::Auto => minimum_degree(graph),
+    }
+}
+
+/// METIS nested dissection of the group graph, each group weighted by its unknowns.
+fn nested_dissection(graph: &[Vec<usize>], group_size: &[usize]) -> Result<Vec<usize>, FemError> {
+    let ng = graph.len();
     if ng < 2 {
-        return Ok((0..pattern.n).collect());
+        return Ok((0..ng).collect());
     }
     let to_idx =
         |v: usize| metis_sys::idx_t::try_from(v).map_err(|_| FemError::Ordering("graph too large for METIS".into()));
     let mut xadj = Vec::with_capacity(ng + 1);
     let mut adjncy = Vec::new();
     xadj.push(0);
-    for nb in &pattern.group_graph {
+    for nb in graph {
         for &h in nb {
             adjncy.push(to_idx(h)?);
         }
@@ -119,7 +132,7 @@ fn nested_dissection(pattern: &Pattern, group_offset: &[usize], group_size: &[us
     unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };
     options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
     // SAFETY: xadj has ng + 1 entries, adjncy xadj[ng] entries with values in 0..ng (a symmetric graph
-    // without self loops, built above), vwgt ng entries; perm and iperm have room for ng entries.
+    // without self loops, built by `group_adjacency`), vwgt ng entries; perm and iperm have room for ng.
     let status = unsafe {
         metis_sys::METIS_NodeND(
             &mut nvtxs,
@@ -134,24 +147,19 @@ fn nested_dissection(pattern: &Pattern, group_offset: &[usize], group_size: &[us
     if status != metis_sys::rstatus_et_METIS_OK {
         return Err(FemError::Ordering(format!("METIS_NodeND failed with status {status}")));
     }
-    // METIS: row i of the permuted matrix is row perm[i] of the original; expand groups to unknowns.
-    let mut out = Vec::with_capacity(pattern.n);
-    for &g in &perm {
-        let g = usize::try_from(g).map_err(|_| FemError::Ordering("METIS returned a negative index".into()))?;
-        out.extend(group_offset[g]..group_offset[g] + group_size[g]);
-    }
-    Ok(out)
+    // METIS: row i of the permuted matrix is row perm[i] of the original.
+    perm.iter()
+        .map(|&g| usize::try_from(g).map_err(|_| FemError::Ordering("METIS returned a negative index".into())))
+        .collect()
 }
 
-/// Approximate-minimum-degree permutation (new -> old) of the unknowns, computed on the group graph: a
-/// node's three unknowns share their pattern, so ordering nodes gives the fill of ordering unknowns on a
-/// graph nine times smaller.
-fn minimum_degree(pattern: &Pattern, group_offset: &[usize], group_size: &[usize]) -> Result<Vec<usize>, FemError> {
-    let ng = pattern.group_graph.len();
+/// faer's approximate minimum degree on the group graph.
+fn minimum_degree(graph: &[Vec<usize>]) -> Result<Vec<usize>, FemError> {
+    let ng = graph.len();
     let mut col_ptr = Vec::with_capacity(ng + 1);
     let mut row_idx = Vec::new();
     col_ptr.push(0usize);
-    for nb in &pattern.group_graph {
+    for nb in graph {
         row_idx.extend_from_slice(nb);
         col_ptr.push(row_idx.len());
     }
@@ -161,14 +169,57 @@ fn minimum_degree(pattern: &Pattern, group_offset: &[usize], group_size: &[usize
         .map_err(|_| FemError::Ordering("out of memory for the minimum-degree ordering".into()))?;
     amd::order(&mut perm, &mut perm_inv, graph.as_ref(), Default::default(), MemStack::new(&mut mem))
         .map_err(|e| FemError::Ordering(format!("minimum-degree ordering failed: {e:?}")))?;
-    let mut out = Vec::with_capacity(pattern.n);
-    for &g in &perm {
-        out.extend(group_offset[g]..group_offset[g] + group_size[g]);
+    Ok(perm)
+}
+
+/// Elimination tree and column counts of the factor, computed on the group graph and expanded to the
+/// unknowns. faer's own analysis walks every row subtree of the scalar matrix (work of the size of the
+/// factor, 15-20 ms of a 25 ms analysis on the preview mesh); on groups the walk is nine times shorter.
+/// Within a group the unknowns form a chain (each is the parent of the one before), and the last one's
+/// parent is the first unknown of the parent group, exactly the elimination tree of the scalar matrix,
+/// since every unknown of a group has the pattern of the group.
+fn elimination_tree(graph: &[Vec<usize>], group_offset: &[usize], group_size: &[usize]) -> (Vec<isize>, Vec<usize>) {
+    let ng = graph.len();
+    let n: usize = group_size.iter().sum();
+    let mut parent = vec![usize::MAX; ng];
+    let mut visited = vec![usize::MAX; ng];
+    // Unknowns of the other groups in each group's column of the factor.
+    let mut below = vec![0usize; ng];
+    for j in 0..ng {
+        visited[j] = j;
+        for &start in graph[j].iter().take_while(|&&i| i < j) {
+            let mut i = start;
+            while visited[i] != j {
+                if parent[i] == usize::MAX {
+                    parent[i] = j;
+                }
+                below[i] += group_size[j];
+                visited[i] = j;
+                i = parent[i];
+            }
+        }
     }
-    Ok(out)
+    let mut etree = vec![-1isize; n];
+    let mut col_counts = vec![0usize; n];
+    for g in 0..ng {
+        let (first, size) = (group_offset[g], group_size[g]);
+        for k in 0..size {
+            col_counts[first + k] = (size - k) + below[g];
+            etree[first + k] = if k + 1 < size {
+                (first + k + 1) as isize
+            } else if parent[g] != usize::MAX {
+                group_offset[parent[g]] as isize
+            } else {
+                -1
+            };
+        }
+    }
+    (etree, col_counts)
 }
 
 impl SymbolicSystem {
+    /// The symbolic factorisation of `pattern`, whose unknowns are numbered in elimination order
+    /// (`order_groups`, then `DofMap::renumber`); `ordering` records which ordering that was.
     pub fn new(
         pattern: Pattern,
         group_offset: &[usize],
@@ -176,25 +227,68 @@ impl SymbolicSystem {
         ordering: Ordering,
     ) -> Result<Self, FemError> {
         let n = pattern.n;
-        let params = CholeskySymbolicParams::default();
-        let ordering = ordering.resolve(n);
-        let fwd = match ordering {
-            Ordering::Amd | Ordering::Auto => minimum_degree(&pattern, group_offset, group_size)?,
-            Ordering::NestedDissection => nested_dissection(&pattern, group_offset, group_size)?,
-        };
-        let mut inv = vec![0usize; n];
-        for (new, &old) in fwd.iter().enumerate() {
-            inv[old] = new;
+        let (etree, col_counts) = elimination_tree(&pattern.group_graph, group_offset, group_size);
+        // The supernodal row structure is found by walking up the supernodal tree from the rows of each
+        // column above the diagonal. A group's unknowns always share one fundamental supernode, so the
+        // first unknown of each lower neighbour group reaches every supernode the whole group does: that
+        // upper pattern, a third of the full one, gives the same structure (a unit test compares the two).
+        let mut up_ptr = Vec::with_capacity(n + 1);
+        let mut up_idx = Vec::new();
+        up_ptr.push(0usize);
+        for (g, nb) in pattern.group_graph.iter().enumerate() {
+            let lower = nb.iter().take_while(|&&h| h < g).map(|&h| group_offset[h]);
+            let start = up_idx.len();
+            up_idx.extend(lower);
+            let end = up_idx.len();
+            for _ in 1..group_size[g] {
+                up_idx.extend_from_within(start..end);
+            }
+            for k in 0..group_size[g] {
+                up_ptr.push(start + (k + 1) * (end - start));
+            }
         }
-        let perm = Perm::<usize>::new_checked(fwd.into_boxed_slice(), inv.into_boxed_slice(), n);
-        let cholesky = factorize_symbolic_cholesky(
-            pattern_ref(&pattern),
-            Side::Upper,
-            SymmetricOrdering::Custom(perm.as_ref()),
-            params,
+        let upper = SymbolicSparseColMatRef::new_checked(n, n, &up_ptr, None, &up_idx);
+        // SAFETY: `etree` is the elimination tree of this matrix, the array that
+        // `simplicial::prefactorize_symbolic_cholesky` fills (same encoding: parent index, -1 for a root); the
+        // unit test `elimination_tree_matches_faer` checks the two agree.
+        let tree = unsafe { EliminationTreeRef::<usize>::from_inner(&etree) };
+        let mut mem = MemBuffer::try_new(factorize_supernodal_symbolic_cholesky_scratch::<usize>(n))
+            .map_err(|_| FemError::Factorisation("out of memory for the symbolic analysis".into()))?;
+        let cholesky = factorize_supernodal_symbolic_cholesky(
+            upper,
+            tree,
+            &col_counts,
+            MemStack::new(&mut mem),
+            Default::default(),
         )
         .map_err(|e| FemError::Factorisation(format!("symbolic analysis failed: {e:?}")))?;
         Ok(Self { pattern, cholesky, ordering })
+    }
+
+    /// The numeric Cholesky factor of `a` (this pattern's lower triangle) in precision T; the inner error
+    /// when the matrix is not positive definite in that precision.
+    fn factor<T: faer::traits::ComplexField>(
+        &self,
+        a: SparseColMatRef<'_, usize, T>,
+        par: Par,
+    ) -> Result<Result<Vec<T>, faer::linalg::cholesky::llt::factor::LltError>, FemError> {
+        let mut l_values = vec![T::zero_impl(); self.cholesky.len_val()];
+        let mut mem = MemBuffer::try_new(factorize_supernodal_numeric_llt_scratch::<usize, T>(
+            &self.cholesky,
+            par,
+            Spec::<LltParams, T>::default(),
+        ))
+        .map_err(|_| FemError::Factorisation("out of memory for the factorisation workspace".into()))?;
+        let result = factorize_supernodal_numeric_llt(
+            &mut l_values,
+            a,
+            Default::default(),
+            &self.cholesky,
+            par,
+            MemStack::new(&mut mem),
+            Default::default(),
+        );
+        Ok(result.map(|_| l_values))
     }
 
     /// Non-zeros of the Cholesky factor.
@@ -245,26 +339,14 @@ impl SymbolicSystem {
             return Ok(None);
         }
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), &single[..]);
-        let mut l_values = vec![0.0f32; self.cholesky.len_val()];
-        let mut mem = MemBuffer::try_new(
-            self.cholesky.factorize_numeric_llt_scratch::<f32>(par, Spec::<LltParams, f32>::default()),
-        )
-        .map_err(|_| FemError::Factorisation("out of memory for the factorisation workspace".into()))?;
-        let Ok(llt) = self.cholesky.factorize_numeric_llt(
-            &mut l_values,
-            a,
-            Side::Upper,
-            Default::default(),
-            par,
-            MemStack::new(&mut mem),
-            Default::default(),
-        ) else {
+        let Ok(l_values) = self.factor(a, par)? else {
             return Ok(None);
         };
+        let llt = SupernodalLltRef::new(&self.cholesky, &l_values);
         // The factor holds its own copy of the values.
         drop(single);
         check(cancel)?;
-        let mut solve_mem = MemBuffer::try_new(llt.solve_in_place_scratch::<f32>(1, par))
+        let mut solve_mem = MemBuffer::try_new(self.cholesky.solve_in_place_scratch::<f32>(1, par))
             .map_err(|_| FemError::Factorisation("out of memory for the solve workspace".into()))?;
         let mut z_single = faer::Mat::<f32>::zeros(n, 1);
         // z = (L L^T)^-1 r, with r scaled to unit size so single precision neither overflows nor underflows.
@@ -331,19 +413,12 @@ impl SymbolicSystem {
     pub fn solve_direct(&self, values: &[f64], rhs: &[Vec<f64>], par: Par) -> Result<(Vec<Vec<f64>>, f64), FemError> {
         let n = self.pattern.n;
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), values);
-        let mut l_values = vec![0.0f64; self.cholesky.len_val()];
-        let mut mem = MemBuffer::try_new(
-            self.cholesky.factorize_numeric_llt_scratch::<f64>(par, Spec::<LltParams, f64>::default()),
-        )
-        .map_err(|_| FemError::Factorisation("out of memory for the factorisation workspace".into()))?;
-        let llt = self
-            .cholesky
-            .factorize_numeric_llt(&mut l_values, a, Side::Upper, Default::default(), par, MemStack::new(&mut mem), Default::default())
-            .map_err(|e| {
-                FemError::Singular(format!(
-                    "the stiffness matrix is not positive definite ({e:?}): the model is singular or ill-posed (unsupported rigid motion, a detached piece, or degenerate elements)"
-                ))
-            })?;
+        let l_values = self.factor(a, par)?.map_err(|e| {
+            FemError::Singular(format!(
+                "the stiffness matrix is not positive definite ({e:?}): the model is singular or ill-posed (unsupported rigid motion, a detached piece, or degenerate elements)"
+            ))
+        })?;
+        let llt = SupernodalLltRef::new(&self.cholesky, &l_values);
         let k = rhs.len();
         let mut x = faer::Mat::<f64>::zeros(n, k);
         for (j, r) in rhs.iter().enumerate() {
@@ -351,7 +426,7 @@ impl SymbolicSystem {
                 x[(i, j)] = r[i];
             }
         }
-        let mut solve_mem = MemBuffer::try_new(llt.solve_in_place_scratch::<f64>(k, par))
+        let mut solve_mem = MemBuffer::try_new(self.cholesky.solve_in_place_scratch::<f64>(k, par))
             .map_err(|_| FemError::Factorisation("out of memory for the solve workspace".into()))?;
         let xm: MatMut<'_, f64> = x.as_mut();
         llt.solve_in_place_with_conj(Conj::No, xm, par, MemStack::new(&mut solve_mem));
@@ -378,8 +453,8 @@ pub fn check(cancel: Option<&AtomicBool>) -> Result<(), FemError> {
     }
 }
 
-/// The pattern as faer's symbolic matrix, borrowed rather than copied (on the standard mesh a copy is 72 MB
-/// per model). `Pattern::new` builds sorted, in-range columns, which faer checks again here.
+/// The pattern (lower triangle) as faer's symbolic matrix, borrowed rather than copied (on the standard mesh
+/// a copy is 72 MB per model). `Pattern::from_groups` builds sorted, in-range columns, which faer checks again.
 fn pattern_ref(pattern: &Pattern) -> SymbolicSparseColMatRef<'_, usize> {
     SymbolicSparseColMatRef::new_checked(pattern.n, pattern.n, &pattern.col_ptr, None, &pattern.row_idx)
 }
@@ -395,12 +470,88 @@ fn relative_residual(pattern: &Pattern, values: &[f64], u: &[f64], f: &[f64]) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cornea::Eye;
+    use crate::cornea::eye::Boundary;
+    use crate::fem::assembly::{group_adjacency, relabel_groups};
+    use crate::fem::{DofMap, State};
+    use crate::mesh::wedge::ElementOrder;
+    use crate::mesh::{MeshOptions, Resolution, build};
+    use crate::plan::Preset;
+    use faer::Side;
+    use faer::sparse::linalg::cholesky::{
+        CholeskySymbolicParams, SymbolicCholeskyRaw, SymmetricOrdering, factorize_symbolic_cholesky, simplicial,
+    };
+
+    /// The elimination tree, column counts and supernodal structure computed on groups (with the thinned
+    /// upper pattern) are exactly faer's own analysis of the full scalar matrix: for the tied and the opened
+    /// unknowns, hinged (one-unknown hinge groups) and clamped, linear and quadratic.
+    #[test]
+    fn elimination_tree_matches_faer() {
+        for (order, boundary) in [
+            (ElementOrder::Linear, Boundary::Hinged),
+            (ElementOrder::Linear, Boundary::Clamped),
+            (ElementOrder::Quadratic, Boundary::Hinged),
+        ] {
+            let mut eye = Eye::default_eye();
+            eye.boundary = boundary;
+            let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, order)).expect("mesh");
+            for state in [State::Intact, State::Incised] {
+                let mut dofs = DofMap::new(&mesh, &eye, state);
+                let graph = group_adjacency(&mesh, &dofs);
+                let group_order = order_groups(&graph, &dofs.group_size, Ordering::Amd).expect("ordering");
+                dofs.renumber(&group_order);
+                let pattern = Pattern::from_groups(relabel_groups(graph, &group_order), &dofs);
+                let n = pattern.n;
+                // The full upper triangle: the transpose of the stored lower one.
+                let mut up: Vec<Vec<usize>> = vec![Vec::new(); n];
+                for j in 0..n {
+                    for &i in &pattern.row_idx[pattern.col_ptr[j]..pattern.col_ptr[j + 1]] {
+                        up[i].push(j);
+                    }
+                }
+                let up_ptr: Vec<usize> = std::iter::once(0)
+                    .chain(up.iter().scan(0, |acc, c| {
+                        *acc += c.len();
+                        Some(*acc)
+                    }))
+                    .collect();
+                let up_idx: Vec<usize> = up.concat();
+                let upper = SymbolicSparseColMatRef::new_checked(n, n, &up_ptr, None, &up_idx);
+                let (mut etree, mut counts) = (vec![0isize; n], vec![0usize; n]);
+                let mut mem =
+                    MemBuffer::new(simplicial::prefactorize_symbolic_cholesky_scratch::<usize>(n, up_idx.len()));
+                simplicial::prefactorize_symbolic_cholesky(&mut etree, &mut counts, upper, MemStack::new(&mut mem));
+                let (ours_tree, ours_counts) =
+                    elimination_tree(&pattern.group_graph, &dofs.group_offset, &dofs.group_size);
+                assert_eq!(ours_tree, etree, "{order:?} {boundary:?} {state:?}");
+                assert_eq!(ours_counts, counts, "{order:?} {boundary:?} {state:?}");
+                let faer_own = factorize_symbolic_cholesky(
+                    upper,
+                    Side::Upper,
+                    SymmetricOrdering::Identity,
+                    CholeskySymbolicParams {
+                        supernodal_flop_ratio_threshold: faer::sparse::linalg::SupernodalThreshold::FORCE_SUPERNODAL,
+                        ..Default::default()
+                    },
+                )
+                .expect("faer symbolic");
+                let SymbolicCholeskyRaw::Supernodal(theirs) = faer_own.raw() else { panic!("supernodal forced") };
+                let ours =
+                    SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, Ordering::Amd).expect("ours");
+                let mine = &ours.cholesky;
+                assert_eq!(mine.supernode_begin(), theirs.supernode_begin(), "{order:?} {boundary:?} {state:?}");
+                assert_eq!(mine.col_ptr_for_row_idx(), theirs.col_ptr_for_row_idx());
+                assert_eq!(mine.row_idx(), theirs.row_idx());
+                assert_eq!(mine.len_val(), theirs.len_val());
+            }
+        }
+    }
 
     /// A symmetric positive definite matrix that single precision rounds to a singular one: the solve falls
     /// back to the double-precision factorisation and still answers, with its residual checked.
     #[test]
     fn falls_back_to_double_precision_when_single_cannot_factor() {
-        let pattern = Pattern::from_upper_columns(2, vec![0, 1, 3], vec![0, 0, 1]);
+        let pattern = Pattern::from_lower_columns(2, vec![0, 2, 3], vec![0, 1, 1]);
         let system = SymbolicSystem::new(pattern, &[0, 1], &[1, 1], Ordering::Amd).expect("symbolic");
         let off = 1.0 - 1e-10;
         let values = vec![1.0, off, 1.0];
@@ -415,7 +566,7 @@ mod tests {
 
     #[test]
     fn a_cancelled_solve_stops_with_cancelled() {
-        let pattern = Pattern::from_upper_columns(2, vec![0, 1, 3], vec![0, 0, 1]);
+        let pattern = Pattern::from_lower_columns(2, vec![0, 2, 3], vec![0, 1, 1]);
         let system = SymbolicSystem::new(pattern, &[0, 1], &[1, 1], Ordering::Amd).expect("symbolic");
         let cancel = AtomicBool::new(true);
         let err = system.solve(&[2.0, 0.5, 2.0], &[vec![1.0, 0.0]], Par::Seq, Some(&cancel)).expect_err("cancelled");
@@ -430,7 +581,7 @@ mod tests {
 
     #[test]
     fn a_singular_matrix_is_an_error_not_a_panic() {
-        let pattern = Pattern::from_upper_columns(2, vec![0, 1, 3], vec![0, 0, 1]);
+        let pattern = Pattern::from_lower_columns(2, vec![0, 2, 3], vec![0, 1, 1]);
         let system = SymbolicSystem::new(pattern, &[0, 1], &[1, 1], Ordering::Amd).expect("symbolic");
         let err = system.solve(&[1.0, 1.0, 1.0], &[vec![1.0, 0.0]], Par::Seq, None).expect_err("singular");
         assert!(matches!(err, FemError::Singular(_)), "{err:?}");

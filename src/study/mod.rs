@@ -220,14 +220,14 @@ pub fn simulate(
             source => SimulationError::Fem { state, source },
         }
     };
-    let (intact_dofs, incised_dofs) =
+    let (mut intact_dofs, mut incised_dofs) =
         rayon::join(|| DofMap::new(&mesh, eye, State::Intact), || DofMap::new(&mesh, eye, State::Incised));
     // The two models share the mesh: their patterns and orderings are analysed side by side and each
     // element matrix is integrated once for both. The two factorisations also run side by side, each on
     // one core (faer's parallel factorisation is no faster on two cores: 3.4-3.8 s against 3.0-3.2 s on one, on
     // the standard mesh), unless their factors together would be too large to hold at once.
     let mut prepared =
-        fem::prepare_many(&mesh, eye, &[&intact_dofs, &incised_dofs], options.ordering, cancel).into_iter();
+        fem::prepare_many(&mesh, eye, &mut [&mut intact_dofs, &mut incised_dofs], options.ordering, cancel).into_iter();
     let mut next =
         |state| prepared.next().unwrap_or(Err(FemError::Invalid("missing model".into()))).map_err(fem_err(state));
     let (a, b) = (next(State::Intact)?, next(State::Incised)?);
