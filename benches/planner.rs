@@ -4,7 +4,7 @@
 //! how long UI frames took (each frame = egui pass + our offscreen render + egui's wgpu render) while solves
 //! ran: during the drag (preview mesh) and after the release (standard mesh).
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use eframe::egui::Vec2;
@@ -52,10 +52,57 @@ fn frame_maybe_render(h: &mut Harness<'static, PlannerApp>, f: &mut Frames, rend
     }
 }
 
+/// When the app next wants a frame: eframe runs one as soon as a repaint is requested (at once, or after
+/// the delay asked for), and otherwise sleeps. The bench does the same, so between pointer moves it takes
+/// no more of the cores from the solves than a real window does.
+#[derive(Clone, Default)]
+struct RepaintDue(Arc<Mutex<Option<Instant>>>);
+
+impl RepaintDue {
+    fn install(h: &Harness<'static, PlannerApp>) -> Self {
+        let due = Self::default();
+        let slot = Arc::clone(&due.0);
+        h.ctx.set_request_repaint_callback(move |info| {
+            let at = Instant::now() + info.delay;
+            if let Ok(mut d) = slot.lock() {
+                if d.is_none_or(|t| at < t) {
+                    *d = Some(at);
+                }
+            }
+        });
+        due
+    }
+
+    /// Sleep until a frame is due (at most `cap` from now), then forget the request: the frame about to
+    /// run makes new ones.
+    fn wait(&self, cap: Duration) {
+        let limit = Instant::now() + cap;
+        loop {
+            let now = Instant::now();
+            let due = self.0.lock().map(|d| *d).unwrap_or(None);
+            if due.is_some_and(|t| t <= now) || now >= limit {
+                if let Ok(mut d) = self.0.lock() {
+                    *d = None;
+                }
+                return;
+            }
+            let until = due.map_or(limit, |t| t.min(limit));
+            std::thread::sleep(until.saturating_duration_since(now).min(Duration::from_millis(1)));
+        }
+    }
+}
+
 /// Drag a radial cut out from the optical zone and sweep its outer end round: `moves` pointer moves 33 ms
 /// apart (30 Hz), the button kept down at the end until the map shows the last draft. Returns the time from
 /// the last move to that frame, and how long the shown preview's simulate took (ms).
-fn drag(h: &mut Harness<'static, PlannerApp>, axis: f64, moves: usize, render: bool, f: &mut Frames) -> (f64, f64) {
+fn drag(
+    h: &mut Harness<'static, PlannerApp>,
+    due: &RepaintDue,
+    axis: f64,
+    moves: usize,
+    render: bool,
+    f: &mut Frames,
+) -> (f64, f64) {
     let rect = h.state().panel_rects[0].expect("viewport");
     let at = |h: &Harness<'static, PlannerApp>, p: [f64; 2]| {
         let app = h.state();
@@ -89,7 +136,7 @@ fn drag(h: &mut Harness<'static, PlannerApp>, axis: f64, moves: usize, render: b
             f.whole.push(t.elapsed().as_secs_f64() * 1e3);
             (last_shown, last_render) = (shown(h), Instant::now());
         }
-        std::thread::sleep(Duration::from_millis(2));
+        due.wait(Duration::from_millis(500));
         assert!(last_move.elapsed() < Duration::from_secs(60), "the draft was never shown");
     }
     if render {
@@ -103,18 +150,14 @@ fn drag(h: &mut Harness<'static, PlannerApp>, axis: f64, moves: usize, render: b
     (follow_ms, solve_s * 1e3)
 }
 
-/// Step until both plans are settled, rendering every 500 ms (the window's repaint rate while solving).
-fn settle(h: &mut Harness<'static, PlannerApp>, f: &mut Frames) -> f64 {
+/// Step until both plans are settled, with a rendered frame whenever the app asks for one (a result, the
+/// 500 ms tick while solving), as the window draws.
+fn settle(h: &mut Harness<'static, PlannerApp>, due: &RepaintDue, f: &mut Frames) -> f64 {
     let start = Instant::now();
-    let mut last_render = Instant::now();
     frame(h, f);
     while !h.state().planner.settled() {
-        let render = last_render.elapsed() >= Duration::from_millis(500);
-        if render {
-            last_render = Instant::now();
-        }
-        frame_maybe_render(h, f, render);
-        std::thread::sleep(Duration::from_millis(10));
+        due.wait(Duration::from_millis(500));
+        frame(h, f);
         assert!(start.elapsed() < Duration::from_secs(400), "solves did not finish");
     }
     start.elapsed().as_secs_f64()
@@ -130,8 +173,9 @@ fn main() {
         options.autosave = None;
         PlannerApp::new(cc, options, Default::default()).expect("workers start")
     });
+    let due = RepaintDue::install(&h);
     let mut startup = Frames::default();
-    let startup_s = settle(&mut h, &mut startup);
+    let startup_s = settle(&mut h, &due, &mut startup);
     let mut idle = Frames::default();
     for _ in 0..20 {
         frame(&mut h, &mut idle);
@@ -149,13 +193,13 @@ fn main() {
         for (render, follow, frames) in
             [(false, &mut follow_plain, &mut drag_plain), (true, &mut follow_rendered, &mut drag_rendered)]
         {
-            let (ms, solve_ms) = drag(&mut h, axis + if render { 180.0 } else { 0.0 }, 40, render, frames);
+            let (ms, solve_ms) = drag(&mut h, &due, axis + if render { 180.0 } else { 0.0 }, 40, render, frames);
             follow.push(ms);
             preview_ms.push(solve_ms);
-            standard.push(settle(&mut h, &mut after));
+            standard.push(settle(&mut h, &due, &mut after));
             // Back to RK 4, so every drag adds its cut to the same plan (the undone plan's result is cached).
             h.state_mut().planner.undo();
-            settle(&mut h, &mut after);
+            settle(&mut h, &due, &mut after);
         }
     }
 
