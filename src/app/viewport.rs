@@ -157,18 +157,22 @@ impl GpuView {
         let t = std::time::Instant::now();
         let frame = self.renderer.render(&self.gpu, scene, camera, scale, size[0], size[1]);
         let view = frame.texture.create_view(&wgpu::TextureViewDescriptor::default());
+        // The frame is rendered at the panel's size in physical pixels, so it is shown texel for pixel and
+        // nearest sampling loses nothing; on a software rasterizer it is cheaper than bilinear filtering
+        // over the largest image of the window (real window at 1280x800 on lavapipe while solving: frame
+        // interval median 44 -> 36 ms).
         let mut egui_renderer = self.egui_renderer.write();
         let id = match panel.id {
             Some(id) => {
                 egui_renderer.update_egui_texture_from_wgpu_texture(
                     &self.gpu.device,
                     &view,
-                    wgpu::FilterMode::Linear,
+                    wgpu::FilterMode::Nearest,
                     id,
                 );
                 id
             }
-            None => egui_renderer.register_native_texture(&self.gpu.device, &view, wgpu::FilterMode::Linear),
+            None => egui_renderer.register_native_texture(&self.gpu.device, &view, wgpu::FilterMode::Nearest),
         };
         panel.id = Some(id);
         panel.key = Some(key);
