@@ -6,6 +6,7 @@ pub mod dofs;
 pub mod element;
 pub mod inp;
 pub mod material;
+pub mod numeric;
 pub mod solver;
 
 use std::sync::atomic::AtomicBool;
@@ -78,12 +79,11 @@ pub fn elastic_constants(eye: &Eye) -> Result<(f64, f64), FemError> {
     Ok((young_mpa, poisson))
 }
 
-/// Inflate the mesh (intact or incised) by the eye's IOP. The factorisation runs on one core: faer's parallel
-/// one was slower on the standard mesh with two cores (3.4-3.8 s against 3.0-3.2 s), and the two models of a
-/// simulate are factored side by side anyway.
+/// Inflate the mesh (intact or incised) by the eye's IOP, on all cores: the factorisation's subtrees side by
+/// side, then its top with parallel dense kernels (`numeric`).
 pub fn inflate(mesh: &Mesh, eye: &Eye, state: State, ordering: Ordering) -> Result<Solution, FemError> {
     let mut dofs = DofMap::new(mesh, eye, state);
-    inflate_with(mesh, eye, &mut dofs, ordering, Par::Seq)
+    inflate_with(mesh, eye, &mut dofs, ordering, Par::rayon(0))
 }
 
 /// Inflate with a given map of unknowns (boundary conditions and ties; renumbered in elimination order);

@@ -4,20 +4,19 @@
 
 use std::sync::atomic::AtomicBool;
 
+use faer::Par;
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::LltParams;
+use faer::linalg::cholesky::llt::factor::LltError;
 use faer::sparse::linalg::amd;
 use faer::sparse::linalg::cholesky::simplicial::EliminationTreeRef;
 use faer::sparse::linalg::cholesky::supernodal::{
-    SupernodalLltRef, SymbolicSupernodalCholesky, factorize_supernodal_numeric_llt,
-    factorize_supernodal_numeric_llt_scratch, factorize_supernodal_symbolic_cholesky,
-    factorize_supernodal_symbolic_cholesky_scratch,
+    SymbolicSupernodalCholesky, factorize_supernodal_symbolic_cholesky, factorize_supernodal_symbolic_cholesky_scratch,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
-use faer::{Conj, MatMut, Par, Spec};
 
 use super::FemError;
 use super::assembly::{Pattern, symmetric_mul};
+use super::numeric::{self, Real, Schedule};
 
 /// Fill-reducing ordering of the unknowns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
@@ -83,6 +82,8 @@ pub struct SymbolicSystem {
     /// The pattern, its unknowns numbered in elimination order.
     pub pattern: Pattern,
     cholesky: SymbolicSupernodalCholesky<usize>,
+    /// Which core factors which subtrees.
+    schedule: Schedule,
     pub ordering: Ordering,
 }
 
@@ -262,33 +263,25 @@ impl SymbolicSystem {
             Default::default(),
         )
         .map_err(|e| FemError::Factorisation(format!("symbolic analysis failed: {e:?}")))?;
-        Ok(Self { pattern, cholesky, ordering })
+        let schedule = Schedule::new(&cholesky, rayon::current_num_threads());
+        Ok(Self { pattern, cholesky, schedule, ordering })
     }
 
-    /// The numeric Cholesky factor of `a` (this pattern's lower triangle) in precision T; the inner error
-    /// when the matrix is not positive definite in that precision.
-    fn factor<T: faer::traits::ComplexField>(
-        &self,
-        a: SparseColMatRef<'_, usize, T>,
-        par: Par,
-    ) -> Result<Result<Vec<T>, faer::linalg::cholesky::llt::factor::LltError>, FemError> {
-        let mut l_values = vec![T::zero_impl(); self.cholesky.len_val()];
-        let mut mem = MemBuffer::try_new(factorize_supernodal_numeric_llt_scratch::<usize, T>(
-            &self.cholesky,
-            par,
-            Spec::<LltParams, T>::default(),
-        ))
-        .map_err(|_| FemError::Factorisation("out of memory for the factorisation workspace".into()))?;
-        let result = factorize_supernodal_numeric_llt(
-            &mut l_values,
-            a,
-            Default::default(),
-            &self.cholesky,
-            par,
-            MemStack::new(&mut mem),
-            Default::default(),
-        );
-        Ok(result.map(|_| l_values))
+    /// The numeric Cholesky factor of `a` (this pattern's lower triangle) in precision T, its subtrees
+    /// spread over the cores (`numeric`); `par` is for the dense work at the top of the tree.
+    fn factor<T: Real>(&self, a: SparseColMatRef<'_, usize, T>, par: Par) -> Result<Vec<T>, LltError> {
+        numeric::factor(&self.cholesky, &self.schedule, a, par)
+    }
+
+    /// faer's symbolic factor (tests compare against faer's own numeric factorisation).
+    #[cfg(test)]
+    pub(crate) fn supernodal(&self) -> &SymbolicSupernodalCholesky<usize> {
+        &self.cholesky
+    }
+
+    #[cfg(test)]
+    pub(crate) fn pattern_ref(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        pattern_ref(&self.pattern)
     }
 
     /// Non-zeros of the Cholesky factor.
@@ -339,26 +332,23 @@ impl SymbolicSystem {
             return Ok(None);
         }
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), &single[..]);
-        let Ok(l_values) = self.factor(a, par)? else {
+        let Ok(l_values) = self.factor(a, par) else {
             return Ok(None);
         };
-        let llt = SupernodalLltRef::new(&self.cholesky, &l_values);
         // The factor holds its own copy of the values.
         drop(single);
         check(cancel)?;
-        let mut solve_mem = MemBuffer::try_new(self.cholesky.solve_in_place_scratch::<f32>(1, par))
-            .map_err(|_| FemError::Factorisation("out of memory for the solve workspace".into()))?;
-        let mut z_single = faer::Mat::<f32>::zeros(n, 1);
+        let mut z_single = vec![0.0f32; n];
         // z = (L L^T)^-1 r, with r scaled to unit size so single precision neither overflows nor underflows.
         let mut precondition = |r: &[f64], z: &mut [f64]| {
             let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let scale = if scale > 0.0 { scale } else { 1.0 };
-            for (i, ri) in r.iter().enumerate() {
-                z_single[(i, 0)] = (ri / scale) as f32;
+            for (zs, ri) in z_single.iter_mut().zip(r) {
+                *zs = (ri / scale) as f32;
             }
-            llt.solve_in_place_with_conj(Conj::No, z_single.as_mut(), par, MemStack::new(&mut solve_mem));
-            for (i, zi) in z.iter_mut().enumerate() {
-                *zi = f64::from(z_single[(i, 0)]) * scale;
+            numeric::solve_in_place(&self.cholesky, &self.schedule, &l_values, &mut z_single);
+            for (zi, zs) in z.iter_mut().zip(&z_single) {
+                *zi = f64::from(*zs) * scale;
             }
         };
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
@@ -411,29 +401,17 @@ impl SymbolicSystem {
 
     /// The double-precision factorisation and a direct solve (the fallback of `solve`, and its reference).
     pub fn solve_direct(&self, values: &[f64], rhs: &[Vec<f64>], par: Par) -> Result<(Vec<Vec<f64>>, f64), FemError> {
-        let n = self.pattern.n;
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), values);
-        let l_values = self.factor(a, par)?.map_err(|e| {
+        let l_values = self.factor(a, par).map_err(|e| {
             FemError::Singular(format!(
                 "the stiffness matrix is not positive definite ({e:?}): the model is singular or ill-posed (unsupported rigid motion, a detached piece, or degenerate elements)"
             ))
         })?;
-        let llt = SupernodalLltRef::new(&self.cholesky, &l_values);
-        let k = rhs.len();
-        let mut x = faer::Mat::<f64>::zeros(n, k);
-        for (j, r) in rhs.iter().enumerate() {
-            for i in 0..n {
-                x[(i, j)] = r[i];
-            }
-        }
-        let mut solve_mem = MemBuffer::try_new(self.cholesky.solve_in_place_scratch::<f64>(k, par))
-            .map_err(|_| FemError::Factorisation("out of memory for the solve workspace".into()))?;
-        let xm: MatMut<'_, f64> = x.as_mut();
-        llt.solve_in_place_with_conj(Conj::No, xm, par, MemStack::new(&mut solve_mem));
-        let mut out = Vec::with_capacity(k);
+        let mut out = Vec::with_capacity(rhs.len());
         let mut worst = 0.0f64;
-        for (j, r) in rhs.iter().enumerate() {
-            let u: Vec<f64> = (0..n).map(|i| x[(i, j)]).collect();
+        for r in rhs {
+            let mut u = r.clone();
+            numeric::solve_in_place(&self.cholesky, &self.schedule, &l_values, &mut u);
             let rel = relative_residual(&self.pattern, values, &u, r);
             if !rel.is_finite() || rel > MAX_RELATIVE_RESIDUAL {
                 return Err(FemError::Residual(rel));

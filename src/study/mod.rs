@@ -223,9 +223,10 @@ pub fn simulate(
     let (mut intact_dofs, mut incised_dofs) =
         rayon::join(|| DofMap::new(&mesh, eye, State::Intact), || DofMap::new(&mesh, eye, State::Incised));
     // The two models share the mesh: their patterns and orderings are analysed side by side and each
-    // element matrix is integrated once for both. The two factorisations also run side by side, each on
-    // one core (faer's parallel factorisation is no faster on two cores: 3.4-3.8 s against 3.0-3.2 s on one, on
-    // the standard mesh), unless their factors together would be too large to hold at once.
+    // element matrix is integrated once for both. The two factorisations also run side by side (their
+    // subtrees are rayon tasks, so a core that finishes one model's share takes up the other's), with the
+    // dense work at the top of each tree on one core, unless their factors together would be too large to
+    // hold at once: then one after the other, each on all cores.
     let mut prepared =
         fem::prepare_many(&mesh, eye, &mut [&mut intact_dofs, &mut incised_dofs], options.ordering, cancel).into_iter();
     let mut next =
