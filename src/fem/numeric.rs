@@ -386,6 +386,19 @@ pub fn solve_in_place<T: Real>(
     });
 }
 
+/// Columns, rows below the diagonal block and values of supernode s of the factor.
+fn supernode_view<'a, T: Real>(
+    symbolic: &'a SymbolicSupernodalCholesky<usize>,
+    values: &'a [T],
+    s: usize,
+) -> (usize, usize, &'a [usize], MatRef<'a, T>) {
+    let (start, end) = (symbolic.supernode_begin()[s], symbolic.supernode_end()[s]);
+    let pattern = symbolic.supernode(s).pattern();
+    let vals = symbolic.col_ptr_for_val();
+    let ls = MatRef::from_column_major_slice(&values[vals[s]..vals[s + 1]], end - start + pattern.len(), end - start);
+    (start, end, pattern, ls)
+}
+
 /// x_s = L_ss^-1 x_s, then `send(row, v)` for each row below: x_row -= v.
 ///
 /// # Safety
@@ -398,12 +411,8 @@ unsafe fn forward<T: Real>(
     tmp: &mut Vec<T>,
     mut send: impl FnMut(usize, T),
 ) {
-    let (start, end) = (symbolic.supernode_begin()[s], symbolic.supernode_end()[s]);
+    let (start, end, pattern, ls) = supernode_view(symbolic, values, s);
     let width = end - start;
-    let pattern = symbolic.supernode(s).pattern();
-    let height = width + pattern.len();
-    let vals = symbolic.col_ptr_for_val();
-    let ls = MatRef::from_column_major_slice(&values[vals[s]..vals[s + 1]], height, width);
     // SAFETY: columns of s are the caller's.
     let xs = unsafe { x.block(start..end) };
     let (diagonal, below) = ls.split_at_row(width);
@@ -427,12 +436,8 @@ unsafe fn backward<T: Real>(
     x: &Shared<T>,
     tmp: &mut Vec<T>,
 ) {
-    let (start, end) = (symbolic.supernode_begin()[s], symbolic.supernode_end()[s]);
+    let (start, end, pattern, ls) = supernode_view(symbolic, values, s);
     let width = end - start;
-    let pattern = symbolic.supernode(s).pattern();
-    let height = width + pattern.len();
-    let vals = symbolic.col_ptr_for_val();
-    let ls = MatRef::from_column_major_slice(&values[vals[s]..vals[s + 1]], height, width);
     tmp.clear();
     // SAFETY: rows below are final (by the contract).
     tmp.extend(pattern.iter().map(|&row| unsafe { x.get(row) }));
