@@ -170,3 +170,22 @@ fn symbolic_analysis_is_reused_for_new_values() {
         }
     }
 }
+
+/// The same eye and plan give the same numbers to the last bit, with the two models ordered by METIS side
+/// by side (its random numbers come from one process-wide state, so concurrent orderings used to differ
+/// from run to run).
+#[test]
+fn simulate_is_reproducible_to_the_bit() {
+    use keratoplan::study::{SimulationOptions, simulate};
+    let eye = Eye::default_eye();
+    let mut options = SimulationOptions::new(Resolution::Preview);
+    options.ordering = Ordering::NestedDissection;
+    let runs: Vec<_> =
+        (0..3).map(|_| simulate(&eye, &Preset::Rk8.plan(), &options, None).expect("simulates")).collect();
+    for run in &runs[1..] {
+        assert_eq!(run.central_change_d.to_bits(), runs[0].central_change_d.to_bits());
+        assert_eq!(run.fields.incised.displacements, runs[0].fields.incised.displacements);
+        assert_eq!(run.fields.intact.displacements, runs[0].fields.intact.displacements);
+        assert_eq!(run.refractive_change_map.values, runs[0].refractive_change_map.values);
+    }
+}

@@ -107,6 +107,9 @@ pub fn order_groups(graph: &[Vec<usize>], group_size: &[usize], ordering: Orderi
     }
 }
 
+/// Held while METIS runs (see `nested_dissection`).
+static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// METIS nested dissection of the group graph, each group weighted by its unknowns.
 fn nested_dissection(graph: &[Vec<usize>], group_size: &[usize]) -> Result<Vec<usize>, FemError> {
     let ng = graph.len();
@@ -132,6 +135,13 @@ fn nested_dissection(graph: &[Vec<usize>], group_size: &[usize]) -> Result<Vec<u
     // SAFETY: METIS_SetDefaultOptions writes exactly METIS_NOPTIONS entries.
     unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };
     options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
+    // One refinement pass instead of ten: on the standard mesh the ordering takes a fifth less time (0.73
+    // -> 0.59 s) for 1 % more fill (121.9M -> 123.4M factor entries, intact RK 4).
+    options[metis_sys::moptions_et_METIS_OPTION_NITER as usize] = 1;
+    // METIS draws its random numbers from libc's rand(), one state for the whole process: two orderings
+    // at once (the intact and the incised model) would interleave their draws and give different
+    // orderings, fill and last digits from run to run. One at a time, each starts from its fixed seed.
+    let _one_at_a_time = METIS_LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
     // SAFETY: xadj has ng + 1 entries, adjncy xadj[ng] entries with values in 0..ng (a symmetric graph
     // without self loops, built by `group_adjacency`), vwgt ng entries; perm and iperm have room for ng.
     let status = unsafe {

@@ -164,9 +164,10 @@ pub struct Fields {
     pub anterior_nodes: Vec<usize>,
 }
 
-/// Factor entries of the two models above which they are factored one after the other: 400M entries are
-/// 1.6 GB in single precision (the standard mesh needs 250M).
-const SIDE_BY_SIDE_FACTOR_ENTRIES: usize = 400_000_000;
+/// Mesh unknowns above which the two models are factored one after the other, to hold one factor at a
+/// time: the standard mesh (150-190k unknowns, RK 4 to RK 8) needs 240-290M factor entries for both models,
+/// about 1.1 GB in single precision; the fine mesh (350k) well over twice that.
+const SIDE_BY_SIDE_MAX_UNKNOWNS: usize = 250_000;
 
 fn check(cancel: Option<&AtomicBool>) -> Result<(), SimulationError> {
     match cancel {
@@ -222,24 +223,31 @@ pub fn simulate(
     };
     let (mut intact_dofs, mut incised_dofs) =
         rayon::join(|| DofMap::new(&mesh, eye, State::Intact), || DofMap::new(&mesh, eye, State::Incised));
-    // The two models share the mesh: their patterns and orderings are analysed side by side and each
-    // element matrix is integrated once for both. The two factorisations also run side by side (their
-    // subtrees are rayon tasks, so a core that finishes one model's share takes up the other's), with the
-    // dense work at the top of each tree on one core, unless their factors together would be too large to
-    // hold at once: then one after the other, each on all cores.
-    let mut prepared =
-        fem::prepare_many(&mesh, eye, &mut [&mut intact_dofs, &mut incised_dofs], options.ordering, cancel).into_iter();
-    let mut next =
-        |state| prepared.next().unwrap_or(Err(FemError::Invalid("missing model".into()))).map_err(fem_err(state));
-    let (a, b) = (next(State::Intact)?, next(State::Incised)?);
-    check(cancel)?;
-    let (intact, incised) = if a.factor_nnz() + b.factor_nnz() <= SIDE_BY_SIDE_FACTOR_ENTRIES {
-        let (a, b) = rayon::join(
-            || a.factor_and_solve(&intact_dofs, Par::Seq, cancel).map_err(fem_err(State::Intact)),
-            || b.factor_and_solve(&incised_dofs, Par::Seq, cancel).map_err(fem_err(State::Incised)),
-        );
+    // The two models share the mesh and are solved side by side, each from its ordering to its solution,
+    // so that while one waits for METIS (one ordering at a time, see `solver::nested_dissection`) the other
+    // core goes on with the first; their factorisation subtrees are rayon tasks, so a core that is done
+    // takes up the other model's. Models too large to hold two factors at once are prepared together (one
+    // assembly pass for both) and factored one after the other, each on all cores.
+    let (intact, incised) = if 3 * mesh.nodes.len() <= SIDE_BY_SIDE_MAX_UNKNOWNS {
+        let pipeline = |dofs: &mut DofMap, state: State| {
+            let p = fem::prepare_many(&mesh, eye, &mut [&mut *dofs], options.ordering, cancel)
+                .pop()
+                .unwrap_or(Err(FemError::Invalid("missing model".into())))
+                .map_err(fem_err(state))?;
+            check(cancel)?;
+            p.factor_and_solve(dofs, Par::Seq, cancel).map_err(fem_err(state))
+        };
+        let (a, b) =
+            rayon::join(|| pipeline(&mut intact_dofs, State::Intact), || pipeline(&mut incised_dofs, State::Incised));
         (a?, b?)
     } else {
+        let mut prepared =
+            fem::prepare_many(&mesh, eye, &mut [&mut intact_dofs, &mut incised_dofs], options.ordering, cancel)
+                .into_iter();
+        let mut next =
+            |state| prepared.next().unwrap_or(Err(FemError::Invalid("missing model".into()))).map_err(fem_err(state));
+        let (a, b) = (next(State::Intact)?, next(State::Incised)?);
+        check(cancel)?;
         let a = a.factor_and_solve(&intact_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Intact))?;
         check(cancel)?;
         (a, b.factor_and_solve(&incised_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Incised))?)
