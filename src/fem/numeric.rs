@@ -11,6 +11,7 @@
 //! columns, then factors its diagonal block and solves for the rows below.
 
 use std::ops::{AddAssign, SubAssign};
+use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltError, LltParams, cholesky_in_place, cholesky_in_place_scratch};
@@ -208,13 +209,26 @@ struct Scratch<T> {
     mem: MemBuffer,
 }
 
-/// Factor `a` (lower triangle, numbered as `symbolic` was analysed) into faer's supernodal layout.
+/// Why a factorisation stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FactorError {
+    /// The matrix is not positive definite in this precision (the pivot's column).
+    NotPositive { column: usize },
+    /// The cancel flag was set.
+    Cancelled,
+}
+
+/// Factor `a` (lower triangle, numbered as `symbolic` was analysed) into faer's supernodal layout. `cancel`
+/// is looked at before every supernode, so a factorisation nobody waits for stops within a supernode's
+/// work (on the standard mesh the whole factorisation is seconds).
 pub fn factor<T: Real>(
     symbolic: &SymbolicSupernodalCholesky<usize>,
     schedule: &Schedule,
     a: SparseColMatRef<'_, usize, T>,
     par: Par,
-) -> Result<Vec<T>, LltError> {
+    cancel: Option<&AtomicBool>,
+) -> Result<Vec<T>, FactorError> {
+    let cancelled = || cancel.is_some_and(|c| c.load(AtomicOrdering::Relaxed));
     // Zero pages from the allocator, each block zeroed again by the core that factors it just before use:
     // the first touch of every page is then that core's write (no copy-on-write fault of the shared zero
     // page, whose TLB flush stops every core), and there is no serial memset of the whole factor.
@@ -228,14 +242,18 @@ pub fn factor<T: Real>(
         update: Vec::new(),
         mem: MemBuffer::new(cholesky_in_place_scratch::<T>(widest(list), par, Spec::<LltParams, T>::default())),
     };
-    let bins: Result<Vec<()>, LltError> = schedule
+    let pivot = |LltError::NonPositivePivot { index }| FactorError::NotPositive { column: index };
+    let bins: Result<Vec<()>, FactorError> = schedule
         .bins
         .par_iter()
         .map(|list| {
             let mut work = scratch(list, Par::Seq);
             for &s in list {
+                if cancelled() {
+                    return Err(FactorError::Cancelled);
+                }
                 // SAFETY: bins hold disjoint, descendant-closed sets of supernodes (`Schedule::new`).
-                unsafe { supernode(symbolic, schedule, &shared, a, s, &mut work, Par::Seq)? };
+                unsafe { supernode(symbolic, schedule, &shared, a, s, &mut work, Par::Seq) }.map_err(pivot)?;
             }
             Ok(())
         })
@@ -243,8 +261,11 @@ pub fn factor<T: Real>(
     bins?;
     let mut work = scratch(&schedule.top, par);
     for &s in &schedule.top {
+        if cancelled() {
+            return Err(FactorError::Cancelled);
+        }
         // SAFETY: the bins are finished; the top is factored by this thread alone, in increasing order.
-        unsafe { supernode(symbolic, schedule, &shared, a, s, &mut work, par)? };
+        unsafe { supernode(symbolic, schedule, &shared, a, s, &mut work, par) }.map_err(pivot)?;
     }
     Ok(values)
 }
@@ -519,7 +540,7 @@ mod tests {
                 if cores > 1 {
                     assert!(schedule.bins.iter().all(|b| !b.is_empty()), "{order:?}: {cores} non-empty bins");
                 }
-                let ours = factor(symbolic, &schedule, a, Par::rayon(2)).expect("factors");
+                let ours = factor(symbolic, &schedule, a, Par::rayon(2), None).expect("factors");
                 let gap = ours.iter().zip(&theirs).map(|(x, y)| (x - y).abs()).fold(0.0f64, f64::max);
                 assert!(gap <= 1e-10 * scale, "{order:?} {cores} cores: factor differs by {gap:e} (scale {scale:e})");
                 // The solve with the bins side by side gives faer's supernodal solve.
@@ -544,7 +565,8 @@ mod tests {
         }
     }
 
-    /// A matrix that is not positive definite stops the factorisation with the pivot's column.
+    /// A matrix that is not positive definite stops the factorisation with the pivot's column; a set cancel
+    /// flag stops it before any work.
     #[test]
     fn a_non_positive_pivot_is_reported() {
         use crate::fem::assembly::Pattern;
@@ -553,7 +575,10 @@ mod tests {
         let values = [1.0f64, 2.0, 1.0];
         let a = SparseColMatRef::new(system.pattern_ref(), &values[..]);
         let schedule = Schedule::new(system.supernodal(), 2);
-        let err = factor(system.supernodal(), &schedule, a, Par::Seq).expect_err("indefinite");
-        assert!(matches!(err, LltError::NonPositivePivot { .. }), "{err:?}");
+        let err = factor(system.supernodal(), &schedule, a, Par::Seq, None).expect_err("indefinite");
+        assert!(matches!(err, FactorError::NotPositive { column: 1 }), "{err:?}");
+        let cancel = AtomicBool::new(true);
+        let err = factor(system.supernodal(), &schedule, a, Par::Seq, Some(&cancel)).expect_err("cancelled");
+        assert_eq!(err, FactorError::Cancelled);
     }
 }

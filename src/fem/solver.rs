@@ -6,7 +6,6 @@ use std::sync::atomic::AtomicBool;
 
 use faer::Par;
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::LltError;
 use faer::sparse::linalg::amd;
 use faer::sparse::linalg::cholesky::simplicial::EliminationTreeRef;
 use faer::sparse::linalg::cholesky::supernodal::{
@@ -16,7 +15,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRe
 
 use super::FemError;
 use super::assembly::{Pattern, symmetric_mul};
-use super::numeric::{self, Real, Schedule};
+use super::numeric::{self, FactorError, Real, Schedule};
 
 /// Fill-reducing ordering of the unknowns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
@@ -279,8 +278,13 @@ impl SymbolicSystem {
 
     /// The numeric Cholesky factor of `a` (this pattern's lower triangle) in precision T, its subtrees
     /// spread over the cores (`numeric`); `par` is for the dense work at the top of the tree.
-    fn factor<T: Real>(&self, a: SparseColMatRef<'_, usize, T>, par: Par) -> Result<Vec<T>, LltError> {
-        numeric::factor(&self.cholesky, &self.schedule, a, par)
+    fn factor<T: Real>(
+        &self,
+        a: SparseColMatRef<'_, usize, T>,
+        par: Par,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<Vec<T>, FactorError> {
+        numeric::factor(&self.cholesky, &self.schedule, a, par, cancel)
     }
 
     /// faer's symbolic factor (tests compare against faer's own numeric factorisation).
@@ -311,7 +315,7 @@ impl SymbolicSystem {
     /// solves it directly.
     ///
     /// `cancel` is checked before and after the factorisation and at every iteration, so a solve nobody
-    /// waits for any more stops within one stage (the factorisation itself cannot be interrupted).
+    /// waits for any more stops within one stage (inside the factorisation: before every supernode).
     pub fn solve(
         &self,
         values: &[f64],
@@ -323,7 +327,7 @@ impl SymbolicSystem {
         if let Some((x, residual, iterations)) = self.solve_preconditioned(values, rhs, par, cancel)? {
             return Ok((x, residual, Method::PreconditionedCg { iterations }));
         }
-        let (x, residual) = self.solve_direct(values, rhs, par)?;
+        let (x, residual) = self.solve_direct_or_cancel(values, rhs, par, cancel)?;
         Ok((x, residual, Method::Direct))
     }
 
@@ -342,8 +346,10 @@ impl SymbolicSystem {
             return Ok(None);
         }
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), &single[..]);
-        let Ok(l_values) = self.factor(a, par) else {
-            return Ok(None);
+        let l_values = match self.factor(a, par, cancel) {
+            Ok(l) => l,
+            Err(FactorError::Cancelled) => return Err(FemError::Cancelled),
+            Err(FactorError::NotPositive { .. }) => return Ok(None),
         };
         // The factor holds its own copy of the values.
         drop(single);
@@ -411,11 +417,22 @@ impl SymbolicSystem {
 
     /// The double-precision factorisation and a direct solve (the fallback of `solve`, and its reference).
     pub fn solve_direct(&self, values: &[f64], rhs: &[Vec<f64>], par: Par) -> Result<(Vec<Vec<f64>>, f64), FemError> {
+        self.solve_direct_or_cancel(values, rhs, par, None)
+    }
+
+    fn solve_direct_or_cancel(
+        &self,
+        values: &[f64],
+        rhs: &[Vec<f64>],
+        par: Par,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<(Vec<Vec<f64>>, f64), FemError> {
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), values);
-        let l_values = self.factor(a, par).map_err(|e| {
-            FemError::Singular(format!(
-                "the stiffness matrix is not positive definite ({e:?}): the model is singular or ill-posed (unsupported rigid motion, a detached piece, or degenerate elements)"
-            ))
+        let l_values = self.factor(a, par, cancel).map_err(|e| match e {
+            FactorError::Cancelled => FemError::Cancelled,
+            FactorError::NotPositive { column } => FemError::Singular(format!(
+                "the stiffness matrix is not positive definite (pivot of unknown {column}): the model is singular or ill-posed (unsupported rigid motion, a detached piece, or degenerate elements)"
+            )),
         })?;
         let mut out = Vec::with_capacity(rhs.len());
         let mut worst = 0.0f64;
