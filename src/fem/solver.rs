@@ -23,7 +23,7 @@ use super::numeric::{self, FactorError, Real, Schedule};
 pub enum Ordering {
     /// The faster of the two for the model's size, as measured on the cornea models (`keratoplan bench`):
     /// AMD below `AUTO_ND_FROM_UNKNOWNS` unknowns (cheaper analysis, similar fill), nested dissection above
-    /// (standard mesh, one model: 4.4 s against 5.3-5.8 s).
+    /// (standard mesh, one model: 2.9 s against 4.2 s).
     Auto,
     /// METIS nested dissection of the node graph (built from source by metis-sys).
     NestedDissection,
