@@ -1,6 +1,8 @@
 //! What the GPU draws, built on the CPU from an outcome: the displaced anterior surface and cut walls with a
 //! scalar per vertex, and overlay lines. No GPU types here, so scenes are testable anywhere.
 
+use rayon::prelude::*;
+
 use crate::cornea::Anterior;
 use crate::cornea::surface::Surface;
 use crate::optics::deformed::DeformedSurface;
@@ -123,27 +125,14 @@ impl Scene {
             let (x, d) = (mesh.nodes[node], u[node]);
             [x[0] + displacement_scale * d[0], x[1] + displacement_scale * d[1], x[2] + displacement_scale * d[2]]
         };
-        let mut vertices = Vec::new();
+        // Each (node, kind) becomes one vertex, in first-use order; kind 1 marks cut walls.
+        let mut keys: Vec<(usize, f32)> = Vec::new();
         let mut triangles = Vec::new();
         let mut index_of = std::collections::HashMap::new();
-        let mut range = (f64::INFINITY, f64::NEG_INFINITY);
-        let mut add_vertex = |node: usize, kind: f32, vertices: &mut Vec<SurfaceVertex>| -> u32 {
+        let mut index = |node: usize, kind: f32, keys: &mut Vec<(usize, f32)>| -> u32 {
             *index_of.entry((node, kind.to_bits())).or_insert_with(|| {
-                let value = if kind > 0.5 { 0.0 } else { value_at(node) };
-                let p = position(node);
-                if kind < 0.5
-                    && value.is_finite()
-                    && mesh.node_info[node].planar[0].hypot(mesh.node_info[node].planar[1]) <= 4.5
-                {
-                    range = (range.0.min(value), range.1.max(value));
-                }
-                vertices.push(SurfaceVertex {
-                    position: [p[0] as f32, p[1] as f32, p[2] as f32],
-                    normal: [0.0; 3],
-                    value: value as f32,
-                    kind,
-                });
-                (vertices.len() - 1) as u32
+                keys.push((node, kind));
+                (keys.len() - 1) as u32
             })
         };
         let quadratic = mesh.order == crate::mesh::ElementOrder::Quadratic;
@@ -157,8 +146,7 @@ impl Scene {
             };
             for t in tris {
                 for v in t {
-                    let i = add_vertex(v, 0.0, &mut vertices);
-                    triangles.push(i);
+                    triangles.push(index(v, 0.0, &mut keys));
                 }
             }
         }
@@ -166,10 +154,28 @@ impl Scene {
             let n = mesh.face_nodes(face);
             for t in [[n[0], n[1], n[2]], [n[0], n[2], n[3]]] {
                 for v in t {
-                    let i = add_vertex(v, 1.0, &mut vertices);
-                    triangles.push(i);
+                    triangles.push(index(v, 1.0, &mut keys));
                 }
             }
+        }
+        // Values in parallel: each is a local fit of the deformed surface (two for the refractive change),
+        // and a scene is built for every result the planner shows, drag previews included.
+        let values: Vec<f64> =
+            keys.par_iter().map(|&(node, kind)| if kind > 0.5 { 0.0 } else { value_at(node) }).collect();
+        let mut range = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut vertices = Vec::with_capacity(keys.len());
+        for (&(node, kind), &value) in keys.iter().zip(&values) {
+            let planar = mesh.node_info[node].planar;
+            if kind < 0.5 && value.is_finite() && planar[0].hypot(planar[1]) <= 4.5 {
+                range = (range.0.min(value), range.1.max(value));
+            }
+            let p = position(node);
+            vertices.push(SurfaceVertex {
+                position: [p[0] as f32, p[1] as f32, p[2] as f32],
+                normal: [0.0; 3],
+                value: value as f32,
+                kind,
+            });
         }
         // Vertex normals: area-weighted face normals, oriented out of the eye (+z side) for the surface.
         let mut normals = vec![[0.0f64; 3]; vertices.len()];
