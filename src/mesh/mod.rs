@@ -28,7 +28,8 @@ pub enum Resolution {
 }
 
 impl Resolution {
-    /// In-plane size field of this resolution.
+    /// In-plane size field of this resolution for quadratic wedges (`MeshOptions::size_field` scales it for
+    /// linear ones).
     pub fn size_field(self) -> SizeField {
         let (far, cut, tip) = match self {
             Resolution::Preview => (0.55, 0.3, 0.15),
@@ -39,17 +40,47 @@ impl Resolution {
     }
 }
 
+/// In-plane edge lengths of linear meshes relative to the resolution's (`MeshOptions::new`).
+const LINEAR_IN_PLANE: f64 = 0.7;
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeshOptions {
     pub resolution: Resolution,
     pub order: ElementOrder,
-    /// Layers through the thickness before the incision depths are added (at least 4).
+    /// Layers through the thickness before the incision depths are added (at least 2).
     pub base_layers: usize,
 }
 
 impl MeshOptions {
+    /// The layering and in-plane density suited to the element order. Where each order's error comes from
+    /// was measured (central change of 4-incision RK on the default eye, fine quadratic mesh -2.466 D):
+    /// - quadratic wedges need the layers: 5 base layers give -2.444 D, 3 give -2.406 D at similar cost
+    ///   per unknown;
+    /// - linear wedges do not: 5, 4, 3 and 2 base layers give -1.708, -1.709, -1.709 and -1.717 D on the
+    ///   preview's in-plane mesh, while a 0.7 times finer in-plane mesh gives -1.94 D. So linear meshes take
+    ///   2 base layers and a finer in-plane mesh: the preview keeps its size (about 18k unknowns), lies
+    ///   closer to the standard result for every preset plan, and its factorisation is half as costly
+    ///   (fewer unknowns per column of the tree).
     pub fn new(resolution: Resolution, order: ElementOrder) -> Self {
-        Self { resolution, order, base_layers: 5 }
+        let base_layers = match order {
+            ElementOrder::Linear => 2,
+            ElementOrder::Quadratic => 5,
+        };
+        Self { resolution, order, base_layers }
+    }
+
+    /// The in-plane size field: the resolution's, 0.7 times finer for linear wedges (see `new`).
+    pub fn size_field(&self) -> SizeField {
+        let field = self.resolution.size_field();
+        match self.order {
+            ElementOrder::Quadratic => field,
+            ElementOrder::Linear => SizeField {
+                far_mm: LINEAR_IN_PLANE * field.far_mm,
+                cut_mm: LINEAR_IN_PLANE * field.cut_mm,
+                tip_mm: LINEAR_IN_PLANE * field.tip_mm,
+                growth: field.growth,
+            },
+        }
     }
 }
 
@@ -203,10 +234,10 @@ pub fn build(eye: &Eye, plan: &Plan, options: &MeshOptions) -> Result<Mesh, Mesh
 
 /// Build from already validated cuts.
 pub fn build_with_cuts(eye: &Eye, cuts: Vec<Cut>, options: &MeshOptions) -> Result<Mesh, MeshError> {
-    if options.base_layers < 4 || options.base_layers > 40 {
-        return Err(MeshError::Options(format!("base_layers {} must lie in 4..=40", options.base_layers)));
+    if options.base_layers < 2 || options.base_layers > 40 {
+        return Err(MeshError::Options(format!("base_layers {} must lie in 2..=40", options.base_layers)));
     }
-    let planar = planar::triangulate(eye.limbus_radius_mm(), &cuts, &options.resolution.size_field())?;
+    let planar = planar::triangulate(eye.limbus_radius_mm(), &cuts, &options.size_field())?;
     let mut mesh = extrude::extrude(eye, planar, cuts, options);
     mesh.duplicated_nodes = open::open_cuts(&mut mesh);
     let inverted = quality::inverted_list(&mesh);

@@ -258,7 +258,7 @@ pub fn simulate(
     // instead of changing what is measured; linear wedges need more nodes under the fit.
     let fit_radius = options.surface_fit_radius_mm.unwrap_or(match options.mesh.order {
         ElementOrder::Quadratic => 0.75,
-        ElementOrder::Linear => 3.0 * options.mesh.resolution.size_field().far_mm,
+        ElementOrder::Linear => 3.0 * options.mesh.size_field().far_mm,
     });
     let anterior_nodes: Vec<usize> = (0..mesh.nodes.len()).filter(|&v| mesh.node_info[v].fraction == 0.0).collect();
     let points: Vec<[f64; 2]> = anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
