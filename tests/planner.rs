@@ -90,6 +90,41 @@ fn changed_pixels(a: &image::RgbaImage, b: &image::RgbaImage, rect: egui::Rect, 
     n
 }
 
+/// The viewport's paint callback puts the offscreen frame into the window texel for pixel, colours unchanged
+/// (egui's own image path would sample and blend it).
+#[test]
+fn the_viewport_shows_the_rendered_frame_unchanged() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    let window = h.render().expect("renders");
+    let app = h.state();
+    let gpu = app.gpu.as_ref().expect("the wgpu renderer is in use");
+    let frame = gpu.shown_frame(0).expect("the panel has a frame");
+    let frame = gpu.renderer.read_back(&gpu.gpu, frame).expect("reads back");
+    let rect = app.panel_rects[0].expect("viewport drawn");
+    let ppp = h.ctx.pixels_per_point();
+    let (x0, y0) = ((rect.min.x * ppp).round() as i64, (rect.min.y * ppp).round() as i64);
+    // The best of the offsets within a pixel (egui rounds the callback's viewport to whole pixels).
+    let mut best = 0usize;
+    for (dx, dy) in (-1..=1).flat_map(|dx| (-1..=1).map(move |dy| (dx, dy))) {
+        let mut same = 0;
+        for (x, y, p) in frame.enumerate_pixels() {
+            let (wx, wy) = (x0 + dx + x as i64, y0 + dy + y as i64);
+            if wx < 0 || wy < 0 || wx >= window.width() as i64 || wy >= window.height() as i64 {
+                continue;
+            }
+            let q = window.get_pixel(wx as u32, wy as u32);
+            if (0..3).all(|c| p.0[c] == q.0[c]) {
+                same += 1;
+            }
+        }
+        best = best.max(same);
+    }
+    let total = (frame.width() * frame.height()) as usize;
+    // Overlays (cut outlines, the optical-zone circle, the label) cover a few per cent of the panel.
+    assert!(best as f64 > 0.9 * total as f64, "only {best} of {total} frame pixels appear unchanged in the window");
+}
+
 #[test]
 fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     let mut h = harness();

@@ -4,6 +4,7 @@
 //! `state` holds everything the planner knows and does; the other modules draw it and turn input into calls
 //! on it. The worker thread owns each solve; the UI only ever reads published, immutable results.
 
+mod blit;
 pub mod document;
 mod files;
 pub mod panels;

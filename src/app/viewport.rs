@@ -1,5 +1,5 @@
-//! The 3D viewport: the renderer's offscreen frame shown as an egui image (the same path the headless export
-//! uses), overlays of the plan being edited, and the mouse: drawing cuts, dragging handles, orbit and zoom.
+//! The 3D viewport: the renderer's offscreen frame (the same path the headless export uses) copied into the
+//! window by a paint callback (`blit`), overlays of the plan being edited, and the mouse: drawing cuts, dragging handles, orbit and zoom.
 
 use std::sync::Arc;
 
@@ -10,6 +10,7 @@ use crate::optics::ColourScale;
 use crate::plan::Incision;
 use crate::render::{Camera, CameraKind, Frame, Gpu, Renderer, Scene, View};
 
+use super::blit::{Blit, BlitSource};
 use super::pick::{Projection, surface_point};
 use super::state::{Freshness, Planner};
 use super::tools::{HandleKind, Tool, drag_handle, handle_near, handles, incision_from_drag, incision_near};
@@ -47,10 +48,10 @@ struct RenderKey {
     scale: (f64, f64, usize),
 }
 
-/// One panel's texture in egui.
+/// One panel's rendered frame and how to draw it.
 #[derive(Default)]
 struct PanelTexture {
-    id: Option<egui::TextureId>,
+    source: Option<BlitSource>,
     key: Option<RenderKey>,
     frame: Option<Frame>,
 }
@@ -77,7 +78,7 @@ pub enum DragMode {
 pub struct GpuView {
     pub gpu: Gpu,
     pub renderer: Renderer,
-    egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
+    blit: Arc<Blit>,
     scenes: [Option<CachedScene>; 2],
     panels: [PanelTexture; 2],
     /// Time of the last frame render (ms), for the status line.
@@ -98,7 +99,7 @@ impl GpuView {
         Self {
             gpu,
             renderer,
-            egui_renderer: Arc::clone(&rs.renderer),
+            blit: Arc::new(Blit::new(&rs.device, rs.target_format)),
             scenes: [None, None],
             panels: [PanelTexture::default(), PanelTexture::default()],
             last_render_ms: 0.0,
@@ -135,7 +136,12 @@ impl GpuView {
         self.scenes[k].as_ref().map(|c| Arc::clone(&c.scene))
     }
 
-    /// The texture of slot k's scene at the given size, re-rendered only when something changed.
+    /// The frame last rendered for slot k's panel (what its paint callback copies into the window).
+    pub fn shown_frame(&self, k: usize) -> Option<&Frame> {
+        self.panels.get(k)?.frame.as_ref()
+    }
+
+    /// The frame of slot k's scene at the given size, re-rendered only when something changed.
     fn texture(
         &mut self,
         k: usize,
@@ -143,7 +149,7 @@ impl GpuView {
         camera: &Camera,
         scale: &ColourScale,
         size: [u32; 2],
-    ) -> Option<egui::TextureId> {
+    ) -> Option<BlitSource> {
         let key = RenderKey {
             scene: Arc::as_ptr(scene) as usize,
             camera: *camera,
@@ -151,35 +157,19 @@ impl GpuView {
             scale: (scale.min(), scale.max(), scale.colours.len()),
         };
         let panel = &mut self.panels[k];
-        if panel.key.as_ref() == Some(&key) && panel.id.is_some() {
-            return panel.id;
+        if panel.key.as_ref() == Some(&key) && panel.source.is_some() {
+            return panel.source.clone();
         }
         let t = std::time::Instant::now();
+        // Rendered at the panel's size in physical pixels and copied texel for pixel (`blit`).
         let frame = self.renderer.render(&self.gpu, scene, camera, scale, size[0], size[1]);
-        let view = frame.texture.create_view(&wgpu::TextureViewDescriptor::default());
-        // The frame is rendered at the panel's size in physical pixels, so it is shown texel for pixel and
-        // nearest sampling loses nothing; on a software rasterizer it is cheaper than bilinear filtering
-        // over the largest image of the window (real window at 1280x800 on lavapipe while solving: frame
-        // interval median 44 -> 36 ms).
-        let mut egui_renderer = self.egui_renderer.write();
-        let id = match panel.id {
-            Some(id) => {
-                egui_renderer.update_egui_texture_from_wgpu_texture(
-                    &self.gpu.device,
-                    &view,
-                    wgpu::FilterMode::Nearest,
-                    id,
-                );
-                id
-            }
-            None => egui_renderer.register_native_texture(&self.gpu.device, &view, wgpu::FilterMode::Nearest),
-        };
-        panel.id = Some(id);
+        let source = self.blit.source(&self.gpu.device, &frame.texture);
+        panel.source = Some(source.clone());
         panel.key = Some(key);
         panel.frame = Some(frame);
         self.last_render_ms = t.elapsed().as_secs_f64() * 1e3;
         self.renders += 1;
-        Some(id)
+        Some(source)
     }
 }
 
@@ -214,8 +204,8 @@ pub fn show_panel(
     let texture = gpu.scene(planner, k, settings).and_then(|scene| gpu.texture(k, &scene, &settings.camera, scale, px));
     // One layer of pixels only: on a software rasterizer every full-panel layer costs tens of milliseconds.
     match texture {
-        Some(id) => {
-            painter.image(id, rect, Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+        Some(source) => {
+            painter.add(egui_wgpu::Callback::new_paint_callback(rect, source));
         }
         None => {
             painter.rect_filled(rect, 0.0, Color32::WHITE);

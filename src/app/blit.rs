@@ -1,0 +1,200 @@
+//! The viewport's rendered frame drawn inside egui's render pass by a paint callback.
+//!
+//! egui draws an image with a sampler and alpha blending; on a software rasterizer that costs as much per
+//! pixel as any fill, and the viewport is the largest thing in the window. Measured in the real 1280x800
+//! window on lavapipe while a standard solve runs: the frame interval median is 36-39 ms with the viewport
+//! drawn as an egui image or as a plain white egui rectangle alike, and 27-31 ms without it. This copy reads
+//! one texel per pixel and writes it, with no blending.
+
+use std::sync::Arc;
+
+use eframe::egui;
+use eframe::egui_wgpu::{self, CallbackTrait};
+
+/// The copy pipeline for egui's target format.
+pub struct Blit {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+}
+
+impl Blit {
+    /// `target` is the format egui renders into; a pass with one sample and no depth buffer, as eframe
+    /// sets it up with `NativeOptions`' defaults (no multisampling, no depth buffer), and egui_kittest too.
+    pub fn new(device: &wgpu::Device, target: wgpu::TextureFormat) -> Self {
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("blit"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("../../shaders/blit.wgsl").into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("blit"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("blit"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        // The frame's bytes are display-ready sRGB values: a non-sRGB target takes them as they are, an sRGB
+        // target would encode them a second time, so the shader decodes them first.
+        let fragment = if target.is_srgb() { "fs_decode" } else { "fs_encoded" };
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("blit"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some(fragment),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: target,
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        Self { pipeline, layout }
+    }
+
+    /// What `paint` needs to show `texture`.
+    pub fn source(self: &Arc<Self>, device: &wgpu::Device, texture: &wgpu::Texture) -> BlitSource {
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("blit"),
+            layout: &self.layout,
+            entries: &[wgpu::BindGroupEntry { binding: 0, resource: wgpu::BindingResource::TextureView(&view) }],
+        });
+        BlitSource { blit: Arc::clone(self), bind_group: Arc::new(bind_group) }
+    }
+}
+
+/// A rendered frame ready to be drawn: the paint callback of one panel.
+#[derive(Clone)]
+pub struct BlitSource {
+    blit: Arc<Blit>,
+    bind_group: Arc<wgpu::BindGroup>,
+}
+
+impl CallbackTrait for BlitSource {
+    fn paint(
+        &self,
+        _info: egui::PaintCallbackInfo,
+        render_pass: &mut wgpu::RenderPass<'static>,
+        _resources: &egui_wgpu::CallbackResources,
+    ) {
+        // egui has set the viewport to the callback's rectangle and the scissor to its clip rectangle.
+        render_pass.set_pipeline(&self.blit.pipeline);
+        render_pass.set_bind_group(0, Some(self.bind_group.as_ref()), &[]);
+        render_pass.draw(0..3, 0..1);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::{Frame, Gpu, Renderer};
+
+    /// Every byte value through the copy into a plain and an sRGB target: the stored bytes are the
+    /// frame's (the sRGB target re-encodes what the shader decoded, so within one level).
+    #[test]
+    fn copies_every_value_into_plain_and_srgb_targets() {
+        let gpu = Gpu::new().unwrap_or_else(|e| panic!("{e} (install mesa-vulkan-drivers for lavapipe)"));
+        let device = &gpu.device;
+        let (w, h) = (256u32, 2u32);
+        let extent = wgpu::Extent3d { width: w, height: h, depth_or_array_layers: 1 };
+        let source = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("source"),
+            size: extent,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: crate::render::renderer::COLOR_FORMAT,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        // Row 0: v, 255 - v, v / 2; row 1: 255 - v, v, 128.
+        let mut texels = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let v = x as u8;
+                texels.extend_from_slice(&if y == 0 { [v, 255 - v, v / 2, 255] } else { [255 - v, v, 128, 255] });
+            }
+        }
+        gpu.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &source,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            &texels,
+            wgpu::TexelCopyBufferLayout { offset: 0, bytes_per_row: Some(4 * w), rows_per_image: Some(h) },
+            extent,
+        );
+        let renderer = Renderer::new(&gpu);
+        for (format, tolerance) in [(wgpu::TextureFormat::Rgba8Unorm, 0), (wgpu::TextureFormat::Rgba8UnormSrgb, 1)] {
+            let blit = Arc::new(Blit::new(device, format));
+            let src = blit.source(device, &source);
+            let target = device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("target"),
+                size: extent,
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            });
+            let view = target.create_view(&wgpu::TextureViewDescriptor::default());
+            let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+            {
+                let mut pass = encoder
+                    .begin_render_pass(&wgpu::RenderPassDescriptor {
+                        label: None,
+                        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                            view: &view,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                                store: wgpu::StoreOp::Store,
+                            },
+                        })],
+                        ..Default::default()
+                    })
+                    .forget_lifetime();
+                pass.set_pipeline(&src.blit.pipeline);
+                pass.set_bind_group(0, Some(src.bind_group.as_ref()), &[]);
+                pass.draw(0..3, 0..1);
+            }
+            gpu.queue.submit([encoder.finish()]);
+            let out = renderer.read_back(&gpu, &Frame { texture: target, width: w, height: h }).expect("reads back");
+            for (k, (a, b)) in out.as_raw().iter().zip(&texels).enumerate() {
+                assert!(
+                    (*a as i32 - *b as i32).abs() <= tolerance,
+                    "{format:?}: byte {k} (pixel {}, channel {}) is {a}, the frame's {b}",
+                    k / 4,
+                    k % 4
+                );
+            }
+        }
+    }
+}
