@@ -205,6 +205,8 @@ impl<T: Copy> Shared<T> {
 struct Scratch<T> {
     /// Position of each row in the supernode being factored (usize::MAX elsewhere).
     local: Vec<usize>,
+    /// Where each row of the current update lands in the supernode's block (row within a column).
+    targets: Vec<usize>,
     update: Vec<T>,
     mem: MemBuffer,
 }
@@ -239,6 +241,7 @@ pub fn factor<T: Real>(
     };
     let scratch = |list: &[usize], par: Par| Scratch {
         local: vec![usize::MAX; symbolic.nrows()],
+        targets: Vec::new(),
         update: Vec::new(),
         mem: MemBuffer::new(cholesky_in_place_scratch::<T>(widest(list), par, Spec::<LltParams, T>::default())),
     };
@@ -322,12 +325,14 @@ unsafe fn supernode<T: Real>(
         let mid = ld.subrows(d_width + p0, k);
         matmul(update.as_mut(), Accum::Replace, lower, mid.transpose(), T::ONE, par);
         let rows = &d_pattern[p0..];
+        // Each row's place in the block, looked up once per descendant rather than once per entry.
+        work.targets.clear();
+        work.targets.extend(rows.iter().enumerate().map(|(r, &row)| if r < k { row - start } else { work.local[row] }));
         for c in 0..k {
             let column = &mut block[(rows[c] - start) * height..(rows[c] - start + 1) * height];
             let u = &work.update[c * m..(c + 1) * m];
-            for r in c..m {
-                let at = if r < k { rows[r] - start } else { work.local[rows[r]] };
-                column[at] -= u[r];
+            for (&at, &v) in work.targets[c..].iter().zip(&u[c..]) {
+                column[at] -= v;
             }
         }
     }
