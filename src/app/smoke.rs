@@ -108,14 +108,17 @@ impl PlannerApp {
                         .filter_map(|s| s.solving().map(|r| format!("{} {r:?}", s.name)))
                         .collect();
                     eprintln!(
-                        "frame report over {:.1} s while plan A was re-solved (still solving: {}): {} frames, interval median {:.1} ms, p95 {:.1} ms, max {:.1} ms; egui pass median {:.1} ms",
+                        "frame report over {:.1} s while plan A was re-solved (still solving: {}): {} frames, interval median {:.1} ms, p95 {:.1} ms, max {:.1} ms, {} over 50 ms; egui pass median {:.1} ms, worst while solving {:.1} ms; {} offscreen renders",
                         span.as_secs_f64(),
                         if solving.is_empty() { "nothing".into() } else { solving.join(", ") },
                         v.len(),
                         q(0.5).unwrap_or(f64::NAN),
                         q(0.95).unwrap_or(f64::NAN),
                         v.last().copied().unwrap_or(f64::NAN),
-                        self.frames.median_ms()
+                        v.iter().filter(|&&ms| ms > 50.0).count(),
+                        self.frames.median_ms(),
+                        self.frames.worst_during_solve_ms,
+                        self.gpu.as_ref().map_or(0, |g| g.renders)
                     );
                 }
             }
