@@ -90,6 +90,25 @@ fn changed_pixels(a: &image::RgbaImage, b: &image::RgbaImage, rect: egui::Rect, 
     n
 }
 
+/// Keys 1 to 5 pick the mouse tools, in the order of their buttons.
+#[test]
+fn number_keys_pick_the_mouse_tools() {
+    use keratoplan::app::tools::Tool;
+    let mut h = harness();
+    h.step();
+    for (key, tool) in [
+        (Key::Num2, Tool::Radial),
+        (Key::Num3, Tool::Arcuate),
+        (Key::Num5, Tool::Polyline),
+        (Key::Num4, Tool::Straight),
+        (Key::Num1, Tool::Select),
+    ] {
+        h.key_press(key);
+        h.step();
+        assert_eq!(h.state().planner.tool, tool, "{key:?}");
+    }
+}
+
 /// The viewport's paint callback puts the offscreen frame into the window texel for pixel, colours unchanged
 /// (egui's own image path would sample and blend it).
 #[test]

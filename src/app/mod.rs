@@ -201,6 +201,13 @@ impl PlannerApp {
         if esc && self.drag.take().is_some() {
             self.planner.discard_draft();
         }
+        // Tool keys, outside text fields and not in the middle of a drag (the drag keeps its tool).
+        if !typing && self.drag.is_none() {
+            let picked = ctx.input(|i| tools::Tool::ALL.into_iter().find(|t| i.key_pressed(t.key())));
+            if let Some(t) = picked {
+                self.planner.tool = t;
+            }
+        }
     }
 
     fn toolbar(&mut self, ui: &mut egui::Ui) {

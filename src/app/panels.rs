@@ -213,7 +213,8 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, re
     ui.label("Mouse tool");
     ui.horizontal_wrapped(|ui| {
         for t in Tool::ALL {
-            if ui.selectable_label(planner.tool == t, t.label()).clicked() {
+            let button = ui.selectable_label(planner.tool == t, t.label());
+            if button.on_hover_text(format!("Key {}", t.key().symbol_or_name())).clicked() {
                 planner.tool = t;
             }
         }

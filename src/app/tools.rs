@@ -26,6 +26,18 @@ impl Tool {
             Tool::Polyline => "Polyline",
         }
     }
+
+    /// The key that picks this tool (1 to 5, in the order of the tool buttons).
+    pub fn key(self) -> eframe::egui::Key {
+        use eframe::egui::Key;
+        match self {
+            Tool::Select => Key::Num1,
+            Tool::Radial => Key::Num2,
+            Tool::Arcuate => Key::Num3,
+            Tool::Straight => Key::Num4,
+            Tool::Polyline => Key::Num5,
+        }
+    }
 }
 
 /// Snapping settings.
