@@ -51,6 +51,9 @@ enum Command {
         /// and print the window's frame intervals.
         #[arg(long)]
         frame_report: Option<f64>,
+        /// Print, for every mouse drag, how long after the last pointer move the map showed its draft.
+        #[arg(long)]
+        drag_report: bool,
     },
     /// The headless pipeline on the default eye and plan: topography summary, then the simulated RK 4.
     Pipeline,
@@ -272,6 +275,7 @@ fn run_gui(
     screenshot_and_exit: Option<PathBuf>,
     no_autosave: bool,
     frame_report: Option<f64>,
+    drag_report: bool,
 ) -> Result<()> {
     let plan = match plan {
         Some(p) => keratoplan::plan::load_plan(&p).with_context(|| format!("opening plan {}", p.display()))?,
@@ -288,6 +292,7 @@ fn run_gui(
         anyhow::ensure!(secs.is_finite() && secs > 0.0 && secs < 600.0, "--frame-report {secs}: give 0-600 seconds");
         options.frame_report = Some(std::time::Duration::from_secs_f64(secs));
     }
+    options.drag_report = drag_report;
     let smoke = keratoplan::app::SmokeResult::default();
     keratoplan::app::run(options, std::sync::Arc::clone(&smoke))
         .map_err(|e| anyhow::anyhow!("the planner window failed: {e}"))?;
@@ -305,10 +310,16 @@ fn run_gui(
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        None => run_gui(None, Resolution::Standard, PathBuf::from("."), None, false, None)?,
-        Some(Command::Gui { plan, mesh, screenshot_dir, screenshot_and_exit, no_autosave, frame_report }) => {
-            run_gui(plan, mesh, screenshot_dir, screenshot_and_exit, no_autosave, frame_report)?
-        }
+        None => run_gui(None, Resolution::Standard, PathBuf::from("."), None, false, None, false)?,
+        Some(Command::Gui {
+            plan,
+            mesh,
+            screenshot_dir,
+            screenshot_and_exit,
+            no_autosave,
+            frame_report,
+            drag_report,
+        }) => run_gui(plan, mesh, screenshot_dir, screenshot_and_exit, no_autosave, frame_report, drag_report)?,
         Some(Command::Pipeline) => {
             let eye = Eye::default_eye();
             let plan = Preset::Rk4.plan();

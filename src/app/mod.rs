@@ -50,6 +50,8 @@ pub struct PlannerOptions {
     /// Smoke test: after the screenshot, switch plan A to RK 8 and repaint continuously for this long while
     /// it is solved, then report the frame intervals (the window's real frame times, painting included).
     pub frame_report: Option<Duration>,
+    /// Print to stderr, for every drag, when the map showed the draft of the last pointer move.
+    pub drag_report: bool,
 }
 
 impl PlannerOptions {
@@ -62,6 +64,7 @@ impl PlannerOptions {
             screenshot_and_exit: None,
             smoke_timeout: Duration::from_secs(300),
             frame_report: None,
+            drag_report: false,
         }
     }
 }
@@ -85,6 +88,9 @@ pub struct PlannerApp {
     close_confirmed: bool,
     /// Frame intervals measured for `frame_report` (ms), with the time the measurement began.
     frame_report: Option<(Instant, Option<Instant>, Vec<f64>)>,
+    /// For `drag_report`: when the frame that shows a drag's result began, and how long after the last
+    /// pointer move its result was taken in (ms).
+    drag_shown: Option<(Instant, f64)>,
     /// The last screenshot written.
     pub last_screenshot: Option<PathBuf>,
 }
@@ -112,6 +118,7 @@ impl PlannerApp {
             smoke_requested: false,
             close_confirmed: false,
             frame_report: None,
+            drag_shown: None,
             last_screenshot: None,
         };
         if app.gpu.is_none() {
@@ -279,8 +286,23 @@ impl eframe::App for PlannerApp {
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.frames.begin();
+        if let Some((frame_began, taken_ms)) = self.drag_shown.take() {
+            // This frame began after the previous one was painted and presented: that one showed the map.
+            let shown_ms = taken_ms + frame_began.elapsed().as_secs_f64() * 1e3;
+            eprintln!(
+                "drag report: the map showed the last pointer move's draft {shown_ms:.0} ms after it (result taken in after {taken_ms:.0} ms)"
+            );
+        }
         self.planner.scene_hint = Some((self.view.view, self.view.displacement_scale));
+        let follow_before = self.planner.active_slot().follow_ms;
         self.planner.poll();
+        let follow = self.planner.active_slot().follow_ms;
+        if self.options.drag_report && follow != follow_before {
+            if let Some(ms) = follow {
+                self.drag_shown = Some((Instant::now(), ms));
+                ctx.request_repaint();
+            }
+        }
         if let Some(wait) = self.planner.rest_check() {
             // Look again when the pointer will have rested, even if nothing else asks for a frame.
             ctx.request_repaint_after(wait);
