@@ -142,3 +142,44 @@ fn cancel_stale_stops_a_non_preemptible_job_behind_a_newer_one() {
     assert!(published.result.is_ok());
     assert_eq!(publications.load(Ordering::SeqCst), 1, "the stale job was published too");
 }
+
+/// A job with a `rest` survives newer submissions while they keep coming (a pointer still moving), and is
+/// cancelled once the newest one has been left alone for that long (the pointer rests): only the newest
+/// is then published.
+#[test]
+fn a_job_with_a_rest_is_cancelled_once_newer_submissions_stop() {
+    let (worker, publications) = counting_worker();
+    let drag = |revision: u64, plan: Plan, resolution: Resolution| {
+        let mut j = job(revision, plan, resolution);
+        j.preemptible = false;
+        j.rest = Some(Duration::from_millis(40));
+        j
+    };
+    // A standard solve takes seconds here, so it is surely still running throughout.
+    worker.submit(drag(1, Preset::Rk4.plan(), Resolution::Standard));
+    let start = Instant::now();
+    while worker.running() != Some(1) {
+        assert!(start.elapsed() < Duration::from_secs(30), "job 1 never started");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // Newer positions every 10 ms for half a second: job 1 keeps running.
+    let mut revision = 1;
+    let moving = Instant::now();
+    while moving.elapsed() < Duration::from_millis(500) {
+        revision += 1;
+        worker.submit(drag(revision, Preset::Rk8.plan(), Resolution::Preview));
+        std::thread::sleep(Duration::from_millis(10));
+        assert_eq!(worker.running(), Some(1), "job 1 was cancelled while newer jobs kept coming");
+    }
+    // Then nothing: within a little more than the rest, job 1 is cancelled and the newest one runs.
+    let rested = Instant::now();
+    while worker.running() == Some(1) {
+        assert!(rested.elapsed() < Duration::from_secs(2), "job 1 still runs {:?} after the rest", rested.elapsed());
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(rested.elapsed() >= Duration::from_millis(30), "cancelled before the rest: {:?}", rested.elapsed());
+    let published = wait_for(&worker, revision, Duration::from_secs(60));
+    assert_eq!(published.revision, revision);
+    assert!(published.result.is_ok());
+    assert_eq!(publications.load(Ordering::SeqCst), 1, "only the newest job is published");
+}

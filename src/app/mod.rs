@@ -303,10 +303,6 @@ impl eframe::App for PlannerApp {
                 ctx.request_repaint();
             }
         }
-        if let Some(wait) = self.planner.rest_check() {
-            // Look again when the pointer will have rested, even if nothing else asks for a frame.
-            ctx.request_repaint_after(wait);
-        }
         self.shortcuts(&ctx);
         if ctx.input(|i| i.viewport().close_requested()) && !self.close_confirmed {
             if self.planner.any_dirty() {

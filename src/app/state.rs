@@ -20,7 +20,8 @@ use super::worker::{Job, Published, Worker};
 const CACHE_LIMIT: usize = 8;
 
 /// A drag whose pointer has not moved for this long has come to rest (while it moves, the pointer reports
-/// every 8 to 16 ms).
+/// every 8 to 16 ms, and a drawn frame takes 20-40 ms on a software rasterizer): the drag preview still
+/// running for an older position is then cancelled (the worker's `Job::rest`).
 pub const DRAG_REST: Duration = Duration::from_millis(40);
 
 /// How the shown result relates to what is being edited.
@@ -68,8 +69,6 @@ pub struct Slot {
     last_resolution: Resolution,
     /// When the current draft was made (the pointer move that made it).
     draft_at: Option<Instant>,
-    /// Whether `rest_check` has acted on the current draft.
-    rest_handled: bool,
     /// How long the map took to show the draft of the last pointer move that it showed (ms): the
     /// drag latency, shown in the status bar.
     pub follow_ms: Option<f64>,
@@ -92,7 +91,6 @@ impl Slot {
             failure: None,
             last_resolution: Resolution::Standard,
             draft_at: None,
-            rest_handled: false,
             follow_ms: None,
         })
     }
@@ -264,9 +262,8 @@ impl Planner {
         }
         self.slots[k].draft = Some(plan.clone());
         self.slots[k].draft_at = Some(Instant::now());
-        self.slots[k].rest_handled = false;
         if check.is_ok() {
-            self.submit(k, plan, Resolution::Preview, false);
+            self.submit(k, plan, Resolution::Preview, true);
         }
         check
     }
@@ -333,15 +330,15 @@ impl Planner {
             return;
         }
         if self.resolution == Resolution::Preview {
-            self.submit(k, plan, Resolution::Preview, true);
+            self.submit(k, plan, Resolution::Preview, false);
             return;
         }
         if let Some(preview) = self.cached(k, &plan, Resolution::Preview) {
             self.slots[k].shown = Some(preview);
-            self.submit(k, plan, self.resolution, true);
+            self.submit(k, plan, self.resolution, false);
         } else {
             self.slots[k].refine = Some((self.eye_revision, plan.clone()));
-            self.submit(k, plan, Resolution::Preview, true);
+            self.submit(k, plan, Resolution::Preview, false);
         }
     }
 
@@ -361,7 +358,10 @@ impl Planner {
             .map(|(_, p)| Arc::clone(p))
     }
 
-    fn submit(&mut self, k: usize, plan: Plan, resolution: Resolution, preemptible: bool) {
+    /// Queue a job for slot k. A `drag` job (a draft's preview) is not cancelled by the next position, so
+    /// the map keeps following a moving pointer, but is cancelled once the pointer has rested for
+    /// `DRAG_REST` on a newer position; any other job is cancelled by the next one.
+    fn submit(&mut self, k: usize, plan: Plan, resolution: Resolution, drag: bool) {
         let options = self.options(resolution);
         let slot = &mut self.slots[k];
         slot.next_job += 1;
@@ -371,7 +371,8 @@ impl Planner {
         }
         let mut job = Job::new(slot.next_job, Arc::clone(&self.eye), plan, options);
         job.tag = self.eye_revision;
-        job.preemptible = preemptible;
+        job.preemptible = !drag;
+        job.rest = drag.then_some(DRAG_REST);
         job.scene = self.scene_hint;
         slot.worker.submit(job);
     }
@@ -381,23 +382,6 @@ impl Planner {
             self.slots[k].refine = None;
             self.request(k);
         }
-    }
-
-    /// While a drag's draft has rested for `DRAG_REST` (the pointer stopped), the newest position is the
-    /// only one worth solving: cancel an older drag preview still running instead of waiting for it. Called
-    /// every frame; returns how long until the rest is reached, for the caller to schedule a frame then.
-    pub fn rest_check(&mut self) -> Option<Duration> {
-        let slot = &mut self.slots[self.active];
-        let (Some(_), Some(at)) = (&slot.draft, slot.draft_at) else { return None };
-        let rested = at.elapsed();
-        if rested < DRAG_REST {
-            return Some(DRAG_REST - rested);
-        }
-        if !slot.rest_handled {
-            slot.rest_handled = true;
-            slot.worker.cancel_stale();
-        }
-        None
     }
 
     /// Take in whatever the workers published since the last frame. Returns true if anything changed.
@@ -431,7 +415,7 @@ impl Planner {
                     if refine && current && slot.draft.is_none() {
                         slot.refine = None;
                         let plan = p.plan.clone();
-                        self.submit(k, plan, self.resolution, true);
+                        self.submit(k, plan, self.resolution, false);
                     }
                 }
                 Err(e) => {

@@ -5,8 +5,9 @@
 
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, Sender, channel};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Condvar, Mutex, PoisonError};
 use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 
 use crate::cornea::Eye;
 use crate::mesh::Resolution;
@@ -26,8 +27,13 @@ pub struct Job {
     pub tag: u64,
     /// Whether a newer job cancels this one while it runs. A non-preemptible job (a preview while the user
     /// drags) runs to the end, so a stream of mouse moves cannot starve the map; `Worker::cancel_stale`
-    /// stops it once the pointer rests on a newer position.
+    /// or `rest` stops it once the pointer rests on a newer position.
     pub preemptible: bool,
+    /// Cancel this job, while it runs, once a newer job has been submitted and then nothing newer for this
+    /// long: the pointer has come to rest on a newer position, the only one still worth solving. The
+    /// worker's own watch thread does it, so no UI frame has to be drawn for it (on a software rasterizer
+    /// every frame takes the cores the solve needs).
+    pub rest: Option<Duration>,
     /// Build the picture's scene for this view and displacement scale on the worker too, so the UI thread
     /// does not spend a frame on it (tens of milliseconds on the standard mesh).
     pub scene: Option<(View, f64)>,
@@ -36,7 +42,7 @@ pub struct Job {
 impl Job {
     /// A preemptible job with tag 0 and no scene.
     pub fn new(revision: u64, eye: Arc<Eye>, plan: Plan, options: SimulationOptions) -> Self {
-        Self { revision, eye, plan, options, tag: 0, preemptible: true, scene: None }
+        Self { revision, eye, plan, options, tag: 0, preemptible: true, rest: None, scene: None }
     }
 }
 
@@ -69,6 +75,13 @@ struct Shared {
     newest: AtomicU64,
     /// Jobs submitted and not yet taken up (run or dropped as stale).
     pending: AtomicU64,
+    /// The running job's `rest` in microseconds (0: none).
+    running_rest_us: AtomicU64,
+    /// When the newest job was submitted, for the watch thread (None once it has been looked at).
+    submitted_at: Mutex<Option<Instant>>,
+    /// Wakes the watch thread: a submission, or the worker going away.
+    wake: Condvar,
+    stop: AtomicBool,
 }
 
 /// Handle owned by the UI; dropping it stops the thread after its current stage.
@@ -76,6 +89,7 @@ pub struct Worker {
     tx: Option<Sender<Job>>,
     shared: Arc<Shared>,
     thread: Option<JoinHandle<()>>,
+    watch: Option<JoinHandle<()>>,
 }
 
 impl Worker {
@@ -90,6 +104,10 @@ impl Worker {
             cancel: Mutex::new(Arc::new(AtomicBool::new(false))),
             newest: AtomicU64::new(0),
             pending: AtomicU64::new(0),
+            running_rest_us: AtomicU64::new(0),
+            submitted_at: Mutex::new(None),
+            wake: Condvar::new(),
+            stop: AtomicBool::new(false),
         });
         let s = Arc::clone(&shared);
         // The solver's own thread pool, at a lower scheduling priority than the UI: a solve takes every core
@@ -103,7 +121,9 @@ impl Worker {
             lower_priority();
             pool.install(|| run(rx, s, notify))
         })?;
-        Ok(Worker { tx: Some(tx), shared, thread: Some(thread) })
+        let s = Arc::clone(&shared);
+        let watch = std::thread::Builder::new().name("keratoplan-rest".into()).spawn(move || watch(&s))?;
+        Ok(Worker { tx: Some(tx), shared, thread: Some(thread), watch: Some(watch) })
     }
 
     /// Queue a job; a running older job is cancelled if it is preemptible. Never blocks.
@@ -114,6 +134,11 @@ impl Worker {
             if running != 0 && running < job.revision && self.shared.running_preemptible.load(Ordering::SeqCst) {
                 c.store(true, Ordering::SeqCst);
             }
+        }
+        {
+            let mut at = self.shared.submitted_at.lock().unwrap_or_else(PoisonError::into_inner);
+            *at = Some(Instant::now());
+            self.shared.wake.notify_all();
         }
         if let Some(tx) = &self.tx {
             self.shared.pending.fetch_add(1, Ordering::SeqCst);
@@ -152,13 +177,7 @@ impl Worker {
     /// this when the pointer rests during a drag: only the newest position matters then). Returns whether
     /// a job was cancelled.
     pub fn cancel_stale(&self) -> bool {
-        let Ok(c) = self.shared.cancel.lock() else { return false };
-        let running = self.shared.running.load(Ordering::SeqCst);
-        let stale = running != 0 && running < self.shared.newest.load(Ordering::SeqCst);
-        if stale {
-            c.store(true, Ordering::SeqCst);
-        }
-        stale
+        cancel_stale(&self.shared)
     }
 
     /// Cancel whatever is running (the result will not be published).
@@ -174,6 +193,14 @@ impl Drop for Worker {
         self.cancel();
         self.tx.take();
         if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        {
+            let _at = self.shared.submitted_at.lock().unwrap_or_else(PoisonError::into_inner);
+            self.shared.stop.store(true, Ordering::SeqCst);
+            self.shared.wake.notify_all();
+        }
+        if let Some(t) = self.watch.take() {
             let _ = t.join();
         }
     }
@@ -201,6 +228,8 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             let mut c = shared.cancel.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
             *c = Arc::clone(&flag);
             shared.running_preemptible.store(job.preemptible, Ordering::SeqCst);
+            let rest_us = job.rest.map_or(0, |r| u64::try_from(r.as_micros()).unwrap_or(u64::MAX).max(1));
+            shared.running_rest_us.store(rest_us, Ordering::SeqCst);
             shared.running.store(job.revision, Ordering::SeqCst);
         }
         shared.pending.fetch_sub(1, Ordering::SeqCst);
@@ -243,6 +272,42 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
         shared.running.store(0, Ordering::SeqCst);
         notify();
     }
+}
+
+/// The watch thread: once the newest submission is `rest` old and the running job (which has a `rest`) is
+/// older than it, cancel that job.
+fn watch(shared: &Shared) {
+    let mut at = shared.submitted_at.lock().unwrap_or_else(PoisonError::into_inner);
+    while !shared.stop.load(Ordering::SeqCst) {
+        let Some(submitted) = *at else {
+            at = shared.wake.wait(at).unwrap_or_else(PoisonError::into_inner);
+            continue;
+        };
+        let rest = Duration::from_micros(shared.running_rest_us.load(Ordering::SeqCst));
+        if rest.is_zero() {
+            // The running job (if any) stays until the next one takes over; wait for the next submission.
+            *at = None;
+            continue;
+        }
+        let waited = submitted.elapsed();
+        if waited < rest {
+            at = shared.wake.wait_timeout(at, rest - waited).unwrap_or_else(PoisonError::into_inner).0;
+            continue;
+        }
+        *at = None;
+        cancel_stale(shared);
+    }
+}
+
+/// Cancel the running job if a newer one has been submitted; whether it did.
+fn cancel_stale(shared: &Shared) -> bool {
+    let Ok(c) = shared.cancel.lock() else { return false };
+    let running = shared.running.load(Ordering::SeqCst);
+    let stale = running != 0 && running < shared.newest.load(Ordering::SeqCst);
+    if stale {
+        c.store(true, Ordering::SeqCst);
+    }
+    stale
 }
 
 /// Lower the calling thread's scheduling priority so solver threads yield to the UI: SCHED_IDLE (the
