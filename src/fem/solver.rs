@@ -99,68 +99,231 @@ impl std::fmt::Debug for SymbolicSystem {
 /// The groups in elimination order (new -> old) for a fill-reducing `ordering` (resolved) of the group graph.
 /// A node's three unknowns share their pattern, so ordering groups gives the fill of ordering unknowns on a
 /// graph nine times smaller.
-pub fn order_groups(graph: &[Vec<usize>], group_size: &[usize], ordering: Ordering) -> Result<Vec<usize>, FemError> {
+///
+/// Nested dissection splits the graph of the in-plane columns (`group_column`: each group's column), each
+/// weighted by its unknowns, and orders pieces of a few dozen columns node by node. The cornea is a thin
+/// shell: a separator of a wide piece runs through the whole thickness anyway, and finding it on a graph
+/// a tenth the size is faster; in a narrow piece a separator along a layer is the smaller, and METIS on
+/// the nodes finds it. Standard mesh, RK 4, against METIS on all nodes at once: ordering 0.14-0.15 s
+/// instead of 0.51 s per model, factor entries 118.4M and 120.6M instead of 123.4M and 120.5M (intact,
+/// incised), multiply-adds 5 % fewer for the intact model.
+pub fn order_groups(
+    graph: &[Vec<usize>],
+    group_size: &[usize],
+    group_column: &[usize],
+    ordering: Ordering,
+) -> Result<Vec<usize>, FemError> {
     match ordering {
-        Ordering::NestedDissection => nested_dissection(graph, group_size),
+        Ordering::NestedDissection => nested_dissection(graph, group_size, group_column),
         Ordering::Amd | Ordering::Auto => minimum_degree(graph),
     }
 }
 
-/// Held while METIS runs (see `nested_dissection`).
+/// Held while METIS runs. METIS draws its random numbers from one state for the whole process: two
+/// orderings at once (the intact and the incised model) would interleave their draws and give different
+/// orderings, fill and last digits from run to run. One at a time, each starts from its fixed seed.
 static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-/// METIS nested dissection of the group graph, each group weighted by its unknowns.
-fn nested_dissection(graph: &[Vec<usize>], group_size: &[usize]) -> Result<Vec<usize>, FemError> {
-    let ng = graph.len();
-    if ng < 2 {
-        return Ok((0..ng).collect());
+/// Pieces of the column graph up to this many columns are ordered node by node (see `Dissection::dissect`).
+/// Standard mesh, RK 4, intact and incised: 32 columns 118.9M and 122.2M factor entries, 64: 118.4M and
+/// 120.6M, 128: 119.0M and 119.6M, 512: 120.0M and 117.8M; ordering time 0.11-0.14, 0.14-0.15, 0.19-0.20,
+/// 0.29-0.30 s.
+const LEAF_COLUMNS: usize = 64;
+
+/// Nested dissection by columns at the top, by nodes at the bottom (see `order_groups`).
+fn nested_dissection(
+    graph: &[Vec<usize>],
+    group_size: &[usize],
+    group_column: &[usize],
+) -> Result<Vec<usize>, FemError> {
+    if group_column.len() != graph.len() {
+        return Err(FemError::Ordering("a group without a column".into()));
     }
-    let to_idx =
-        |v: usize| metis_sys::idx_t::try_from(v).map_err(|_| FemError::Ordering("graph too large for METIS".into()));
-    let mut xadj = Vec::with_capacity(ng + 1);
-    let mut adjncy = Vec::new();
-    xadj.push(0);
-    for nb in graph {
-        for &h in nb {
-            adjncy.push(to_idx(h)?);
+    // Dense column numbers, in order of first appearance.
+    let mut dense = vec![usize::MAX; group_column.iter().max().map_or(0, |&c| c + 1)];
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    let mut column_of = Vec::with_capacity(graph.len());
+    for (g, &c) in group_column.iter().enumerate() {
+        if dense[c] == usize::MAX {
+            dense[c] = members.len();
+            members.push(Vec::new());
         }
-        xadj.push(to_idx(adjncy.len())?);
+        members[dense[c]].push(g);
+        column_of.push(dense[c]);
     }
-    let mut vwgt: Vec<metis_sys::idx_t> = group_size.iter().map(|&s| to_idx(s)).collect::<Result<_, _>>()?;
-    let mut nvtxs = to_idx(ng)?;
-    let mut perm = vec![0 as metis_sys::idx_t; ng];
-    let mut iperm = vec![0 as metis_sys::idx_t; ng];
-    let mut options = [0 as metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize];
-    // SAFETY: METIS_SetDefaultOptions writes exactly METIS_NOPTIONS entries.
-    unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };
-    options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
-    // One refinement pass instead of ten: on the standard mesh the ordering takes a fifth less time (0.73
-    // -> 0.59 s) for 1 % more fill (121.9M -> 123.4M factor entries, intact RK 4).
-    options[metis_sys::moptions_et_METIS_OPTION_NITER as usize] = 1;
-    // METIS draws its random numbers from libc's rand(), one state for the whole process: two orderings
-    // at once (the intact and the incised model) would interleave their draws and give different
-    // orderings, fill and last digits from run to run. One at a time, each starts from its fixed seed.
+    let column_graph: Vec<Vec<usize>> = members
+        .iter()
+        .enumerate()
+        .map(|(c, groups)| {
+            let mut nb: Vec<usize> =
+                groups.iter().flat_map(|&g| graph[g].iter().map(|&h| column_of[h])).filter(|&d| d != c).collect();
+            nb.sort_unstable();
+            nb.dedup();
+            nb
+        })
+        .collect();
+    let weight: Vec<usize> = members.iter().map(|groups| groups.iter().map(|&g| group_size[g]).sum()).collect();
     let _one_at_a_time = METIS_LOCK.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    // SAFETY: xadj has ng + 1 entries, adjncy xadj[ng] entries with values in 0..ng (a symmetric graph
-    // without self loops, built by `group_adjacency`), vwgt ng entries; perm and iperm have room for ng.
-    let status = unsafe {
-        metis_sys::METIS_NodeND(
-            &mut nvtxs,
-            xadj.as_mut_ptr(),
-            adjncy.as_mut_ptr(),
-            vwgt.as_mut_ptr(),
-            options.as_mut_ptr(),
-            perm.as_mut_ptr(),
-            iperm.as_mut_ptr(),
-        )
+    let mut d = Dissection {
+        graph,
+        group_size,
+        column_graph: &column_graph,
+        column_weight: &weight,
+        members: &members,
+        local: vec![usize::MAX; graph.len().max(members.len())],
+        order: Vec::with_capacity(graph.len()),
     };
-    if status != metis_sys::rstatus_et_METIS_OK {
-        return Err(FemError::Ordering(format!("METIS_NodeND failed with status {status}")));
+    d.dissect((0..members.len()).collect())?;
+    Ok(d.order)
+}
+
+struct Dissection<'a> {
+    graph: &'a [Vec<usize>],
+    group_size: &'a [usize],
+    column_graph: &'a [Vec<usize>],
+    column_weight: &'a [usize],
+    members: &'a [Vec<usize>],
+    /// Scratch: local number of each vertex of the subgraph being built (usize::MAX elsewhere).
+    local: Vec<usize>,
+    order: Vec<usize>,
+}
+
+impl Dissection<'_> {
+    /// Order the groups of `columns`: split them by a column separator, order each side, the separator
+    /// last; pieces of `LEAF_COLUMNS` or fewer by METIS nested dissection of their nodes, which there cuts
+    /// through the layers too (in a piece a few columns wide, a separator along a layer is the smaller).
+    fn dissect(&mut self, columns: Vec<usize>) -> Result<(), FemError> {
+        if columns.len() > LEAF_COLUMNS {
+            let mut sub = MetisGraph::induced(self.column_graph, self.column_weight, &columns, &mut self.local)?;
+            let part = sub.separator()?;
+            let side = |k: i64| columns.iter().zip(&part).filter(move |&(_, &p)| i64::from(p) == k).map(|(&c, _)| c);
+            let (a, b): (Vec<usize>, Vec<usize>) = (side(0).collect(), side(1).collect());
+            if !a.is_empty() && !b.is_empty() {
+                let separator: Vec<usize> = side(2).collect();
+                self.dissect(a)?;
+                self.dissect(b)?;
+                for c in separator {
+                    self.order.extend_from_slice(&self.members[c]);
+                }
+                return Ok(());
+            }
+        }
+        let groups: Vec<usize> = columns.iter().flat_map(|&c| self.members[c].iter().copied()).collect();
+        let mut sub = MetisGraph::induced(self.graph, self.group_size, &groups, &mut self.local)?;
+        for i in sub.node_nd()? {
+            self.order.push(groups[i]);
+        }
+        Ok(())
     }
-    // METIS: row i of the permuted matrix is row perm[i] of the original.
-    perm.iter()
-        .map(|&g| usize::try_from(g).map_err(|_| FemError::Ordering("METIS returned a negative index".into())))
-        .collect()
+}
+
+/// A graph in METIS's compressed form.
+struct MetisGraph {
+    xadj: Vec<metis_sys::idx_t>,
+    adjncy: Vec<metis_sys::idx_t>,
+    vwgt: Vec<metis_sys::idx_t>,
+}
+
+fn to_idx(v: usize) -> Result<metis_sys::idx_t, FemError> {
+    metis_sys::idx_t::try_from(v).map_err(|_| FemError::Ordering("graph too large for METIS".into()))
+}
+
+impl MetisGraph {
+    /// The subgraph of `graph` on `vertices` (numbered in that order), each weighted by `weight`.
+    fn induced(
+        graph: &[Vec<usize>],
+        weight: &[usize],
+        vertices: &[usize],
+        local: &mut [usize],
+    ) -> Result<Self, FemError> {
+        for (i, &v) in vertices.iter().enumerate() {
+            local[v] = i;
+        }
+        let mut xadj = Vec::with_capacity(vertices.len() + 1);
+        let mut adjncy = Vec::new();
+        xadj.push(0);
+        for &v in vertices {
+            for &h in &graph[v] {
+                if local[h] != usize::MAX {
+                    adjncy.push(to_idx(local[h])?);
+                }
+            }
+            xadj.push(to_idx(adjncy.len())?);
+        }
+        let vwgt = vertices.iter().map(|&v| to_idx(weight[v])).collect::<Result<_, _>>()?;
+        for &v in vertices {
+            local[v] = usize::MAX;
+        }
+        Ok(Self { xadj, adjncy, vwgt })
+    }
+
+    fn options() -> [metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize] {
+        let mut options = [0 as metis_sys::idx_t; metis_sys::METIS_NOPTIONS as usize];
+        // SAFETY: METIS_SetDefaultOptions writes exactly METIS_NOPTIONS entries.
+        unsafe { metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr()) };
+        options[metis_sys::moptions_et_METIS_OPTION_NUMBERING as usize] = 0;
+        options
+    }
+
+    /// METIS_NodeND: the vertices in elimination order. The caller holds `METIS_LOCK`.
+    fn node_nd(&mut self) -> Result<Vec<usize>, FemError> {
+        let n = self.vwgt.len();
+        if n < 2 {
+            return Ok((0..n).collect());
+        }
+        let mut nvtxs = to_idx(n)?;
+        let (mut perm, mut iperm) = (vec![0 as metis_sys::idx_t; n], vec![0 as metis_sys::idx_t; n]);
+        let mut options = Self::options();
+        // One refinement pass instead of ten: on the standard mesh the ordering takes a fifth less time (0.73
+        // -> 0.59 s) for 1 % more fill (121.9M -> 123.4M factor entries, intact RK 4).
+        options[metis_sys::moptions_et_METIS_OPTION_NITER as usize] = 1;
+        // SAFETY: xadj has n + 1 entries, adjncy xadj[n] entries with values in 0..n (a symmetric graph
+        // without self loops: an induced subgraph of one), vwgt n entries; perm and iperm have room for n.
+        let status = unsafe {
+            metis_sys::METIS_NodeND(
+                &mut nvtxs,
+                self.xadj.as_mut_ptr(),
+                self.adjncy.as_mut_ptr(),
+                self.vwgt.as_mut_ptr(),
+                options.as_mut_ptr(),
+                perm.as_mut_ptr(),
+                iperm.as_mut_ptr(),
+            )
+        };
+        if status != metis_sys::rstatus_et_METIS_OK {
+            return Err(FemError::Ordering(format!("METIS_NodeND failed with status {status}")));
+        }
+        // METIS: row i of the permuted matrix is row perm[i] of the original.
+        perm.iter()
+            .map(|&g| usize::try_from(g).map_err(|_| FemError::Ordering("METIS returned a negative index".into())))
+            .collect()
+    }
+
+    /// METIS_ComputeVertexSeparator: each vertex's part, 0 or 1, or 2 for the separator. The caller holds
+    /// `METIS_LOCK`.
+    fn separator(&mut self) -> Result<Vec<metis_sys::idx_t>, FemError> {
+        let n = self.vwgt.len();
+        let mut nvtxs = to_idx(n)?;
+        let mut part = vec![0 as metis_sys::idx_t; n];
+        let mut size: metis_sys::idx_t = 0;
+        let mut options = Self::options();
+        // SAFETY: as in `node_nd`; part has room for n.
+        let status = unsafe {
+            metis_sys::METIS_ComputeVertexSeparator(
+                &mut nvtxs,
+                self.xadj.as_mut_ptr(),
+                self.adjncy.as_mut_ptr(),
+                self.vwgt.as_mut_ptr(),
+                options.as_mut_ptr(),
+                &mut size,
+                part.as_mut_ptr(),
+            )
+        };
+        if status != metis_sys::rstatus_et_METIS_OK {
+            return Err(FemError::Ordering(format!("METIS_ComputeVertexSeparator failed with status {status}")));
+        }
+        Ok(part)
+    }
 }
 
 /// faer's approximate minimum degree on the group graph.
@@ -487,6 +650,39 @@ mod tests {
         CholeskySymbolicParams, SymbolicCholeskyRaw, SymmetricOrdering, factorize_symbolic_cholesky, simplicial,
     };
 
+    /// Nested dissection of the columns orders every group once, and its factor is as sparse as AMD's (a
+    /// few percent either way on the cornea models) and far sparser than the mesh's own numbering.
+    #[test]
+    fn nested_dissection_of_columns_is_a_good_permutation() {
+        let eye = Eye::default_eye();
+        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic))
+            .expect("mesh");
+        let factor_nnz = |ordering: Option<Ordering>| {
+            let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
+            let graph = group_adjacency(&mesh, &dofs);
+            let columns = dofs.group_columns(&mesh);
+            let order = match ordering {
+                Some(o) => order_groups(&graph, &dofs.group_size, &columns, o).expect("ordering"),
+                None => (0..graph.len()).collect(),
+            };
+            let mut seen = vec![false; graph.len()];
+            for &g in &order {
+                assert!(!seen[g], "group {g} ordered twice");
+                seen[g] = true;
+            }
+            assert!(seen.iter().all(|&s| s), "a group left out");
+            dofs.renumber(&order);
+            let pattern = Pattern::from_groups(relabel_groups(graph, &order), &dofs);
+            SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, Ordering::Amd)
+                .expect("symbolic")
+                .factor_nnz()
+        };
+        let (nd, amd, natural) =
+            (factor_nnz(Some(Ordering::NestedDissection)), factor_nnz(Some(Ordering::Amd)), factor_nnz(None));
+        assert!(nd as f64 <= 1.1 * amd as f64, "nested dissection {nd} against AMD {amd} factor entries");
+        assert!(2 * nd < natural, "nested dissection {nd} against the mesh numbering {natural} factor entries");
+    }
+
     /// The elimination tree, column counts and supernodal structure computed on groups (with the thinned
     /// upper pattern) are exactly faer's own analysis of the full scalar matrix: for the tied and the opened
     /// unknowns, hinged (one-unknown hinge groups) and clamped, linear and quadratic.
@@ -503,7 +699,7 @@ mod tests {
             for state in [State::Intact, State::Incised] {
                 let mut dofs = DofMap::new(&mesh, &eye, state);
                 let graph = group_adjacency(&mesh, &dofs);
-                let group_order = order_groups(&graph, &dofs.group_size, Ordering::Amd).expect("ordering");
+                let group_order = order_groups(&graph, &dofs.group_size, &[], Ordering::Amd).expect("ordering");
                 dofs.renumber(&group_order);
                 let pattern = Pattern::from_groups(relabel_groups(graph, &group_order), &dofs);
                 let n = pattern.n;
