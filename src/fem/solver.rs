@@ -105,8 +105,8 @@ impl std::fmt::Debug for SymbolicSystem {
 /// shell: a separator of a wide piece runs through the whole thickness anyway, and finding it on a graph
 /// a tenth the size is faster; in a narrow piece a separator along a layer is the smaller, and METIS on
 /// the nodes finds it. Standard mesh, RK 4, against METIS on all nodes at once: ordering 0.14-0.15 s
-/// instead of 0.51 s per model, factor entries 118.4M and 120.6M instead of 123.4M and 120.5M (intact,
-/// incised), multiply-adds 5 % fewer for the intact model.
+/// instead of 0.51 s per model, factor entries 115.1M and 116.8M instead of 123.4M and 120.5M (intact,
+/// incised; with the separators of `MetisGraph::separator`).
 pub fn order_groups(
     graph: &[Vec<usize>],
     group_size: &[usize],
@@ -125,9 +125,9 @@ pub fn order_groups(
 static METIS_LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Pieces of the column graph up to this many columns are ordered node by node (see `Dissection::dissect`).
-/// Standard mesh, RK 4, intact and incised: 32 columns 118.9M and 122.2M factor entries, 64: 118.4M and
-/// 120.6M, 128: 119.0M and 119.6M, 512: 120.0M and 117.8M; ordering time 0.11-0.14, 0.14-0.15, 0.19-0.20,
-/// 0.29-0.30 s.
+/// Standard mesh, RK 4, intact and incised (separators at METIS's default imbalance): 32 columns 118.9M
+/// and 122.2M factor entries, 64: 118.4M and 120.6M, 128: 119.0M and 119.6M, 512: 120.0M and 117.8M;
+/// ordering time 0.11-0.14, 0.14-0.15, 0.19-0.20, 0.29-0.30 s.
 const LEAF_COLUMNS: usize = 64;
 
 /// Nested dissection by columns at the top, by nodes at the bottom (see `order_groups`).
@@ -307,6 +307,11 @@ impl MetisGraph {
         let mut part = vec![0 as metis_sys::idx_t; n];
         let mut size: metis_sys::idx_t = 0;
         let mut options = Self::options();
+        // Sides may differ by up to 40 % (METIS's default for orderings is 20 %) for a shorter separator:
+        // factor entries 1-7 % fewer for 19 of the 20 standard models of the plan library (intact and
+        // incised; arcs 90 intact 1 % more), 118.4M/120.6M -> 115.1M/116.8M for RK 4, fine mesh
+        // 328.3M/335.8M -> 325.4M/326.6M.
+        options[metis_sys::moptions_et_METIS_OPTION_UFACTOR as usize] = 400;
         // SAFETY: as in `node_nd`; part has room for n.
         let status = unsafe {
             metis_sys::METIS_ComputeVertexSeparator(
