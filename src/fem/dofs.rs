@@ -197,9 +197,6 @@ impl DofMap {
         }
     }
 
-    /// Renumber the groups so that group `new_to_old[k]` becomes group k; the unknowns follow the groups.
-    /// Numbering the unknowns in elimination order lets the factorisation work on the matrix as assembled,
-    /// with no permuted copy of it. `new_to_old` must be a permutation of the groups.
     /// The in-plane column (`NodeInfo::planar_node`) of each group: that of its node, of the original of
     /// a tied copy, or of its hinge column.
     pub fn group_columns(&self, mesh: &Mesh) -> Vec<usize> {
@@ -215,6 +212,9 @@ impl DofMap {
         column
     }
 
+    /// Renumber the groups so that group `new_to_old[k]` becomes group k; the unknowns follow the groups.
+    /// Numbering the unknowns in elimination order lets the factorisation work on the matrix as assembled,
+    /// with no permuted copy of it. `new_to_old` must be a permutation of the groups.
     pub fn renumber(&mut self, new_to_old: &[usize]) {
         let ng = self.group_size.len();
         debug_assert_eq!(new_to_old.len(), ng);

@@ -120,7 +120,8 @@ pub fn analyse(mesh: &Mesh, dofs: &mut DofMap, ordering: Ordering) -> Result<(Sy
     let graph = assembly::group_adjacency(mesh, dofs);
     let t1 = Instant::now();
     let ordering = ordering.resolve(dofs.unknowns);
-    let columns = dofs.group_columns(mesh);
+    // Only nested dissection reads the columns.
+    let columns = if ordering == Ordering::NestedDissection { dofs.group_columns(mesh) } else { Vec::new() };
     let order = solver::order_groups(&graph, &dofs.group_size, &columns, ordering)?;
     dofs.renumber(&order);
     let t2 = Instant::now();
