@@ -50,7 +50,7 @@ fn patch_test_passes_to_round_off() {
         }
         let dofs = DofMap::unsupported(&mesh);
         let pattern = Pattern::new(&mesh, &dofs);
-        let values = assemble(&mesh, &dofs, &pattern, &isotropic_d(3.0, 0.49));
+        let values = assemble(&mesh, &dofs, &pattern, &isotropic_d(3.0, 0.49)).expect("assembled");
         let a = [[1e-3, 2e-3, -1e-3], [0.5e-3, -1e-3, 3e-3], [2e-3, 1e-3, 1.5e-3]];
         let u: Vec<f64> = mesh
             .nodes
@@ -144,11 +144,11 @@ fn symbolic_analysis_is_reused_for_new_values() {
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
     let mut dofs = DofMap::new(&mesh, &eye, keratoplan::fem::State::Incised);
-    let (system, _) = keratoplan::fem::analyse(&mesh, &mut dofs, Ordering::NestedDissection).expect("symbolic");
+    let (system, _) = keratoplan::fem::analyse(&mesh, &mut dofs, Ordering::NestedDissection, None).expect("symbolic");
     let rhs = dofs.gather(&pressure_forces(&mesh, &mesh.posterior_faces(), eye.iop_mpa()));
     let mut first = None;
     for young in [3.0, 6.0] {
-        let values = assemble(&mesh, &dofs, &system.pattern, &isotropic_d(young, 0.45));
+        let values = assemble(&mesh, &dofs, &system.pattern, &isotropic_d(young, 0.45)).expect("assembled");
         let (x, residual, method) = system.solve(&values, std::slice::from_ref(&rhs), Par::Seq, None).expect("solves");
         assert!(residual < 1e-10);
         // The single-precision factor preconditions conjugate gradients, which converge in a few steps.

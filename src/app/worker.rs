@@ -243,6 +243,13 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             continue;
         }
         let result = simulate(&job.eye, &job.plan, &job.options, Some(&flag));
+        let cancelled = || flag.load(Ordering::SeqCst) || matches!(result, Err(SimulationError::Cancelled));
+        // A job cancelled during its last stage does not build a scene nobody will see (about 9 ms on the
+        // preview mesh, which the newer job is waiting for).
+        if cancelled() {
+            shared.running.store(0, Ordering::SeqCst);
+            continue;
+        }
         let scene = match (&result, job.scene) {
             (Ok(outcome), Some((view, scale))) => {
                 let name = job.plan.name.clone();
@@ -250,8 +257,7 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             }
             _ => None,
         };
-        let cancelled = flag.load(Ordering::SeqCst) || matches!(result, Err(SimulationError::Cancelled));
-        if cancelled {
+        if cancelled() {
             shared.running.store(0, Ordering::SeqCst);
             continue;
         }

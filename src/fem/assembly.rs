@@ -3,8 +3,11 @@
 //! The pattern is built once per (mesh, unknowns) from group adjacency: a node's three unknowns or a hinge
 //! column's rotation form a group, so each element scatters whole blocks found by one binary search.
 
+use std::sync::atomic::AtomicBool;
+
 use rayon::prelude::*;
 
+use super::FemError;
 use super::dofs::DofMap;
 use super::element::stiffness_into;
 use crate::mesh::wedge::{ElementOrder, FACE_BOTTOM, shape};
@@ -172,8 +175,9 @@ pub(crate) fn relabel_groups(graph: Vec<Vec<usize>>, new_to_old: &[usize]) -> Ve
 }
 
 /// Numeric values of the stiffness matrix on `pattern`, elements assembled in parallel.
-pub fn assemble(mesh: &Mesh, dofs: &DofMap, pattern: &Pattern, d: &[[f64; 6]; 6]) -> Vec<f64> {
-    assemble_many(mesh, &[(dofs, pattern)], d).remove(0)
+pub fn assemble(mesh: &Mesh, dofs: &DofMap, pattern: &Pattern, d: &[[f64; 6]; 6]) -> Result<Vec<f64>, FemError> {
+    let mut values = assemble_many(mesh, &[(dofs, pattern)], d, None)?;
+    values.pop().ok_or_else(|| FemError::Invalid("assembly lost the model".into()))
 }
 
 /// Elements integrated per batch: enough to keep both cores busy, small enough to stay in cache.
@@ -182,13 +186,20 @@ const BATCH: usize = 128;
 /// The stiffness values of several models of one mesh (the intact and the incised cornea: same elements,
 /// different unknowns). Each element matrix is integrated once, in parallel batches, and then scattered into
 /// every system, each system by one thread, so no thread needs a private copy of a whole matrix.
-pub fn assemble_many(mesh: &Mesh, systems: &[(&DofMap, &Pattern)], d: &[[f64; 6]; 6]) -> Vec<Vec<f64>> {
+/// `cancel` is checked between batches (the preview's assembly takes ~20 ms, too long to ignore a cancel).
+pub fn assemble_many(
+    mesh: &Mesh,
+    systems: &[(&DofMap, &Pattern)],
+    d: &[[f64; 6]; 6],
+    cancel: Option<&AtomicBool>,
+) -> Result<Vec<Vec<f64>>, FemError> {
     let ne = mesh.element_count();
     let npe = mesh.order.nodes_per_element();
     let ndof = 3 * npe;
     let mut values: Vec<Vec<f64>> = systems.iter().map(|(_, p)| written_zeros(p.nnz())).collect();
     let mut batch = vec![0.0; BATCH * ndof * ndof];
     for first in (0..ne).step_by(BATCH) {
+        super::solver::check(cancel)?;
         let last = (first + BATCH).min(ne);
         batch[..(last - first) * ndof * ndof].par_chunks_mut(ndof * ndof).enumerate().for_each(|(i, ke)| {
             let (coords, n) = mesh.element_coords(first + i);
@@ -202,7 +213,7 @@ pub fn assemble_many(mesh: &Mesh, systems: &[(&DofMap, &Pattern)], d: &[[f64; 6]
             }
         });
     }
-    values
+    Ok(values)
 }
 
 /// A vector of zeros that are really written. `vec![0.0; n]` maps the kernel's shared zero page, so the
@@ -373,5 +384,27 @@ mod tests {
             }
             assert_eq!(group_adjacency(&mesh, &dofs), expected, "{state:?}");
         }
+    }
+
+    /// A set cancel flag stops the analysis and the assembly with `Cancelled`; a clear one changes nothing.
+    #[test]
+    fn analysis_and_assembly_stop_when_cancelled() {
+        use std::sync::atomic::Ordering as AtomicOrdering;
+        let eye = Eye::default_eye();
+        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
+            .expect("mesh");
+        let d = crate::fem::material::isotropic_d(3.0, 0.45);
+        let cancel = AtomicBool::new(true);
+        let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
+        let err = crate::fem::analyse(&mesh, &mut dofs, crate::fem::Ordering::Amd, Some(&cancel)).err();
+        assert_eq!(err, Some(FemError::Cancelled));
+        let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
+        let (system, _) = crate::fem::analyse(&mesh, &mut dofs, crate::fem::Ordering::Amd, None).expect("analysis");
+        let err = assemble_many(&mesh, &[(&dofs, &system.pattern)], &d, Some(&cancel)).err();
+        assert_eq!(err, Some(FemError::Cancelled));
+        cancel.store(false, AtomicOrdering::Relaxed);
+        let values = assemble_many(&mesh, &[(&dofs, &system.pattern)], &d, Some(&cancel)).expect("assembled");
+        assert_eq!(values, vec![assemble(&mesh, &dofs, &system.pattern, &d).expect("assembled")]);
+        assert!(values[0].iter().any(|&v| v != 0.0));
     }
 }

@@ -115,17 +115,27 @@ pub fn prepare(mesh: &Mesh, eye: &Eye, dofs: &mut DofMap, ordering: Ordering) ->
 
 /// Order the unknowns of `dofs` for the factorisation (`ordering` resolved by size), renumber them in that
 /// order, and build the pattern and its symbolic factorisation, with the time of each part.
-pub fn analyse(mesh: &Mesh, dofs: &mut DofMap, ordering: Ordering) -> Result<(SymbolicSystem, SolveTimings), FemError> {
+///
+/// `cancel` is checked between these steps, so a model nobody waits for stops within one of them.
+pub fn analyse(
+    mesh: &Mesh,
+    dofs: &mut DofMap,
+    ordering: Ordering,
+    cancel: Option<&AtomicBool>,
+) -> Result<(SymbolicSystem, SolveTimings), FemError> {
     let t0 = Instant::now();
     let graph = assembly::group_adjacency(mesh, dofs);
+    solver::check(cancel)?;
     let t1 = Instant::now();
     let ordering = ordering.resolve(dofs.unknowns);
     // Only nested dissection reads the columns.
     let columns = if ordering == Ordering::NestedDissection { dofs.group_columns(mesh) } else { Vec::new() };
     let order = solver::order_groups(&graph, &dofs.group_size, &columns, ordering)?;
     dofs.renumber(&order);
+    solver::check(cancel)?;
     let t2 = Instant::now();
     let pattern = assembly::Pattern::from_groups(assembly::relabel_groups(graph, &order), dofs);
+    solver::check(cancel)?;
     let t3 = Instant::now();
     let system = SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, ordering)?;
     let timings = SolveTimings {
@@ -141,7 +151,7 @@ pub fn analyse(mesh: &Mesh, dofs: &mut DofMap, ordering: Ordering) -> Result<(Sy
 /// them. Each model's unknowns are renumbered in its elimination order, so the factorisation reads the
 /// matrix as assembled. One result per model, in order.
 ///
-/// `cancel` is checked between the analyses and the assembly.
+/// `cancel` is checked inside the analyses, between them and the assembly, and between assembly batches.
 pub fn prepare_many(
     mesh: &Mesh,
     eye: &Eye,
@@ -154,7 +164,7 @@ pub fn prepare_many(
         Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
     };
     let analysed: Vec<Result<(SymbolicSystem, SolveTimings), FemError>> =
-        dofs.par_iter_mut().map(|dofs| analyse(mesh, dofs, ordering)).collect();
+        dofs.par_iter_mut().map(|dofs| analyse(mesh, dofs, ordering, cancel)).collect();
     if let Err(err) = solver::check(cancel) {
         return dofs.iter().map(|_| Err(err.clone())).collect();
     }
@@ -163,7 +173,10 @@ pub fn prepare_many(
     let ready: Vec<(&DofMap, &SymbolicSystem)> =
         dofs.iter().zip(&analysed).filter_map(|(d, a)| a.as_ref().ok().map(|(s, _)| (&**d, s))).collect();
     let pairs: Vec<(&DofMap, &assembly::Pattern)> = ready.iter().map(|(d, s)| (*d, &s.pattern)).collect();
-    let mut values = assembly::assemble_many(mesh, &pairs, &d).into_iter();
+    let mut values = match assembly::assemble_many(mesh, &pairs, &d, cancel) {
+        Ok(values) => values.into_iter(),
+        Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
+    };
     let forces = assembly::pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa());
     let assemble_s = t2.elapsed().as_secs_f64();
     dofs.iter()

@@ -506,8 +506,8 @@ mod tests {
         {
             let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, order)).expect("mesh");
             let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
-            let (system, _) = analyse(&mesh, &mut dofs, ordering).expect("analysis");
-            let values = assemble(&mesh, &dofs, &system.pattern, &d);
+            let (system, _) = analyse(&mesh, &mut dofs, ordering, None).expect("analysis");
+            let values = assemble(&mesh, &dofs, &system.pattern, &d).expect("assembled");
             let symbolic = system.supernodal();
             let a = SparseColMatRef::new(system.pattern_ref(), &values[..]);
             let mut theirs = vec![0.0f64; symbolic.len_val()];
