@@ -144,6 +144,26 @@ fn the_viewport_shows_the_rendered_frame_unchanged() {
     assert!(best as f64 > 0.9 * total as f64, "only {best} of {total} frame pixels appear unchanged in the window");
 }
 
+/// Once start-up is over the window's own layer (panels, text, widgets) is drawn by the planner's UI
+/// pipeline (`app::ui_paint`), not egui-wgpu's, and the side panels' text still reaches the window.
+#[test]
+fn the_panels_are_drawn_by_the_ui_pipeline() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    let painter = h.state().ui_painter.as_ref().expect("the wgpu renderer is in use");
+    let (here, egui) = (painter.frames_here, painter.frames_egui);
+    // egui-wgpu draws only the frames where the font atlas has grown and is not uploaded yet (start-up).
+    assert!(here > 10 && egui * 4 < here, "{here} frames drawn by the UI pipeline, {egui} left to egui-wgpu");
+    h.step();
+    assert_eq!(h.state().ui_painter.as_ref().map(|p| p.frames_here), Some(here + 1), "the next frame too");
+    let window = h.render().expect("renders");
+    // Bright text on the dark left panel (the patient and plan editors).
+    let rect = h.state().panel_rects[0].expect("viewport drawn");
+    let left = (rect.min.x * h.ctx.pixels_per_point()) as u32;
+    let bright = window.enumerate_pixels().filter(|(x, _, p)| *x < left && p.0[..3].iter().all(|&c| c > 150)).count();
+    assert!(bright > 2_000, "only {bright} bright pixels in the left panel");
+}
+
 #[test]
 fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     let mut h = harness();

@@ -13,6 +13,7 @@ mod pictures;
 mod smoke;
 pub mod state;
 pub mod tools;
+pub mod ui_paint;
 pub mod viewport;
 pub mod worker;
 
@@ -32,6 +33,7 @@ use self::document::Autosave;
 use self::files::Pending;
 use self::panels::Request;
 use self::state::{Freshness, Planner};
+use self::ui_paint::UiPainter;
 use self::viewport::{Drag, GpuView, VIEWS, ViewSettings};
 
 /// How the planner starts.
@@ -72,6 +74,8 @@ impl PlannerOptions {
 pub struct PlannerApp {
     pub planner: Planner,
     pub gpu: Option<GpuView>,
+    /// Draws the window's own egui layer with a cheaper shader (None without the wgpu renderer).
+    pub ui_painter: Option<UiPainter>,
     pub view: ViewSettings,
     drag: Option<Drag>,
     typed_path: String,
@@ -101,9 +105,11 @@ impl PlannerApp {
         let notify = move || ctx.request_repaint();
         let planner = Planner::new(options.plan.clone(), options.resolution, options.autosave.clone(), notify)?;
         let gpu = cc.wgpu_render_state.as_ref().map(GpuView::new);
+        let ui_painter = cc.wgpu_render_state.as_ref().map(|rs| UiPainter::new(rs.target_format));
         let mut app = Self {
             planner,
             gpu,
+            ui_painter,
             view: ViewSettings::default(),
             drag: None,
             typed_path: String::new(),
@@ -283,7 +289,7 @@ impl PlannerApp {
 }
 
 impl eframe::App for PlannerApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.frames.begin();
         if let Some((frame_began, taken_ms)) = self.drag_shown.take() {
@@ -378,6 +384,10 @@ impl eframe::App for PlannerApp {
         if busy {
             // Keep the elapsed time moving; results themselves arrive with a repaint request.
             ctx.request_repaint_after(Duration::from_millis(500));
+        }
+        // Last, once the whole layer is laid out: its shapes go to the cheaper pipeline (`ui_paint`).
+        if let (Some(painter), Some(render_state)) = (self.ui_painter.as_mut(), frame.wgpu_render_state()) {
+            painter.take_layer(&ctx, ui.layer_id(), render_state);
         }
         self.frames.end(busy);
     }
