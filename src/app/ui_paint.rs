@@ -5,9 +5,9 @@
 //! with integer wrap arithmetic), chosen by a uniform. A GPU skips it; Mesa 22.3's lavapipe, the software
 //! rasterizer this program runs on without a GPU, runs both sides of a branch for every pixel, and the
 //! integer remainders are done lane by lane. Hovering over the 1280x800 window (per-thread CPU over 5 s,
-//! no solve running): llvmpipe spent 34.7 ms a frame with egui-wgpu's shader and 9.6 ms with a shader that
-//! samples once (`shaders/ui.wgsl`); the map follows a drag in 178 ms instead of 228 (median of six, real
-//! window, `scripts/window_drag.py`).
+//! no solve running): llvmpipe spent 34.7 ms a frame with egui-wgpu's shader and 8.4 ms with this pipeline
+//! (`shaders/ui.wgsl`, one sample a pixel); the map follows a drag in 174-180 ms instead of 216-226 (medians
+//! of ten, real window, `scripts/window_drag.py`, run interleaved).
 //!
 //! How: at the end of the frame's UI, the shapes of the layer the planner draws into are taken out of
 //! egui's paint list and tessellated here (the work eframe would do with them), and the list gets paint
