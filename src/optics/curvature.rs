@@ -1,7 +1,7 @@
 //! Axial and tangential curvature per ANSI Z80.23 / ISO 19980, analytically or by the seed's three-point
 //! circle, and a "virtual topographer" that samples a surface's curvature per meridian.
 
-use crate::cornea::surface::Surface;
+use crate::cornea::surface::{Sag, Surface, meridian_slope_of};
 use crate::cornea::{CurvatureKind, MeridianCurvature, MeridianSamples};
 
 /// How curvature along a meridian is measured.
@@ -25,6 +25,18 @@ pub fn axial_curvature(surface: &dyn Surface, x: f64, y: f64, phi_rad: f64) -> f
         return tangential_curvature(surface, 0.0, 0.0, phi_rad);
     }
     let m = surface.meridian_slope(x, y, y.atan2(x));
+    m.s_r / (1.0 + m.s_r * m.s_r).sqrt() / r
+}
+
+/// `axial_curvature` of a surface whose meridional slopes come from its sag (the `Surface` default, as for
+/// the deformed FE surface), given that sag and its derivatives at (x, y).
+pub fn axial_curvature_of(sag: &Sag, x: f64, y: f64, phi_rad: f64) -> f64 {
+    let r = x.hypot(y);
+    if r < 1e-9 {
+        let m = meridian_slope_of(sag, phi_rad);
+        return m.s_rr / (1.0 + m.s_r * m.s_r).powf(1.5);
+    }
+    let m = meridian_slope_of(sag, y.atan2(x));
     m.s_r / (1.0 + m.s_r * m.s_r).sqrt() / r
 }
 

@@ -8,68 +8,117 @@
 //! are taken (diffuse derivatives). Near a gaping cut the fit spans both lips; curvature there describes the
 //! smoothed surface a topographer would see, not the wound itself.
 
+use std::sync::Arc;
+
 use crate::cornea::surface::{Sag, Surface};
 
 /// Anterior sag changes at scattered reference points, bucketed for neighbour search.
 #[derive(Debug, Clone)]
 pub struct DeformedSurface<S> {
     base: S,
-    points: Vec<[f64; 2]>,
+    nodes: Arc<FitNodes>,
     /// Sag change (mm) at each point.
     delta: Vec<f64>,
+    extent_mm: f64,
+}
+
+/// The reference points of the fit and their buckets. Shared by the deformed states of one mesh (the intact
+/// and the incised cornea), whose fits then have the same neighbourhoods and normal equations.
+#[derive(Debug)]
+struct FitNodes {
+    points: Vec<[f64; 2]>,
     radius_mm: f64,
     cell: f64,
     grid_origin: f64,
     grid_n: usize,
     buckets: Vec<Vec<usize>>,
-    extent_mm: f64,
 }
+
+const ZERO_SAG: Sag = Sag { s: 0.0, sx: 0.0, sy: 0.0, sxx: 0.0, sxy: 0.0, syy: 0.0 };
 
 impl<S: Surface> DeformedSurface<S> {
     /// `points` are anterior reference positions (x, y), `u` their displacements.
     pub fn new(base: S, points: Vec<[f64; 2]>, u: &[[f64; 3]], radius_mm: f64, extent_mm: f64) -> Self {
-        let delta: Vec<f64> = points
-            .iter()
-            .zip(u)
-            .map(|(p, d)| {
-                let s = base.sag(p[0], p[1]);
-                -(d[2] + d[0] * s.sx + d[1] * s.sy)
-            })
-            .collect();
         let cell = radius_mm.max(1e-3);
         let grid_origin = -extent_mm - cell;
         let grid_n = ((2.0 * (extent_mm + cell)) / cell).ceil() as usize + 1;
         let mut buckets = vec![Vec::new(); grid_n * grid_n];
         for (k, p) in points.iter().enumerate() {
-            let (i, j) = Self::bucket_of(grid_origin, cell, grid_n, *p);
+            let (i, j) = bucket_of(grid_origin, cell, grid_n, *p);
             buckets[j * grid_n + i].push(k);
         }
-        Self { base, points, delta, radius_mm, cell, grid_origin, grid_n, buckets, extent_mm }
+        let nodes = Arc::new(FitNodes { points, radius_mm, cell, grid_origin, grid_n, buckets });
+        let delta = sag_change(&base, &nodes.points, u);
+        Self { base, nodes, delta, extent_mm }
     }
 
-    fn bucket_of(origin: f64, cell: f64, n: usize, p: [f64; 2]) -> (usize, usize) {
-        let f = |v: f64| (((v - origin) / cell).floor().max(0.0) as usize).min(n - 1);
-        (f(p[0]), f(p[1]))
+    /// The same reference surface and points displaced by `u` instead (one displacement per point): its
+    /// fits share this one's neighbourhoods, so `sag_together` fits the two at once.
+    pub fn sibling(&self, u: &[[f64; 3]]) -> Self
+    where
+        S: Clone,
+    {
+        let delta = sag_change(&self.base, &self.nodes.points, u);
+        Self { base: self.base.clone(), nodes: Arc::clone(&self.nodes), delta, extent_mm: self.extent_mm }
     }
 
     /// Sag change at (x, y) with derivatives, by the local cubic fit.
     pub fn delta_sag(&self, x: f64, y: f64) -> Sag {
+        self.nodes.fit_widening([&self.delta[..]], x, y).map_or(ZERO_SAG, |[s]| s)
+    }
+
+    /// The sags of this surface and of `other` at (x, y), as `sag` gives them. When `other` is a sibling
+    /// (same points, `sibling`), one fit serves both: its neighbour search and normal equations are
+    /// shared, only the right-hand sides differ, so the pair costs little more than one surface.
+    pub fn sag_together(&self, other: &Self, x: f64, y: f64) -> [Sag; 2] {
+        if !Arc::ptr_eq(&self.nodes, &other.nodes) {
+            return [self.sag(x, y), other.sag(x, y)];
+        }
+        let [a, b] = self.nodes.fit_widening([&self.delta[..], &other.delta[..]], x, y).unwrap_or([ZERO_SAG; 2]);
+        let (base_a, base_b) = (self.base.sag(x, y), other.base.sag(x, y));
+        [base_a + a, base_b + b]
+    }
+}
+
+/// Sag change of the displaced surface over each reference point (first order in u).
+fn sag_change<S: Surface>(base: &S, points: &[[f64; 2]], u: &[[f64; 3]]) -> Vec<f64> {
+    points
+        .iter()
+        .zip(u)
+        .map(|(p, d)| {
+            let s = base.sag(p[0], p[1]);
+            -(d[2] + d[0] * s.sx + d[1] * s.sy)
+        })
+        .collect()
+}
+
+fn bucket_of(origin: f64, cell: f64, n: usize, p: [f64; 2]) -> (usize, usize) {
+    let f = |v: f64| (((v - origin) / cell).floor().max(0.0) as usize).min(n - 1);
+    (f(p[0]), f(p[1]))
+}
+
+impl FitNodes {
+    /// The fit at the nominal radius, widened (x 1.5, up to three times) where too few points lie within
+    /// it; None if even the widest has too few.
+    fn fit_widening<const K: usize>(&self, deltas: [&[f64]; K], x: f64, y: f64) -> Option<[Sag; K]> {
         let mut radius = self.radius_mm;
         for _ in 0..4 {
-            if let Some(s) = self.fit(x, y, radius) {
-                return s;
+            if let Some(s) = self.fit(deltas, x, y, radius) {
+                return Some(s);
             }
             radius *= 1.5;
         }
-        Sag { s: 0.0, sx: 0.0, sy: 0.0, sxx: 0.0, sxy: 0.0, syy: 0.0 }
+        None
     }
 
-    fn fit(&self, x: f64, y: f64, radius: f64) -> Option<Sag> {
+    /// The local cubic fit of each of `deltas` (values at the points) around (x, y): one set of normal
+    /// equations, one factorisation, K right-hand sides.
+    fn fit<const K: usize>(&self, deltas: [&[f64]; K], x: f64, y: f64, radius: f64) -> Option<[Sag; K]> {
         const N: usize = 10;
         let mut ata = [[0.0f64; N]; N];
-        let mut atb = [0.0f64; N];
+        let mut atb = [[0.0f64; N]; K];
         let reach = (radius / self.cell).ceil() as isize;
-        let (ci, cj) = Self::bucket_of(self.grid_origin, self.cell, self.grid_n, [x, y]);
+        let (ci, cj) = bucket_of(self.grid_origin, self.cell, self.grid_n, [x, y]);
         let mut count = 0;
         // Scale coordinates by the radius so the normal equations stay well conditioned.
         let inv = 1.0 / radius;
@@ -99,9 +148,12 @@ impl<S: Surface> DeformedSurface<S> {
                         dy * dy * dy,
                     ];
                     for a in 0..N {
-                        atb[a] += w * basis[a] * self.delta[k];
+                        let wb = w * basis[a];
+                        for (rhs, delta) in atb.iter_mut().zip(&deltas) {
+                            rhs[a] += wb * delta[k];
+                        }
                         for b in a..N {
-                            ata[a][b] += w * basis[a] * basis[b];
+                            ata[a][b] += wb * basis[b];
                         }
                     }
                     count += 1;
@@ -116,20 +168,23 @@ impl<S: Surface> DeformedSurface<S> {
                 ata[a][b] = ata[b][a];
             }
         }
-        let c = solve_spd(ata, atb)?;
-        Some(Sag {
-            s: c[0],
-            sx: c[1] * inv,
-            sy: c[2] * inv,
-            sxx: 2.0 * c[3] * inv * inv,
-            sxy: c[4] * inv * inv,
-            syy: 2.0 * c[5] * inv * inv,
-        })
+        let l = cholesky(ata)?;
+        Some(atb.map(|rhs| {
+            let c = cholesky_solve(&l, rhs);
+            Sag {
+                s: c[0],
+                sx: c[1] * inv,
+                sy: c[2] * inv,
+                sxx: 2.0 * c[3] * inv * inv,
+                sxy: c[4] * inv * inv,
+                syy: 2.0 * c[5] * inv * inv,
+            }
+        }))
     }
 }
 
-/// Cholesky solve of a small SPD system; None when it is singular (too few or collinear points).
-fn solve_spd<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
+/// Lower Cholesky factor of a small SPD matrix; None when it is singular (too few or collinear points).
+fn cholesky<const N: usize>(mut a: [[f64; N]; N]) -> Option<[[f64; N]; N]> {
     let scale = (0..N).map(|i| a[i][i]).fold(0.0f64, f64::max);
     for j in 0..N {
         let mut d = a[j][j];
@@ -149,6 +204,11 @@ fn solve_spd<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f
             a[i][j] = s / d;
         }
     }
+    Some(a)
+}
+
+/// Solve L L^T x = b with the factor from `cholesky`.
+fn cholesky_solve<const N: usize>(a: &[[f64; N]; N], mut b: [f64; N]) -> [f64; N] {
     for i in 0..N {
         let mut s = b[i];
         for k in 0..i {
@@ -163,7 +223,7 @@ fn solve_spd<const N: usize>(mut a: [[f64; N]; N], mut b: [f64; N]) -> Option<[f
         }
         b[i] = s / a[i][i];
     }
-    Some(b)
+    b
 }
 
 impl<S: Surface> Surface for DeformedSurface<S> {
@@ -180,6 +240,50 @@ impl<S: Surface> Surface for DeformedSurface<S> {
 mod tests {
     use super::*;
     use crate::cornea::Conic;
+
+    /// Two sibling surfaces fitted together give exactly what each gives on its own: the maps, the Sim-K
+    /// and the sags.
+    #[test]
+    fn fitting_siblings_together_changes_nothing() {
+        use crate::optics::CurvatureMethod;
+        use crate::optics::keratometry::{sim_k, sim_k_together};
+        use crate::optics::map::{MapQuantity, PolarGrid, axial_power_maps_together, power_map};
+        let base = Conic::new(7.8, -0.2);
+        let mut pts = Vec::new();
+        for i in -45..=45 {
+            for j in -45..=45 {
+                let (x, y) = (i as f64 * 0.1 + 0.017 * (j % 3) as f64, j as f64 * 0.1);
+                if x.hypot(y) <= 4.5 {
+                    pts.push([x, y]);
+                }
+            }
+        }
+        let field = |a: f64, b: f64| -> Vec<[f64; 3]> {
+            pts.iter().map(|p| [a * p[1], b * p[0] * p[1], 1e-3 * (a * p[0] * p[0] - b * p[1] * p[1])]).collect()
+        };
+        let one = DeformedSurface::new(base, pts.clone(), &field(2e-3, 1e-3), 0.5, 4.5);
+        let two = one.sibling(&field(-1e-3, 3e-3));
+        let alone = DeformedSurface::new(base, pts.clone(), &field(-1e-3, 3e-3), 0.5, 4.5);
+        // (4.9, 0) lies beyond the points: few are within the radius there, so the fit is widened.
+        for (x, y) in [(0.0, 0.0), (1.2, -0.7), (4.4, 0.3), (-3.1, 3.1), (4.9, 0.0)] {
+            let [a, b] = one.sag_together(&two, x, y);
+            assert_eq!((a, b), (one.sag(x, y), alone.sag(x, y)), "at ({x}, {y})");
+        }
+        let grid = PolarGrid::new(4.4, 12, 16);
+        let [ma, mb] = axial_power_maps_together(&one, &two, &grid, ["one", "two"]).expect("maps");
+        let single = |s: &DeformedSurface<Conic>, label| {
+            power_map(s, MapQuantity::AxialPower, &grid, CurvatureMethod::Analytic, label).expect("map")
+        };
+        assert_eq!(ma, single(&one, "one"));
+        assert_eq!(mb, single(&alone, "two"));
+        let [ka, kb] = sim_k_together(&one, &two, 3.0);
+        assert_eq!(
+            (ka, kb),
+            (sim_k(&one, 3.0, CurvatureMethod::Analytic), sim_k(&alone, 3.0, CurvatureMethod::Analytic))
+        );
+        // The fit does see the displacements: the two surfaces differ.
+        assert!(ma.values.iter().zip(&mb.values).any(|(a, b)| (a - b).abs() > 1e-3));
+    }
 
     /// A displacement field that turns a 7.8 mm sphere into (to first order) a flatter one is read back as
     /// the flatter sphere's curvature.

@@ -2,7 +2,8 @@
 
 use serde::Serialize;
 
-use super::curvature::{CurvatureMethod, axial_curvature, three_point_meridian};
+use super::curvature::{CurvatureMethod, axial_curvature, axial_curvature_of, three_point_meridian};
+use super::deformed::DeformedSurface;
 use super::{power_from_curvature, power_from_radius};
 use crate::cornea::surface::Surface;
 
@@ -39,6 +40,21 @@ pub fn sim_k(surface: &dyn Surface, ring_diameter_mm: f64, method: CurvatureMeth
         })
         .collect();
     sim_k_from_ring(&powers, ring_diameter_mm)
+}
+
+/// `sim_k` (analytic curvature) of two deformed states of one surface, fitted together
+/// (`DeformedSurface::sag_together`).
+pub fn sim_k_together<S: Surface>(a: &DeformedSurface<S>, b: &DeformedSurface<S>, ring_diameter_mm: f64) -> [SimK; 2] {
+    let n = 360;
+    let r = 0.5 * ring_diameter_mm;
+    let powers: Vec<[f64; 2]> = (0..n)
+        .map(|j| {
+            let phi = (j as f64).to_radians();
+            let (x, y) = (r * phi.cos(), r * phi.sin());
+            a.sag_together(b, x, y).map(|s| power_from_curvature(axial_curvature_of(&s, x, y, phi)))
+        })
+        .collect();
+    [0, 1].map(|k| sim_k_from_ring(&powers.iter().map(|p| p[k]).collect::<Vec<_>>(), ring_diameter_mm))
 }
 
 /// Sim-K from axial powers at n equally spaced meridians starting at 0 deg.

@@ -3,7 +3,10 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::curvature::{CurvatureMethod, axial_curvature, tangential_curvature, three_point_meridian};
+use super::curvature::{
+    CurvatureMethod, axial_curvature, axial_curvature_of, tangential_curvature, three_point_meridian,
+};
+use super::deformed::DeformedSurface;
 use super::power_from_curvature;
 use crate::cornea::surface::Surface;
 use crate::error::Error;
@@ -183,6 +186,42 @@ pub fn power_map(
         source: format!("{source}; {method_label}"),
         reference_sphere_mm: None,
     })
+}
+
+/// The axial power maps (analytic curvature) of two deformed states of one surface, such as the intact and
+/// the incised cornea, fitted together (`DeformedSurface::sag_together`): the maps `power_map` gives for each,
+/// for little more than the cost of one. The apex, every meridian's ring 0, is fitted once.
+pub fn axial_power_maps_together<S: Surface>(
+    a: &DeformedSurface<S>,
+    b: &DeformedSurface<S>,
+    grid: &PolarGrid,
+    sources: [&str; 2],
+) -> Result<[Map; 2], Error> {
+    check_extent(a, grid)?;
+    check_extent(b, grid)?;
+    let radii = grid.radii();
+    let apex = a.sag_together(b, 0.0, 0.0);
+    let meridian = |j: usize| -> Vec<[f64; 2]> {
+        let phi = grid.angle_deg(j).to_radians();
+        radii
+            .iter()
+            .map(|&r| {
+                let (x, y) = (r * phi.cos(), r * phi.sin());
+                let sags = if r == 0.0 { apex } else { a.sag_together(b, x, y) };
+                sags.map(|s| power_from_curvature(axial_curvature_of(&s, x, y, phi)))
+            })
+            .collect()
+    };
+    let values: Vec<[f64; 2]> = (0..grid.meridians).into_par_iter().map(meridian).collect::<Vec<_>>().concat();
+    let map = |k: usize| Map {
+        quantity: MapQuantity::AxialPower,
+        unit: "D".into(),
+        grid: grid.clone(),
+        values: values.iter().map(|v| v[k]).collect(),
+        source: format!("{}; analytic curvature", sources[k]),
+        reference_sphere_mm: None,
+    };
+    Ok([map(0), map(1)])
 }
 
 fn check_extent(surface: &dyn Surface, grid: &PolarGrid) -> Result<(), Error> {

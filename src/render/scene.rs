@@ -5,6 +5,7 @@ use rayon::prelude::*;
 
 use crate::cornea::Anterior;
 use crate::cornea::surface::Surface;
+use crate::optics::curvature::axial_curvature_of;
 use crate::optics::deformed::DeformedSurface;
 use crate::optics::{ColourScale, DiopterStep, axial_curvature, power_from_curvature, tangential_curvature};
 use crate::plan::CutPath;
@@ -90,12 +91,10 @@ impl Scene {
         let fit = outcome.computed_from.surface_fit_radius_mm;
         let extent = mesh.planar.radius_mm;
         let points: Vec<[f64; 2]> = f.anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
-        let surface = |s: &[[f64; 3]]| {
-            let uu: Vec<[f64; 3]> = f.anterior_nodes.iter().map(|&v| s[v]).collect();
-            DeformedSurface::new(anterior.clone(), points.clone(), &uu, fit, extent)
-        };
-        let after = surface(u);
-        let before = (view == View::Refraction).then(|| surface(&f.intact.displacements));
+        let at_anterior = |s: &[[f64; 3]]| -> Vec<[f64; 3]> { f.anterior_nodes.iter().map(|&v| s[v]).collect() };
+        let after = DeformedSurface::new(anterior.clone(), points, &at_anterior(u), fit, extent);
+        // A sibling of `after`, so the refractive change at a node is one fit for both surfaces.
+        let before = (view == View::Refraction).then(|| after.sibling(&at_anterior(&f.intact.displacements)));
         let sphere = (view == View::Elevation).then(|| crate::optics::map::best_fit_sphere(&after, 4.0));
         let value_at = |node: usize| -> f64 {
             let p = mesh.node_info[node].planar;
@@ -114,9 +113,12 @@ impl Scene {
                     (s_sphere - after.sag(p[0], p[1]).s) * 1e3
                 }
                 View::Refraction => match &before {
-                    Some(b) => power_from_curvature(
-                        axial_curvature(&after, p[0], p[1], phi) - axial_curvature(b, p[0], p[1], phi),
-                    ),
+                    Some(b) => {
+                        let [a, b] = after.sag_together(b, p[0], p[1]);
+                        power_from_curvature(
+                            axial_curvature_of(&a, p[0], p[1], phi) - axial_curvature_of(&b, p[0], p[1], phi),
+                        )
+                    }
                     None => 0.0,
                 },
             }

@@ -16,9 +16,9 @@ use crate::cornea::{Anterior, Eye};
 use crate::fem::{self, DofMap, FemError, Ordering, Par, Solution, State};
 use crate::mesh::{self, ElementOrder, Mesh, MeshError, MeshOptions, QualityReport, Resolution};
 use crate::optics::deformed::DeformedSurface;
-use crate::optics::keratometry::{Keratometry, SimK, keratometry, sim_k};
-use crate::optics::map::power_map;
-use crate::optics::{Astigmatism, CurvatureMethod, Map, MapQuantity, PolarGrid, alpins, power_from_curvature};
+use crate::optics::keratometry::{Keratometry, SimK, keratometry, sim_k_together};
+use crate::optics::map::axial_power_maps_together;
+use crate::optics::{Astigmatism, Map, PolarGrid, alpins, power_from_curvature};
 use crate::plan::{Incision, Plan};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -262,11 +262,8 @@ pub fn simulate(
     });
     let anterior_nodes: Vec<usize> = (0..mesh.nodes.len()).filter(|&v| mesh.node_info[v].fraction == 0.0).collect();
     let points: Vec<[f64; 2]> = anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
-    let surface = |s: &Solution| {
-        let u: Vec<[f64; 3]> = anterior_nodes.iter().map(|&v| s.displacements[v]).collect();
-        DeformedSurface::<Anterior>::new(eye.anterior.clone(), points.clone(), &u, fit_radius, eye.limbus_radius_mm())
-    };
-    let method = CurvatureMethod::Analytic;
+    let displacements =
+        |s: &Solution| -> Vec<[f64; 3]> { anterior_nodes.iter().map(|&v| s.displacements[v]).collect() };
     let axis = astigmatic_axis(plan);
     let source = format!("{}; {}", eye.name, plan.name);
     let grid = PolarGrid::new(
@@ -274,22 +271,40 @@ pub fn simulate(
         options.map_rings,
         options.map_meridians,
     );
-    // Everything measured on one deformed anterior surface; the two surfaces are measured side by side.
-    let measure = |s: &Solution, label: &str| {
-        let surface = surface(s);
-        SurfaceOptics {
-            sim_k: sim_k(&surface, 3.0, method),
-            keratometry: keratometry(&surface, 1.5, 0.0),
-            on_axis: axis.map(|axis| keratometry(&surface, 1.5, axis)),
+    // The two deformed surfaces share their points, so each fit serves both (`sag_together`): the map and
+    // the Sim-K ring, most of the optics' fits, cost little more than for one surface.
+    let measure = || {
+        let before = DeformedSurface::<Anterior>::new(
+            eye.anterior.clone(),
+            points.clone(),
+            &displacements(&intact),
+            fit_radius,
+            eye.limbus_radius_mm(),
+        );
+        let after = before.sibling(&displacements(&incised));
+        let maps = axial_power_maps_together(
+            &before,
+            &after,
+            &grid,
+            [&format!("intact: {source}"), &format!("incised: {source}")],
+        )
+        .map_err(|e| e.to_string());
+        let sim_ks = sim_k_together(&before, &after, 3.0);
+        let optics = |surface: &DeformedSurface<Anterior>, sim_k: SimK, map: Result<Map, String>| SurfaceOptics {
+            sim_k,
+            keratometry: keratometry(surface, 1.5, 0.0),
+            on_axis: axis.map(|axis| keratometry(surface, 1.5, axis)),
             central_power_d: power_from_curvature(surface.principal_curvatures(0.0, 0.0).mean()),
-            map: power_map(&surface, MapQuantity::AxialPower, &grid, method, &format!("{label}: {source}"))
-                .map_err(|e| e.to_string()),
-        }
+            map,
+        };
+        let (map_before, map_after) = match maps {
+            Ok([b, a]) => (Ok(b), Ok(a)),
+            Err(e) => (Err(e.clone()), Err(e)),
+        };
+        (optics(&before, sim_ks[0], map_before), optics(&after, sim_ks[1], map_after))
     };
-    let ((before, after), stress) = rayon::join(
-        || rayon::join(|| measure(&intact, "intact"), || measure(&incised, "incised")),
-        || fem::max_principal_stress(&mesh, eye, &incised.displacements),
-    );
+    let ((before, after), stress) =
+        rayon::join(measure, || fem::max_principal_stress(&mesh, eye, &incised.displacements));
     let stress = stress.map_err(fem_err(State::Incised))?;
     let (k_before, k_after) = (before.sim_k, after.sim_k);
     let (kt_before, kt_after) = (before.keratometry, after.keratometry);
