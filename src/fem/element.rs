@@ -129,25 +129,29 @@ pub fn stiffness_into(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6
     let vol_factor = if bbar { -(2.0 / 3.0) * mu } else { kappa - (2.0 / 3.0) * mu };
     for a in 0..n {
         for b in a..n {
-            let mut block = [[0.0f64; 3]; 3];
-            if bbar {
-                // Volumetric part, constant over the element: kappa V gbar_a gbar_b^T.
-                for (i, row) in block.iter_mut().enumerate() {
+            // m = sum over points of w g_a g_b^T; the block is mu m^T + vol_factor m + mu tr(m) I (plus the
+            // B-bar volumetric part), so each point costs nine multiply-adds.
+            let mut m = [[0.0f64; 3]; 3];
+            for q in 0..points {
+                let (ga, gb, w) = (grads[q][a], grads[q][b], wdet[q]);
+                for (i, row) in m.iter_mut().enumerate() {
+                    let wa = w * ga[i];
                     for (j, v) in row.iter_mut().enumerate() {
-                        *v = kappa * vol * gbar[a][i] * gbar[b][j];
+                        *v += wa * gb[j];
                     }
                 }
             }
-            for q in 0..points {
-                let (ga, gb, w) = (grads[q][a], grads[q][b], wdet[q]);
-                let dot = (ga[0] * gb[0] + ga[1] * gb[1] + ga[2] * gb[2]) * mu * w;
-                let (mw, vw) = (mu * w, vol_factor * w);
-                for (i, row) in block.iter_mut().enumerate() {
-                    for (j, v) in row.iter_mut().enumerate() {
-                        *v += mw * ga[j] * gb[i] + vw * ga[i] * gb[j];
+            let trace = mu * (m[0][0] + m[1][1] + m[2][2]);
+            let mut block = [[0.0f64; 3]; 3];
+            for (i, row) in block.iter_mut().enumerate() {
+                for (j, v) in row.iter_mut().enumerate() {
+                    *v = mu * m[j][i] + vol_factor * m[i][j];
+                    if bbar {
+                        // Volumetric part, constant over the element: kappa V gbar_a gbar_b^T.
+                        *v += kappa * vol * gbar[a][i] * gbar[b][j];
                     }
-                    row[i] += dot;
                 }
+                row[i] += trace;
             }
             for i in 0..3 {
                 for j in 0..3 {
