@@ -338,18 +338,20 @@ pub fn pressure_forces(mesh: &Mesh, faces: &[FaceRef], p_mpa: f64) -> Vec<[f64; 
     f
 }
 
-/// y = A x for the symmetric matrix stored as one triangle.
+/// y = A x for the symmetric matrix stored as one triangle. Each column's transposed part (row j of the
+/// upper triangle) is summed in a local, so the loop is not a chain of dependent updates of y[j].
 pub fn symmetric_mul(pattern: &Pattern, values: &[f64], x: &[f64]) -> Vec<f64> {
     let mut y = vec![0.0; pattern.n];
-    for j in 0..pattern.n {
-        for p in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
-            let i = pattern.row_idx[p];
-            let a = values[p];
-            y[i] += a * x[j];
+    for (j, &xj) in x.iter().enumerate().take(pattern.n) {
+        let range = pattern.col_ptr[j]..pattern.col_ptr[j + 1];
+        let mut upper = 0.0;
+        for (&i, &a) in pattern.row_idx[range.clone()].iter().zip(&values[range]) {
+            y[i] += a * xj;
             if i != j {
-                y[j] += a * x[i];
+                upper += a * x[i];
             }
         }
+        y[j] += upper;
     }
     y
 }
