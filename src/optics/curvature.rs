@@ -1,7 +1,7 @@
 //! Axial and tangential curvature per ANSI Z80.23 / ISO 19980, analytically or by the seed's three-point
 //! circle, and a "virtual topographer" that samples a surface's curvature per meridian.
 
-use crate::cornea::surface::{Sag, Surface, meridian_slope_of};
+use crate::cornea::surface::{MeridianSlope, Sag, Surface, meridian_slope_of};
 use crate::cornea::{CurvatureKind, MeridianCurvature, MeridianSamples};
 
 /// How curvature along a meridian is measured.
@@ -20,23 +20,22 @@ pub enum CurvatureMethod {
 /// Axial (sagittal) curvature (1/mm) at (x, y): sin(theta) / r, theta the meridional slope angle. At the
 /// apex its limit, the tangential curvature along the meridian `phi_rad` (elsewhere `phi_rad` is unused).
 pub fn axial_curvature(surface: &dyn Surface, x: f64, y: f64, phi_rad: f64) -> f64 {
-    let r = x.hypot(y);
-    if r < 1e-9 {
-        return tangential_curvature(surface, 0.0, 0.0, phi_rad);
-    }
-    let m = surface.meridian_slope(x, y, y.atan2(x));
-    m.s_r / (1.0 + m.s_r * m.s_r).sqrt() / r
+    axial_from(|x, y, phi| surface.meridian_slope(x, y, phi), x, y, phi_rad)
 }
 
 /// `axial_curvature` of a surface whose meridional slopes come from its sag (the `Surface` default, as for
 /// the deformed FE surface), given that sag and its derivatives at (x, y).
 pub fn axial_curvature_of(sag: &Sag, x: f64, y: f64, phi_rad: f64) -> f64 {
+    axial_from(|_, _, phi| meridian_slope_of(sag, phi), x, y, phi_rad)
+}
+
+/// Axial curvature from the surface's meridional slope at (x, y) along a meridian.
+fn axial_from(slope: impl Fn(f64, f64, f64) -> MeridianSlope, x: f64, y: f64, phi_rad: f64) -> f64 {
     let r = x.hypot(y);
     if r < 1e-9 {
-        let m = meridian_slope_of(sag, phi_rad);
-        return m.s_rr / (1.0 + m.s_r * m.s_r).powf(1.5);
+        return tangential_of(slope(0.0, 0.0, phi_rad));
     }
-    let m = meridian_slope_of(sag, y.atan2(x));
+    let m = slope(x, y, y.atan2(x));
     m.s_r / (1.0 + m.s_r * m.s_r).sqrt() / r
 }
 
@@ -45,7 +44,10 @@ pub fn axial_curvature_of(sag: &Sag, x: f64, y: f64, phi_rad: f64) -> f64 {
 pub fn tangential_curvature(surface: &dyn Surface, x: f64, y: f64, phi_rad: f64) -> f64 {
     let r = x.hypot(y);
     let phi = if r < 1e-9 { phi_rad } else { y.atan2(x) };
-    let m = surface.meridian_slope(x, y, phi);
+    tangential_of(surface.meridian_slope(x, y, phi))
+}
+
+fn tangential_of(m: MeridianSlope) -> f64 {
     m.s_rr / (1.0 + m.s_r * m.s_r).powf(1.5)
 }
 

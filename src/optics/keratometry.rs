@@ -26,13 +26,12 @@ pub struct SimK {
 /// Sim-K from the axial power on a ring: the power along the ring is fitted by M + A cos 2(phi - axis) (the
 /// regular-astigmatism part; higher harmonics of an irregular cornea do not move K1/K2), K1 = M - A, K2 = M + A.
 pub fn sim_k(surface: &dyn Surface, ring_diameter_mm: f64, method: CurvatureMethod) -> SimK {
-    let n = 360;
     let r = 0.5 * ring_diameter_mm;
-    let powers: Vec<f64> = (0..n)
+    let powers: Vec<f64> = (0..RING_POINTS)
         .map(|j| {
-            let phi = (j as f64).to_radians();
+            let (x, y, phi) = ring_point(j, r);
             let k = match method {
-                CurvatureMethod::Analytic => axial_curvature(surface, r * phi.cos(), r * phi.sin(), phi),
+                CurvatureMethod::Analytic => axial_curvature(surface, x, y, phi),
                 // Three points 0.05 mm apart around the ring radius.
                 CurvatureMethod::ThreePointCircle => three_point_meridian(surface, phi, &[r - 0.05, r, r + 0.05])[1].1,
             };
@@ -45,16 +44,23 @@ pub fn sim_k(surface: &dyn Surface, ring_diameter_mm: f64, method: CurvatureMeth
 /// `sim_k` (analytic curvature) of two deformed states of one surface, fitted together
 /// (`DeformedSurface::sag_together`).
 pub fn sim_k_together<S: Surface>(a: &DeformedSurface<S>, b: &DeformedSurface<S>, ring_diameter_mm: f64) -> [SimK; 2] {
-    let n = 360;
     let r = 0.5 * ring_diameter_mm;
-    let powers: Vec<[f64; 2]> = (0..n)
+    let powers: Vec<[f64; 2]> = (0..RING_POINTS)
         .map(|j| {
-            let phi = (j as f64).to_radians();
-            let (x, y) = (r * phi.cos(), r * phi.sin());
+            let (x, y, phi) = ring_point(j, r);
             a.sag_together(b, x, y).map(|s| power_from_curvature(axial_curvature_of(&s, x, y, phi)))
         })
         .collect();
     [0, 1].map(|k| sim_k_from_ring(&powers.iter().map(|p| p[k]).collect::<Vec<_>>(), ring_diameter_mm))
+}
+
+/// Points on the Sim-K ring: one per degree from 0.
+const RING_POINTS: usize = 360;
+
+/// Point j of the ring of radius r: (x, y, meridian in radians).
+fn ring_point(j: usize, r: f64) -> (f64, f64, f64) {
+    let phi = (j as f64).to_radians();
+    (r * phi.cos(), r * phi.sin(), phi)
 }
 
 /// Sim-K from axial powers at n equally spaced meridians starting at 0 deg.
