@@ -7,7 +7,7 @@ use std::path::Path;
 use keratoplan::cornea::eye::{Anterior, AnteriorShape, Posterior};
 use keratoplan::cornea::{Conic, Eye};
 use keratoplan::mesh::{ElementOrder, FaceRef, Mesh, MeshOptions, Resolution, build};
-use keratoplan::plan::{CutPath, Plan, Preset, load_plan};
+use keratoplan::plan::{CutPath, Depth, Incision, Plan, Preset, load_plan};
 
 fn mesh_of(eye: &Eye, plan: &Plan, order: ElementOrder) -> Mesh {
     build(eye, plan, &MeshOptions::new(Resolution::Standard, order)).unwrap_or_else(|e| panic!("{}: {e}", plan.name))
@@ -192,6 +192,33 @@ fn every_sample_plan_opens_correctly() {
             } else {
                 assert!(mesh.duplicated_nodes > 0, "{}: nothing opened", path.display());
             }
+        }
+    }
+}
+
+/// Two cuts given the same depth in micrometres where the cornea is a hair thicker under one: one layer
+/// interface serves both (no layer a few nanometres thick), each cut ends on it, and the mesh stays the
+/// size of a one-depth plan.
+#[test]
+fn cuts_of_one_depth_in_micrometres_share_a_layer_interface() {
+    let eye = Eye::default_eye();
+    let cut = |x: f64| Incision::Polyline {
+        points_mm: vec![[x, 1.0], [x, 3.0]],
+        depth: Depth { depth_fraction: None, depth_um: Some(400.0) },
+    };
+    let pair = Plan { name: "pair".into(), incisions: vec![cut(1.0), cut(-1.001)] };
+    let fractions: Vec<f64> =
+        keratoplan::plan::cuts_for(&pair, &eye).expect("valid").iter().map(|c| c.depth_fraction).collect();
+    assert!(fractions[0] != fractions[1] && (fractions[0] - fractions[1]).abs() < 1e-3, "{fractions:?}");
+    let single = Plan { name: "single".into(), incisions: vec![cut(1.0), cut(-1.0)] };
+    for order in [ElementOrder::Linear, ElementOrder::Quadratic] {
+        let mesh = mesh_of(&eye, &pair, order);
+        check_opened(&mesh);
+        let thinnest = mesh.layer_fractions.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+        assert!(thinnest >= keratoplan::mesh::MIN_LAYER_FRACTION, "{:?}", mesh.layer_fractions);
+        assert_eq!(mesh.layer_fractions.len(), mesh_of(&eye, &single, order).layer_fractions.len());
+        for (c, f) in mesh.cuts.iter().zip(&fractions) {
+            assert!((c.depth_fraction - f).abs() < keratoplan::mesh::MIN_LAYER_FRACTION);
         }
     }
 }

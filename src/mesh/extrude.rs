@@ -8,8 +8,16 @@ use crate::cornea::Eye;
 use crate::cornea::surface::Surface;
 use crate::plan::Cut;
 
+/// Thinnest layer a second incision depth may add next to another's (fraction of the thickness, about
+/// 5 um). Two cuts given the same depth in micrometres get fractions that differ in the fifth digit where
+/// their thinnest points differ by a fraction of a micrometre; an interface for each made a layer 6 nm thick
+/// (two 400 um cuts: element aspect ratio 87,000, 15 % more unknowns, and a standard solve that failed its
+/// residual check). Such a depth shares the other's interface instead (`interface_depth`).
+pub const MIN_LAYER_FRACTION: f64 = 0.01;
+
 /// Layer interfaces (fractions of the thickness): `base` equal layers, with an interface placed exactly at
-/// each incision depth, moving the nearest base interface there when it lies within a quarter layer.
+/// each incision depth, moving the nearest base interface there when it lies within a quarter layer; a depth
+/// within `MIN_LAYER_FRACTION` of another depth's interface uses that one.
 pub fn layer_fractions(base: usize, depths: &[f64]) -> Vec<f64> {
     let mut f: Vec<f64> = (0..=base).map(|k| k as f64 / base as f64).collect();
     let mut fixed = vec![true; f.len()];
@@ -20,7 +28,8 @@ pub fn layer_fractions(base: usize, depths: &[f64]) -> Vec<f64> {
     ds.sort_by(f64::total_cmp);
     ds.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
     for d in ds {
-        if f.iter().any(|&x| (x - d).abs() < 1e-9) {
+        let served = |k: usize| (f[k] - d).abs() < if fixed[k] { MIN_LAYER_FRACTION } else { 1e-9 };
+        if (1..f.len() - 1).any(served) {
             continue;
         }
         let nearest =
@@ -38,6 +47,16 @@ pub fn layer_fractions(base: usize, depths: &[f64]) -> Vec<f64> {
         }
     }
     f
+}
+
+/// The interface a cut of `depth` ends on: the interior interface nearest to it (exactly its depth, or
+/// within `MIN_LAYER_FRACTION` of it, by `layer_fractions`).
+pub fn interface_depth(fractions: &[f64], depth: f64) -> f64 {
+    fractions[1..fractions.len() - 1]
+        .iter()
+        .copied()
+        .min_by(|a, b| (a - depth).abs().total_cmp(&(b - depth).abs()))
+        .unwrap_or(depth)
 }
 
 /// In-plane nodes: the triangle vertices, then (quadratic) one midpoint per edge.
@@ -85,10 +104,14 @@ fn planar_nodes(planar: &PlanarMesh, order: ElementOrder) -> PlanarNodes {
     PlanarNodes { positions, vertex_count: planar.points.len(), midpoint }
 }
 
-pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, cuts: Vec<Cut>, options: &MeshOptions) -> Mesh {
+pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, mut cuts: Vec<Cut>, options: &MeshOptions) -> Mesh {
     let order = options.order;
     let depths: Vec<f64> = cuts.iter().map(|c| c.depth_fraction).collect();
     let fractions = layer_fractions(options.base_layers, &depths);
+    // The mesh's cuts end on their interfaces (at most 1 % of the thickness from the plan's depth).
+    for cut in cuts.iter_mut() {
+        cut.depth_fraction = interface_depth(&fractions, cut.depth_fraction);
+    }
     let layers = fractions.len() - 1;
     let pn = planar_nodes(&planar, order);
     // Anterior point, inward thickness vector (t * n) for each planar node.
@@ -215,5 +238,23 @@ mod tests {
         assert!(f.contains(&0.9) && f.contains(&0.95) && f.contains(&0.5));
         assert!(f.windows(2).all(|w| w[1] > w[0]));
         assert_eq!((f[0], f[f.len() - 1]), (0.0, 1.0));
+    }
+
+    /// Depths a hair apart share one interface, each cut ends on it, and no layer is thinner than the limit;
+    /// depths further apart keep their own.
+    #[test]
+    fn nearly_equal_depths_share_an_interface() {
+        use super::{MIN_LAYER_FRACTION, interface_depth};
+        let depths = [0.698_97, 0.698_99, 0.704, 0.72];
+        let f = layer_fractions(5, &depths);
+        assert!(f.windows(2).all(|w| w[1] - w[0] >= MIN_LAYER_FRACTION), "{f:?}");
+        assert_eq!(f.iter().filter(|&&x| (x - 0.7).abs() < MIN_LAYER_FRACTION).count(), 1, "{f:?}");
+        assert!(f.contains(&0.72), "{f:?}");
+        for d in depths {
+            let at = interface_depth(&f, d);
+            assert!(f.contains(&at) && (at - d).abs() < MIN_LAYER_FRACTION, "{d} -> {at} in {f:?}");
+        }
+        // A base interface is moved onto a depth, not kept beside it.
+        assert_eq!(layer_fractions(5, &[0.6005]), vec![0.0, 0.2, 0.4, 0.6005, 0.8, 1.0]);
     }
 }

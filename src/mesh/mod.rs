@@ -8,7 +8,7 @@ mod quality;
 pub mod vtk;
 pub mod wedge;
 
-pub use extrude::layer_fractions;
+pub use extrude::{MIN_LAYER_FRACTION, interface_depth, layer_fractions};
 pub use planar::{CutEdge, PlanarMesh, SizeField};
 pub use quality::QualityReport;
 pub use wedge::ElementOrder;
