@@ -119,6 +119,42 @@ fn crossing_incisions_are_allowed() {
     assert_eq!(cuts_for(&p, &eye).expect("crossings are allowed").len(), 3);
 }
 
+/// Cuts side by side closer than 50 um without meeting are refused, naming both incisions and where; cuts
+/// that cross, overlap, end on one another, or keep the gap are accepted.
+#[test]
+fn cuts_running_side_by_side_are_refused() {
+    let eye = Eye::default_eye();
+    let line = |y0: f64, y1: f64| Incision::Polyline { points_mm: vec![[1.0, y0], [3.0, y1]], depth: D };
+    let err = cuts_for(&plan(vec![line(2.0, 2.0), line(2.005, 2.005)]), &eye).expect_err("a 5 um sliver");
+    assert_eq!(err.index, 1);
+    assert_names(&err.to_string(), &["incision 2 (polyline)", "runs 5 um from incision 1 (polyline)", "50 um"]);
+    // The densest radial plan keeps 147 um between neighbours at its 3 mm zone.
+    let radial = |count: u32, oz: f64| Incision::Radial {
+        count,
+        optical_zone_mm: oz,
+        outer_diameter_mm: Some(8.0),
+        length_mm: None,
+        axis_deg: 0.0,
+        depth: D,
+    };
+    cuts_for(&plan(vec![radial(64, 3.0)]), &eye).expect("RK 64 at 3 mm keeps 147 um");
+    for (what, incisions) in [
+        ("100 um apart", vec![line(2.0, 2.0), line(2.1, 2.1)]),
+        ("crossing at 20 deg", vec![line(2.0, 2.0), line(1.65, 2.38)]),
+        ("the same cut twice", vec![line(2.0, 2.0), line(2.0, 2.0)]),
+        (
+            "overlapping on one line",
+            vec![line(2.0, 2.0), Incision::Polyline { points_mm: vec![[2.0, 2.0], [4.0, 2.0]], depth: D }],
+        ),
+        (
+            "ending 5 um short of another",
+            vec![line(2.0, 2.0), Incision::Polyline { points_mm: vec![[2.0, 2.005], [2.0, 3.5]], depth: D }],
+        ),
+    ] {
+        cuts_for(&plan(incisions), &eye).unwrap_or_else(|e| panic!("{what}: refused: {e}"));
+    }
+}
+
 #[test]
 fn plan_file_round_trips_and_reports_lines() {
     for preset in Preset::ALL {

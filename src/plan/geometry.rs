@@ -66,6 +66,53 @@ impl CutPath {
         }
     }
 
+    /// The curve as a polyline: a polyline's own points (exact), an arc's chords 0.05 mm apart (within 0.1 um
+    /// of the circle for the smallest allowed arcs).
+    pub fn vertices(&self) -> Vec<[f64; 2]> {
+        match self {
+            CutPath::Polyline(pts) => pts.clone(),
+            CutPath::Arc { .. } => self.sample(0.05),
+        }
+    }
+
+    /// Where this cut runs closer than `gap` (mm) to `other` without meeting it: the point on this cut and
+    /// the distance, or None. Where the cuts meet (they cross, overlap, or one ends on or within `gap` of the
+    /// other, which the mesher snaps together) they come arbitrarily close; points within `junction` mm of
+    /// such a meeting are left out, so only cuts that run side by side (or cross at a grazing angle, under
+    /// asin(gap / junction)) are reported.
+    pub fn sliver_with(&self, other: &CutPath, gap: f64, junction: f64) -> Option<([f64; 2], f64)> {
+        let (a, b) = (self.vertices(), other.vertices());
+        let distance_to = |p: [f64; 2], line: &[[f64; 2]]| {
+            line.windows(2).map(|w| point_segment_distance_squared(p, w[0], w[1])).fold(f64::INFINITY, f64::min).sqrt()
+        };
+        let (lo, hi) = bounds(&b);
+        let (alo, ahi) = bounds(&a);
+        if alo[0] > hi[0] + gap || alo[1] > hi[1] + gap || ahi[0] < lo[0] - gap || ahi[1] < lo[1] - gap {
+            return None;
+        }
+        let mut meetings: Vec<[f64; 2]> = Vec::new();
+        for u in a.windows(2) {
+            for v in b.windows(2) {
+                meetings.extend(segments_intersect(u[0], u[1], v[0], v[1]));
+            }
+        }
+        let (ta, tb) = (self.ends(), other.ends());
+        meetings.extend(ta.iter().filter(|&&t| distance_to(t, &b) < gap));
+        meetings.extend(tb.iter().filter(|&&t| distance_to(t, &a) < gap));
+        let mut worst: Option<([f64; 2], f64)> = None;
+        for p in self.sample(0.025) {
+            if meetings.iter().any(|m| (m[0] - p[0]).hypot(m[1] - p[1]) < junction) {
+                continue;
+            }
+            let d = distance_to(p, &b);
+            // Closer than a micrometre is the same line (overlapping cuts, merged by the mesher).
+            if d > 1e-6 && d < gap && worst.is_none_or(|(_, w)| d < w) {
+                worst = Some((p, d));
+            }
+        }
+        worst
+    }
+
     /// A point where two non-adjacent segments of a polyline meet, if any.
     pub fn self_intersection(&self) -> Option<[f64; 2]> {
         let CutPath::Polyline(pts) = self else { return None };
@@ -90,6 +137,13 @@ impl CutPath {
         }
         None
     }
+}
+
+/// Lower-left and upper-right corners of the points' bounding box.
+fn bounds(points: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
+    points.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
+        ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
+    })
 }
 
 pub fn point_segment_distance(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {

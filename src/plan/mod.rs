@@ -243,6 +243,14 @@ pub const LIMBUS_MARGIN_MM: f64 = 0.25;
 pub const MAX_DEPTH_FRACTION: f64 = 0.99;
 /// Shallowest cut that is meshed (a thinner layer would be degenerate).
 pub const MIN_DEPTH_FRACTION: f64 = 0.05;
+/// Closest two cuts may run side by side without meeting (mm). A thinner bridge of tissue between them would
+/// need elements a few micrometres wide: two 2 mm cuts 5 um apart gave 2.6 deg triangles, twice the unknowns
+/// (281k) and a 20 s standard solve, for a plan no surgeon makes.
+pub const MIN_CUT_GAP_MM: f64 = 0.05;
+/// Around the points where two cuts meet (cross, or one ends on the other) they come arbitrarily close;
+/// the gap is checked only this far (mm) from there, so crossings at under asin(0.05 / 0.3) = 9.6 deg count
+/// as running side by side.
+const JUNCTION_MM: f64 = 0.3;
 
 /// Why an incision cannot be made on this eye.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -318,7 +326,38 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
         }
         cuts.extend(paths.into_iter().map(|path| Cut { incision: index, path, depth_fraction: fraction }));
     }
+    check_gaps(plan, &cuts)?;
     Ok(cuts)
+}
+
+/// Every two cuts either meet or keep `MIN_CUT_GAP_MM` apart; the error names the later incision and where.
+fn check_gaps(plan: &Plan, cuts: &[Cut]) -> Result<(), IncisionError> {
+    for (j, b) in cuts.iter().enumerate() {
+        for a in &cuts[..j] {
+            let sliver = b
+                .path
+                .sliver_with(&a.path, MIN_CUT_GAP_MM, JUNCTION_MM)
+                .or_else(|| a.path.sliver_with(&b.path, MIN_CUT_GAP_MM, JUNCTION_MM));
+            let Some((at, d)) = sliver else { continue };
+            let other = if a.incision == b.incision {
+                "another of its cuts".to_string()
+            } else {
+                format!("incision {} ({})", a.incision + 1, plan.incisions[a.incision].kind_name())
+            };
+            return Err(IncisionError {
+                index: b.incision,
+                kind: plan.incisions[b.incision].kind_name(),
+                message: format!(
+                    "runs {:.0} um from {other} near ({:.2}, {:.2}) without meeting it; keep cuts at least {:.0} um apart or let them meet (a thinner bridge of tissue cannot be meshed)",
+                    d * 1e3,
+                    at[0],
+                    at[1],
+                    MIN_CUT_GAP_MM * 1e3
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Check a plan against an eye; the error names the file, the incision's line and the field at fault.
