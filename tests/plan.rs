@@ -153,6 +153,22 @@ fn cuts_running_side_by_side_are_refused() {
     ] {
         cuts_for(&plan(incisions), &eye).unwrap_or_else(|e| panic!("{what}: refused: {e}"));
     }
+    // One polyline: a 1 um segment, and a hairpin (arms 20 um apart at their ends, 3 um at 0.3 mm from the
+    // turn).
+    let poly = |points_mm: Vec<[f64; 2]>| Incision::Polyline { points_mm, depth: D };
+    assert_names(&error_of(poly(vec![[1.0, 1.0], [1.001, 1.0], [3.0, 3.0]])), &["segment 1 is 1 um long", "50 um"]);
+    assert_names(
+        &error_of(poly(vec![[1.0, 1.0], [3.0, 1.0], [1.0, 1.02]])),
+        &["incision 1 (polyline)", "folds back to 3 um from itself near (2.68, 1.00)"],
+    );
+    for (what, points) in [
+        ("a repeated point", vec![[1.0, 1.0], [1.0, 1.0], [3.0, 3.0]]),
+        ("a 20 deg corner", vec![[1.0, 1.0], [3.0, 1.0], [1.0, 1.73]]),
+        ("a zigzag 10 um high", vec![[1.0, 1.0], [1.5, 1.01], [2.0, 1.0], [2.5, 1.01], [3.0, 1.0]]),
+        ("a U-turn 0.2 mm wide", vec![[1.0, 1.0], [3.0, 1.0], [3.0, 1.2], [1.0, 1.2]]),
+    ] {
+        cuts_for(&plan(vec![poly(points)]), &eye).unwrap_or_else(|e| panic!("{what}: refused: {e}"));
+    }
 }
 
 #[test]

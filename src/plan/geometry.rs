@@ -113,6 +113,46 @@ impl CutPath {
         worst
     }
 
+    /// The first segment of a polyline shorter than `min` mm (1-based) and its length; repeated points
+    /// (closer than 1 nm, dropped by the mesher) do not count.
+    pub fn short_segment(&self, min: f64) -> Option<(usize, f64)> {
+        let CutPath::Polyline(pts) = self else { return None };
+        pts.windows(2)
+            .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+            .enumerate()
+            .find(|&(_, len)| len > 1e-6 && len < min)
+            .map(|(k, len)| (k + 1, len))
+    }
+
+    /// Where a polyline folds back to within `gap` mm of itself without crossing: the point and the
+    /// distance, or None. As in `sliver_with`, points within `junction` mm of the corner two adjacent
+    /// segments share are not compared with each other's segment.
+    pub fn self_sliver(&self, gap: f64, junction: f64) -> Option<([f64; 2], f64)> {
+        let CutPath::Polyline(pts) = self else { return None };
+        let mut worst: Option<([f64; 2], f64)> = None;
+        for (i, u) in pts.windows(2).enumerate() {
+            let segment = CutPath::Polyline(u.to_vec());
+            for p in segment.sample(0.025) {
+                for (j, v) in pts.windows(2).enumerate() {
+                    let corner = match j {
+                        _ if j == i => continue,
+                        _ if j + 1 == i => Some(u[0]),
+                        _ if j == i + 1 => Some(u[1]),
+                        _ => None,
+                    };
+                    if corner.is_some_and(|c| (c[0] - p[0]).hypot(c[1] - p[1]) < junction) {
+                        continue;
+                    }
+                    let d = point_segment_distance(p, v[0], v[1]);
+                    if d > 1e-6 && d < gap && worst.is_none_or(|(_, w)| d < w) {
+                        worst = Some((p, d));
+                    }
+                }
+            }
+        }
+        worst
+    }
+
     /// A point where two non-adjacent segments of a polyline meet, if any.
     pub fn self_intersection(&self) -> Option<[f64; 2]> {
         let CutPath::Polyline(pts) = self else { return None };

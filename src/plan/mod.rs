@@ -296,6 +296,22 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
             if let Some(at) = path.self_intersection() {
                 return Err(err(format!("the cut crosses itself near ({:.2}, {:.2})", at[0], at[1])));
             }
+            if let Some((k, len)) = path.short_segment(MIN_CUT_GAP_MM) {
+                return Err(err(format!(
+                    "segment {k} is {:.0} um long; points of a polyline must be at least {:.0} um apart (a shorter feature cannot be meshed)",
+                    len * 1e3,
+                    MIN_CUT_GAP_MM * 1e3
+                )));
+            }
+            if let Some((at, d)) = path.self_sliver(MIN_CUT_GAP_MM, JUNCTION_MM) {
+                return Err(err(format!(
+                    "folds back to {:.0} um from itself near ({:.2}, {:.2}); keep its parts at least {:.0} um apart",
+                    d * 1e3,
+                    at[0],
+                    at[1],
+                    MIN_CUT_GAP_MM * 1e3
+                )));
+            }
         }
         let d = inc.depth();
         let fraction = match (d.depth_fraction, d.depth_um) {
