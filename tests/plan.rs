@@ -153,6 +153,34 @@ fn cuts_running_side_by_side_are_refused() {
     ] {
         cuts_for(&plan(incisions), &eye).unwrap_or_else(|e| panic!("{what}: refused: {e}"));
     }
+    // Arcs of one circle may meet end to end or repeat exactly, not overlap in part (across 0 deg too).
+    let arc = |arc_deg: f64, axis_deg: f64| Incision::Arcuate {
+        optical_zone_mm: 7.0,
+        arc_deg,
+        axis_deg,
+        paired: false,
+        depth: D,
+    };
+    let err = cuts_for(&plan(vec![arc(45.0, 0.0), arc(60.0, 20.0)]), &eye).expect_err("overlapping arcs");
+    assert_names(
+        &err.to_string(),
+        &["incision 2 (arcuate)", "overlaps incision 1 (arcuate) by 32.5 deg", "7.00 mm circle"],
+    );
+    let err = cuts_for(&plan(vec![arc(40.0, 350.0), arc(40.0, 20.0)]), &eye).expect_err("overlap across 0 deg");
+    assert_names(&err.to_string(), &["by 10.0 deg"]);
+    for (what, incisions) in [
+        ("arcs end to end", vec![arc(40.0, 0.0), arc(40.0, 40.0)]),
+        ("one arc twice", vec![arc(40.0, 0.0), arc(40.0, 0.0)]),
+        (
+            "arcs on two circles 0.1 mm apart",
+            vec![
+                arc(40.0, 0.0),
+                Incision::Arcuate { optical_zone_mm: 7.2, arc_deg: 40.0, axis_deg: 10.0, paired: false, depth: D },
+            ],
+        ),
+    ] {
+        cuts_for(&plan(incisions), &eye).unwrap_or_else(|e| panic!("{what}: refused: {e}"));
+    }
     // One polyline: a 1 um segment, and a hairpin (arms 20 um apart at their ends, 3 um at 0.3 mm from the
     // turn).
     let poly = |points_mm: Vec<[f64; 2]>| Incision::Polyline { points_mm, depth: D };

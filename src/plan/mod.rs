@@ -350,27 +350,34 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
 fn check_gaps(plan: &Plan, cuts: &[Cut]) -> Result<(), IncisionError> {
     for (j, b) in cuts.iter().enumerate() {
         for a in &cuts[..j] {
-            let sliver = b
-                .path
-                .sliver_with(&a.path, MIN_CUT_GAP_MM, JUNCTION_MM)
-                .or_else(|| a.path.sliver_with(&b.path, MIN_CUT_GAP_MM, JUNCTION_MM));
-            let Some((at, d)) = sliver else { continue };
             let other = if a.incision == b.incision {
                 "another of its cuts".to_string()
             } else {
                 format!("incision {} ({})", a.incision + 1, plan.incisions[a.incision].kind_name())
             };
-            return Err(IncisionError {
+            let err = |message: String| IncisionError {
                 index: b.incision,
                 kind: plan.incisions[b.incision].kind_name(),
-                message: format!(
-                    "runs {:.0} um from {other} near ({:.2}, {:.2}) without meeting it; keep cuts at least {:.0} um apart or let them meet (a thinner bridge of tissue cannot be meshed)",
-                    d * 1e3,
-                    at[0],
-                    at[1],
-                    MIN_CUT_GAP_MM * 1e3
-                ),
-            });
+                message,
+            };
+            if let (Some(overlap), CutPath::Arc { radius, .. }) = (b.path.arc_overlap_deg(&a.path), &b.path) {
+                return Err(err(format!(
+                    "overlaps {other} by {overlap:.1} deg on the same {:.2} mm circle; make them one arc or let them only meet end to end",
+                    2.0 * radius
+                )));
+            }
+            let sliver = b
+                .path
+                .sliver_with(&a.path, MIN_CUT_GAP_MM, JUNCTION_MM)
+                .or_else(|| a.path.sliver_with(&b.path, MIN_CUT_GAP_MM, JUNCTION_MM));
+            let Some((at, d)) = sliver else { continue };
+            return Err(err(format!(
+                "runs {:.0} um from {other} near ({:.2}, {:.2}) without meeting it; keep cuts at least {:.0} um apart or let them meet (a thinner bridge of tissue cannot be meshed)",
+                d * 1e3,
+                at[0],
+                at[1],
+                MIN_CUT_GAP_MM * 1e3
+            )));
         }
     }
     Ok(())
