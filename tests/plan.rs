@@ -168,6 +168,9 @@ fn cuts_running_side_by_side_are_refused() {
     );
     let err = cuts_for(&plan(vec![arc(40.0, 350.0), arc(40.0, 20.0)]), &eye).expect_err("overlap across 0 deg");
     assert_names(&err.to_string(), &["by 10.0 deg"]);
+    let nearly = Incision::Arcuate { optical_zone_mm: 7.00002, arc_deg: 60.0, axis_deg: 20.0, paired: false, depth: D };
+    let err = cuts_for(&plan(vec![arc(45.0, 0.0), nearly]), &eye).expect_err("arcs on circles 10 nm apart");
+    assert_names(&err.to_string(), &["by 32.5 deg on circles 0.01 um apart"]);
     for (what, incisions) in [
         ("arcs end to end", vec![arc(40.0, 0.0), arc(40.0, 40.0)]),
         ("one arc twice", vec![arc(40.0, 0.0), arc(40.0, 0.0)]),

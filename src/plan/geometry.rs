@@ -113,10 +113,12 @@ impl CutPath {
         worst
     }
 
-    /// How far (deg) two arcs of one circle overlap, where they differ: their sampled chords would cross each
-    /// other at tiny angles along the whole overlap (2.7 deg triangles for two 7 mm arcs overlapping by 32.5
-    /// deg). None for cuts that are not two such arcs; identical arcs are one cut sampled twice alike.
-    pub fn arc_overlap_deg(&self, other: &CutPath) -> Option<f64> {
+    /// How far (deg) two arcs on one circle, or on circles less than `tolerance` mm apart, overlap, and how
+    /// far apart their circles are (mm). Their sampled chords would cross each other at tiny angles along the
+    /// whole overlap (2.7 deg triangles for two 7 mm arcs overlapping by 32.5 deg, the same for radii 10 nm
+    /// apart), and all those crossings hide the pair from `sliver_with`. None for cuts that are not two such
+    /// arcs; identical arcs are one cut sampled twice alike.
+    pub fn arc_overlap_deg(&self, other: &CutPath, tolerance: f64) -> Option<(f64, f64)> {
         let (
             CutPath::Arc { radius: ra, centre_deg: ca, arc_deg: wa },
             CutPath::Arc { radius: rb, centre_deg: cb, arc_deg: wb },
@@ -126,7 +128,8 @@ impl CutPath {
         };
         let same = |x: f64, y: f64| (x - y).abs() < 1e-9;
         let delta = (cb - ca).rem_euclid(360.0);
-        if !same(*ra, *rb) || (same(*wa, *wb) && (delta < 1e-9 || 360.0 - delta < 1e-9)) {
+        let apart = (ra - rb).abs();
+        if apart >= tolerance || (same(*ra, *rb) && same(*wa, *wb) && (delta < 1e-9 || 360.0 - delta < 1e-9)) {
             return None;
         }
         // B's centre relative to A's, tried a turn either way; the largest common stretch.
@@ -134,7 +137,7 @@ impl CutPath {
             .iter()
             .map(|d| (0.5 * wa).min(d + 0.5 * wb) - (-0.5 * wa).max(d - 0.5 * wb))
             .fold(0.0f64, f64::max);
-        (overlap > 1e-6).then_some(overlap)
+        (overlap > 1e-6).then_some((overlap, apart))
     }
 
     /// The first segment of a polyline shorter than `min` mm (1-based) and its length; repeated points

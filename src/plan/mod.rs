@@ -360,10 +360,17 @@ fn check_gaps(plan: &Plan, cuts: &[Cut]) -> Result<(), IncisionError> {
                 kind: plan.incisions[b.incision].kind_name(),
                 message,
             };
-            if let (Some(overlap), CutPath::Arc { radius, .. }) = (b.path.arc_overlap_deg(&a.path), &b.path) {
+            if let (Some((overlap, apart)), CutPath::Arc { radius, .. }) =
+                (b.path.arc_overlap_deg(&a.path, MIN_CUT_GAP_MM), &b.path)
+            {
+                let circles = if apart < 1e-9 {
+                    format!("the same {:.2} mm circle", 2.0 * radius)
+                } else {
+                    format!("circles {:.2} um apart", apart * 1e3)
+                };
                 return Err(err(format!(
-                    "overlaps {other} by {overlap:.1} deg on the same {:.2} mm circle; make them one arc or let them only meet end to end",
-                    2.0 * radius
+                    "overlaps {other} by {overlap:.1} deg on {circles}; make them one arc, let them only meet end to end, or keep them at least {:.0} um apart",
+                    MIN_CUT_GAP_MM * 1e3
                 )));
             }
             let sliver = b
