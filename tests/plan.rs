@@ -128,6 +128,13 @@ fn cuts_running_side_by_side_are_refused() {
     let err = cuts_for(&plan(vec![line(2.0, 2.0), line(2.005, 2.005)]), &eye).expect_err("a 5 um sliver");
     assert_eq!(err.index, 1);
     assert_names(&err.to_string(), &["incision 2 (polyline)", "runs 5 um from incision 1 (polyline)", "50 um"]);
+    // A polyline traced over a cut, wobbling 10 um either side of it (crossings at 2.3 deg).
+    let trace = Incision::Polyline {
+        points_mm: vec![[1.0, 1.99], [1.5, 2.01], [2.0, 1.99], [2.5, 2.01], [3.0, 1.99]],
+        depth: D,
+    };
+    let err = cuts_for(&plan(vec![line(2.0, 2.0), trace]), &eye).expect_err("a wobbling trace");
+    assert_names(&err.to_string(), &["incision 2 (polyline)", "from incision 1 (polyline)"]);
     // The densest radial plan keeps 147 um between neighbours at its 3 mm zone.
     let radial = |count: u32, oz: f64| Incision::Radial {
         count,

@@ -75,37 +75,62 @@ impl CutPath {
         }
     }
 
+    /// Distance (mm) from `p` to the curve: to its nearest segment, or for an arc to the circle where p lies
+    /// within the arc's angles and to the nearer end elsewhere (exact, not to the chords).
+    pub fn distance_to(&self, p: [f64; 2]) -> f64 {
+        match self {
+            CutPath::Polyline(pts) => pts
+                .windows(2)
+                .map(|w| point_segment_distance_squared(p, w[0], w[1]))
+                .fold(f64::INFINITY, f64::min)
+                .sqrt(),
+            CutPath::Arc { radius, centre_deg, arc_deg } => {
+                let off = (p[1].atan2(p[0]).to_degrees() - centre_deg + 180.0).rem_euclid(360.0) - 180.0;
+                if off.abs() <= 0.5 * arc_deg {
+                    (p[0].hypot(p[1]) - radius).abs()
+                } else {
+                    let [e0, e1] = self.ends();
+                    (p[0] - e0[0]).hypot(p[1] - e0[1]).min((p[0] - e1[0]).hypot(p[1] - e1[1]))
+                }
+            }
+        }
+    }
+
     /// Where this cut runs closer than `gap` (mm) to `other` without meeting it: the point on this cut and
-    /// the distance, or None. Where the cuts meet (they cross, overlap, or one ends on or within `gap` of the
-    /// other, which the mesher snaps together) they come arbitrarily close; points within `junction` mm of
-    /// such a meeting are left out, so only cuts that run side by side (or cross at a grazing angle, under
-    /// asin(gap / junction)) are reported.
+    /// the distance, or None. Where the cuts meet (they cross, or one ends on or within `gap` of the other,
+    /// which the mesher snaps together) they come arbitrarily close; points within `junction` mm of such a
+    /// meeting are left out, so only cuts that run side by side are reported. A crossing at under
+    /// asin(gap / junction) is not a meeting but running side by side: a cut traced over another, wobbling
+    /// across it at a few degrees, is reported rather than hidden by its many crossings.
     pub fn sliver_with(&self, other: &CutPath, gap: f64, junction: f64) -> Option<([f64; 2], f64)> {
         let (a, b) = (self.vertices(), other.vertices());
-        let distance_to = |p: [f64; 2], line: &[[f64; 2]]| {
-            line.windows(2).map(|w| point_segment_distance_squared(p, w[0], w[1])).fold(f64::INFINITY, f64::min).sqrt()
-        };
         let (lo, hi) = bounds(&b);
         let (alo, ahi) = bounds(&a);
         if alo[0] > hi[0] + gap || alo[1] > hi[1] + gap || ahi[0] < lo[0] - gap || ahi[1] < lo[1] - gap {
             return None;
         }
         let mut meetings: Vec<[f64; 2]> = Vec::new();
+        let grazing = (gap / junction).asin();
         for u in a.windows(2) {
             for v in b.windows(2) {
-                meetings.extend(segments_intersect(u[0], u[1], v[0], v[1]));
+                let Some(at) = segments_intersect(u[0], u[1], v[0], v[1]) else { continue };
+                let (du, dv) = ([u[1][0] - u[0][0], u[1][1] - u[0][1]], [v[1][0] - v[0][0], v[1][1] - v[0][1]]);
+                let sine = (du[0] * dv[1] - du[1] * dv[0]).abs() / (du[0].hypot(du[1]) * dv[0].hypot(dv[1]));
+                if sine >= grazing.sin() {
+                    meetings.push(at);
+                }
             }
         }
         let (ta, tb) = (self.ends(), other.ends());
-        meetings.extend(ta.iter().filter(|&&t| distance_to(t, &b) < gap));
-        meetings.extend(tb.iter().filter(|&&t| distance_to(t, &a) < gap));
+        meetings.extend(ta.iter().filter(|&&t| other.distance_to(t) < gap));
+        meetings.extend(tb.iter().filter(|&&t| self.distance_to(t) < gap));
         let mut worst: Option<([f64; 2], f64)> = None;
         for p in self.sample(0.025) {
             if meetings.iter().any(|m| (m[0] - p[0]).hypot(m[1] - p[1]) < junction) {
                 continue;
             }
-            let d = distance_to(p, &b);
-            // Closer than a micrometre is the same line (overlapping cuts, merged by the mesher).
+            let d = other.distance_to(p);
+            // Closer than a nanometre is the same line (overlapping cuts, merged by the mesher).
             if d > 1e-6 && d < gap && worst.is_none_or(|(_, w)| d < w) {
                 worst = Some((p, d));
             }
