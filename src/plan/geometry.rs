@@ -89,53 +89,11 @@ impl CutPath {
                 if off.abs() <= 0.5 * arc_deg {
                     (p[0].hypot(p[1]) - radius).abs()
                 } else {
-                    let [e0, e1] = self.ends();
-                    (p[0] - e0[0]).hypot(p[1] - e0[1]).min((p[0] - e1[0]).hypot(p[1] - e1[1]))
+                    let end = (centre_deg + 0.5 * arc_deg * off.signum()).to_radians();
+                    (p[0] - radius * end.cos()).hypot(p[1] - radius * end.sin())
                 }
             }
         }
-    }
-
-    /// Where this cut runs closer than `gap` (mm) to `other` without meeting it: the point on this cut and
-    /// the distance, or None. Where the cuts meet (they cross, or one ends on or within `gap` of the other,
-    /// which the mesher snaps together) they come arbitrarily close; points within `junction` mm of such a
-    /// meeting are left out, so only cuts that run side by side are reported. A crossing at under
-    /// asin(gap / junction) is not a meeting but running side by side: a cut traced over another, wobbling
-    /// across it at a few degrees, is reported rather than hidden by its many crossings.
-    pub fn sliver_with(&self, other: &CutPath, gap: f64, junction: f64) -> Option<([f64; 2], f64)> {
-        let (a, b) = (self.vertices(), other.vertices());
-        let (lo, hi) = bounds(&b);
-        let (alo, ahi) = bounds(&a);
-        if alo[0] > hi[0] + gap || alo[1] > hi[1] + gap || ahi[0] < lo[0] - gap || ahi[1] < lo[1] - gap {
-            return None;
-        }
-        let mut meetings: Vec<[f64; 2]> = Vec::new();
-        let grazing = (gap / junction).asin();
-        for u in a.windows(2) {
-            for v in b.windows(2) {
-                let Some(at) = segments_intersect(u[0], u[1], v[0], v[1]) else { continue };
-                let (du, dv) = ([u[1][0] - u[0][0], u[1][1] - u[0][1]], [v[1][0] - v[0][0], v[1][1] - v[0][1]]);
-                let sine = (du[0] * dv[1] - du[1] * dv[0]).abs() / (du[0].hypot(du[1]) * dv[0].hypot(dv[1]));
-                if sine >= grazing.sin() {
-                    meetings.push(at);
-                }
-            }
-        }
-        let (ta, tb) = (self.ends(), other.ends());
-        meetings.extend(ta.iter().filter(|&&t| other.distance_to(t) < gap));
-        meetings.extend(tb.iter().filter(|&&t| self.distance_to(t) < gap));
-        let mut worst: Option<([f64; 2], f64)> = None;
-        for p in self.sample(0.025) {
-            if meetings.iter().any(|m| (m[0] - p[0]).hypot(m[1] - p[1]) < junction) {
-                continue;
-            }
-            let d = other.distance_to(p);
-            // Closer than a nanometre is the same line (overlapping cuts, merged by the mesher).
-            if d > 1e-6 && d < gap && worst.is_none_or(|(_, w)| d < w) {
-                worst = Some((p, d));
-            }
-        }
-        worst
     }
 
     /// How far (deg) two arcs on one circle, or on circles less than `tolerance` mm apart, overlap, and how
@@ -228,6 +186,70 @@ impl CutPath {
             }
         }
         None
+    }
+}
+
+/// A cut made ready for the gap checks between cuts (`Outline::sliver_with`): its curve as a polyline, points
+/// 25 um apart along it, its bounding box and tips, each computed once per cut rather than once per pair.
+pub struct Outline<'a> {
+    path: &'a CutPath,
+    vertices: Vec<[f64; 2]>,
+    samples: Vec<[f64; 2]>,
+    lo: [f64; 2],
+    hi: [f64; 2],
+    ends: [[f64; 2]; 2],
+}
+
+impl<'a> Outline<'a> {
+    pub fn new(path: &'a CutPath) -> Self {
+        let vertices = path.vertices();
+        let (lo, hi) = bounds(&vertices);
+        Self { path, samples: path.sample(0.025), lo, hi, ends: path.ends(), vertices }
+    }
+
+    /// Where this cut runs closer than `gap` (mm) to `other` without meeting it: the point on this cut and
+    /// the distance, or None. Where the cuts meet (they cross, or one ends on or within `gap` of the other,
+    /// which the mesher snaps together) they come arbitrarily close; points within `junction` mm of such a
+    /// meeting are left out, so only cuts that run side by side are reported. A crossing at under
+    /// asin(gap / junction) is not a meeting but running side by side: a cut traced over another, wobbling
+    /// across it at a few degrees, is reported rather than hidden by its many crossings.
+    pub fn sliver_with(&self, other: &Outline, gap: f64, junction: f64) -> Option<([f64; 2], f64)> {
+        let (a, b) = (&self.vertices, &other.vertices);
+        if self.lo[0] > other.hi[0] + gap
+            || self.lo[1] > other.hi[1] + gap
+            || self.hi[0] < other.lo[0] - gap
+            || self.hi[1] < other.lo[1] - gap
+        {
+            return None;
+        }
+        // Closer than a nanometre is the same line (overlapping cuts, merged by the mesher).
+        let close: Vec<([f64; 2], f64)> = self
+            .samples
+            .iter()
+            .map(|&p| (p, other.path.distance_to(p)))
+            .filter(|&(_, d)| d > 1e-6 && d < gap)
+            .collect();
+        if close.is_empty() {
+            return None;
+        }
+        let mut meetings: Vec<[f64; 2]> = Vec::new();
+        let grazing = (gap / junction).asin();
+        for u in a.windows(2) {
+            for v in b.windows(2) {
+                let Some(at) = segments_intersect(u[0], u[1], v[0], v[1]) else { continue };
+                let (du, dv) = ([u[1][0] - u[0][0], u[1][1] - u[0][1]], [v[1][0] - v[0][0], v[1][1] - v[0][1]]);
+                let sine = (du[0] * dv[1] - du[1] * dv[0]).abs() / (du[0].hypot(du[1]) * dv[0].hypot(dv[1]));
+                if sine >= grazing.sin() {
+                    meetings.push(at);
+                }
+            }
+        }
+        meetings.extend(self.ends.iter().filter(|&&t| other.path.distance_to(t) < gap));
+        meetings.extend(other.ends.iter().filter(|&&t| self.path.distance_to(t) < gap));
+        close
+            .into_iter()
+            .filter(|(p, _)| meetings.iter().all(|m| (m[0] - p[0]).hypot(m[1] - p[1]) >= junction))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
     }
 }
 

@@ -5,7 +5,7 @@ mod geometry;
 mod presets;
 
 pub use file::{load_plan, parse_plan, plan_to_json};
-pub use geometry::{CutPath, point_segment_distance, point_segment_distance_squared, segments_intersect};
+pub use geometry::{CutPath, Outline, point_segment_distance, point_segment_distance_squared, segments_intersect};
 pub use presets::Preset;
 
 use serde::{Deserialize, Serialize};
@@ -348,8 +348,9 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
 
 /// Every two cuts either meet or keep `MIN_CUT_GAP_MM` apart; the error names the later incision and where.
 fn check_gaps(plan: &Plan, cuts: &[Cut]) -> Result<(), IncisionError> {
+    let outlines: Vec<Outline> = cuts.iter().map(|c| Outline::new(&c.path)).collect();
     for (j, b) in cuts.iter().enumerate() {
-        for a in &cuts[..j] {
+        for (i, a) in cuts[..j].iter().enumerate() {
             let other = if a.incision == b.incision {
                 "another of its cuts".to_string()
             } else {
@@ -373,10 +374,10 @@ fn check_gaps(plan: &Plan, cuts: &[Cut]) -> Result<(), IncisionError> {
                     MIN_CUT_GAP_MM * 1e3
                 )));
             }
-            let sliver = b
-                .path
-                .sliver_with(&a.path, MIN_CUT_GAP_MM, JUNCTION_MM)
-                .or_else(|| a.path.sliver_with(&b.path, MIN_CUT_GAP_MM, JUNCTION_MM));
+            let (oa, ob) = (&outlines[i], &outlines[j]);
+            let sliver = ob
+                .sliver_with(oa, MIN_CUT_GAP_MM, JUNCTION_MM)
+                .or_else(|| oa.sliver_with(ob, MIN_CUT_GAP_MM, JUNCTION_MM));
             let Some((at, d)) = sliver else { continue };
             return Err(err(format!(
                 "runs {:.0} um from {other} near ({:.2}, {:.2}) without meeting it; keep cuts at least {:.0} um apart or let them meet (a thinner bridge of tissue cannot be meshed)",
