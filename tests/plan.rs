@@ -100,6 +100,21 @@ fn impossible_incisions_are_refused_with_reasons() {
         &error_of(Incision::Arcuate { optical_zone_mm: 12.0, arc_deg: 30.0, axis_deg: 0.0, paired: false, depth: D }),
         &["inside the limbus"],
     );
+    let radial = |optical_zone_mm: f64, axis_deg: f64| Incision::Radial {
+        count: 4,
+        optical_zone_mm,
+        outer_diameter_mm: Some(9.0),
+        length_mm: None,
+        axis_deg,
+        depth: D,
+    };
+    assert_names(&error_of(radial(-3.0, 0.0)), &["optical_zone_mm -3 must be positive"]);
+    assert_names(&error_of(radial(3.0, 1e300)), &["axis_deg 1e300 must lie in [-360, 360]"]);
+    assert_names(
+        &error_of(Incision::Transverse { length_mm: 3.0, distance_mm: 3.5, axis_deg: -400.0, paired: true, depth: D }),
+        &["incision 1 (transverse)", "axis_deg -400"],
+    );
+    cuts_for(&plan(vec![radial(3.0, -360.0)]), &Eye::default_eye()).expect("a full turn back is an axis");
 }
 
 #[test]

@@ -98,19 +98,30 @@ impl Incision {
     pub fn paths(&self) -> Result<Vec<CutPath>, String> {
         let finite =
             |v: f64, what: &str| if v.is_finite() { Ok(v) } else { Err(format!("{what} is not a finite number")) };
+        // A turn either way is as far as an axis needs to go; beyond about 1e15 deg a double has no
+        // fraction of a degree left, so an axis of 1e300 was a meaningless, accepted direction.
+        let axis = |v: f64| match finite(v, "axis_deg")? {
+            v if v.abs() <= 360.0 => Ok(v),
+            v if v.abs() < 1e6 => Err(format!("axis_deg {v} must lie in [-360, 360]")),
+            v => Err(format!("axis_deg {v:e} must lie in [-360, 360]")),
+        };
+        let zone = |v: f64| match finite(v, "optical_zone_mm")? {
+            v if v > 0.0 => Ok(v),
+            v => Err(format!("optical_zone_mm {v} must be positive (the diameter of the zone the cuts keep clear)")),
+        };
         Ok(match *self {
             Incision::Radial { count, optical_zone_mm, outer_diameter_mm, length_mm, axis_deg, .. } => {
                 if !(1..=64).contains(&count) {
                     return Err(format!("count {count} must lie in 1..=64"));
                 }
-                let r0 = 0.5 * finite(optical_zone_mm, "optical_zone_mm")?;
+                let r0 = 0.5 * zone(optical_zone_mm)?;
                 let r1 = match (outer_diameter_mm, length_mm) {
                     (Some(d), None) => 0.5 * finite(d, "outer_diameter_mm")?,
                     (None, Some(l)) => r0 + finite(l, "length_mm")?,
                     (Some(_), Some(_)) => return Err("give either outer_diameter_mm or length_mm, not both".into()),
                     (None, None) => return Err("give the outer end: outer_diameter_mm or length_mm".into()),
                 };
-                finite(axis_deg, "axis_deg")?;
+                axis(axis_deg)?;
                 if r1 <= r0 {
                     return Err(format!(
                         "the cut would have zero or negative length (from r = {r0} mm to r = {r1} mm)"
@@ -124,8 +135,8 @@ impl Incision {
                     .collect()
             }
             Incision::Arcuate { optical_zone_mm, arc_deg, axis_deg, paired, .. } => {
-                let radius = 0.5 * finite(optical_zone_mm, "optical_zone_mm")?;
-                finite(axis_deg, "axis_deg")?;
+                let radius = 0.5 * zone(optical_zone_mm)?;
+                axis(axis_deg)?;
                 let max = if paired { 180.0 } else { 359.0 };
                 if !(arc_deg > 0.0 && arc_deg < max) {
                     return Err(format!(
@@ -142,7 +153,7 @@ impl Incision {
             Incision::Transverse { length_mm, distance_mm, axis_deg, paired, .. } => {
                 let l = finite(length_mm, "length_mm")?;
                 let d = finite(distance_mm, "distance_mm")?;
-                finite(axis_deg, "axis_deg")?;
+                axis(axis_deg)?;
                 if l <= 0.0 {
                     return Err(format!("length_mm {l} gives a cut of zero length"));
                 }
