@@ -216,6 +216,7 @@ fn cuts_running_side_by_side_are_refused() {
     );
     for (what, points) in [
         ("a repeated point", vec![[1.0, 1.0], [1.0, 1.0], [3.0, 3.0]]),
+        ("a repeated corner", vec![[1.0, 1.0], [2.0, 2.0], [2.0, 2.0], [3.0, 1.0]]),
         ("a 20 deg corner", vec![[1.0, 1.0], [3.0, 1.0], [1.0, 1.73]]),
         ("a zigzag 10 um high", vec![[1.0, 1.0], [1.5, 1.01], [2.0, 1.0], [2.5, 1.01], [3.0, 1.0]]),
         ("a U-turn 0.2 mm wide", vec![[1.0, 1.0], [3.0, 1.0], [3.0, 1.2], [1.0, 1.2]]),

@@ -139,6 +139,9 @@ impl CutPath {
     /// segments share are not compared with each other's segment.
     pub fn self_sliver(&self, gap: f64, junction: f64) -> Option<([f64; 2], f64)> {
         let CutPath::Polyline(pts) = self else { return None };
+        // Repeated points (dropped by the mesher) first, so the segments on either side of one are adjacent.
+        let mut pts = pts.clone();
+        pts.dedup_by(|b, a| (b[0] - a[0]).hypot(b[1] - a[1]) <= 1e-6);
         let mut worst: Option<([f64; 2], f64)> = None;
         for (i, u) in pts.windows(2).enumerate() {
             let segment = CutPath::Polyline(u.to_vec());
@@ -166,6 +169,9 @@ impl CutPath {
     /// A point where two non-adjacent segments of a polyline meet, if any.
     pub fn self_intersection(&self) -> Option<[f64; 2]> {
         let CutPath::Polyline(pts) = self else { return None };
+        // A repeated point (dropped by the mesher) would make the segments either side of it touch.
+        let mut pts = pts.clone();
+        pts.dedup_by(|b, a| (b[0] - a[0]).hypot(b[1] - a[1]) <= 1e-6);
         let n = pts.len();
         for i in 0..n.saturating_sub(1) {
             for j in i + 1..n - 1 {
