@@ -189,3 +189,94 @@ fn simulate_is_reproducible_to_the_bit() {
         assert_eq!(run.refractive_change_map.values, runs[0].refractive_change_map.values);
     }
 }
+
+/// A slender cantilever (10 x 1 x 1, clamped at x = 0, a shear load at the free end) of 6-node wedges, two
+/// triangles per in-plane square and layers through its depth: the bending a thin cornea does. Without
+/// incompatible modes the linear wedge locks in shear (its triangle cannot bend): on 10 squares and 2 layers
+/// its tip deflects 22 % less than Timoshenko's beam, P L^3 / (3 E I) + P L / (k G A). With them it comes
+/// within 5 % (+4.4 %, the two layers leave it a little soft), and on 20 squares and 4 layers within 1 %
+/// (the clamped root makes the solid a little stiffer than the beam).
+#[test]
+fn linear_wedges_with_incompatible_modes_bend_without_locking() {
+    use keratoplan::fem::element::{stiffness, stiffness_without_modes};
+    let (length, e, nu, load) = (10.0f64, 1000.0f64, 0.3f64, 1.0f64);
+    let shear_modulus = e / (2.0 * (1.0 + nu));
+    let timoshenko = load * length.powi(3) / (3.0 * e / 12.0) + load * length / (5.0 / 6.0 * shear_modulus);
+    let d = isotropic_d(e, nu);
+    // Mean tip deflection of the beam on nx squares and `levels` node levels through the depth.
+    let tip = |nx: usize, levels: usize, with_modes: bool| -> f64 {
+        let id = |i: usize, j: usize, k: usize| (i * 2 + j) * levels + k;
+        let mut nodes = vec![[0.0; 3]; (nx + 1) * 2 * levels];
+        for i in 0..=nx {
+            for j in 0..2 {
+                for k in 0..levels {
+                    nodes[id(i, j, k)] = [i as f64 * length / nx as f64, j as f64, k as f64 / (levels - 1) as f64];
+                }
+            }
+        }
+        let n = 3 * nodes.len();
+        let mut k = vec![0.0; n * n];
+        for i in 0..nx {
+            // Counter-clockwise triangles seen from +z, the lower face of each layer first (C3D6 order).
+            for tri in [[(i, 0), (i + 1, 0), (i + 1, 1)], [(i, 0), (i + 1, 1), (i, 1)]] {
+                for l in 0..levels - 1 {
+                    let el: Vec<usize> = tri
+                        .iter()
+                        .map(|&(a, b)| id(a, b, l))
+                        .chain(tri.iter().map(|&(a, b)| id(a, b, l + 1)))
+                        .collect();
+                    let coords: Vec<[f64; 3]> = el.iter().map(|&v| nodes[v]).collect();
+                    let ke = if with_modes {
+                        stiffness(ElementOrder::Linear, &coords, &d)
+                    } else {
+                        stiffness_without_modes(&coords, &d)
+                    };
+                    for (a, &va) in el.iter().enumerate() {
+                        for (b, &vb) in el.iter().enumerate() {
+                            for r in 0..3 {
+                                for c in 0..3 {
+                                    k[(3 * va + r) * n + 3 * vb + c] += ke[(3 * a + r) * 18 + 3 * b + c];
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let end: Vec<usize> = (0..2).flat_map(|j| (0..levels).map(move |l| id(nx, j, l))).collect();
+        // Clamp x = 0; the rest by Gauss (symmetric positive definite: no pivoting needed).
+        let free: Vec<usize> = (0..n).filter(|&r| nodes[r / 3][0] > 0.0).collect();
+        let m = free.len();
+        let k = &k;
+        let mut a: Vec<f64> = free.iter().flat_map(|&r| free.iter().map(move |&c| k[r * n + c])).collect();
+        let mut x: Vec<f64> = free
+            .iter()
+            .map(|&r| if r % 3 == 2 && end.contains(&(r / 3)) { load / end.len() as f64 } else { 0.0 })
+            .collect();
+        for p in 0..m {
+            for r in p + 1..m {
+                let factor = a[r * m + p] / a[p * m + p];
+                if factor != 0.0 {
+                    for c in p..m {
+                        a[r * m + c] -= factor * a[p * m + c];
+                    }
+                    x[r] -= factor * x[p];
+                }
+            }
+        }
+        for p in (0..m).rev() {
+            let s: f64 = (p + 1..m).map(|c| a[p * m + c] * x[c]).sum();
+            x[p] = (x[p] - s) / a[p * m + p];
+        }
+        let uz = |v: usize| x[free.iter().position(|&r| r == 3 * v + 2).expect("a free unknown")];
+        end.iter().map(|&v| uz(v)).sum::<f64>() / end.len() as f64
+    };
+    let (with, without) = (tip(10, 3, true), tip(10, 3, false));
+    let finer = tip(20, 5, true);
+    println!(
+        "tip deflection, Timoshenko {timoshenko:.4}: 10 x 2 layers {with:.4} with modes, {without:.4} without; 20 x 4 layers {finer:.4} with modes"
+    );
+    assert!((with - timoshenko).abs() < 0.05 * timoshenko, "with modes {with} vs {timoshenko}");
+    assert!(without < 0.8 * timoshenko, "without modes {without}: this test no longer shows the locking");
+    assert!((finer - timoshenko).abs() < 0.01 * timoshenko, "finer mesh with modes {finer} vs {timoshenko}");
+}

@@ -1,6 +1,12 @@
 //! Wedge element stiffness and stresses. Linear wedges use B-bar (the volumetric strain averaged over the
-//! element) so a nearly incompressible stroma (nu up to 0.49) does not lock; quadratic wedges use the 9-point
-//! rule (3 triangle points x 3 Gauss points), as CalculiX's C3D15.
+//! element) so a nearly incompressible stroma (nu up to 0.49) does not lock, and incompatible modes (see
+//! `MODES`) so a bending shell does not lock in shear; quadratic wedges use the 9-point rule (3 triangle
+//! points x 3 Gauss points), as CalculiX's C3D15.
+//!
+//! The closed form of a block:
+//! (K_ab)_ij = kappa gv_a,i gv_b,j + mu [delta_ij g_a.g_b + g_a,j g_b,i - 2/3 g_a,i g_b,j],
+//! kappa the bulk modulus, g the gradients, gv those used for the volumetric strain (their element mean for
+//! B-bar, zero for the modes): twenty times fewer operations than B^T D B.
 
 use std::sync::OnceLock;
 
@@ -52,10 +58,7 @@ fn b_block(g: [f64; 3]) -> [[f64; 3]; 6] {
 }
 
 /// Element stiffness (dense, 3n x 3n, row-major) of an isotropic material with Lame constants given by
-/// `d` (only d[0][1] = lambda and d[3][3] = mu are read). Written in the closed form
-/// (K_ab)_ij = kappa gv_a,i gv_b,j + mu [delta_ij g_a.g_b + g_a,j g_b,i - 2/3 g_a,i g_b,j], kappa the bulk
-/// modulus, gv the gradient used for the volumetric strain (its element mean for B-bar): twenty times fewer
-/// operations than B^T D B.
+/// `d` (only d[0][1] = lambda and d[3][3] = mu are read), in the closed form of the module doc.
 pub fn stiffness(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6]) -> Vec<f64> {
     let ndof = 3 * coords.len();
     let mut k = vec![0.0; ndof * ndof];
@@ -66,11 +69,47 @@ pub fn stiffness(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6]) ->
 pub use crate::mesh::wedge::MAX_NODES;
 const MAX_POINTS: usize = 9;
 
+/// Incompatible modes of the linear wedge, as (d/dxi, d/deta, d/dzeta) of each mode at a point: the three
+/// in-plane edge bubbles xi eta, eta (1 - xi - eta), xi (1 - xi - eta) and the through-thickness bubble
+/// 1 - zeta^2, each for the three displacement components.
+///
+/// Why: a 6-node wedge interpolates linearly in its triangle, so a bending shell, whose deflection is
+/// quadratic in-plane, meets it with a parasitic transverse shear strain that stiffens the element more the
+/// thinner it is (shear locking), and its strain normal to the shell is constant through each layer
+/// (Poisson thickness locking). The bubbles give each element the quadratic deflection. They are element-internal
+/// (condensed out, so the global system keeps its unknowns) and their gradients have the element mean
+/// removed (Taylor's correction), so constant strain is still represented exactly and the patch test holds.
+///
+/// Measured (central change of RK 4 on the default eye, standard quadratic mesh -2.444 D): the 0.7 preview
+/// mesh gave -1.942 D without the modes, -2.117 D with the in-plane bubbles and -2.161 D with all four. With
+/// the in-plane bubbles also varying linearly through the thickness (seven modes) the element grew too soft,
+/// -2.54 and then -2.73 D on a 0.7 times finer mesh, moving away from the limit, as modes that cancel the
+/// non-constant part of the strain do. The through-thickness bubble softens a coarse depth: on the
+/// cantilever of `tests/fem_analytic.rs` (10 x 2 layers, Timoshenko 4.031) the tip deflects 4.207 with it
+/// and 4.069 with the in-plane bubbles alone (3.160 without modes); on 40 x 2 layers 4.465, 4.328 and 4.222
+/// (B-bar keeps the dilatation constant in a layer, so two layers are soft even without modes); on 40 x 8
+/// layers 3.969, 3.963 and 3.850. It stays because on the cornea it brings the preview nearer the standard
+/// for every sample plan but the hexagonal one, and never past it (README, "The FE model").
+const MODES: usize = 4;
+const MODE_UNKNOWNS: usize = 3 * MODES;
+
+fn mode_derivatives(p: [f64; 3]) -> [[f64; 3]; MODES] {
+    let (x, y, z) = (p[0], p[1], p[2]);
+    let all = [[y, x, 0.0], [-y, 1.0 - x - 2.0 * y, 0.0], [1.0 - 2.0 * x - y, -x, 0.0], [0.0, 0.0, -2.0 * z]];
+    let mut out = [[0.0; 3]; MODES];
+    out.copy_from_slice(&all[..MODES]);
+    out
+}
+
 /// The stiffness quadrature with the shape function derivatives at its points, which are the same for
 /// every element and so are evaluated once per order.
 struct Rule {
     weights: Vec<f64>,
     derivatives: Vec<Vec<[f64; 3]>>,
+    /// Linear wedges: the incompatible modes' derivatives at the points, and the shape function
+    /// derivatives at the centroid (the modes are mapped with the centroid's Jacobian).
+    modes: Vec<[[f64; 3]; MODES]>,
+    centroid: Vec<[f64; 3]>,
 }
 
 fn rule(order: ElementOrder) -> &'static Rule {
@@ -82,104 +121,367 @@ fn rule(order: ElementOrder) -> &'static Rule {
     };
     cell.get_or_init(|| {
         let q = stiffness_quadrature(order);
+        let linear = order == ElementOrder::Linear;
         Rule {
             weights: q.iter().map(|(_, w)| *w).collect(),
             derivatives: q.iter().map(|(p, _)| shape(order, *p).1).collect(),
+            modes: if linear { q.iter().map(|(p, _)| mode_derivatives(*p)).collect() } else { vec![] },
+            centroid: if linear { shape(order, CENTROID).1 } else { vec![] },
         }
     })
 }
 
-/// `stiffness` written into `k` (length (3n)^2, overwritten). Only the blocks with a <= b are integrated;
-/// the others are their transposes, which halves the work.
-pub fn stiffness_into(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6], k: &mut [f64]) {
-    let n = coords.len();
-    let ndof = 3 * n;
-    let (lambda, mu) = (d[0][1], d[3][3]);
-    let kappa = lambda + 2.0 * mu / 3.0;
-    let rule = rule(order);
-    let points = rule.weights.len().min(MAX_POINTS);
-    // Physical gradients and weight x det J at each point, on the stack.
-    let mut grads = [[[0.0f64; 3]; MAX_NODES]; MAX_POINTS];
-    let mut wdet = [0.0f64; MAX_POINTS];
-    for q in 0..points {
-        let dn = &rule.derivatives[q];
-        let (j, det) = jacobian(dn, coords);
-        let inv = inverse(&j, det);
-        for a in 0..n.min(MAX_NODES) {
-            let d = dn[a];
-            for c in 0..3 {
-                grads[q][a][c] = d[0] * inv[0][c] + d[1] * inv[1][c] + d[2] * inv[2][c];
+const CENTROID: [f64; 3] = [1.0 / 3.0, 1.0 / 3.0, 0.0];
+/// Gradient sets integrated per element: the nodes and, for linear wedges, the incompatible modes.
+const MAX_SETS: usize = MAX_NODES;
+
+/// What the stiffness and the stresses of one element are made from: physical gradients of its shape
+/// functions (then of its incompatible modes) and weight x det J at each point, and the element means of the
+/// nodal gradients (the B-bar volumetric gradients of linear wedges).
+struct Kinematics {
+    grads: [[[f64; 3]; MAX_SETS]; MAX_POINTS],
+    wdet: [f64; MAX_POINTS],
+    points: usize,
+    nodes: usize,
+    modes: usize,
+    gbar: [[f64; 3]; MAX_SETS],
+    volume: f64,
+    /// Inverse Jacobian at the centroid and the modes' mean parametric-to-physical gradients (linear only),
+    /// to evaluate the modes away from the points.
+    inv0: [[f64; 3]; 3],
+    mode_mean: [[f64; 3]; MODES],
+}
+
+impl Kinematics {
+    #[inline(always)]
+    fn new(order: ElementOrder, coords: &[[f64; 3]]) -> Self {
+        let n = coords.len().min(MAX_NODES);
+        let rule = rule(order);
+        let points = rule.weights.len().min(MAX_POINTS);
+        let mut kin = Kinematics {
+            grads: [[[0.0; 3]; MAX_SETS]; MAX_POINTS],
+            wdet: [0.0; MAX_POINTS],
+            points,
+            nodes: n,
+            modes: 0,
+            gbar: [[0.0; 3]; MAX_SETS],
+            volume: 0.0,
+            inv0: [[0.0; 3]; 3],
+            mode_mean: [[0.0; 3]; MODES],
+        };
+        for q in 0..points {
+            let dn = &rule.derivatives[q];
+            let (j, det) = jacobian(dn, coords);
+            let inv = inverse(&j, det);
+            for a in 0..n {
+                kin.grads[q][a] = physical(dn[a], &inv);
             }
+            kin.wdet[q] = det * rule.weights[q];
         }
-        wdet[q] = det * rule.weights[q];
-    }
-    let bbar = order == ElementOrder::Linear;
-    // The volumetric gradient for B-bar: the element mean of each node's gradient.
-    let vol: f64 = wdet[..points].iter().sum();
-    let mut gbar = [[0.0f64; 3]; MAX_NODES];
-    if bbar {
-        for (a, gb) in gbar.iter_mut().enumerate().take(n) {
-            for q in 0..points {
-                for c in 0..3 {
-                    gb[c] += grads[q][a][c] * wdet[q] / vol;
-                }
-            }
-        }
-    }
-    let vol_factor = if bbar { -(2.0 / 3.0) * mu } else { kappa - (2.0 / 3.0) * mu };
-    for a in 0..n {
-        for b in a..n {
-            // m = sum over points of w g_a g_b^T; the block is mu m^T + vol_factor m + mu tr(m) I (plus the
-            // B-bar volumetric part), so each point costs nine multiply-adds.
-            let mut m = [[0.0f64; 3]; 3];
-            for q in 0..points {
-                let (ga, gb, w) = (grads[q][a], grads[q][b], wdet[q]);
-                for (i, row) in m.iter_mut().enumerate() {
-                    let wa = w * ga[i];
-                    for (j, v) in row.iter_mut().enumerate() {
-                        *v += wa * gb[j];
+        kin.volume = kin.wdet[..points].iter().sum();
+        if order == ElementOrder::Linear {
+            for a in 0..n {
+                for q in 0..points {
+                    for c in 0..3 {
+                        kin.gbar[a][c] += kin.grads[q][a][c] * kin.wdet[q] / kin.volume;
                     }
                 }
             }
-            let trace = mu * (m[0][0] + m[1][1] + m[2][2]);
-            let mut block = [[0.0f64; 3]; 3];
-            for (i, row) in block.iter_mut().enumerate() {
-                for (j, v) in row.iter_mut().enumerate() {
-                    *v = mu * m[j][i] + vol_factor * m[i][j];
-                    if bbar {
-                        // Volumetric part, constant over the element: kappa V gbar_a gbar_b^T.
-                        *v += kappa * vol * gbar[a][i] * gbar[b][j];
+            let (j0, det0) = jacobian(&rule.centroid, coords);
+            kin.inv0 = inverse(&j0, det0);
+            kin.modes = MODES.min(MAX_SETS - n);
+            for q in 0..points {
+                for m in 0..kin.modes {
+                    let g = physical(rule.modes[q][m], &kin.inv0);
+                    kin.grads[q][n + m] = g;
+                    for c in 0..3 {
+                        kin.mode_mean[m][c] += g[c] * kin.wdet[q] / kin.volume;
                     }
                 }
-                row[i] += trace;
             }
-            for i in 0..3 {
-                for j in 0..3 {
-                    k[(3 * a + i) * ndof + 3 * b + j] = block[i][j];
-                    k[(3 * b + j) * ndof + 3 * a + i] = block[i][j];
+            for q in 0..points {
+                for m in 0..kin.modes {
+                    for c in 0..3 {
+                        kin.grads[q][n + m][c] -= kin.mode_mean[m][c];
+                    }
+                }
+            }
+        }
+        kin
+    }
+
+    fn bbar(&self) -> bool {
+        self.modes > 0
+    }
+
+    /// Gradient of mode m at parametric point p (mean removed).
+    fn mode_gradient(&self, m: usize, p: [f64; 3]) -> [f64; 3] {
+        let g = physical(mode_derivatives(p)[m], &self.inv0);
+        [g[0] - self.mode_mean[m][0], g[1] - self.mode_mean[m][1], g[2] - self.mode_mean[m][2]]
+    }
+
+    /// Stiffness blocks of sets a in `rows`, b in `cols` (b >= a where both ranges are the same) into `k`
+    /// (row-major, leading dimension `ld`, set s at unknowns 3s..3s+3): the closed form of the module doc,
+    /// B-bar for linear wedges (the modes carry no mean dilatation, so their volumetric gradient is zero).
+    fn blocks_into(
+        &self,
+        lambda: f64,
+        mu: f64,
+        rows: std::ops::Range<usize>,
+        cols: std::ops::Range<usize>,
+        k: &mut [f64],
+        ld: usize,
+    ) {
+        let kappa = lambda + 2.0 * mu / 3.0;
+        let bbar = self.bbar();
+        let vol_factor = if bbar { -(2.0 / 3.0) * mu } else { kappa - (2.0 / 3.0) * mu };
+        let same = rows == cols;
+        for a in rows {
+            for b in cols.clone() {
+                if same && b < a {
+                    continue;
+                }
+                // m = sum over points of w g_a g_b^T; the block is mu m^T + vol_factor m + mu tr(m) I (plus the
+                // B-bar volumetric part), so each point costs nine multiply-adds.
+                let mut m = [[0.0f64; 3]; 3];
+                for q in 0..self.points {
+                    let (ga, gb, w) = (self.grads[q][a], self.grads[q][b], self.wdet[q]);
+                    for (i, row) in m.iter_mut().enumerate() {
+                        let wa = w * ga[i];
+                        for (j, v) in row.iter_mut().enumerate() {
+                            *v += wa * gb[j];
+                        }
+                    }
+                }
+                let trace = mu * (m[0][0] + m[1][1] + m[2][2]);
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let mut v = mu * m[j][i] + vol_factor * m[i][j];
+                        if bbar {
+                            // Volumetric part, constant over the element: kappa V gbar_a gbar_b^T.
+                            v += kappa * self.volume * self.gbar[a][i] * self.gbar[b][j];
+                        }
+                        if i == j {
+                            v += trace;
+                        }
+                        k[(3 * a + i) * ld + 3 * b + j] = v;
+                        k[(3 * b + j) * ld + 3 * a + i] = v;
+                    }
                 }
             }
         }
     }
 }
 
-/// Inverse of a 3 x 3 matrix with determinant `det`.
+#[inline(always)]
+fn physical(d: [f64; 3], inv: &[[f64; 3]; 3]) -> [f64; 3] {
+    // dN/dx_k = sum_c dN/dxi_c * dxi_c/dx_k, with dxi/dx = J^-1.
+    let mut g = [0.0; 3];
+    for (k, gk) in g.iter_mut().enumerate() {
+        *gk = d[0] * inv[0][k] + d[1] * inv[1][k] + d[2] * inv[2][k];
+    }
+    g
+}
+
+/// Lower Cholesky factor of the modes' own stiffness (the trailing `MODE_UNKNOWNS` block of `k`, leading
+/// dimension `ld`, from row `at`). A pivot that is not positive (a mode with no stiffness of its own, as in a
+/// collapsed element) gets an infinite diagonal, which leaves that mode out.
+fn mode_cholesky(k: &[f64], ld: usize, at: usize, ni: usize) -> [[f64; MODE_UNKNOWNS]; MODE_UNKNOWNS] {
+    let mut l = [[0.0f64; MODE_UNKNOWNS]; MODE_UNKNOWNS];
+    for i in 0..ni {
+        for j in 0..=i {
+            let mut s = k[(at + i) * ld + at + j];
+            for p in 0..j {
+                s -= l[i][p] * l[j][p];
+            }
+            if i == j {
+                l[i][i] = if s > 0.0 && s.is_finite() { s.sqrt() } else { f64::INFINITY };
+            } else {
+                l[i][j] = s / l[j][j];
+            }
+        }
+    }
+    l
+}
+
+/// Forward substitution L y = r in place.
+fn forward(l: &[[f64; MODE_UNKNOWNS]; MODE_UNKNOWNS], r: &mut [f64], ni: usize) {
+    for i in 0..ni {
+        let mut s = r[i];
+        for p in 0..i {
+            s -= l[i][p] * r[p];
+        }
+        r[i] = s / l[i][i];
+    }
+}
+
+/// `stiffness` written into `k` (length (3n)^2, overwritten). Linear wedges get their incompatible modes
+/// condensed out: K = Kcc - Kcm Kmm^-1 Kmc.
+pub fn stiffness_into(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6], k: &mut [f64]) {
+    let (lambda, mu) = (d[0][1], d[3][3]);
+    if order == ElementOrder::Linear && coords.len() == 6 && k.len() >= LC * LC {
+        // The kernel is dense small loops; compiled once more for the widest vector unit the CPU has (the
+        // build targets baseline x86-64), it takes a third of the time.
+        return pulp::Arch::new().dispatch(LinearKernel { coords, lambda, mu, k });
+    }
+    let kin = Kinematics::new(order, coords);
+    let n = kin.nodes;
+    kin.blocks_into(lambda, mu, 0..n, 0..n, k, 3 * n);
+}
+
+struct LinearKernel<'a> {
+    coords: &'a [[f64; 3]],
+    lambda: f64,
+    mu: f64,
+    k: &'a mut [f64],
+}
+
+impl pulp::WithSimd for LinearKernel<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        linear_into(self.coords, self.lambda, self.mu, self.k)
+    }
+}
+
+/// Unknowns of a linear wedge: its nodes', then its modes'.
+const LC: usize = 18;
+const LN: usize = LC + MODE_UNKNOWNS;
+/// Row lengths padded to whole 256-bit vectors.
+const LCP: usize = 20;
+const LNP: usize = 32;
+
+/// The linear wedge with its modes condensed out, written for the compiler to vectorise: the point sums of
+/// gradient products as one Gram matrix over all 30 unknowns, then the closed form per 3 x 3 block, then
+/// the condensation by a 12 x 12 Cholesky factor.
+#[inline(always)]
+fn linear_into(coords: &[[f64; 3]], lambda: f64, mu: f64, k: &mut [f64]) {
+    let kin = Kinematics::new(ElementOrder::Linear, coords);
+    let kappa = lambda + 2.0 * mu / 3.0;
+    let vol_factor = -(2.0 / 3.0) * mu;
+    let sets = LN / 3;
+    // g[q][3s + c]: gradient component c of set s at point q; rows padded to whole vectors.
+    let mut g = [[0.0f64; LNP]; 6];
+    for (q, gq) in g.iter_mut().enumerate().take(kin.points) {
+        for s in 0..sets {
+            gq[3 * s..3 * s + 3].copy_from_slice(&kin.grads[q][s]);
+        }
+    }
+    let mut m = [[0.0f64; LNP]; LN];
+    for (q, gq) in g.iter().enumerate().take(kin.points) {
+        for (r, row) in m.iter_mut().enumerate() {
+            let wr = kin.wdet[q] * gq[r];
+            for (v, gc) in row.iter_mut().zip(gq) {
+                *v += wr * gc;
+            }
+        }
+    }
+    // The closed form in place, blocks (a, b) and (b, a) together (each needs the other's transpose).
+    let kv = kappa * kin.volume;
+    let gb = |s: usize, i: usize| kin.gbar[s][i];
+    for a in 0..sets {
+        for b in a..sets {
+            let mut ab = [[0.0f64; 3]; 3];
+            let mut ba = [[0.0f64; 3]; 3];
+            for i in 0..3 {
+                for j in 0..3 {
+                    ab[i][j] = m[3 * a + i][3 * b + j];
+                    ba[i][j] = m[3 * b + i][3 * a + j];
+                }
+            }
+            let tr_ab = mu * (ab[0][0] + ab[1][1] + ab[2][2]);
+            let tr_ba = mu * (ba[0][0] + ba[1][1] + ba[2][2]);
+            for i in 0..3 {
+                for j in 0..3 {
+                    let mut vab = mu * ba[i][j] + vol_factor * ab[i][j] + kv * gb(a, i) * gb(b, j);
+                    let mut vba = mu * ab[i][j] + vol_factor * ba[i][j] + kv * gb(b, i) * gb(a, j);
+                    if i == j {
+                        vab += tr_ab;
+                        vba += tr_ba;
+                    }
+                    m[3 * a + i][3 * b + j] = vab;
+                    m[3 * b + i][3 * a + j] = vba;
+                }
+            }
+        }
+    }
+    let full = &m;
+    // Kmm = L L^T; Y = L^-1 Kmc row by row; K = Kcc - Y^T Y.
+    // (Reciprocals of the pivots: a division per entry would be a long dependent chain.)
+    let mut l = [[0.0f64; MODE_UNKNOWNS]; MODE_UNKNOWNS];
+    let mut pivot_inv = [0.0f64; MODE_UNKNOWNS];
+    let mut y = [[0.0f64; LCP]; MODE_UNKNOWNS];
+    for i in 0..MODE_UNKNOWNS {
+        for j in 0..=i {
+            let mut s = full[LC + i][LC + j];
+            for p in 0..j {
+                s -= l[i][p] * l[j][p];
+            }
+            if i == j {
+                // A pivot that is not positive (a mode without stiffness of its own, as in a collapsed
+                // element) leaves that mode out.
+                pivot_inv[i] = if s > 0.0 && s.is_finite() { 1.0 / s.sqrt() } else { 0.0 };
+                l[i][i] = s.max(0.0).sqrt();
+            } else {
+                l[i][j] = s * pivot_inv[j];
+            }
+        }
+        let mut row = [0.0f64; LCP];
+        row[..LC].copy_from_slice(&full[LC + i][..LC]);
+        for p in 0..i {
+            let lp = l[i][p];
+            for (v, yp) in row.iter_mut().zip(&y[p]) {
+                *v -= lp * yp;
+            }
+        }
+        let inv = pivot_inv[i];
+        for (v, r) in y[i].iter_mut().zip(&row) {
+            *v = r * inv;
+        }
+    }
+    for (r, out) in k.chunks_exact_mut(LC).take(LC).enumerate() {
+        let mut row = [0.0f64; LCP];
+        row[..LC].copy_from_slice(&full[r][..LC]);
+        for yi in &y {
+            let s = yi[r];
+            for (v, yc) in row.iter_mut().zip(yi) {
+                *v -= s * yc;
+            }
+        }
+        out.copy_from_slice(&row[..LC]);
+    }
+}
+
+/// The compatible stiffness of a linear wedge (B-bar, no incompatible modes), kept to show what the modes
+/// buy (`tests/fem_analytic.rs`).
+pub fn stiffness_without_modes(coords: &[[f64; 3]], d: &[[f64; 6]; 6]) -> Vec<f64> {
+    let kin = Kinematics::new(ElementOrder::Linear, coords);
+    let n = kin.nodes;
+    let mut k = vec![0.0; 9 * n * n];
+    kin.blocks_into(d[0][1], d[3][3], 0..n, 0..n, &mut k, 3 * n);
+    k
+}
+
+/// Inverse of a 3 x 3 matrix with determinant `det` (one division: nine would be a long latency chain in
+/// the element loops).
+#[inline(always)]
 fn inverse(j: &[[f64; 3]; 3], det: f64) -> [[f64; 3]; 3] {
+    let r = 1.0 / det;
     [
         [
-            (j[1][1] * j[2][2] - j[1][2] * j[2][1]) / det,
-            (j[0][2] * j[2][1] - j[0][1] * j[2][2]) / det,
-            (j[0][1] * j[1][2] - j[0][2] * j[1][1]) / det,
+            (j[1][1] * j[2][2] - j[1][2] * j[2][1]) * r,
+            (j[0][2] * j[2][1] - j[0][1] * j[2][2]) * r,
+            (j[0][1] * j[1][2] - j[0][2] * j[1][1]) * r,
         ],
         [
-            (j[1][2] * j[2][0] - j[1][0] * j[2][2]) / det,
-            (j[0][0] * j[2][2] - j[0][2] * j[2][0]) / det,
-            (j[0][2] * j[1][0] - j[0][0] * j[1][2]) / det,
+            (j[1][2] * j[2][0] - j[1][0] * j[2][2]) * r,
+            (j[0][0] * j[2][2] - j[0][2] * j[2][0]) * r,
+            (j[0][2] * j[1][0] - j[0][0] * j[1][2]) * r,
         ],
         [
-            (j[1][0] * j[2][1] - j[1][1] * j[2][0]) / det,
-            (j[0][1] * j[2][0] - j[0][0] * j[2][1]) / det,
-            (j[0][0] * j[1][1] - j[0][1] * j[1][0]) / det,
+            (j[1][0] * j[2][1] - j[1][1] * j[2][0]) * r,
+            (j[0][1] * j[2][0] - j[0][0] * j[2][1]) * r,
+            (j[0][0] * j[1][1] - j[0][1] * j[1][0]) * r,
         ],
     ]
 }
@@ -211,19 +513,131 @@ pub fn stiffness_btdb(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6
     k
 }
 
-/// Stress (Voigt) at parametric point p from nodal displacements.
+/// Stress (Voigt) at parametric point p from nodal displacements. For linear wedges, as the element's
+/// energy has it: the incompatible modes recovered from the element's displacements
+/// (alpha = -Kmm^-1 Kmc u) and the volumetric strain the element mean (B-bar).
 pub fn stress_at(order: ElementOrder, p: [f64; 3], coords: &[[f64; 3]], u: &[[f64; 3]], d: &[[f64; 6]; 6]) -> [f64; 6] {
-    let (g, _) = gradients(order, p, coords);
-    let mut eps = [0.0; 6];
-    for (ga, ua) in g.iter().zip(u) {
-        let b = b_block(*ga);
-        for r in 0..6 {
-            eps[r] += b[r][0] * ua[0] + b[r][1] * ua[1] + b[r][2] * ua[2];
-        }
+    if order == ElementOrder::Linear {
+        return pulp::Arch::new().dispatch(LinearStress { p, coords, u, lambda: d[0][1], mu: d[3][3] });
     }
+    let (g, _) = gradients(order, p, coords);
+    let mut h = [[0.0f64; 3]; 3];
+    for (ga, ua) in g.iter().zip(u) {
+        add_outer(&mut h, *ua, *ga);
+    }
+    let eps = voigt(&h);
     let mut s = [0.0; 6];
     for r in 0..6 {
         s[r] = (0..6).map(|c| d[r][c] * eps[c]).sum();
+    }
+    s
+}
+
+struct LinearStress<'a> {
+    p: [f64; 3],
+    coords: &'a [[f64; 3]],
+    u: &'a [[f64; 3]],
+    lambda: f64,
+    mu: f64,
+}
+
+impl pulp::WithSimd for LinearStress<'_> {
+    type Output = [f64; 6];
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> [f64; 6] {
+        linear_stress(self.p, self.coords, self.u, self.lambda, self.mu)
+    }
+}
+
+#[inline(always)]
+fn linear_stress(p: [f64; 3], coords: &[[f64; 3]], u: &[[f64; 3]], lambda: f64, mu: f64) -> [f64; 6] {
+    let order = ElementOrder::Linear;
+    let rule = rule(order);
+    let centroid;
+    let dn = if p == CENTROID {
+        &rule.centroid
+    } else {
+        centroid = shape(order, p).1;
+        &centroid
+    };
+    let (j, det) = jacobian(dn, coords);
+    let inv = inverse(&j, det);
+    let mut h = [[0.0f64; 3]; 3];
+    for (d, ua) in dn.iter().zip(u) {
+        add_outer(&mut h, *ua, physical(*d, &inv));
+    }
+    let kappa = lambda + 2.0 * mu / 3.0;
+    let kin = Kinematics::new(order, coords);
+    let (n, ni) = (kin.nodes, 3 * kin.modes);
+    // Kmc u = sum over points of w G_m^T sigma_dev(compatible strain): the modes see only the deviatoric
+    // stress, their mean dilatation being zero.
+    let mut r = [0.0f64; MODE_UNKNOWNS];
+    for q in 0..kin.points {
+        let mut hq = [[0.0f64; 3]; 3];
+        for (a, ua) in u.iter().enumerate().take(n) {
+            add_outer(&mut hq, *ua, kin.grads[q][a]);
+        }
+        let sdev = deviatoric_stress(&hq, mu);
+        for m in 0..kin.modes {
+            let gm = kin.grads[q][n + m];
+            for i in 0..3 {
+                r[3 * m + i] += kin.wdet[q] * (0..3).map(|j| sdev[i][j] * gm[j]).sum::<f64>();
+            }
+        }
+    }
+    const LD: usize = 3 * (6 + MODES);
+    if n + kin.modes > 6 + MODES {
+        return [0.0; 6];
+    }
+    let mut full = [0.0f64; LD * LD];
+    kin.blocks_into(lambda, mu, n..n + kin.modes, n..n + kin.modes, &mut full, LD);
+    let l = mode_cholesky(&full, LD, 3 * n, ni);
+    // alpha = -L^-T L^-1 r.
+    forward(&l, &mut r, ni);
+    for i in (0..ni).rev() {
+        let mut s = r[i];
+        for p in i + 1..ni {
+            s -= l[p][i] * r[p];
+        }
+        r[i] = s / l[i][i];
+    }
+    for m in 0..kin.modes {
+        let alpha = [-r[3 * m], -r[3 * m + 1], -r[3 * m + 2]];
+        add_outer(&mut h, alpha, kin.mode_gradient(m, p));
+    }
+    let mut sigma = deviatoric_stress(&h, mu);
+    let dilatation: f64 = (0..n).map(|a| (0..3).map(|c| kin.gbar[a][c] * u[a][c]).sum::<f64>()).sum();
+    for (i, row) in sigma.iter_mut().enumerate() {
+        row[i] += kappa * dilatation;
+    }
+    [sigma[0][0], sigma[1][1], sigma[2][2], sigma[0][1], sigma[1][2], sigma[0][2]]
+}
+
+/// h += u g^T (displacement gradient of one node or mode).
+#[inline(always)]
+fn add_outer(h: &mut [[f64; 3]; 3], u: [f64; 3], g: [f64; 3]) {
+    for i in 0..3 {
+        for j in 0..3 {
+            h[i][j] += u[i] * g[j];
+        }
+    }
+}
+
+/// Engineering strain (Voigt, the order of `b_block`) of a displacement gradient.
+fn voigt(h: &[[f64; 3]; 3]) -> [f64; 6] {
+    [h[0][0], h[1][1], h[2][2], h[0][1] + h[1][0], h[1][2] + h[2][1], h[0][2] + h[2][0]]
+}
+
+/// 2 mu dev(sym h).
+#[inline(always)]
+fn deviatoric_stress(h: &[[f64; 3]; 3], mu: f64) -> [[f64; 3]; 3] {
+    let tr = (h[0][0] + h[1][1] + h[2][2]) / 3.0;
+    let mut s = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            s[i][j] = mu * (h[i][j] + h[j][i]);
+        }
+        s[i][i] -= 2.0 * mu * tr;
     }
     s
 }
@@ -280,6 +694,71 @@ mod tests {
                     assert!(f.abs() < 1e-10 * scale, "{order:?}: rigid mode force {f}");
                 }
             }
+        }
+    }
+
+    /// The condensation written for speed (`linear_into`) against the textbook one: the full element matrix
+    /// over nodes and modes from the closed form, the modes eliminated by Gauss.
+    #[test]
+    fn condensed_linear_wedge_matches_plain_elimination() {
+        let (lambda, mu) = (isotropic_d(3.0, 0.45)[0][1], isotropic_d(3.0, 0.45)[3][3]);
+        let c = distorted(ElementOrder::Linear);
+        let kin = Kinematics::new(ElementOrder::Linear, &c);
+        assert_eq!(kin.modes, MODES);
+        let mut full = vec![0.0; LN * LN];
+        kin.blocks_into(lambda, mu, 0..LN / 3, 0..LN / 3, &mut full, LN);
+        for p in (LC..LN).rev() {
+            let pivot = full[p * LN + p];
+            assert!(pivot > 0.0);
+            for r in 0..p {
+                let f = full[r * LN + p] / pivot;
+                for cc in 0..p {
+                    full[r * LN + cc] -= f * full[p * LN + cc];
+                }
+            }
+        }
+        let k = stiffness(ElementOrder::Linear, &c, &isotropic_d(3.0, 0.45));
+        let scale = k.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for r in 0..LC {
+            for cc in 0..LC {
+                let (x, y) = (k[r * LC + cc], full[r * LN + cc]);
+                assert!((x - y).abs() < 1e-12 * scale, "({r}, {cc}): {x} vs {y}");
+            }
+        }
+        // The modes soften the element and never stiffen it: K_without - K is positive semidefinite, and
+        // not zero.
+        let plain = stiffness_without_modes(&c, &isotropic_d(3.0, 0.45));
+        let diff: Vec<f64> = plain.iter().zip(&k).map(|(a, b)| a - b).collect();
+        let trace: f64 = (0..LC).map(|i| diff[i * LC + i]).sum();
+        assert!(trace > 1e-3 * scale, "the modes change nothing: trace {trace}");
+        for i in 0..LC {
+            assert!(diff[i * LC + i] > -1e-12 * scale, "diagonal {i} stiffened: {}", diff[i * LC + i]);
+        }
+    }
+
+    /// Taylor's correction at the level of one distorted element: under any linear displacement field the
+    /// modes stay at rest, so the element's forces are those without modes (constant strain is exact).
+    #[test]
+    fn modes_stay_at_rest_under_constant_strain() {
+        let d = isotropic_d(3.0, 0.49);
+        let c = distorted(ElementOrder::Linear);
+        let (k, plain) = (stiffness(ElementOrder::Linear, &c, &d), stiffness_without_modes(&c, &d));
+        let a = [[1e-3, 2e-3, -1e-3], [0.5e-3, -1e-3, 3e-3], [2e-3, 1e-3, 1.5e-3]];
+        let u: Vec<f64> =
+            c.iter().flat_map(|x| (0..3).map(move |i| (0..3).map(|j| a[i][j] * x[j]).sum::<f64>())).collect();
+        let f = |m: &[f64], i: usize| (0..LC).map(|j| m[i * LC + j] * u[j]).sum::<f64>();
+        let scale = (0..LC).map(|i| f(&plain, i).abs()).fold(0.0, f64::max);
+        assert!(scale > 0.0);
+        for i in 0..LC {
+            assert!((f(&k, i) - f(&plain, i)).abs() < 1e-10 * scale, "unknown {i}: {} vs {}", f(&k, i), f(&plain, i));
+        }
+        // And the recovered stress is the constant stress of that strain (B-bar: the mean dilatation).
+        let ue: Vec<[f64; 3]> = u.chunks(3).map(|v| [v[0], v[1], v[2]]).collect();
+        let s = stress_at(ElementOrder::Linear, [0.2, 0.3, -0.4], &c, &ue, &d);
+        let eps = [a[0][0], a[1][1], a[2][2], a[0][1] + a[1][0], a[1][2] + a[2][1], a[0][2] + a[2][0]];
+        for r in 0..6 {
+            let exact: f64 = (0..6).map(|cc| d[r][cc] * eps[cc]).sum();
+            assert!((s[r] - exact).abs() < 1e-9, "stress {r}: {} vs {exact}", s[r]);
         }
     }
 }

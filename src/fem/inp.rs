@@ -2,6 +2,9 @@
 //! node order as ours), the material, the limbal boundary (*BOUNDARY when clamped; the hinge as *EQUATION
 //! tying each limbal node to a rotation node per column), the IOP as *DLOAD on the posterior faces, node
 //! set APEX, and *NODE PRINT of U.
+//!
+//! ccx's C3D6 is the plain 6-node wedge: no B-bar and no incompatible modes (`element`), so for a preview
+//! (linear) model ccx answers stiffer than keratoplan; the two agree for quadratic wedges (C3D15).
 
 use std::fmt::Write as _;
 

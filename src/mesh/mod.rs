@@ -41,7 +41,7 @@ impl Resolution {
 }
 
 /// In-plane edge lengths of linear meshes relative to the resolution's (`MeshOptions::new`).
-const LINEAR_IN_PLANE: f64 = 0.7;
+const LINEAR_IN_PLANE: f64 = 0.77;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MeshOptions {
@@ -56,11 +56,14 @@ impl MeshOptions {
     /// was measured (central change of 4-incision RK on the default eye, fine quadratic mesh -2.466 D):
     /// - quadratic wedges need the layers: 5 base layers give -2.444 D, 3 give -2.406 D at similar cost
     ///   per unknown;
-    /// - linear wedges do not: 5, 4, 3 and 2 base layers give -1.708, -1.709, -1.709 and -1.717 D on the
-    ///   preview's in-plane mesh, while a 0.7 times finer in-plane mesh gives -1.94 D. So linear meshes take
-    ///   2 base layers and a finer in-plane mesh: the preview keeps its size (about 18k unknowns), lies
-    ///   closer to the standard result for every preset plan, and its factorisation is half as costly
-    ///   (fewer unknowns per column of the tree).
+    /// - linear wedges do not: 5, 4, 3 and 2 base layers gave -1.708, -1.709, -1.709 and -1.717 D on the
+    ///   preview's in-plane mesh (before the wedges had incompatible modes), while a 0.7 times finer
+    ///   in-plane mesh gave -1.94 D. So linear meshes take 2 base layers and a finer in-plane mesh, and
+    ///   their factorisation is half as costly (fewer unknowns per column of the tree).
+    /// - with incompatible modes (`fem::element`) a linear wedge costs about twice as much to integrate and
+    ///   is much less stiff in bending: at 0.7 times, -2.161 D (18.3k unknowns); at 0.77 times, -2.079 D
+    ///   (15.4k unknowns) in the time the 0.7 mesh without modes took (-1.942 D). The preview takes 0.77:
+    ///   the same speed, nearer the standard result for every sample plan but the hexagonal one (README).
     pub fn new(resolution: Resolution, order: ElementOrder) -> Self {
         let base_layers = match order {
             ElementOrder::Linear => 2,
@@ -69,7 +72,7 @@ impl MeshOptions {
         Self { resolution, order, base_layers }
     }
 
-    /// The in-plane size field: the resolution's, 0.7 times finer for linear wedges (see `new`).
+    /// The in-plane size field: the resolution's, 0.77 times finer for linear wedges (see `new`).
     pub fn size_field(&self) -> SizeField {
         let field = self.resolution.size_field();
         match self.order {
