@@ -102,4 +102,21 @@ fn central_change_converges_with_the_mesh() {
     let c: Vec<f64> = outs.iter().map(|o| o.central_change_d).collect();
     assert!((c[2] - c[1]).abs() < 0.05, "finest two differ by {} D: {c:?}", (c[2] - c[1]).abs());
     assert!((c[2] - c[1]).abs() < (c[1] - c[0]).abs() + 0.01, "not converging: {c:?}");
+    // The planner's live preview (linear wedges with incompatible modes on the preview mesh) lies within
+    // 18 % of the standard result; the plain 6-node wedges lay 20.5 % short (-1.942 against -2.444 D).
+    let preview = simulate(&eye, &plan, &SimulationOptions::new(Resolution::Preview), None).expect("preview");
+    assert_eq!(preview.computed_from.element_order, ElementOrder::Linear);
+    let off = (preview.central_change_d - c[1]).abs() / c[1].abs();
+    println!(
+        "preview (linear) central change {:+.4} D, {:.1} % from the standard",
+        preview.central_change_d,
+        off * 100.0
+    );
+    assert!(
+        off < 0.18,
+        "the preview lies {:.1} % from the standard: {} against {} D",
+        off * 100.0,
+        preview.central_change_d,
+        c[1]
+    );
 }
