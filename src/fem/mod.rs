@@ -197,6 +197,16 @@ impl Prepared {
         self.system.factor_nnz()
     }
 
+    /// Floating-point operations of its numeric factorisation.
+    pub fn factor_flops(&self) -> f64 {
+        self.system.factor_flops()
+    }
+
+    /// Its single-precision factorisation and one triangular solve, timed alone (`keratoplan bench`).
+    pub fn time_single_factor_and_solve(&self, par: Par) -> Result<(f64, f64), FemError> {
+        self.system.time_single_factor_and_solve(&self.values, par)
+    }
+
     /// Factor, solve, check the residual and expand to nodal displacements.
     pub fn factor_and_solve(self, dofs: &DofMap, par: Par, cancel: Option<&AtomicBool>) -> Result<Solution, FemError> {
         let t3 = Instant::now();

@@ -471,6 +471,31 @@ impl SymbolicSystem {
         self.cholesky.len_val()
     }
 
+    /// Floating-point operations of one numeric factorisation: the sum over the factor's columns of their
+    /// squared lengths (the dense count n^3 / 3 for a full matrix).
+    pub fn factor_flops(&self) -> f64 {
+        self.schedule.bin_work.iter().sum::<f64>() + self.schedule.top_work
+    }
+
+    /// The single-precision factorisation that `solve` preconditions with, and one triangular solve with
+    /// it, each timed alone (seconds): `keratoplan bench` turns them into the rates this machine reaches.
+    pub fn time_single_factor_and_solve(&self, values: &[f64], par: Par) -> Result<(f64, f64), FemError> {
+        let single: Vec<f32> = values.iter().map(|&v| v as f32).collect();
+        let a = SparseColMatRef::new(pattern_ref(&self.pattern), &single[..]);
+        let t = std::time::Instant::now();
+        let l = self.factor(a, par, None).map_err(|e| match e {
+            FactorError::Cancelled => FemError::Cancelled,
+            FactorError::NotPositive { column } => {
+                FemError::Singular(format!("not positive definite in single precision (pivot of unknown {column})"))
+            }
+        })?;
+        let factor_s = t.elapsed().as_secs_f64();
+        let mut x = vec![1.0f32; self.pattern.n];
+        let t = std::time::Instant::now();
+        numeric::solve_in_place(&self.cholesky, &self.schedule, &l, &mut x);
+        Ok((factor_s, t.elapsed().as_secs_f64()))
+    }
+
     /// Factor `values` (on this pattern) and solve for each right-hand side; returns the solutions, the
     /// worst relative residual and how they were found, or an error when the matrix is not positive
     /// definite or a residual is large.
@@ -783,6 +808,24 @@ mod tests {
         assert!(matches!(method, Method::PreconditionedCg { .. }), "{method:?}");
         // [[2, 0.5], [0.5, 2]]^-1 (1, 0) = (2, -0.5) / 3.75.
         assert!((x[0][0] - 2.0 / 3.75).abs() < 1e-12 && (x[0][1] + 0.5 / 3.75).abs() < 1e-12, "{x:?}");
+    }
+
+    #[test]
+    fn factor_flops_are_the_squared_column_lengths_of_the_factor() {
+        // Dense 4 x 4: columns of 4, 3, 2 and 1 entries.
+        let dense = Pattern::from_lower_columns(4, vec![0, 4, 7, 9, 10], vec![0, 1, 2, 3, 1, 2, 3, 2, 3, 3]);
+        let system = SymbolicSystem::new(dense, &[0, 1, 2, 3], &[1; 4], Ordering::Amd).expect("symbolic");
+        assert_eq!(system.factor_flops(), 30.0);
+        // Two independent dense 2 x 2 blocks: 2 x (4 + 1).
+        let blocks = Pattern::from_lower_columns(4, vec![0, 2, 3, 5, 6], vec![0, 1, 1, 2, 3, 3]);
+        let system = SymbolicSystem::new(blocks, &[0, 1, 2, 3], &[1; 4], Ordering::Amd).expect("symbolic");
+        assert_eq!(system.factor_flops(), 10.0);
+        let spd = [2.0, -1.0, 2.0, 2.0, -1.0, 2.0];
+        let (factor_s, solve_s) = system.time_single_factor_and_solve(&spd, Par::Seq).expect("factors");
+        assert!(factor_s.is_finite() && solve_s.is_finite() && factor_s >= 0.0 && solve_s >= 0.0);
+        let indefinite = [1.0, 2.0, 1.0, 2.0, -1.0, 2.0];
+        let err = system.time_single_factor_and_solve(&indefinite, Par::Seq).expect_err("indefinite");
+        assert!(matches!(err, FemError::Singular(_)), "{err:?}");
     }
 
     #[test]

@@ -30,7 +30,10 @@ pub fn peak_rss_mib() -> Option<f64> {
     Some(kib / 1024.0)
 }
 
-fn time_runs(runs: usize, mut f: impl FnMut() -> Result<usize, String>) -> Result<(usize, f64, f64), String> {
+/// Unknowns, median and minimum time (s) of one case.
+type Timed = (usize, f64, f64);
+
+fn time_runs(runs: usize, mut f: impl FnMut() -> Result<usize, String>) -> Result<Timed, String> {
     let mut times = Vec::with_capacity(runs);
     let mut unknowns = 0;
     for _ in 0..runs.max(1) {
@@ -60,11 +63,72 @@ fn stage_rows(runs: &[super::Timings]) -> Vec<(&'static str, (f64, f64))> {
     ]
 }
 
+/// Median and minimum of `times`.
+fn median_min(mut times: Vec<f64>) -> (f64, f64) {
+    times.sort_by(f64::total_cmp);
+    (times.get(times.len() / 2).copied().unwrap_or(f64::NAN), times.first().copied().unwrap_or(f64::NAN))
+}
+
+/// What this machine's cores reach and what the standard factorisation asks of them: a dense f32 matrix
+/// product on one core (the fastest kernel the factorisation uses), the incised RK 4 model's f32
+/// factorisation alone on all cores with its operation count, and one triangular solve with it (it reads
+/// the whole factor twice, so its rate is the memory bandwidth it gets). Rows of (case, (unknowns, median,
+/// min)).
+fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String, Timed)>, String> {
+    use faer::linalg::matmul::matmul;
+    let size = 2048;
+    let a = faer::Mat::<f32>::from_fn(size, size, |i, j| ((i * 7 + j * 13) % 17) as f32 / 17.0);
+    let b = faer::Mat::<f32>::from_fn(size, size, |i, j| ((i * 5 + j * 3) % 11) as f32 / 11.0);
+    let mut c = faer::Mat::<f32>::zeros(size, size);
+    let mut times = Vec::new();
+    for _ in 0..runs.max(1) {
+        let t = Instant::now();
+        matmul(c.as_mut(), faer::Accum::Replace, a.as_ref(), b.as_ref(), 1.0, fem::Par::Seq);
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let dense = median_min(times);
+    let dense_flops = 2.0 * (size as f64).powi(3);
+    let mut dofs = fem::DofMap::new(mesh, eye, State::Incised);
+    let prepared = fem::prepare(mesh, eye, &mut dofs, Ordering::NestedDissection).map_err(|e| e.to_string())?;
+    let (mut factor, mut solve) = (Vec::new(), Vec::new());
+    for _ in 0..runs.max(1) {
+        let (f, s) = prepared.time_single_factor_and_solve(fem::Par::rayon(0)).map_err(|e| e.to_string())?;
+        factor.push(f);
+        solve.push(s);
+    }
+    let (factor, solve) = (median_min(factor), median_min(solve));
+    let (flops, entries) = (prepared.factor_flops(), prepared.factor_nnz());
+    Ok(vec![
+        (
+            format!(
+                "reference: dense f32 matrix product {size}^3, one core ({:.0} GFLOP/s)",
+                dense_flops / dense.0 * 1e-9
+            ),
+            (0, dense.0, dense.1),
+        ),
+        (
+            format!(
+                "factor f32 alone: RK4 incised, standard, {flops:.3e} flop ({:.0} GFLOP/s)",
+                flops / factor.0 * 1e-9
+            ),
+            (dofs.unknowns, factor.0, factor.1),
+        ),
+        (
+            format!(
+                "one f32 triangular solve: {:.1}M factor entries ({:.1} GB/s)",
+                entries as f64 * 1e-6,
+                2.0 * 4.0 * entries as f64 / solve.0 * 1e-9
+            ),
+            (dofs.unknowns, solve.0, solve.1),
+        ),
+    ])
+}
+
 /// Run the benchmark cases on the default eye; `standard` adds the standard-mesh cases (slow).
 pub fn run(runs: usize, standard: bool, mut report: impl FnMut(&BenchRow)) -> Result<Vec<BenchRow>, String> {
     let eye = Eye::default_eye();
     let mut rows = Vec::new();
-    let mut push = |case: &str, runs: usize, r: (usize, f64, f64)| {
+    let mut push = |case: &str, runs: usize, r: Timed| {
         let row = BenchRow {
             case: case.into(),
             unknowns: r.0,
@@ -105,6 +169,9 @@ pub fn run(runs: usize, standard: bool, mut report: impl FnMut(&BenchRow)) -> Re
                     fem::inflate(&m, &eye, State::Incised, ordering).map(|s| s.unknowns).map_err(|e| e.to_string())
                 })?,
             );
+        }
+        for row in factor_rates(&eye, &m, runs)? {
+            push(&row.0, runs, row.1);
         }
         let standard = SimulationOptions::new(Resolution::Standard);
         push(
