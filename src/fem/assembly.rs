@@ -176,36 +176,75 @@ pub(crate) fn relabel_groups(graph: Vec<Vec<usize>>, new_to_old: &[usize]) -> Ve
 
 /// Numeric values of the stiffness matrix on `pattern`, elements assembled in parallel.
 pub fn assemble(mesh: &Mesh, dofs: &DofMap, pattern: &Pattern, d: &[[f64; 6]; 6]) -> Result<Vec<f64>, FemError> {
-    let mut values = assemble_many(mesh, &[(dofs, pattern)], d, None)?;
+    let mut values = assemble_many(mesh, &[(dofs, pattern)], d, None, None)?;
     values.pop().ok_or_else(|| FemError::Invalid("assembly lost the model".into()))
 }
 
 /// Elements integrated per batch: enough to keep both cores busy, small enough to stay in cache.
 const BATCH: usize = 128;
 
+/// Every element's stiffness matrix of one mesh and material (dense, row-major), integrated once in
+/// parallel, for models of that mesh that are assembled apart: the intact and incised preview models run
+/// side by side from ordering to solution, and each integrated every element again (a fifth of the
+/// preview's CPU time went to the linear wedge's kernel, twice over).
+pub struct ElementMatrices {
+    values: Vec<f64>,
+    d: [[f64; 6]; 6],
+}
+
+impl ElementMatrices {
+    /// Bytes that `new` would hold for `mesh`.
+    pub fn bytes(mesh: &Mesh) -> usize {
+        let ndof = 3 * mesh.order.nodes_per_element();
+        mesh.element_count() * ndof * ndof * std::mem::size_of::<f64>()
+    }
+
+    pub fn new(mesh: &Mesh, d: &[[f64; 6]; 6]) -> Self {
+        let ndof = 3 * mesh.order.nodes_per_element();
+        let mut values = written_zeros(mesh.element_count() * ndof * ndof);
+        values.par_chunks_mut(ndof * ndof).enumerate().for_each(|(e, ke)| {
+            let (coords, n) = mesh.element_coords(e);
+            stiffness_into(mesh.order, &coords[..n], d, ke);
+        });
+        Self { values, d: *d }
+    }
+}
+
 /// The stiffness values of several models of one mesh (the intact and the incised cornea: same elements,
 /// different unknowns). Each element matrix is integrated once, in parallel batches, and then scattered into
-/// every system, each system by one thread, so no thread needs a private copy of a whole matrix.
+/// every system, each system by one thread, so no thread needs a private copy of a whole matrix; with
+/// `integrated` (made for this mesh and `d`) the element matrices are read from there instead.
 /// `cancel` is checked between batches (the preview's assembly takes ~20 ms, too long to ignore a cancel).
 pub fn assemble_many(
     mesh: &Mesh,
     systems: &[(&DofMap, &Pattern)],
     d: &[[f64; 6]; 6],
+    integrated: Option<&ElementMatrices>,
     cancel: Option<&AtomicBool>,
 ) -> Result<Vec<Vec<f64>>, FemError> {
     let ne = mesh.element_count();
     let npe = mesh.order.nodes_per_element();
     let ndof = 3 * npe;
+    if let Some(m) = integrated
+        && (m.values.len() != ne * ndof * ndof || m.d != *d)
+    {
+        return Err(FemError::Invalid("element matrices integrated for another mesh or material".into()));
+    }
     let mut values: Vec<Vec<f64>> = systems.iter().map(|(_, p)| written_zeros(p.nnz())).collect();
-    let mut batch = vec![0.0; BATCH * ndof * ndof];
+    let mut buffer = if integrated.is_some() { Vec::new() } else { vec![0.0; BATCH * ndof * ndof] };
     for first in (0..ne).step_by(BATCH) {
         super::solver::check(cancel)?;
         let last = (first + BATCH).min(ne);
-        batch[..(last - first) * ndof * ndof].par_chunks_mut(ndof * ndof).enumerate().for_each(|(i, ke)| {
-            let (coords, n) = mesh.element_coords(first + i);
-            stiffness_into(mesh.order, &coords[..n], d, ke);
-        });
-        let batch = &batch;
+        let batch: &[f64] = match integrated {
+            Some(m) => &m.values[first * ndof * ndof..last * ndof * ndof],
+            None => {
+                buffer[..(last - first) * ndof * ndof].par_chunks_mut(ndof * ndof).enumerate().for_each(|(i, ke)| {
+                    let (coords, n) = mesh.element_coords(first + i);
+                    stiffness_into(mesh.order, &coords[..n], d, ke);
+                });
+                &buffer
+            }
+        };
         values.par_iter_mut().zip(systems.par_iter()).for_each(|(values, &(dofs, pattern))| {
             for e in first..last {
                 let ke = &batch[(e - first) * ndof * ndof..(e - first + 1) * ndof * ndof];
@@ -389,6 +428,28 @@ mod tests {
     }
 
     /// A set cancel flag stops the analysis and the assembly with `Cancelled`; a clear one changes nothing.
+    /// Element matrices integrated once give both models exactly what their own integration gives, and
+    /// matrices made for another material are refused.
+    #[test]
+    fn shared_element_matrices_assemble_the_same_values() {
+        let eye = Eye::default_eye();
+        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
+            .expect("mesh");
+        let d = crate::fem::material::isotropic_d(3.0, 0.45);
+        let integrated = ElementMatrices::new(&mesh, &d);
+        assert_eq!(integrated.values.len() * 8, ElementMatrices::bytes(&mesh));
+        for state in [State::Intact, State::Incised] {
+            let mut dofs = DofMap::new(&mesh, &eye, state);
+            let (system, _) = crate::fem::analyse(&mesh, &mut dofs, crate::fem::Ordering::Amd, None).expect("analysis");
+            let pair = [(&dofs, &system.pattern)];
+            let shared = assemble_many(&mesh, &pair, &d, Some(&integrated), None).expect("assembled");
+            assert_eq!(shared, vec![assemble(&mesh, &dofs, &system.pattern, &d).expect("assembled")], "{state:?}");
+            let other = crate::fem::material::isotropic_d(2.0, 0.45);
+            let err = assemble_many(&mesh, &pair, &other, Some(&integrated), None).expect_err("other material");
+            assert!(matches!(err, FemError::Invalid(_)), "{err:?}");
+        }
+    }
+
     #[test]
     fn analysis_and_assembly_stop_when_cancelled() {
         use std::sync::atomic::Ordering as AtomicOrdering;
@@ -402,10 +463,10 @@ mod tests {
         assert_eq!(err, Some(FemError::Cancelled));
         let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
         let (system, _) = crate::fem::analyse(&mesh, &mut dofs, crate::fem::Ordering::Amd, None).expect("analysis");
-        let err = assemble_many(&mesh, &[(&dofs, &system.pattern)], &d, Some(&cancel)).err();
+        let err = assemble_many(&mesh, &[(&dofs, &system.pattern)], &d, None, Some(&cancel)).err();
         assert_eq!(err, Some(FemError::Cancelled));
         cancel.store(false, AtomicOrdering::Relaxed);
-        let values = assemble_many(&mesh, &[(&dofs, &system.pattern)], &d, Some(&cancel)).expect("assembled");
+        let values = assemble_many(&mesh, &[(&dofs, &system.pattern)], &d, None, Some(&cancel)).expect("assembled");
         assert_eq!(values, vec![assemble(&mesh, &dofs, &system.pattern, &d).expect("assembled")]);
         assert!(values[0].iter().any(|&v| v != 0.0));
     }

@@ -16,6 +16,7 @@ use rayon::prelude::*;
 
 use serde::Serialize;
 
+pub use assembly::ElementMatrices;
 pub use dofs::{DofMap, State};
 pub use faer::Par;
 pub use solver::{MAX_RELATIVE_RESIDUAL, Method, Ordering, SymbolicSystem};
@@ -110,7 +111,7 @@ pub struct Prepared {
 
 /// Pattern, symbolic analysis, assembly and load of one inflation (`dofs` renumbered in elimination order).
 pub fn prepare(mesh: &Mesh, eye: &Eye, dofs: &mut DofMap, ordering: Ordering) -> Result<Prepared, FemError> {
-    prepare_many(mesh, eye, &mut [dofs], ordering, None).remove(0)
+    prepare_many(mesh, eye, &mut [dofs], ordering, None, None).remove(0)
 }
 
 /// Order the unknowns of `dofs` for the factorisation (`ordering` resolved by size), renumber them in that
@@ -148,7 +149,7 @@ pub fn analyse(
 
 /// `prepare` for several models of one mesh (the intact and the incised cornea): orderings, patterns and
 /// symbolic analyses side by side, then one assembly pass that integrates each element once for all of
-/// them. Each model's unknowns are renumbered in its elimination order, so the factorisation reads the
+/// them (or reads its matrix from `integrated`, made for this mesh and the eye's material). Each model's unknowns are renumbered in its elimination order, so the factorisation reads the
 /// matrix as assembled. One result per model, in order.
 ///
 /// `cancel` is checked inside the analyses, between them and the assembly, and between assembly batches.
@@ -157,6 +158,7 @@ pub fn prepare_many(
     eye: &Eye,
     dofs: &mut [&mut DofMap],
     ordering: Ordering,
+    integrated: Option<&ElementMatrices>,
     cancel: Option<&AtomicBool>,
 ) -> Vec<Result<Prepared, FemError>> {
     let (e, nu) = match elastic_constants(eye) {
@@ -173,7 +175,7 @@ pub fn prepare_many(
     let ready: Vec<(&DofMap, &SymbolicSystem)> =
         dofs.iter().zip(&analysed).filter_map(|(d, a)| a.as_ref().ok().map(|(s, _)| (&**d, s))).collect();
     let pairs: Vec<(&DofMap, &assembly::Pattern)> = ready.iter().map(|(d, s)| (*d, &s.pattern)).collect();
-    let mut values = match assembly::assemble_many(mesh, &pairs, &d, cancel) {
+    let mut values = match assembly::assemble_many(mesh, &pairs, &d, integrated, cancel) {
         Ok(values) => values.into_iter(),
         Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
     };

@@ -13,7 +13,7 @@ use serde::Serialize;
 
 use crate::cornea::surface::Surface;
 use crate::cornea::{Anterior, Eye};
-use crate::fem::{self, DofMap, FemError, Ordering, Par, Solution, State};
+use crate::fem::{self, DofMap, ElementMatrices, FemError, Ordering, Par, Solution, State};
 use crate::mesh::{self, ElementOrder, Mesh, MeshError, MeshOptions, QualityReport, Resolution};
 use crate::optics::deformed::DeformedSurface;
 use crate::optics::keratometry::{Keratometry, SimK, keratometry, sim_k_together};
@@ -169,6 +169,10 @@ pub struct Fields {
 /// about 1.1 GB in single precision; the fine mesh (350k) well over twice that.
 const SIDE_BY_SIDE_MAX_UNKNOWNS: usize = 250_000;
 
+/// Largest store of element matrices (bytes) integrated once for both side-by-side models: the preview's
+/// (20 MB on RK 4). The standard mesh's would be about 0.8 GB, so there each model integrates its own.
+const SHARED_ELEMENT_MATRICES_MAX_BYTES: usize = 64 << 20;
+
 fn check(cancel: Option<&AtomicBool>) -> Result<(), SimulationError> {
     match cancel {
         Some(c) if c.load(AtomicOrdering::Relaxed) => Err(SimulationError::Cancelled),
@@ -229,8 +233,18 @@ pub fn simulate(
     // takes up the other model's. Models too large to hold two factors at once are prepared together (one
     // assembly pass for both) and factored one after the other, each on all cores.
     let (intact, incised) = if 3 * mesh.nodes.len() <= SIDE_BY_SIDE_MAX_UNKNOWNS {
+        // Each element integrated once for both pipelines, where the matrices are small enough to hold.
+        let t = Instant::now();
+        let integrated = if ElementMatrices::bytes(&mesh) <= SHARED_ELEMENT_MATRICES_MAX_BYTES {
+            let (e, nu) = fem::elastic_constants(eye).map_err(fem_err(State::Intact))?;
+            Some(ElementMatrices::new(&mesh, &fem::material::isotropic_d(e, nu)))
+        } else {
+            None
+        };
+        let integrate_s = t.elapsed().as_secs_f64();
+        check(cancel)?;
         let pipeline = |dofs: &mut DofMap, state: State| {
-            let p = fem::prepare_many(&mesh, eye, &mut [&mut *dofs], options.ordering, cancel)
+            let p = fem::prepare_many(&mesh, eye, &mut [&mut *dofs], options.ordering, integrated.as_ref(), cancel)
                 .pop()
                 .unwrap_or(Err(FemError::Invalid("missing model".into())))
                 .map_err(fem_err(state))?;
@@ -239,10 +253,14 @@ pub fn simulate(
         };
         let (a, b) =
             rayon::join(|| pipeline(&mut intact_dofs, State::Intact), || pipeline(&mut incised_dofs, State::Incised));
-        (a?, b?)
+        let (mut a, mut b) = (a?, b?);
+        // The shared integration is part of each model's assembly.
+        a.timings.assemble_s += integrate_s;
+        b.timings.assemble_s += integrate_s;
+        (a, b)
     } else {
         let mut prepared =
-            fem::prepare_many(&mesh, eye, &mut [&mut intact_dofs, &mut incised_dofs], options.ordering, cancel)
+            fem::prepare_many(&mesh, eye, &mut [&mut intact_dofs, &mut incised_dofs], options.ordering, None, cancel)
                 .into_iter();
         let mut next =
             |state| prepared.next().unwrap_or(Err(FemError::Invalid("missing model".into()))).map_err(fem_err(state));
