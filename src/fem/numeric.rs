@@ -8,7 +8,9 @@
 //! parallel dense kernels. The values land in faer's layout, so faer's supernodal solve uses them as they are.
 //!
 //! Left-looking, like faer: a supernode gathers the updates of the supernodes below it that touch its
-//! columns, then factors its diagonal block and solves for the rows below.
+//! columns, then factors its diagonal block and solves for the rows below. Most updates land on runs of
+//! consecutive rows, and are added there in place by the product itself, rather than formed in a buffer and
+//! scattered (standard mesh, one core: 2.08-2.10 s instead of 2.29-2.48 s).
 
 use std::ops::{AddAssign, SubAssign};
 use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
@@ -16,6 +18,7 @@ use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{LltError, LltParams, cholesky_in_place, cholesky_in_place_scratch};
 use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::linalg::triangular_solve::{solve_lower_triangular_in_place, solve_upper_triangular_in_place};
 use faer::sparse::SparseColMatRef;
 use faer::sparse::linalg::cholesky::supernodal::SymbolicSupernodalCholesky;
@@ -52,6 +55,10 @@ pub struct Schedule {
     pub bin_work: Vec<f64>,
     pub top_work: f64,
 }
+
+/// An update is added in place, sub-block by sub-block, when its products average at least this many
+/// entries; otherwise it is formed in a buffer and scattered.
+const DIRECT_ENTRIES_PER_PRODUCT: usize = 1024;
 
 /// `Schedule::owner` of the columns factored after the bins.
 const TOP: usize = usize::MAX;
@@ -208,6 +215,8 @@ struct Scratch<T> {
     /// Where each row of the current update lands in the supernode's block (row within a column).
     targets: Vec<usize>,
     update: Vec<T>,
+    /// Runs of consecutive target rows of the current update: (first, one past the last).
+    runs: Vec<(usize, usize)>,
     mem: MemBuffer,
 }
 
@@ -243,6 +252,7 @@ pub fn factor<T: Real>(
         local: vec![usize::MAX; symbolic.nrows()],
         targets: Vec::new(),
         update: Vec::new(),
+        runs: Vec::new(),
         mem: MemBuffer::new(cholesky_in_place_scratch::<T>(widest(list), par, Spec::<LltParams, T>::default())),
     };
     let pivot = |LltError::NonPositivePivot { index }| FactorError::NotPositive { column: index };
@@ -311,30 +321,15 @@ unsafe fn supernode<T: Real>(
         let (d_start, d_end) = (symbolic.supernode_begin()[d], symbolic.supernode_end()[d]);
         let d_width = d_end - d_start;
         let d_pattern = symbolic.supernode(d).pattern();
-        let d_height = d_width + d_pattern.len();
         // SAFETY: d is a finished descendant of s, read only.
         let d_block: &[T] = unsafe { shared.block(vals[d]..vals[d + 1]) };
-        let ld = MatRef::from_column_major_slice(d_block, d_height, d_width);
+        let ld = MatRef::from_column_major_slice(d_block, d_width + d_pattern.len(), d_width);
         let p0 = d_pattern.partition_point(|&r| r < start);
-        let k = d_pattern[p0..].partition_point(|&r| r < end);
-        let m = d_pattern.len() - p0;
-        // update (m x k) = L_d[rows from s on] * L_d[rows in s]^T, subtracted where it belongs in s.
-        work.update.resize(m * k, T::ZERO);
-        let mut update = MatMut::from_column_major_slice_mut(&mut work.update[..m * k], m, k);
-        let lower = ld.subrows(d_width + p0, m);
-        let mid = ld.subrows(d_width + p0, k);
-        matmul(update.as_mut(), Accum::Replace, lower, mid.transpose(), T::ONE, par);
+        // L_d's rows from s's first column on, and how many of them are s's columns.
         let rows = &d_pattern[p0..];
-        // Each row's place in the block, looked up once per descendant rather than once per entry.
-        work.targets.clear();
-        work.targets.extend(rows.iter().enumerate().map(|(r, &row)| if r < k { row - start } else { work.local[row] }));
-        for c in 0..k {
-            let column = &mut block[(rows[c] - start) * height..(rows[c] - start + 1) * height];
-            let u = &work.update[c * m..(c + 1) * m];
-            for (&at, &v) in work.targets[c..].iter().zip(&u[c..]) {
-                column[at] -= v;
-            }
-        }
+        let k = rows.partition_point(|&r| r < end);
+        let below = ld.subrows(d_width + p0, rows.len());
+        subtract_update(block, height, start, below, rows, k, work, par);
     }
     for &row in pattern {
         work.local[row] = usize::MAX;
@@ -351,6 +346,84 @@ unsafe fn supernode<T: Real>(
     .map_err(|LltError::NonPositivePivot { index }| LltError::NonPositivePivot { index: index + start })?;
     solve_lower_triangular_in_place(diagonal.as_ref().conjugate(), below.transpose_mut(), par);
     Ok(())
+}
+
+/// Subtract from a supernode's block (`height` rows, column-major; its first column is `start`) the update L_d L_d[..k]^T of a
+/// descendant, `below` being L_d's rows `rows` (sorted; the first k are columns of s).
+///
+/// Where the rows land on runs of consecutive rows of the block, each run against each run of columns is
+/// a contiguous sub-block that the product updates in place (the diagonal pieces only in their lower
+/// triangle). Where runs are too short for that to pay, the update is formed in one product and scattered.
+#[allow(clippy::too_many_arguments)]
+fn subtract_update<T: Real>(
+    block: &mut [T],
+    height: usize,
+    start: usize,
+    below: MatRef<'_, T>,
+    rows: &[usize],
+    k: usize,
+    work: &mut Scratch<T>,
+    par: Par,
+) {
+    let m = rows.len();
+    // Each row's place in the block, looked up once per descendant rather than once per entry.
+    work.targets.clear();
+    work.targets.extend(rows.iter().enumerate().map(|(r, &row)| if r < k { row - start } else { work.local[row] }));
+    // Runs split where s's columns end, so the first `column_runs` runs are runs of columns as well.
+    work.runs.clear();
+    let mut r = 0;
+    while r < m {
+        let limit = if r < k { k } else { m };
+        let mut e = r + 1;
+        while e < limit && work.targets[e] == work.targets[e - 1] + 1 {
+            e += 1;
+        }
+        work.runs.push((r, e));
+        r = e;
+    }
+    let column_runs = work.runs.partition_point(|&(r0, _)| r0 < k);
+    let products: usize = (0..column_runs).map(|j| work.runs.len() - j).sum();
+    if products * DIRECT_ENTRIES_PER_PRODUCT <= m * k {
+        let mut ls = MatMut::from_column_major_slice_mut(block, height, block.len() / height);
+        // Threads pay off only for big products (the top's widest separators).
+        let par_for = |rows: usize, cols: usize| if rows * cols * below.ncols() >= 1 << 21 { par } else { Par::Seq };
+        for (j, &(c0, c1)) in work.runs[..column_runs].iter().enumerate() {
+            let (col, w) = (work.targets[c0], c1 - c0);
+            let right = below.subrows(c0, w).transpose();
+            triangular::matmul(
+                ls.as_mut().submatrix_mut(col, col, w, w),
+                BlockStructure::TriangularLower,
+                Accum::Add,
+                below.subrows(c0, w),
+                BlockStructure::Rectangular,
+                right,
+                BlockStructure::Rectangular,
+                -T::ONE,
+                par_for(w, w),
+            );
+            for &(r0, r1) in &work.runs[j + 1..] {
+                matmul(
+                    ls.as_mut().submatrix_mut(work.targets[r0], col, r1 - r0, w),
+                    Accum::Add,
+                    below.subrows(r0, r1 - r0),
+                    right,
+                    -T::ONE,
+                    par_for(r1 - r0, w),
+                );
+            }
+        }
+        return;
+    }
+    work.update.resize(m * k, T::ZERO);
+    let mut update = MatMut::from_column_major_slice_mut(&mut work.update[..m * k], m, k);
+    matmul(update.as_mut(), Accum::Replace, below, below.subrows(0, k).transpose(), T::ONE, par);
+    for c in 0..k {
+        let column = &mut block[work.targets[c] * height..(work.targets[c] + 1) * height];
+        let u = &work.update[c * m..(c + 1) * m];
+        for (&at, &v) in work.targets[c..].iter().zip(&u[c..]) {
+            column[at] -= v;
+        }
+    }
 }
 
 /// Solve L L^T x = b in place with the factor from `factor`. The forward sweep runs the bins side by side
