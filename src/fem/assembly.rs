@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use super::FemError;
 use super::dofs::DofMap;
-use super::element::stiffness_into;
+use super::element::{LINEAR_STRESS_OPERATOR, linear_stiffness_and_stress_into, stiffness_into};
 use crate::mesh::wedge::{ElementOrder, FACE_BOTTOM, shape};
 use crate::mesh::{FaceRef, Mesh};
 
@@ -187,8 +187,14 @@ const BATCH: usize = 128;
 /// parallel, for models of that mesh that are assembled apart: the intact and incised preview models run
 /// side by side from ordering to solution, and each integrated every element again (a fifth of the
 /// preview's CPU time went to the linear wedge's kernel, twice over).
+///
+/// For linear wedges it also keeps each element's centroid stress as a map of its nodal displacements
+/// (`element::linear_stiffness_and_stress_into`): recovering the stress of a solution by integrating every
+/// element again took as long as a third of the preview's assembly.
 pub struct ElementMatrices {
     values: Vec<f64>,
+    /// Linear wedges: 6 x 18 per element (empty for other orders).
+    stress: Vec<f64>,
     d: [[f64; 6]; 6],
 }
 
@@ -196,17 +202,40 @@ impl ElementMatrices {
     /// Bytes that `new` would hold for `mesh`.
     pub fn bytes(mesh: &Mesh) -> usize {
         let ndof = 3 * mesh.order.nodes_per_element();
-        mesh.element_count() * ndof * ndof * std::mem::size_of::<f64>()
+        let stress = if mesh.order == ElementOrder::Linear { LINEAR_STRESS_OPERATOR } else { 0 };
+        mesh.element_count() * (ndof * ndof + stress) * std::mem::size_of::<f64>()
     }
 
     pub fn new(mesh: &Mesh, d: &[[f64; 6]; 6]) -> Self {
+        let ne = mesh.element_count();
         let ndof = 3 * mesh.order.nodes_per_element();
-        let mut values = written_zeros(mesh.element_count() * ndof * ndof);
+        let mut values = written_zeros(ne * ndof * ndof);
+        if mesh.order == ElementOrder::Linear {
+            let mut stress = written_zeros(ne * LINEAR_STRESS_OPERATOR);
+            let all = values
+                .par_chunks_mut(ndof * ndof)
+                .zip(stress.par_chunks_mut(LINEAR_STRESS_OPERATOR))
+                .enumerate()
+                .map(|(e, (ke, se))| {
+                    let (coords, n) = mesh.element_coords(e);
+                    linear_stiffness_and_stress_into(&coords[..n], d, ke, se)
+                })
+                .all(|written| written);
+            if all {
+                return Self { values, stress, d: *d };
+            }
+        }
         values.par_chunks_mut(ndof * ndof).enumerate().for_each(|(e, ke)| {
             let (coords, n) = mesh.element_coords(e);
             stiffness_into(mesh.order, &coords[..n], d, ke);
         });
-        Self { values, d: *d }
+        Self { values, stress: Vec::new(), d: *d }
+    }
+
+    /// Each element's centroid stress map (6 x 18, row-major, Voigt rows as `element::stress_at`), if this
+    /// store holds them for a mesh of `elements` elements and material `d`.
+    pub fn stress_maps(&self, elements: usize, d: &[[f64; 6]; 6]) -> Option<&[f64]> {
+        (self.stress.len() == elements * LINEAR_STRESS_OPERATOR && self.d == *d).then_some(&self.stress[..])
     }
 }
 
@@ -437,7 +466,7 @@ mod tests {
             .expect("mesh");
         let d = crate::fem::material::isotropic_d(3.0, 0.45);
         let integrated = ElementMatrices::new(&mesh, &d);
-        assert_eq!(integrated.values.len() * 8, ElementMatrices::bytes(&mesh));
+        assert_eq!((integrated.values.len() + integrated.stress.len()) * 8, ElementMatrices::bytes(&mesh));
         for state in [State::Intact, State::Incised] {
             let mut dofs = DofMap::new(&mesh, &eye, state);
             let (system, _) = crate::fem::analyse(&mesh, &mut dofs, crate::fem::Ordering::Amd, None).expect("analysis");
@@ -448,6 +477,18 @@ mod tests {
             let err = assemble_many(&mesh, &pair, &other, Some(&integrated), None).expect_err("other material");
             assert!(matches!(err, FemError::Invalid(_)), "{err:?}");
         }
+        // Their stress maps give the stresses that recovering each element from its kinematics gives.
+        let solution = crate::fem::inflate(&mesh, &eye, State::Incised, crate::fem::Ordering::Amd).expect("solved");
+        let u = &solution.displacements;
+        let direct = crate::fem::max_principal_stress(&mesh, &eye, u, None).expect("stress");
+        let mapped = crate::fem::max_principal_stress(&mesh, &eye, u, Some(&integrated)).expect("stress");
+        let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(scale > 0.0 && direct.len() == mesh.element_count());
+        for (e, (a, b)) in direct.iter().zip(&mapped).enumerate() {
+            assert!((a - b).abs() <= 1e-12 * scale, "element {e}: {b} from the map, {a} recovered");
+        }
+        assert!(integrated.stress_maps(mesh.element_count(), &crate::fem::material::isotropic_d(2.0, 0.45)).is_none());
+        assert!(integrated.stress_maps(mesh.element_count() + 1, &d).is_none());
     }
 
     #[test]

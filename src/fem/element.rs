@@ -322,11 +322,34 @@ pub fn stiffness_into(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6
     if order == ElementOrder::Linear && coords.len() == 6 && k.len() >= LC * LC {
         // The kernel is dense small loops; compiled once more for the widest vector unit the CPU has (the
         // build targets baseline x86-64), it takes a third of the time.
-        return pulp::Arch::new().dispatch(LinearKernel { coords, lambda, mu, k });
+        return pulp::Arch::new().dispatch(LinearKernel { coords, lambda, mu, k, stress: None });
     }
     let kin = Kinematics::new(order, coords);
     let n = kin.nodes;
     kin.blocks_into(lambda, mu, 0..n, 0..n, k, 3 * n);
+}
+
+/// Entries of a linear wedge's stress operator (`linear_stiffness_and_stress_into`): 6 stresses by 18
+/// nodal displacements.
+pub const LINEAR_STRESS_OPERATOR: usize = 6 * LC;
+
+/// A linear wedge's stiffness, as `stiffness_into` gives it, and its centroid stress as a linear map of
+/// its nodal displacements (`stress`, row-major 6 x 18, Voigt rows as `stress_at`): the incompatible modes'
+/// recovery comes from the condensation's own factor, so the stress of a solution costs 108 products per
+/// element instead of integrating the element again. False (nothing written) unless `coords` is a 6-node
+/// wedge and the slices are long enough.
+pub fn linear_stiffness_and_stress_into(
+    coords: &[[f64; 3]],
+    d: &[[f64; 6]; 6],
+    k: &mut [f64],
+    stress: &mut [f64],
+) -> bool {
+    if coords.len() != 6 || k.len() < LC * LC || stress.len() < LINEAR_STRESS_OPERATOR {
+        return false;
+    }
+    let (lambda, mu) = (d[0][1], d[3][3]);
+    pulp::Arch::new().dispatch(LinearKernel { coords, lambda, mu, k, stress: Some(stress) });
+    true
 }
 
 struct LinearKernel<'a> {
@@ -334,13 +357,14 @@ struct LinearKernel<'a> {
     lambda: f64,
     mu: f64,
     k: &'a mut [f64],
+    stress: Option<&'a mut [f64]>,
 }
 
 impl pulp::WithSimd for LinearKernel<'_> {
     type Output = ();
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
-        linear_into(self.coords, self.lambda, self.mu, self.k)
+        linear_into(self.coords, self.lambda, self.mu, self.k, self.stress)
     }
 }
 
@@ -355,7 +379,7 @@ const LNP: usize = 32;
 /// gradient products as one Gram matrix over all 30 unknowns, then the closed form per 3 x 3 block, then
 /// the condensation by a 12 x 12 Cholesky factor.
 #[inline(always)]
-fn linear_into(coords: &[[f64; 3]], lambda: f64, mu: f64, k: &mut [f64]) {
+fn linear_into(coords: &[[f64; 3]], lambda: f64, mu: f64, k: &mut [f64], stress: Option<&mut [f64]>) {
     let kin = Kinematics::new(ElementOrder::Linear, coords);
     let kappa = lambda + 2.0 * mu / 3.0;
     let vol_factor = -(2.0 / 3.0) * mu;
@@ -450,6 +474,83 @@ fn linear_into(coords: &[[f64; 3]], lambda: f64, mu: f64, k: &mut [f64]) {
         }
         out.copy_from_slice(&row[..LC]);
     }
+    if let Some(stress) = stress {
+        linear_stress_operator(&kin, &l, &pivot_inv, &y, kappa, mu, stress);
+    }
+}
+
+/// The centroid stress of a linear wedge as a 6 x 18 map of its nodal displacements (row-major into
+/// `out`), from the condensation's factor (Kmm = L L^T, Y = L^-1 Kmc): the modes' amplitudes are
+/// alpha = -L^-T Y u, so with N the nodes' stress per unit displacement and M the modes' per unit amplitude
+/// the map is N - (M L^-T) Y; M L^-T takes 6 substitutions, not the 18 that L^-T Y would.
+#[inline(always)]
+fn linear_stress_operator(
+    kin: &Kinematics,
+    l: &[[f64; MODE_UNKNOWNS]; MODE_UNKNOWNS],
+    pivot_inv: &[f64; MODE_UNKNOWNS],
+    y: &[[f64; LCP]; MODE_UNKNOWNS],
+    kappa: f64,
+    mu: f64,
+    out: &mut [f64],
+) {
+    let rule = rule(ElementOrder::Linear);
+    let mut map = [[0.0f64; LCP]; 6];
+    let mut modal = [[0.0f64; MODE_UNKNOWNS]; 6];
+    for a in 0..6 {
+        let g = physical(rule.centroid[a], &kin.inv0);
+        for i in 0..3 {
+            let s = unit_deviatoric_stress(i, g, mu);
+            for r in 0..6 {
+                map[r][3 * a + i] = s[r] + if r < 3 { kappa * kin.gbar[a][i] } else { 0.0 };
+            }
+        }
+    }
+    for m in 0..MODES {
+        let g = kin.mode_gradient(m, CENTROID);
+        for j in 0..3 {
+            let s = unit_deviatoric_stress(j, g, mu);
+            for r in 0..6 {
+                modal[r][3 * m + j] = s[r];
+            }
+        }
+    }
+    for (row, w) in map.iter_mut().zip(modal.iter_mut()) {
+        // w L^T = M's row, by forward substitution; then the row minus w Y.
+        forward_scaled(l, pivot_inv, w);
+        for (wi, yi) in w.iter().zip(y) {
+            for (v, yc) in row.iter_mut().zip(yi) {
+                *v -= wi * yc;
+            }
+        }
+    }
+    for (r, row) in map.iter().enumerate() {
+        out[r * LC..(r + 1) * LC].copy_from_slice(&row[..LC]);
+    }
+}
+
+/// Solve L x = r in place with the reciprocal pivots of `linear_into` (0 for a mode left out).
+#[inline(always)]
+fn forward_scaled(
+    l: &[[f64; MODE_UNKNOWNS]; MODE_UNKNOWNS],
+    pivot_inv: &[f64; MODE_UNKNOWNS],
+    r: &mut [f64; MODE_UNKNOWNS],
+) {
+    for i in 0..MODE_UNKNOWNS {
+        let mut s = r[i];
+        for p in 0..i {
+            s -= l[i][p] * r[p];
+        }
+        r[i] = s * pivot_inv[i];
+    }
+}
+
+/// Deviatoric stress (Voigt, as `stress_at`) of the displacement gradient e_i g^T: 2 mu dev(sym).
+#[inline(always)]
+fn unit_deviatoric_stress(i: usize, g: [f64; 3], mu: f64) -> [f64; 6] {
+    let mut h = [[0.0f64; 3]; 3];
+    h[i] = g;
+    let s = deviatoric_stress(&h, mu);
+    [s[0][0], s[1][1], s[2][2], s[0][1], s[1][2], s[0][2]]
 }
 
 /// The compatible stiffness of a linear wedge (B-bar, no incompatible modes), kept to show what the modes
@@ -759,6 +860,51 @@ mod tests {
         for r in 0..6 {
             let exact: f64 = (0..6).map(|cc| d[r][cc] * eps[cc]).sum();
             assert!((s[r] - exact).abs() < 1e-9, "stress {r}: {} vs {exact}", s[r]);
+        }
+    }
+
+    /// The stress operator stored with a linear wedge's stiffness gives `stress_at`'s centroid stress for
+    /// any displacement (including bending, which engages the modes), and its stiffness is
+    /// `stiffness_into`'s exactly. (Leaving the modes out of the operator fails this test.)
+    #[test]
+    fn linear_stress_operator_matches_stress_at() {
+        let d = isotropic_d(3.0, 0.45);
+        // Tapered and skewed, so det J varies and the modes' gradients at the centroid are not zero.
+        let c = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.1, 0.05],
+            [0.1, 0.9, -0.05],
+            [-0.2, -0.1, 0.5],
+            [1.6, 0.0, 0.6],
+            [0.0, 1.5, 0.4],
+        ];
+        let (mut k, mut op) = (vec![0.0; LC * LC], vec![0.0; LINEAR_STRESS_OPERATOR]);
+        assert!(linear_stiffness_and_stress_into(&c, &d, &mut k, &mut op));
+        let mut plain = vec![0.0; LC * LC];
+        stiffness_into(ElementOrder::Linear, &c, &d, &mut plain);
+        assert_eq!(k, plain);
+        assert!(!linear_stiffness_and_stress_into(&c[..5], &d, &mut k, &mut op), "a 5-node element refused");
+        for case in 0..4 {
+            let u: Vec<[f64; 3]> = c
+                .iter()
+                .enumerate()
+                .map(|(a, x)| {
+                    let t = (a * 7 + case * 3) as f64;
+                    [1e-3 * (t.sin() + x[2] * x[0]), 1e-3 * (0.5 * t).cos() * x[2], 1e-3 * (x[0] * x[0] - x[1])]
+                })
+                .collect();
+            let direct = stress_at(ElementOrder::Linear, CENTROID, &c, &u, &d);
+            let flat: Vec<f64> = u.iter().flatten().copied().collect();
+            let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(scale > 0.0);
+            for r in 0..6 {
+                let mapped: f64 = (0..LC).map(|j| op[r * LC + j] * flat[j]).sum();
+                assert!(
+                    (mapped - direct[r]).abs() <= 1e-12 * scale,
+                    "case {case} stress {r}: {mapped} vs {}",
+                    direct[r]
+                );
+            }
         }
     }
 }

@@ -170,7 +170,7 @@ pub struct Fields {
 const SIDE_BY_SIDE_MAX_UNKNOWNS: usize = 250_000;
 
 /// Largest store of element matrices (bytes) integrated once for both side-by-side models: the preview's
-/// (20 MB on RK 4). The standard mesh's would be about 0.8 GB, so there each model integrates its own.
+/// (27 MB on RK 4 with its stress maps). The standard mesh's would be about 0.8 GB, so there each model integrates its own.
 const SHARED_ELEMENT_MATRICES_MAX_BYTES: usize = 64 << 20;
 
 fn check(cancel: Option<&AtomicBool>) -> Result<(), SimulationError> {
@@ -232,7 +232,7 @@ pub fn simulate(
     // core goes on with the first; their factorisation subtrees are rayon tasks, so a core that is done
     // takes up the other model's. Models too large to hold two factors at once are prepared together (one
     // assembly pass for both) and factored one after the other, each on all cores.
-    let (intact, incised) = if 3 * mesh.nodes.len() <= SIDE_BY_SIDE_MAX_UNKNOWNS {
+    let (intact, incised, integrated) = if 3 * mesh.nodes.len() <= SIDE_BY_SIDE_MAX_UNKNOWNS {
         // Each element integrated once for both pipelines, where the matrices are small enough to hold.
         let t = Instant::now();
         let integrated = if ElementMatrices::bytes(&mesh) <= SHARED_ELEMENT_MATRICES_MAX_BYTES {
@@ -257,7 +257,7 @@ pub fn simulate(
         // The shared integration is part of each model's assembly.
         a.timings.assemble_s += integrate_s;
         b.timings.assemble_s += integrate_s;
-        (a, b)
+        (a, b, integrated)
     } else {
         let mut prepared =
             fem::prepare_many(&mesh, eye, &mut [&mut intact_dofs, &mut incised_dofs], options.ordering, None, cancel)
@@ -268,7 +268,7 @@ pub fn simulate(
         check(cancel)?;
         let a = a.factor_and_solve(&intact_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Intact))?;
         check(cancel)?;
-        (a, b.factor_and_solve(&incised_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Incised))?)
+        (a, b.factor_and_solve(&incised_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Incised))?, None)
     };
     check(cancel)?;
     let t2 = Instant::now();
@@ -322,7 +322,7 @@ pub fn simulate(
         (optics(&before, sim_ks[0], map_before), optics(&after, sim_ks[1], map_after))
     };
     let ((before, after), stress) =
-        rayon::join(measure, || fem::max_principal_stress(&mesh, eye, &incised.displacements));
+        rayon::join(measure, || fem::max_principal_stress(&mesh, eye, &incised.displacements, integrated.as_ref()));
     let stress = stress.map_err(fem_err(State::Incised))?;
     let (k_before, k_after) = (before.sim_k, after.sim_k);
     let (kt_before, kt_after) = (before.keratometry, after.keratometry);
