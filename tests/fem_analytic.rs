@@ -173,7 +173,7 @@ fn symbolic_analysis_is_reused_for_new_values() {
 
 /// The same eye and plan give the same numbers to the last bit, with the two models ordered by METIS side
 /// by side (its random numbers come from one process-wide state, so concurrent orderings used to differ
-/// from run to run).
+/// from run to run), and with element matrices taken over from an earlier plan's simulate.
 #[test]
 fn simulate_is_reproducible_to_the_bit() {
     use keratoplan::study::{SimulationOptions, simulate};
@@ -188,6 +188,19 @@ fn simulate_is_reproducible_to_the_bit() {
         assert_eq!(run.fields.intact.displacements, runs[0].fields.intact.displacements);
         assert_eq!(run.refractive_change_map.values, runs[0].refractive_change_map.values);
     }
+    // Taking over the element matrices of an earlier simulate (another plan on the same eye, as a drag's
+    // previous preview) changes nothing either.
+    use keratoplan::study::simulate_reusing;
+    let mut store = None;
+    simulate_reusing(&eye, &Preset::Rk4.plan(), &options, None, &mut store).expect("simulates");
+    assert!(store.as_ref().is_some_and(|s| s.reused() == 0), "a preview keeps its element store");
+    let reused = simulate_reusing(&eye, &Preset::Rk8.plan(), &options, None, &mut store).expect("simulates");
+    assert!(store.as_ref().is_some_and(|s| s.reused() > 0), "RK 8 shares elements with RK 4");
+    assert_eq!(reused.central_change_d.to_bits(), runs[0].central_change_d.to_bits());
+    assert_eq!(reused.fields.incised.displacements, runs[0].fields.incised.displacements);
+    assert_eq!(reused.fields.intact.displacements, runs[0].fields.intact.displacements);
+    assert_eq!(reused.refractive_change_map.values, runs[0].refractive_change_map.values);
+    assert_eq!(reused.max_principal_stress_mpa.to_bits(), runs[0].max_principal_stress_mpa.to_bits());
 }
 
 /// A slender cantilever (10 x 1 x 1, clamped at x = 0, a shear load at the free end) of 6-node wedges, two

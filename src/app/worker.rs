@@ -13,7 +13,7 @@ use crate::cornea::Eye;
 use crate::mesh::Resolution;
 use crate::plan::Plan;
 use crate::render::{Scene, View};
-use crate::study::{Outcome, SimulationError, SimulationOptions, simulate};
+use crate::study::{Outcome, SimulationError, SimulationOptions, simulate_reusing};
 
 /// One simulation request; `revision` grows with every edit of the plan or the eye.
 #[derive(Debug, Clone)]
@@ -207,6 +207,9 @@ impl Drop for Worker {
 }
 
 fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
+    // The last preview's element matrices: the next preview (a drag's next step) copies those of the
+    // elements that did not move instead of integrating them again.
+    let mut elements = None;
     while let Ok(mut job) = rx.recv() {
         // Only the newest queued job matters.
         while let Ok(newer) = rx.try_recv() {
@@ -242,7 +245,7 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             shared.running.store(0, Ordering::SeqCst);
             continue;
         }
-        let result = simulate(&job.eye, &job.plan, &job.options, Some(&flag));
+        let result = simulate_reusing(&job.eye, &job.plan, &job.options, Some(&flag), &mut elements);
         let cancelled = || flag.load(Ordering::SeqCst) || matches!(result, Err(SimulationError::Cancelled));
         // A job cancelled during its last stage does not build a scene nobody will see (about 9 ms on the
         // preview mesh, which the newer job is waiting for).

@@ -3,7 +3,9 @@
 //! The pattern is built once per (mesh, unknowns) from group adjacency: a node's three unknowns or a hinge
 //! column's rotation form a group, so each element scatters whole blocks found by one binary search.
 
-use std::sync::atomic::AtomicBool;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering as AtomicOrdering};
 
 use rayon::prelude::*;
 
@@ -195,41 +197,127 @@ pub struct ElementMatrices {
     values: Vec<f64>,
     /// Linear wedges: 6 x 18 per element (empty for other orders).
     stress: Vec<f64>,
+    /// Each element's node coordinates, bit for bit (3 per node), so a later store can take over the
+    /// matrices of elements that did not move (`new_reusing`).
+    keys: Vec<u64>,
+    order: ElementOrder,
     d: [[f64; 6]; 6],
+    reused: usize,
+}
+
+/// Hashes element keys (coordinate bits) by multiply-and-rotate: they are not chosen by an adversary, and
+/// SipHash over 144 bytes a key would cost a tenth of integrating the element.
+#[derive(Default)]
+struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            let mut word = [0u8; 8];
+            word.copy_from_slice(c);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+        for &b in chunks.remainder() {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_usize(&mut self, v: usize) {
+        self.write_u64(v as u64);
+    }
 }
 
 impl ElementMatrices {
     /// Bytes that `new` would hold for `mesh`.
     pub fn bytes(mesh: &Mesh) -> usize {
-        let ndof = 3 * mesh.order.nodes_per_element();
+        let npe = mesh.order.nodes_per_element();
+        let ndof = 3 * npe;
         let stress = if mesh.order == ElementOrder::Linear { LINEAR_STRESS_OPERATOR } else { 0 };
-        mesh.element_count() * (ndof * ndof + stress) * std::mem::size_of::<f64>()
+        mesh.element_count() * (ndof * ndof + stress + ndof) * std::mem::size_of::<f64>()
     }
 
     pub fn new(mesh: &Mesh, d: &[[f64; 6]; 6]) -> Self {
+        Self::new_reusing(mesh, d, None)
+    }
+
+    /// As `new`, copying from `previous` (a store of an earlier mesh, such as the last preview of a drag)
+    /// the matrices of every element whose nodes sit at exactly the same coordinates, in the same order,
+    /// with the same material: the matrices are a function of those alone, so the copy is what integrating
+    /// would give, bit for bit. Moving one cut leaves most of the preview mesh where it was (62-69 % of
+    /// the elements when a radial cut's end moves by 0.05-0.55 mm).
+    pub fn new_reusing(mesh: &Mesh, d: &[[f64; 6]; 6], previous: Option<&ElementMatrices>) -> Self {
         let ne = mesh.element_count();
         let ndof = 3 * mesh.order.nodes_per_element();
+        let linear = mesh.order == ElementOrder::Linear;
+        let op = if linear { LINEAR_STRESS_OPERATOR } else { 0 };
+        let mut keys = vec![0u64; ne * ndof];
+        keys.par_chunks_mut(ndof).enumerate().for_each(|(e, key)| {
+            let (coords, n) = mesh.element_coords(e);
+            for (k, v) in key.iter_mut().zip(coords[..n].iter().flatten()) {
+                *k = v.to_bits();
+            }
+        });
+        // A store of another order or material, or one without the stress maps this one needs, gives
+        // nothing.
+        let previous =
+            previous.filter(|p| p.order == mesh.order && p.d == *d && p.stress.len() * ndof == p.keys.len() * op);
+        let index: HashMap<&[u64], usize, BuildHasherDefault<KeyHasher>> = previous
+            .map(|p| p.keys.chunks_exact(ndof).enumerate().map(|(j, key)| (key, j)).collect())
+            .unwrap_or_default();
+        let reused = AtomicUsize::new(0);
+        let element = |e: usize, key: &[u64], ke: &mut [f64], se: &mut [f64]| -> bool {
+            if let (Some(p), Some(&j)) = (previous, index.get(key)) {
+                ke.copy_from_slice(&p.values[j * ndof * ndof..(j + 1) * ndof * ndof]);
+                se.copy_from_slice(&p.stress[j * op..(j + 1) * op]);
+                reused.fetch_add(1, AtomicOrdering::Relaxed);
+                return true;
+            }
+            let (coords, n) = mesh.element_coords(e);
+            if linear {
+                linear_stiffness_and_stress_into(&coords[..n], d, ke, se)
+            } else {
+                stiffness_into(mesh.order, &coords[..n], d, ke);
+                true
+            }
+        };
         let mut values = written_zeros(ne * ndof * ndof);
-        if mesh.order == ElementOrder::Linear {
-            let mut stress = written_zeros(ne * LINEAR_STRESS_OPERATOR);
+        if linear {
+            let mut stress = written_zeros(ne * op);
             let all = values
                 .par_chunks_mut(ndof * ndof)
-                .zip(stress.par_chunks_mut(LINEAR_STRESS_OPERATOR))
+                .zip(stress.par_chunks_mut(op))
+                .zip(keys.par_chunks(ndof))
                 .enumerate()
-                .map(|(e, (ke, se))| {
-                    let (coords, n) = mesh.element_coords(e);
-                    linear_stiffness_and_stress_into(&coords[..n], d, ke, se)
-                })
+                .map(|(e, ((ke, se), key))| element(e, key, ke, se))
                 .all(|written| written);
             if all {
-                return Self { values, stress, d: *d };
+                return Self { values, stress, keys, order: mesh.order, d: *d, reused: reused.into_inner() };
             }
+            // Not all 6-node wedges (never, for a linear mesh): no stress maps, every element integrated.
+            values.par_chunks_mut(ndof * ndof).enumerate().for_each(|(e, ke)| {
+                let (coords, n) = mesh.element_coords(e);
+                stiffness_into(mesh.order, &coords[..n], d, ke);
+            });
+            return Self { values, stress: Vec::new(), keys: Vec::new(), order: mesh.order, d: *d, reused: 0 };
         }
-        values.par_chunks_mut(ndof * ndof).enumerate().for_each(|(e, ke)| {
-            let (coords, n) = mesh.element_coords(e);
-            stiffness_into(mesh.order, &coords[..n], d, ke);
+        values.par_chunks_mut(ndof * ndof).zip(keys.par_chunks(ndof)).enumerate().for_each(|(e, (ke, key))| {
+            element(e, key, ke, &mut []);
         });
-        Self { values, stress: Vec::new(), d: *d }
+        Self { values, stress: Vec::new(), keys, order: mesh.order, d: *d, reused: reused.into_inner() }
+    }
+
+    /// How many elements `new_reusing` copied from the earlier store.
+    pub fn reused(&self) -> usize {
+        self.reused
     }
 
     /// Each element's centroid stress map (6 x 18, row-major, Voigt rows as `element::stress_at`), if this
@@ -466,7 +554,8 @@ mod tests {
             .expect("mesh");
         let d = crate::fem::material::isotropic_d(3.0, 0.45);
         let integrated = ElementMatrices::new(&mesh, &d);
-        assert_eq!((integrated.values.len() + integrated.stress.len()) * 8, ElementMatrices::bytes(&mesh));
+        let held = integrated.values.len() + integrated.stress.len() + integrated.keys.len();
+        assert_eq!(held * 8, ElementMatrices::bytes(&mesh));
         for state in [State::Intact, State::Incised] {
             let mut dofs = DofMap::new(&mesh, &eye, state);
             let (system, _) = crate::fem::analyse(&mesh, &mut dofs, crate::fem::Ordering::Amd, None).expect("analysis");
@@ -489,6 +578,39 @@ mod tests {
         }
         assert!(integrated.stress_maps(mesh.element_count(), &crate::fem::material::isotropic_d(2.0, 0.45)).is_none());
         assert!(integrated.stress_maps(mesh.element_count() + 1, &d).is_none());
+    }
+
+    /// A store that takes over an earlier mesh's matrices equals one integrated from scratch, bit for bit,
+    /// and really takes most of them over when one cut's end moves; a store for another material gives
+    /// nothing.
+    #[test]
+    fn reused_element_matrices_are_those_integrated_afresh() {
+        use crate::plan::{Depth, Incision};
+        let eye = Eye::default_eye();
+        let mesh_for = |outer: f64| {
+            let mut plan = Preset::Rk4.plan();
+            plan.incisions.push(Incision::Radial {
+                count: 1,
+                optical_zone_mm: 3.0,
+                outer_diameter_mm: Some(outer),
+                length_mm: None,
+                axis_deg: 30.0,
+                depth: Depth::fraction(0.9),
+            });
+            build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh")
+        };
+        let (before, after) = (mesh_for(6.0), mesh_for(6.3));
+        let d = crate::fem::material::isotropic_d(3.0, 0.45);
+        let earlier = ElementMatrices::new(&before, &d);
+        assert_eq!(earlier.reused(), 0);
+        let reused = ElementMatrices::new_reusing(&after, &d, Some(&earlier));
+        let fresh = ElementMatrices::new(&after, &d);
+        assert!(reused.values == fresh.values && reused.stress == fresh.stress && reused.keys == fresh.keys);
+        assert!(!fresh.stress.is_empty());
+        let n = after.element_count();
+        assert!(2 * reused.reused() > n && reused.reused() < n, "{} of {n} elements reused", reused.reused());
+        let other = crate::fem::material::isotropic_d(2.0, 0.45);
+        assert_eq!(ElementMatrices::new_reusing(&after, &other, Some(&earlier)).reused(), 0);
     }
 
     #[test]

@@ -215,6 +215,20 @@ pub fn simulate(
     options: &SimulationOptions,
     cancel: Option<&AtomicBool>,
 ) -> Result<Outcome, SimulationError> {
+    simulate_reusing(eye, plan, options, cancel, &mut None)
+}
+
+/// `simulate`, taking over from `reuse` (the element store of an earlier simulate of the same eye, such
+/// as the previous preview of a drag) the matrices of the elements that did not move, and leaving this
+/// simulate's store there for the next (`ElementMatrices::new_reusing`; only meshes small enough to share
+/// their element matrices keep a store). The results are those of `simulate`, bit for bit.
+pub fn simulate_reusing(
+    eye: &Eye,
+    plan: &Plan,
+    options: &SimulationOptions,
+    cancel: Option<&AtomicBool>,
+    reuse: &mut Option<ElementMatrices>,
+) -> Result<Outcome, SimulationError> {
     let t0 = Instant::now();
     let mesh = mesh::build(eye, plan, &options.mesh)?;
     check(cancel)?;
@@ -237,7 +251,7 @@ pub fn simulate(
         let t = Instant::now();
         let integrated = if ElementMatrices::bytes(&mesh) <= SHARED_ELEMENT_MATRICES_MAX_BYTES {
             let (e, nu) = fem::elastic_constants(eye).map_err(fem_err(State::Intact))?;
-            Some(ElementMatrices::new(&mesh, &fem::material::isotropic_d(e, nu)))
+            Some(ElementMatrices::new_reusing(&mesh, &fem::material::isotropic_d(e, nu), reuse.as_ref()))
         } else {
             None
         };
@@ -324,6 +338,9 @@ pub fn simulate(
     let ((before, after), stress) =
         rayon::join(measure, || fem::max_principal_stress(&mesh, eye, &incised.displacements, integrated.as_ref()));
     let stress = stress.map_err(fem_err(State::Incised))?;
+    if integrated.is_some() {
+        *reuse = integrated;
+    }
     let (k_before, k_after) = (before.sim_k, after.sim_k);
     let (kt_before, kt_after) = (before.keratometry, after.keratometry);
     let (c_before, c_after) = (before.central_power_d, after.central_power_d);
