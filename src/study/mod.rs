@@ -170,7 +170,7 @@ pub struct Fields {
 const SIDE_BY_SIDE_MAX_UNKNOWNS: usize = 250_000;
 
 /// Largest store of element matrices (bytes) integrated once for both side-by-side models: the preview's
-/// (27 MB on RK 4 with its stress maps). The standard mesh's would be about 0.8 GB, so there each model integrates its own.
+/// (28 MB on RK 4 with its stress maps and keys). The standard mesh's would be about 0.8 GB, so there each model integrates its own.
 const SHARED_ELEMENT_MATRICES_MAX_BYTES: usize = 64 << 20;
 
 fn check(cancel: Option<&AtomicBool>) -> Result<(), SimulationError> {
