@@ -126,22 +126,25 @@ fn drag(
     // publishes (it requests a repaint) and at the 2 Hz tick while a solve runs. Render the same frames
     // here; drawing continuously would take the cores the solve needs.
     let shown = |h: &Harness<'static, PlannerApp>| h.state().planner.slots[0].shown.as_ref().map(Arc::as_ptr);
+    // The frame whose egui pass takes up the result also paints it (`PlannerApp::ui` polls the workers
+    // before it lays out the panels), so the map shows the draft once that frame is done: its pass, and
+    // with `render` its wgpu render too.
     let (mut last_shown, mut last_render) = (shown(h), Instant::now());
-    while h.state().planner.slots[0].shown.as_ref().is_none_or(|p| p.plan != draft) {
+    loop {
         let t = Instant::now();
         h.step();
         f.pass.push(t.elapsed().as_secs_f64() * 1e3);
-        if render && (shown(h) != last_shown || last_render.elapsed() >= Duration::from_millis(500)) {
+        let showing = h.state().planner.slots[0].shown.as_ref().is_some_and(|p| p.plan == draft);
+        if render && (showing || shown(h) != last_shown || last_render.elapsed() >= Duration::from_millis(500)) {
             let _ = h.render();
             f.whole.push(t.elapsed().as_secs_f64() * 1e3);
             (last_shown, last_render) = (shown(h), Instant::now());
         }
+        if showing {
+            break;
+        }
         due.wait(Duration::from_millis(500));
         assert!(last_move.elapsed() < Duration::from_secs(60), "the draft was never shown");
-    }
-    if render {
-        // The frame that shows it.
-        frame(h, f);
     }
     let solve_s = h.state().planner.slots[0].outcome().map_or(f64::NAN, |o| o.timings_s.total_s);
     let follow_ms = last_move.elapsed().as_secs_f64() * 1e3;
