@@ -95,6 +95,8 @@ pub struct PlannerApp {
     /// For `drag_report`: when the frame that shows a drag's result began, and how long after the last
     /// pointer move its result was taken in (ms).
     drag_shown: Option<(Instant, f64)>,
+    /// For `drag_report`: the eye revision and plans last reported settled.
+    settled_reported: Option<(u64, [Plan; 2])>,
     /// The last screenshot written.
     pub last_screenshot: Option<PathBuf>,
 }
@@ -125,6 +127,7 @@ impl PlannerApp {
             close_confirmed: false,
             frame_report: None,
             drag_shown: None,
+            settled_reported: None,
             last_screenshot: None,
         };
         if app.gpu.is_none() {
@@ -132,6 +135,33 @@ impl PlannerApp {
         }
         app.planner.write_autosave();
         Ok(app)
+    }
+
+    /// For `drag_report`: once every plan's result is current, say so, with where the active panel shows
+    /// the apex and how many pixels a millimetre takes, so a driver of the real window (`benches/window.rs`)
+    /// knows when to drag next and where to put the pointer.
+    fn report_settled(&mut self, pixels_per_point: f32) {
+        let Some(rect) = self.panel_rects[self.planner.active] else { return };
+        // A draft being drawn is not settled: its release starts the chosen resolution's solve.
+        if !self.planner.settled() || self.planner.slots.iter().any(|s| s.draft.is_some()) {
+            return;
+        }
+        // Once for every state settled: an undo to a plan whose result is cached settles at once.
+        let state = (self.planner.eye_revision, [0, 1].map(|k| self.planner.slots[k].plan().clone()));
+        if self.settled_reported.as_ref() == Some(&state) {
+            return;
+        }
+        let at = |p| viewport::panel_point(rect, &self.view, &self.planner.eye, p).map(|q| q * pixels_per_point);
+        if let (Some(o), Some(x), Some(y)) = (at([0.0, 0.0]), at([1.0, 0.0]), at([0.0, 1.0])) {
+            self.settled_reported = Some(state);
+            eprintln!(
+                "drag report: plans settled; the apex at ({:.1}, {:.1}) px in the window, {:.2} px per mm along x, {:.2} along y",
+                o.x,
+                o.y,
+                x.x - o.x,
+                o.y - y.y
+            );
+        }
     }
 
     /// Write a PNG of what the viewport shows through the same offscreen path as `keratoplan render`.
@@ -380,6 +410,9 @@ impl eframe::App for PlannerApp {
         }
         self.prompt(&ctx);
         self.smoke_test(&ctx);
+        if self.options.drag_report {
+            self.report_settled(ctx.pixels_per_point());
+        }
         let busy = self.planner.slots.iter().any(|s| !s.idle());
         if busy {
             // Keep the elapsed time moving; results themselves arrive with a repaint request.

@@ -7,7 +7,7 @@
 //! integer remainders are done lane by lane. Hovering over the 1280x800 window (per-thread CPU over 5 s,
 //! no solve running): llvmpipe spent 34.7 ms a frame with egui-wgpu's shader and 8.4 ms with this pipeline
 //! (`shaders/ui.wgsl`, one sample a pixel); the map follows a drag in 174-180 ms instead of 216-226 (medians
-//! of ten, real window, `scripts/window_drag.py`, run interleaved).
+//! of ten, real window, run interleaved, with the XTest script that `benches/window.rs` has replaced).
 //!
 //! How: at the end of the frame's UI, the shapes of the layer the planner draws into are taken out of
 //! egui's paint list and tessellated here (the work eframe would do with them), and the list gets paint

@@ -1,0 +1,179 @@
+//! The drag target in the real window (`cargo bench --bench window`): the planner binary under Xvfb on the
+//! software adapter, driven through the X server by xdotool as a user would drive it. A radial cut is
+//! dragged out with 41 pointer moves 33 ms apart (30 Hz, as `benches/planner.rs` does in egui_kittest), the
+//! button is held until the map shows the last move's draft, then released; the standard solve is awaited,
+//! the cut undone, and the next drag begins at another meridian.
+//!
+//! The latency is the one the app measures itself with `gui --drag-report`: from the UI thread's handling
+//! of the last pointer move to the start of the frame after the one that painted the draft's result, so
+//! that frame's painting and presenting are included.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+/// Drags measured.
+const DRAGS: usize = 8;
+/// Pointer moves after the press, and the time between them.
+const MOVES: usize = 40;
+const MOVE_EVERY: Duration = Duration::from_millis(33);
+
+/// A child process killed when the bench ends, however it ends.
+struct Killed(Child);
+
+impl Drop for Killed {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn require(program: &str, package: &str) {
+    let found = Command::new(program).arg("-version").stdout(Stdio::null()).stderr(Stdio::null()).status().is_ok();
+    assert!(found, "{program} not found: install the Debian package {package} (apt-get install {package})");
+}
+
+/// The X display the bench started.
+static DISPLAY: OnceLock<String> = OnceLock::new();
+
+fn xdotool(args: &[&str]) -> String {
+    let display = DISPLAY.get().expect("Xvfb started");
+    let out = Command::new("xdotool").args(args).env("DISPLAY", display).output().expect("xdotool runs");
+    assert!(out.status.success(), "xdotool {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stdout).trim().to_string()
+}
+
+/// The numbers in a report line, in order ("(592.0," counts as 592).
+fn numbers(line: &str) -> Vec<f64> {
+    line.split_whitespace().filter_map(|t| t.trim_matches(|c: char| "(),".contains(c)).parse().ok()).collect()
+}
+
+/// The next report line containing `what`, within `limit`.
+fn wait_for(lines: &Receiver<String>, what: &str, limit: Duration) -> String {
+    let until = Instant::now() + limit;
+    loop {
+        let left = until.saturating_duration_since(Instant::now());
+        match lines.recv_timeout(left) {
+            Ok(line) if line.contains(what) => return line,
+            Ok(_) => {}
+            Err(e) => panic!("no '{what}' from the planner within {limit:?} ({e})"),
+        }
+    }
+}
+
+/// Start Xvfb on the first free display from :90; returns it and the display name.
+fn start_xvfb() -> (Killed, String) {
+    for n in 90..160 {
+        if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() || Path::new(&format!("/tmp/.X{n}-lock")).exists() {
+            continue;
+        }
+        let display = format!(":{n}");
+        let child = Command::new("Xvfb")
+            .args([display.as_str(), "-screen", "0", "1400x900x24", "-nolisten", "tcp"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("Xvfb starts");
+        let xvfb = Killed(child);
+        let started = Instant::now();
+        while started.elapsed() < Duration::from_secs(10) {
+            if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
+                return (xvfb, display);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        panic!("Xvfb {display} did not start within 10 s");
+    }
+    panic!("no free X display between :90 and :159");
+}
+
+fn stats(v: &[f64]) -> (f64, f64, f64) {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    (s[s.len() / 2], s[(s.len() * 95 / 100).min(s.len() - 1)], s[s.len() - 1])
+}
+
+fn main() {
+    require("Xvfb", "xvfb");
+    require("xdotool", "xdotool");
+    let (_xvfb, display) = start_xvfb();
+    DISPLAY.get_or_init(|| display.clone());
+    let runtime = tempfile::tempdir().expect("a runtime directory");
+    let mut app = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
+        .args(["gui", "--no-autosave", "--drag-report"])
+        .env("DISPLAY", &display)
+        .env("XDG_RUNTIME_DIR", runtime.path())
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the planner starts");
+    let stderr = app.stderr.take().expect("piped stderr");
+    let _app = Killed(app);
+    let (tx, lines) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            if line.starts_with("drag report") && tx.send(line).is_err() {
+                return;
+            }
+        }
+    });
+
+    let startup = Instant::now();
+    let settled = wait_for(&lines, "plans settled", Duration::from_secs(300));
+    let startup_s = startup.elapsed().as_secs_f64();
+    let [x0, y0, sx, sy] = numbers(&settled)[..] else { panic!("unexpected report: {settled}") };
+    let window = xdotool(&["search", "--sync", "--name", "^keratoplan$"]);
+    let window = window.lines().next().expect("the planner's window").to_string();
+    xdotool(&["windowfocus", "--sync", &window]);
+    // The radial tool.
+    xdotool(&["key", "2"]);
+    let point = |r: f64, deg: f64| {
+        let a = deg.to_radians();
+        [format!("{:.0}", x0 + r * sx * a.cos()), format!("{:.0}", y0 - r * sy * a.sin())]
+    };
+    let move_to = |p: [String; 2]| xdotool(&["mousemove", "--window", &window, &p[0], &p[1]]);
+
+    let (mut shown, mut taken, mut standard) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..DRAGS {
+        // Meridians clear of RK 4's cuts at 0, 90, 180 and 270 degrees.
+        let axis = 20.0 + 30.0 * (k % 3) as f64 + 90.0 * (k / 3 % 4) as f64;
+        move_to(point(1.5, axis));
+        std::thread::sleep(Duration::from_millis(100));
+        xdotool(&["mousedown", "1"]);
+        std::thread::sleep(Duration::from_millis(50));
+        for i in 0..=MOVES {
+            let t = i as f64 / MOVES as f64;
+            let began = Instant::now();
+            move_to(point(3.0 + 2.0 * t, axis + 10.0 * t));
+            std::thread::sleep(MOVE_EVERY.saturating_sub(began.elapsed()));
+        }
+        let line = wait_for(&lines, "map showed", Duration::from_secs(60));
+        let [shown_ms, taken_ms] = numbers(&line)[..] else { panic!("unexpected report: {line}") };
+        shown.push(shown_ms);
+        taken.push(taken_ms);
+        let released = Instant::now();
+        xdotool(&["mouseup", "1"]);
+        wait_for(&lines, "plans settled", Duration::from_secs(120));
+        standard.push(released.elapsed().as_secs_f64());
+        xdotool(&["key", "ctrl+z"]);
+        wait_for(&lines, "plans settled", Duration::from_secs(120));
+    }
+
+    println!("the planner window under Xvfb (1400x900 screen, 1280x800 window), software adapter, xdotool at 30 Hz");
+    println!("{:<58} {:>6} {:>7} {:>7} {:>7}", "after the last pointer move (ms)", "drags", "median", "p95", "max");
+    for (name, v) in
+        [("map shows the dragged cut (frame presented)", &shown), ("  its result taken in by the UI", &taken)]
+    {
+        let (m, p95, max) = stats(v);
+        println!("{name:<58} {:>6} {m:>7.0} {p95:>7.0} {max:>7.0}", v.len());
+    }
+    let each: Vec<String> = shown.iter().map(|ms| format!("{ms:.0}")).collect();
+    println!("{:<58} {}", "  each drag, in order (ms)", each.join(" "));
+    let (m, _, max) = stats(&standard);
+    println!("{:<58} {m:>9.1} s (max {max:.1} s)", "release to both plans settled (standard mesh)");
+    println!("{:<58} {startup_s:>9.1} s", "start-up to both plans settled");
+}
