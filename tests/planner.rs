@@ -18,13 +18,22 @@ fn harness() -> Harness<'static, PlannerApp> {
 }
 
 fn harness_in(screenshot_dir: std::path::PathBuf) -> Harness<'static, PlannerApp> {
+    harness_with(|options| options.screenshot_dir = screenshot_dir)
+}
+
+fn harness_with(adjust: impl FnOnce(&mut PlannerOptions) + 'static) -> Harness<'static, PlannerApp> {
     Harness::builder().with_size(Vec2::new(1500.0, 920.0)).with_max_steps(10_000).wgpu().build_eframe(|cc| {
         let mut options = PlannerOptions::new(Preset::Rk4.plan());
         options.resolution = Resolution::Preview;
         options.autosave = None;
-        options.screenshot_dir = screenshot_dir;
+        adjust(&mut options);
         PlannerApp::new(cc, options, Default::default()).expect("worker threads start")
     })
+}
+
+/// The `--drag-report` lines saying both plans settled, so far.
+fn settled_reports(h: &Harness<'static, PlannerApp>) -> Vec<String> {
+    h.state().drag_reports.iter().filter(|l| l.contains("plans settled")).cloned().collect()
 }
 
 /// Step the UI until both plans show results for what is being edited.
@@ -166,8 +175,18 @@ fn the_panels_are_drawn_by_the_ui_pipeline() {
 
 #[test]
 fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
-    let mut h = harness();
+    // With `--drag-report` on, as `benches/window.rs` runs the window.
+    let mut h = harness_with(|options| options.drag_report = true);
     settle(&mut h, "start-up");
+    // Settling is reported once, with where the apex is drawn and the scale (pixels: one point each here).
+    let reports = settled_reports(&h);
+    assert_eq!(reports.len(), 1, "{reports:?}");
+    let apex = screen(&h, 0, [0.0, 0.0]);
+    let per_mm = screen(&h, 0, [1.0, 0.0]).x - apex.x;
+    let ppp = h.ctx.pixels_per_point();
+    let expected = format!("the apex at ({:.1}, {:.1}) px", apex.x * ppp, apex.y * ppp);
+    assert!(reports[0].contains(&expected), "{} should say {expected}", reports[0]);
+    assert!(reports[0].contains(&format!("{:.2} px per mm", per_mm * ppp)), "{}", reports[0]);
     let before = central(&h, 0);
     assert!(before < -0.5, "RK 4 flattens the centre: {before}");
     // The numbers panel shows the value.
@@ -194,8 +213,14 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     let follow = h.state().planner.slots[0].follow_ms.expect("the drag latency is measured");
     assert!(follow > 0.0 && follow < 60_000.0, "{follow}");
     h.get_by_label(&format!("map followed the last drag in {follow:.0} ms"));
+    h.step();
+    let reports = &h.state().drag_reports;
+    assert!(reports.iter().any(|l| l.contains("the map showed the last pointer move's draft")), "{reports:?}");
+    // The draft's preview is on screen, but the release still has to be solved: not settled.
+    assert_eq!(settled_reports(&h).len(), 1);
     drop_at(&mut h, polar(5.0, 45.0));
     settle(&mut h, "after the drag");
+    assert_eq!(settled_reports(&h).len(), 2, "the released plan's result settles once");
     let plan = h.state().planner.slots[0].doc.plan.clone();
     assert_eq!(plan.incisions.len(), n0 + 1, "the drawn cut is part of the plan");
     match &plan.incisions[n0] {
@@ -210,7 +235,6 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     assert!(after < before - 0.1, "a fifth radial cut flattens more: {before} -> {after}");
     h.get_by_label(&format!("{after:+.2} D"));
     let image_after = h.render().expect("renders");
-    let ppp = h.ctx.pixels_per_point();
     let changed = changed_pixels(&image_before, &image_after, rect, ppp);
     assert!(changed > 2000, "the map should change visibly; {changed} pixels changed");
 
@@ -218,6 +242,8 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     h.key_press_modifiers(Modifiers::COMMAND, Key::Z);
     h.step();
     settle(&mut h, "after undo");
+    // The undone plan's result was cached: settled at once, and reported again.
+    assert_eq!(settled_reports(&h).len(), 3);
     assert_eq!(h.state().planner.slots[0].doc.plan, Preset::Rk4.plan());
     assert_eq!(central(&h, 0), before);
     h.get_by_label(&format!("{before:+.2} D"));

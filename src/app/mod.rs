@@ -99,6 +99,8 @@ pub struct PlannerApp {
     settled_reported: Option<(u64, [Plan; 2])>,
     /// The last screenshot written.
     pub last_screenshot: Option<PathBuf>,
+    /// With `drag_report`: every line reported, in order (also printed to stderr).
+    pub drag_reports: Vec<String>,
 }
 
 impl PlannerApp {
@@ -128,6 +130,7 @@ impl PlannerApp {
             frame_report: None,
             drag_shown: None,
             settled_reported: None,
+            drag_reports: Vec::new(),
             last_screenshot: None,
         };
         if app.gpu.is_none() {
@@ -154,14 +157,19 @@ impl PlannerApp {
         let at = |p| viewport::panel_point(rect, &self.view, &self.planner.eye, p).map(|q| q * pixels_per_point);
         if let (Some(o), Some(x), Some(y)) = (at([0.0, 0.0]), at([1.0, 0.0]), at([0.0, 1.0])) {
             self.settled_reported = Some(state);
-            eprintln!(
+            self.drag_report(format!(
                 "drag report: plans settled; the apex at ({:.1}, {:.1}) px in the window, {:.2} px per mm along x, {:.2} along y",
                 o.x,
                 o.y,
                 x.x - o.x,
                 o.y - y.y
-            );
+            ));
         }
+    }
+
+    fn drag_report(&mut self, line: String) {
+        eprintln!("{line}");
+        self.drag_reports.push(line);
     }
 
     /// Write a PNG of what the viewport shows through the same offscreen path as `keratoplan render`.
@@ -325,9 +333,9 @@ impl eframe::App for PlannerApp {
         if let Some((frame_began, taken_ms)) = self.drag_shown.take() {
             // This frame began after the previous one was painted and presented: that one showed the map.
             let shown_ms = taken_ms + frame_began.elapsed().as_secs_f64() * 1e3;
-            eprintln!(
+            self.drag_report(format!(
                 "drag report: the map showed the last pointer move's draft {shown_ms:.0} ms after it (result taken in after {taken_ms:.0} ms)"
-            );
+            ));
         }
         self.planner.scene_hint = Some((self.view.view, self.view.displacement_scale));
         let follow_before = self.planner.active_slot().follow_ms;
