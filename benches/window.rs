@@ -137,7 +137,7 @@ fn main() {
     };
     let move_to = |p: [String; 2]| xdotool(&["mousemove", "--window", &window, &p[0], &p[1]]);
 
-    let (mut shown, mut taken, mut standard) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut shown, mut taken, mut simulate, mut standard) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for k in 0..DRAGS {
         // Meridians clear of RK 4's cuts at 0, 90, 180 and 270 degrees.
         let axis = 20.0 + 30.0 * (k % 3) as f64 + 90.0 * (k / 3 % 4) as f64;
@@ -152,9 +152,10 @@ fn main() {
             std::thread::sleep(MOVE_EVERY.saturating_sub(began.elapsed()));
         }
         let line = wait_for(&lines, "map showed", Duration::from_secs(60));
-        let [shown_ms, taken_ms] = numbers(&line)[..] else { panic!("unexpected report: {line}") };
+        let [shown_ms, taken_ms, solve_ms] = numbers(&line)[..] else { panic!("unexpected report: {line}") };
         shown.push(shown_ms);
         taken.push(taken_ms);
+        simulate.push(solve_ms);
         let released = Instant::now();
         xdotool(&["mouseup", "1"]);
         wait_for(&lines, "plans settled", Duration::from_secs(120));
@@ -165,14 +166,16 @@ fn main() {
 
     println!("the planner window under Xvfb (1400x900 screen, 1280x800 window), software adapter, xdotool at 30 Hz");
     println!("{:<58} {:>6} {:>7} {:>7} {:>7}", "after the last pointer move (ms)", "drags", "median", "p95", "max");
-    for (name, v) in
-        [("map shows the dragged cut (frame presented)", &shown), ("  its result taken in by the UI", &taken)]
-    {
+    for (name, v) in [
+        ("map shows the dragged cut (frame presented)", &shown),
+        ("  its result taken in by the UI", &taken),
+        ("  the shown preview's simulate", &simulate),
+    ] {
         let (m, p95, max) = stats(v);
         println!("{name:<58} {:>6} {m:>7.0} {p95:>7.0} {max:>7.0}", v.len());
     }
-    let each: Vec<String> = shown.iter().map(|ms| format!("{ms:.0}")).collect();
-    println!("{:<58} {}", "  each drag, in order (ms)", each.join(" "));
+    let each: Vec<String> = shown.iter().zip(&simulate).map(|(ms, s)| format!("{ms:.0} ({s:.0})")).collect();
+    println!("{:<58} {}", "  each drag in order: shown (simulate), ms", each.join(" "));
     let (m, _, max) = stats(&standard);
     println!("{:<58} {m:>9.1} s (max {max:.1} s)", "release to both plans settled (standard mesh)");
     println!("{:<58} {startup_s:>9.1} s", "start-up to both plans settled");

@@ -93,8 +93,8 @@ pub struct PlannerApp {
     /// Frame intervals measured for `frame_report` (ms), with the time the measurement began.
     frame_report: Option<(Instant, Option<Instant>, Vec<f64>)>,
     /// For `drag_report`: when the frame that shows a drag's result began, and how long after the last
-    /// pointer move its result was taken in (ms).
-    drag_shown: Option<(Instant, f64)>,
+    /// pointer move its result was taken in and how long its simulate took (ms).
+    drag_shown: Option<(Instant, f64, f64)>,
     /// For `drag_report`: the eye revision and plans last reported settled.
     settled_reported: Option<(u64, [Plan; 2])>,
     /// The last screenshot written.
@@ -330,11 +330,11 @@ impl eframe::App for PlannerApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.frames.begin();
-        if let Some((frame_began, taken_ms)) = self.drag_shown.take() {
+        if let Some((frame_began, taken_ms, solve_ms)) = self.drag_shown.take() {
             // This frame began after the previous one was painted and presented: that one showed the map.
             let shown_ms = taken_ms + frame_began.elapsed().as_secs_f64() * 1e3;
             self.drag_report(format!(
-                "drag report: the map showed the last pointer move's draft {shown_ms:.0} ms after it (result taken in after {taken_ms:.0} ms)"
+                "drag report: the map showed the last pointer move's draft {shown_ms:.0} ms after it (result taken in after {taken_ms:.0} ms; its simulate took {solve_ms:.0} ms)"
             ));
         }
         self.planner.scene_hint = Some((self.view.view, self.view.displacement_scale));
@@ -343,7 +343,8 @@ impl eframe::App for PlannerApp {
         let follow = self.planner.active_slot().follow_ms;
         if self.options.drag_report && follow != follow_before {
             if let Some(ms) = follow {
-                self.drag_shown = Some((Instant::now(), ms));
+                let solve_ms = self.planner.active_slot().outcome().map_or(f64::NAN, |o| o.timings_s.total_s * 1e3);
+                self.drag_shown = Some((Instant::now(), ms, solve_ms));
                 ctx.request_repaint();
             }
         }
