@@ -178,7 +178,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     // With `--drag-report` on, as `benches/window.rs` runs the window.
     let mut h = harness_with(|options| options.drag_report = true);
     settle(&mut h, "start-up");
-    // Settling is reported once, with where the apex is drawn and the scale (pixels: one point each here).
+    // Settling is reported once, with where the apex is drawn and the scale, in pixels.
     let reports = settled_reports(&h);
     assert_eq!(reports.len(), 1, "{reports:?}");
     let apex = screen(&h, 0, [0.0, 0.0]);
