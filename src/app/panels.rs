@@ -2,7 +2,7 @@
 //! code over `Planner`: every change goes through its methods.
 
 use eframe::egui::{self, Color32, RichText};
-use egui_plot::{Legend, Line, Plot};
+use egui_plot::{AxisHints, Line, LineStyle, Plot, log_grid_spacer};
 
 use crate::cornea::{Boundary, SchematicEye};
 use crate::mesh::Resolution;
@@ -125,8 +125,11 @@ pub fn intact_summary(ui: &mut egui::Ui, planner: &Planner) {
         Some(o) => {
             let k = &o.intact.sim_k;
             ui.label(format!(
-                "Sim-K {:.2} / {:.2} D @ {:.0} deg (cyl {:.2} D)",
-                k.k1_d, k.k2_d, k.steep_axis_deg, k.cylinder_d
+                "Sim-K {:.2} / {:.2} D{} (cyl {:.2} D)",
+                k.k1_d,
+                k.k2_d,
+                at_axis(k.cylinder_d, k.steep_axis_deg),
+                k.cylinder_d
             ));
             ui.label(format!(
                 "central power {:.2} D, apex uz {:.2} um",
@@ -404,8 +407,16 @@ fn depth_editor(ui: &mut egui::Ui, depth: &mut Depth, changed: &mut Option<&'sta
 }
 
 /// The numbers of one result, in rows (label, value).
+/// " @ 86 deg", or ", no axis" where the cylinder shows as 0.00 D: the axis of a cylinder that small is
+/// round-off of the solve, and it would jump from one result to the next on a spherical cornea.
+pub fn at_axis(cylinder_d: f64, axis_deg: f64) -> String {
+    if cylinder_d.abs() < 0.005 { ", no axis".into() } else { format!(" @ {axis_deg:.0} deg") }
+}
+
 pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
-    let k = |s: &crate::optics::keratometry::SimK| format!("{:.2} / {:.2} D @ {:.0}", s.k1_d, s.k2_d, s.steep_axis_deg);
+    let k = |s: &crate::optics::keratometry::SimK| {
+        format!("{:.2} / {:.2} D{}", s.k1_d, s.k2_d, at_axis(s.cylinder_d, s.steep_axis_deg))
+    };
     let pv = |s: &crate::optics::keratometry::SimK| {
         let p = PowerVector::from_sim_k(s);
         format!("J0 {:+.2}, J45 {:+.2} D", p.j0_d, p.j45_d)
@@ -418,10 +429,13 @@ pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
         ("K change 1.5 mm V", format!("{:+.2} D", o.keratometric_change_d.vertical)),
         ("Sim-K before", k(&o.sim_k_before)),
         ("Sim-K after", k(&o.sim_k_after)),
-        ("Induced cylinder", format!("{:.2} D @ {:.0} deg", o.induced_cylinder_d, o.induced_axis_deg)),
+        (
+            "Induced cylinder",
+            format!("{:.2} D{}", o.induced_cylinder_d, at_axis(o.induced_cylinder_d, o.induced_axis_deg)),
+        ),
         ("Coupling ratio", o.coupling_ratio.map_or("-".into(), |c| format!("{c:.2}"))),
-        ("Astigmatism before", format!("{:.2} D @ {:.0}", pre.magnitude_d, pre.axis_deg)),
-        ("Astigmatism after", format!("{:.2} D @ {:.0}", post.magnitude_d, post.axis_deg)),
+        ("Astigmatism before", format!("{:.2} D{}", pre.magnitude_d, at_axis(pre.magnitude_d, pre.axis_deg))),
+        ("Astigmatism after", format!("{:.2} D{}", post.magnitude_d, at_axis(post.magnitude_d, post.axis_deg))),
         ("Power vector before", pv(&o.sim_k_before)),
         ("Power vector after", pv(&o.sim_k_after)),
         (
@@ -506,16 +520,24 @@ pub fn meridian_profiles(o: &Outcome) -> [(String, Vec<[f64; 2]>); 2] {
 pub fn meridian_plot(ui: &mut egui::Ui, planner: &Planner, k: usize) {
     let Some(o) = planner.slots[k].outcome() else { return };
     ui.label(RichText::new("Refractive change along the meridians").strong());
-    let profiles = meridian_profiles(o);
+    let [(steep_name, steep), (flat_name, flat)] = meridian_profiles(o);
+    // The key sits above the plot, not in it: a legend inside covers a corner of the curves, and on an RK
+    // profile that corner is the periphery's return to zero. Flat is dashed so it shows where the two coincide.
+    let (steep_colour, flat_colour) = (Color32::from_rgb(235, 120, 95), Color32::from_rgb(105, 165, 235));
+    ui.horizontal(|ui| {
+        ui.colored_label(steep_colour, format!("--- {steep_name}"));
+        ui.colored_label(flat_colour, format!("- - {flat_name}"));
+    });
+    // Powers of two for the grid (0.5, 1, 2 mm across the map's 9 mm), and x labels allowed closer than
+    // egui_plot's 60 points: with its defaults a results column 270 points wide labels only 0 mm.
     Plot::new(("meridians", k))
         .height(170.0)
-        .legend(Legend::default())
-        .x_axis_label("mm from apex")
+        .x_grid_spacer(log_grid_spacer(2))
+        .custom_x_axes(vec![AxisHints::new_x().label("mm from apex").label_spacing(36.0..=50.0)])
         .y_axis_label("D")
         .show(ui, |plot| {
-            for (name, points) in profiles {
-                plot.line(Line::new(name, points));
-            }
+            plot.line(Line::new(steep_name, steep).color(steep_colour).width(1.5));
+            plot.line(Line::new(flat_name, flat).color(flat_colour).width(1.5).style(LineStyle::dashed_dense()));
         });
 }
 
@@ -548,4 +570,17 @@ pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) {
             ui.end_row();
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::at_axis;
+
+    #[test]
+    fn an_axis_is_shown_only_for_a_cylinder_that_shows() {
+        assert_eq!(at_axis(0.0049, 22.0), ", no axis");
+        assert_eq!(at_axis(-0.0049, 22.0), ", no axis");
+        assert_eq!(at_axis(0.005, 86.4), " @ 86 deg");
+        assert_eq!(at_axis(1.25, 179.6), " @ 180 deg");
+    }
 }
