@@ -65,6 +65,9 @@ const ABSOLUTE_ANCHORS: [[u8; 3]; 9] = [
     [130, 0, 60],
 ];
 
+/// Light to dark, for magnitudes (zero and up): the diverging scale's warm half from its neutral centre.
+const SEQUENTIAL_ANCHORS: [[u8; 3]; 4] = [[235, 235, 235], [250, 205, 180], [225, 90, 60], [150, 20, 30]];
+
 const DIVERGING_NEGATIVE: [[u8; 3]; 3] = [[30, 40, 150], [70, 130, 220], [180, 210, 245]];
 const DIVERGING_CENTRE: [u8; 3] = [235, 235, 235];
 const DIVERGING_POSITIVE: [[u8; 3]; 3] = [[250, 205, 180], [225, 90, 60], [150, 20, 30]];
@@ -81,6 +84,11 @@ fn format_value(v: f64, step: f64) -> String {
     format!("{v:.decimals$}")
 }
 
+/// A tick at every `every`-th bin edge, labelled to the precision of `step`.
+fn edge_ticks(edges: &[f64], every: usize, step: f64) -> Vec<Tick> {
+    edges.iter().step_by(every).map(|&e| Tick { value: e, label: format_value(e, step) }).collect()
+}
+
 impl ColourScale {
     /// Absolute keratometric power scale with fixed bins of `step` centred on 43.5 D (24 bins), the same
     /// for every map so maps of different eyes compare by colour.
@@ -89,13 +97,7 @@ impl ColourScale {
         let n = 24;
         let edges: Vec<f64> = (0..=n).map(|k| 43.5 + s * (k as f64 - n as f64 / 2.0)).collect();
         let colours = (0..n).map(|k| ramp(&ABSOLUTE_ANCHORS, k as f64 / (n - 1) as f64)).collect();
-        let tick_every = if s < 1.0 { 2 } else { 1 };
-        let ticks = edges
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| k % tick_every == 0)
-            .map(|(_, &e)| Tick { value: e, label: format_value(e, s) })
-            .collect();
+        let ticks = edge_ticks(&edges, if s < 1.0 { 2 } else { 1 }, s);
         Self { name: format!("absolute {s} D"), unit: "D".into(), edges, colours, ticks }
     }
 
@@ -129,6 +131,20 @@ impl ColourScale {
             })
             .collect();
         Self { name: format!("difference {step} {unit}"), unit: unit.into(), edges, colours, ticks }
+    }
+
+    /// Sequential scale from zero for magnitudes: a "nice" step so that `max` falls within at most 10 bins,
+    /// the lightest bin at zero and the darkest at the maximum. Ticks at the bin edges.
+    pub fn sequential(max: f64, unit: &str) -> Self {
+        let nice =
+            [0.01, 0.02, 0.05, 0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 2.5, 5.0, 10.0, 20.0, 25.0, 50.0, 100.0, 200.0, 500.0];
+        let target = if max.is_finite() && max > 0.0 { max } else { 1.0 };
+        let step = nice.iter().copied().find(|s| target / s <= 10.0).unwrap_or(target / 10.0);
+        let n = ((target / step).ceil() as usize).max(1);
+        let edges: Vec<f64> = (0..=n).map(|i| i as f64 * step).collect();
+        let colours = (0..n).map(|i| ramp(&SEQUENTIAL_ANCHORS, i as f64 / (n - 1).max(1) as f64)).collect();
+        let ticks = edge_ticks(&edges, if n > 6 { 2 } else { 1 }, step);
+        Self { name: format!("magnitude {step} {unit}"), unit: unit.into(), edges, colours, ticks }
     }
 
     /// Bin index of a value (clamped to the end bins); None for NaN.
@@ -171,6 +187,24 @@ mod tests {
         }
         let s = ColourScale::absolute_diopter(DiopterStep::OneAndHalf);
         assert_eq!(s.ticks.first().map(|t| t.label.as_str()), Some("25.5"));
+    }
+
+    #[test]
+    fn sequential_scale_starts_at_zero_and_covers_the_maximum() {
+        let s = ColourScale::sequential(50.66, "um");
+        assert_eq!(s.min(), 0.0);
+        assert!(s.max() >= 50.66 && s.max() < 50.66 + 10.0, "{:?}", s.edges);
+        assert!(s.colours.len() <= 10);
+        assert_eq!(s.colours[0], [235, 235, 235]);
+        assert_eq!(*s.colours.last().unwrap(), [150, 20, 30]);
+        assert_eq!(s.bin_of(0.0), Some(0));
+        assert_eq!(s.bin_of(50.0), Some(s.colours.len() - 1));
+        assert_eq!(s.ticks.first().map(|t| t.label.as_str()), Some("0"));
+        // Each bin darker than the one before (sum of channels falls).
+        let sum = |c: &[u8; 3]| c.iter().map(|&v| u32::from(v)).sum::<u32>();
+        assert!(s.colours.windows(2).all(|w| sum(&w[1]) < sum(&w[0])), "{:?}", s.colours);
+        // A tiny field still gets a scale.
+        assert!(ColourScale::sequential(0.0, "um").max() > 0.0);
     }
 
     #[test]

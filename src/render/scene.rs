@@ -217,7 +217,7 @@ impl Scene {
         });
         match view {
             View::Refraction => ColourScale::diverging(lo.abs().max(hi.abs()).max(0.05), "D"),
-            View::Displacement => ColourScale::diverging(hi.max(1e-3), "um"),
+            View::Displacement => ColourScale::sequential(hi.max(1e-3), "um"),
             View::Elevation => ColourScale::diverging(lo.abs().max(hi.abs()).max(1e-3), "um"),
             View::Axial | View::Tangential => ColourScale::absolute_diopter(DiopterStep::Half),
         }
