@@ -407,10 +407,14 @@ fn depth_editor(ui: &mut egui::Ui, depth: &mut Depth, changed: &mut Option<&'sta
 }
 
 /// The numbers of one result, in rows (label, value).
-/// " @ 86 deg", or ", no axis" where the cylinder shows as 0.00 D: the axis of a cylinder that small is
-/// round-off of the solve, and it would jump from one result to the next on a spherical cornea.
+/// Cylinders under this have no axis on screen. Plans with no astigmatic intent (RK 4, RK 8, hexagonal, on
+/// the default eye) still show up to 0.015 D of cylinder, from meshes that are not exactly symmetric, and its
+/// axis jumps from one result to the next; clinical keratometry resolves 0.12 D. The JSON keeps every value.
+pub const AXIS_FROM_D: f64 = 0.05;
+
+/// " @ 86 deg", or ", no axis" for a cylinder under `AXIS_FROM_D`.
 pub fn at_axis(cylinder_d: f64, axis_deg: f64) -> String {
-    if cylinder_d.abs() < 0.005 { ", no axis".into() } else { format!(" @ {axis_deg:.0} deg") }
+    if cylinder_d.abs() < AXIS_FROM_D { ", no axis".into() } else { format!(" @ {axis_deg:.0} deg") }
 }
 
 pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
@@ -497,10 +501,12 @@ pub fn results_panel(ui: &mut egui::Ui, planner: &Planner, k: usize) {
     }
 }
 
-/// Refractive change along the steep and flat meridians of the result (after surgery), in D against mm.
+/// Refractive change along the steep and flat meridians of the result (after surgery), in D against mm; the
+/// horizontal and vertical meridians where its cylinder has no axis (`AXIS_FROM_D`), so that the plot of a
+/// symmetric plan does not swing between along-the-cut and between-the-cuts with the round-off.
 pub fn meridian_profiles(o: &Outcome) -> [(String, Vec<[f64; 2]>); 2] {
     let map = &o.refractive_change_map;
-    let steep = o.sim_k_after.steep_axis_deg;
+    let k = &o.sim_k_after;
     let profile = |deg: f64| {
         let (s, c) = deg.to_radians().sin_cos();
         let rmax = map.grid.max_radius_mm;
@@ -511,6 +517,10 @@ pub fn meridian_profiles(o: &Outcome) -> [(String, Vec<[f64; 2]>); 2] {
             })
             .collect::<Vec<_>>()
     };
+    if k.cylinder_d.abs() < AXIS_FROM_D {
+        return [("0 deg".to_string(), profile(0.0)), ("90 deg".to_string(), profile(90.0))];
+    }
+    let steep = k.steep_axis_deg;
     [
         (format!("steep {steep:.0} deg"), profile(steep)),
         (format!("flat {:.0} deg", (steep + 90.0).rem_euclid(180.0)), profile(steep + 90.0)),
@@ -520,6 +530,7 @@ pub fn meridian_profiles(o: &Outcome) -> [(String, Vec<[f64; 2]>); 2] {
 pub fn meridian_plot(ui: &mut egui::Ui, planner: &Planner, k: usize) {
     let Some(o) = planner.slots[k].outcome() else { return };
     ui.label(RichText::new("Refractive change along the meridians").strong());
+    // Steep and flat, or 0 and 90 degrees where there is no axis.
     let [(steep_name, steep), (flat_name, flat)] = meridian_profiles(o);
     // The key sits above the plot, not in it: a legend inside covers a corner of the curves, and on an RK
     // profile that corner is the periphery's return to zero. Flat is dashed so it shows where the two coincide.
@@ -574,13 +585,35 @@ pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) {
 
 #[cfg(test)]
 mod tests {
-    use super::at_axis;
+    use super::{at_axis, meridian_profiles};
+    use crate::cornea::eye::Eye;
+    use crate::mesh::Resolution;
+    use crate::plan::Preset;
+    use crate::study::{SimulationOptions, simulate};
 
     #[test]
-    fn an_axis_is_shown_only_for_a_cylinder_that_shows() {
-        assert_eq!(at_axis(0.0049, 22.0), ", no axis");
-        assert_eq!(at_axis(-0.0049, 22.0), ", no axis");
-        assert_eq!(at_axis(0.005, 86.4), " @ 86 deg");
+    fn an_axis_is_shown_only_for_a_cylinder_over_the_mesh_noise() {
+        assert_eq!(at_axis(0.0499, 22.0), ", no axis");
+        assert_eq!(at_axis(-0.0499, 22.0), ", no axis");
+        assert_eq!(at_axis(0.05, 86.4), " @ 86 deg");
         assert_eq!(at_axis(1.25, 179.6), " @ 180 deg");
+    }
+
+    #[test]
+    fn the_meridian_plot_follows_an_astigmatic_result_and_holds_still_on_a_symmetric_one() {
+        let eye = Eye::default_eye();
+        let options = SimulationOptions::new(Resolution::Preview);
+        let rk4 = simulate(&eye, &Preset::Rk4.plan(), &options, None).expect("RK 4 solves");
+        assert!(rk4.sim_k_after.cylinder_d < super::AXIS_FROM_D, "{:?}", rk4.sim_k_after);
+        let [(a, along), (b, _)] = meridian_profiles(&rk4);
+        assert_eq!((a.as_str(), b.as_str()), ("0 deg", "90 deg"));
+        // A whole diameter of the map, through the apex.
+        assert!(along.len() > 100 && along.iter().any(|p| p[0].abs() < 0.05), "{along:?}");
+        let arcs = simulate(&eye, &Preset::Arcs90.plan(), &options, None).expect("paired arcs solve");
+        let k = arcs.sim_k_after;
+        assert!(k.cylinder_d > 0.5, "{k:?}");
+        let [(steep, _), (flat, _)] = meridian_profiles(&arcs);
+        assert_eq!(steep, format!("steep {:.0} deg", k.steep_axis_deg));
+        assert_eq!(flat, format!("flat {:.0} deg", (k.steep_axis_deg + 90.0).rem_euclid(180.0)));
     }
 }
