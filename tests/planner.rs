@@ -275,6 +275,13 @@ fn compare_view_shows_both_plans_with_one_scale_and_their_difference() {
     h.get_by_label(&format!("{:+.2}", a - b));
     assert!(h.query_by_label_contains("A: RK 4").is_some());
     assert!(h.query_by_label_contains("B: Paired arcuate").is_some() || h.query_by_label_contains("B: ").is_some());
+    // The A minus B map beside the table opens at full size in a window of its own.
+    assert!(h.query_by_label("Refractive change, A minus B").is_none());
+    h.get_by_label("Open A - B larger").click();
+    h.step();
+    h.step();
+    assert!(h.state().difference_open);
+    h.get_by_label("Refractive change, A minus B");
     // Linked cameras: zooming one panel zooms both (one camera is shared).
     let before = h.state().view.camera.half_height_mm;
     h.hover_at(rb.center());

@@ -83,6 +83,8 @@ pub struct PlannerApp {
     /// Where each panel was drawn in the last frame (tests move the mouse with it).
     pub panel_rects: [Option<egui::Rect>; 2],
     difference: Option<((usize, usize), egui::TextureHandle)>,
+    /// Whether the A minus B map is also shown at full size, in a window of its own.
+    pub difference_open: bool,
     intact_map: Option<(u64, egui::TextureHandle)>,
     pub frames: FrameStats,
     options: PlannerOptions,
@@ -120,6 +122,7 @@ impl PlannerApp {
             pending: None,
             panel_rects: [None, None],
             difference: None,
+            difference_open: false,
             intact_map: None,
             frames: FrameStats::default(),
             options,

@@ -13,8 +13,9 @@ use crate::optics::{ColourScale, Map};
 use crate::render::{Scene, View};
 
 /// The colour legend beside the viewport: one box per bin, ticks where the scale puts them (as on the PNG).
-fn legend(ui: &mut egui::Ui, scale: &ColourScale, view: View) {
-    let h = (ui.available_height() * 0.8).max(120.0);
+/// The colour scale beside panels `panel_h` high (no taller, so the row leaves the rest of the height alone).
+fn legend(ui: &mut egui::Ui, scale: &ColourScale, view: View, panel_h: f32) {
+    let h = (panel_h.min(ui.available_height()) * 0.8).max(120.0);
     let (rect, _) = ui.allocate_exact_size(Vec2::new(86.0, h + 30.0), egui::Sense::hover());
     let painter = ui.painter_at(rect);
     let text_colour = ui.visuals().text_color();
@@ -109,11 +110,27 @@ impl PlannerApp {
                 }
             }
         }
-        if let Some((_, tex)) = &self.difference {
-            let aspect = tex.aspect_ratio();
-            let w = size.x.min(size.y * aspect);
-            ui.add(egui::Image::new(tex).fit_to_exact_size(Vec2::new(w, w / aspect)));
-        }
+        let Some((_, tex)) = &self.difference else { return };
+        let aspect = tex.aspect_ratio();
+        let w = size.x.min((size.y - 24.0).max(40.0) * aspect);
+        ui.vertical(|ui| {
+            // The thumbnail beside the table is too small to read, so it opens at full size on request.
+            let thumb =
+                ui.add(egui::Image::new(tex).fit_to_exact_size(Vec2::new(w, w / aspect)).sense(egui::Sense::click()));
+            let larger = ui.button("Open A - B larger");
+            if thumb.on_hover_text("click for the full-size map").clicked() || larger.clicked() {
+                self.difference_open = true;
+            }
+        });
+        let mut open = self.difference_open;
+        egui::Window::new("Refractive change, A minus B").open(&mut open).resizable(true).default_width(660.0).show(
+            ui.ctx(),
+            |ui| {
+                let w = ui.available_width().max(200.0);
+                ui.add(egui::Image::new(tex).fit_to_exact_size(Vec2::new(w, w / aspect)));
+            },
+        );
+        self.difference_open = open;
     }
 
     pub(super) fn viewports(&mut self, ui: &mut egui::Ui) {
@@ -144,14 +161,15 @@ impl PlannerApp {
                     ui.ctx().data_mut(|d| d.insert_temp(egui::Id::unique("hover-mm"), p));
                 }
             }
-            legend(ui, &scale, self.view.view);
+            legend(ui, &scale, self.view.view, size.y);
         });
         if compare {
             ui.horizontal_top(|ui| {
                 let h = ui.available_height();
                 self.difference_view(ui, Vec2::new(h * 1.3, h));
                 ui.vertical(|ui| {
-                    egui::ScrollArea::vertical().id_salt("compare-table").show(ui, |ui| {
+                    // Both ways: the plan descriptions in the header are wider than the column left to it.
+                    egui::ScrollArea::both().id_salt("compare-table").show(ui, |ui| {
                         panels::compare_table(ui, &self.planner);
                     });
                 });
