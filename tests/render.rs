@@ -1,7 +1,7 @@
 //! GPU rendering on whatever adapter exists (in CI: Mesa's software lavapipe/llvmpipe): the refraction view
 //! of 4-incision RK shows the flattened centre in its legend bin's colour, four gaping cuts on the right
-//! meridians and the legend; it matches the committed reference within a perceptual tolerance; and the
-//! headless export needs no display.
+//! meridians and the legend; it matches the committed reference within a perceptual tolerance; side by side, each
+//! panel carries its own "computed from" label; and the headless export needs no display.
 
 use std::path::PathBuf;
 use std::process::Command;
@@ -155,5 +155,37 @@ fn headless_export_needs_no_display() {
         let (ox, oy) = layout.panel_origin(k);
         let p = img.get_pixel(ox + pw / 2, oy + ph / 2).0;
         assert!(p != [255, 255, 255], "panel {k} is empty");
+    }
+}
+
+/// Grey label pixels (the "computed from" text colour, anti-aliased) in a band of the picture.
+fn label_pixels(img: &RgbImage, x: std::ops::Range<u32>, y: std::ops::Range<u32>) -> usize {
+    y.flat_map(|y| x.clone().map(move |x| (x, y)))
+        .filter(|&(x, y)| {
+            let p = img.get_pixel(x, y).0;
+            // Text over white: grey, not the white background nor the disc's light grey.
+            p.iter().all(|&c| c < 150) && p.iter().max().zip(p.iter().min()).is_some_and(|(hi, lo)| hi - lo < 12)
+        })
+        .count()
+}
+
+#[test]
+fn side_by_side_each_panel_names_what_it_was_computed_from() {
+    let gpu = gpu();
+    let eye = Eye::default_eye();
+    let plan = Preset::Rk4.plan();
+    let preview =
+        simulate(&eye, &plan, &SimulationOptions::new(keratoplan::mesh::Resolution::Preview), None).expect("simulates");
+    let a = Scene::new(&preview, &eye.anterior, "A", View::Refraction, 15.0);
+    let mut b = a.clone();
+    b.label = format!("{} (the second panel's own label)", b.label);
+    let renderer = Renderer::new(&gpu);
+    let (w, h) = (2200, 1000);
+    let img = compose(&gpu, &renderer, &[&a, &b], &Camera::top(6.2), w, h).expect("renders");
+    let layout = PictureLayout::new(w, h, 2);
+    for k in 0..2 {
+        let (ox, oy) = layout.panel_origin(k);
+        let band = label_pixels(&img, ox + 12..ox + 400, oy + 32..oy + 48);
+        assert!(band > 150, "panel {k}: {band} label pixels under its plan name");
     }
 }

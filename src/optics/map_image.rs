@@ -48,6 +48,31 @@ impl TextPainter {
         lines
     }
 
+    /// `text` in at most `max_lines` lines no wider than `width`, at `size` or, where it does not fit, the
+    /// largest smaller size (down to 60 % of it) that holds it all; below that the last line is cut short
+    /// with an ellipsis. Returns the size chosen and the lines. A label of what a picture was computed from
+    /// must not lose its end (a compared plan's mesh) silently off the picture's edge.
+    pub fn fit(&self, text: &str, size: f32, width: f32, max_lines: usize) -> (f32, Vec<String>) {
+        let fits = |size: f32, lines: &[String]| lines.iter().all(|l| self.width(l, size, false) <= width);
+        let mut s = size;
+        while s >= 0.6 * size {
+            let lines = self.wrap(text, s, width, max_lines);
+            if fits(s, &lines) {
+                return (s, lines);
+            }
+            s -= 0.5;
+        }
+        let s = 0.6 * size;
+        let mut lines = self.wrap(text, s, width, max_lines);
+        if let Some(last) = lines.last_mut() {
+            while !last.is_empty() && self.width(&format!("{last}..."), s, false) > width {
+                last.pop();
+            }
+            last.push_str("...");
+        }
+        (s, lines)
+    }
+
     /// Draw `text` with its top-left corner at (x, y).
     pub fn draw(&self, img: &mut RgbImage, text: &str, x: f32, y: f32, size: f32, colour: [u8; 3], mono: bool) {
         let font = if mono { &self.mono } else { &self.sans };
@@ -137,9 +162,10 @@ pub fn render_map(map: &Map, scale: &ColourScale, title: &str, width: u32, heigh
     let mut img = RgbImage::from_pixel(width, height, Rgb([255, 255, 255]));
     let dark = [20, 20, 20];
     text.draw(&mut img, title, 20.0, 10.0, 26.0, dark, false);
-    // The source line can be long; wrap it into at most two lines that fit the width.
-    for (k, l) in text.wrap(&map.source, 15.0, width as f32 - 40.0, 2).iter().enumerate() {
-        text.draw(&mut img, l, 20.0, 42.0 + 17.0 * k as f32, 15.0, [70, 70, 70], false);
+    // The source line can be long (a difference map names both plans): at most two lines that fit the width.
+    let (size, lines) = text.fit(&map.source, 15.0, width as f32 - 40.0, 2);
+    for (k, l) in lines.iter().enumerate() {
+        text.draw(&mut img, l, 20.0, 42.0 + 1.13 * size * k as f32, size, [70, 70, 70], false);
     }
     // The map disc.
     let r_mm = map.grid.max_radius_mm;
@@ -211,4 +237,33 @@ pub fn write_map_png(map: &Map, scale: &ColourScale, title: &str, size: (u32, u3
         image::ImageError::IoError(source) => Error::Write { path: out.to_path_buf(), source },
         other => Error::Image { path: out.to_path_buf(), message: other.to_string() },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::TextPainter;
+
+    #[test]
+    fn a_long_label_shrinks_to_fit_and_is_cut_visibly_only_past_that() {
+        let text = TextPainter::new().expect("fonts");
+        let label = "A: default schematic eye | RK 4 incisions, 3 mm optical zone: 4 radial OZ 3 mm to 9 mm from 0 deg, 90 % | Standard mesh, Quadratic wedges | B: default schematic eye | paired 60 deg arcs at 7 mm: paired arcs 60 deg at 7 mm on 90 deg, 90 % | Preview mesh, Linear wedges";
+        let width = 600.0;
+        // At 15 px it needs three lines of 600 px; in two, it takes a smaller size and keeps every word.
+        assert!(text.wrap(label, 15.0, width, 3).len() == 3);
+        let (size, lines) = text.fit(label, 15.0, width, 2);
+        assert!((9.0..15.0).contains(&size), "{size}");
+        assert!(lines.len() <= 2);
+        assert!(lines.iter().all(|l| text.width(l, size, false) <= width), "{lines:?}");
+        assert_eq!(lines.join(" "), label);
+        // A label that fits keeps its size.
+        assert_eq!(
+            text.fit("default schematic eye", 15.0, width, 2),
+            (15.0, vec!["default schematic eye".to_string()])
+        );
+        // One that cannot fit even at 60 % ends in an ellipsis, inside the width.
+        let (size, lines) = text.fit(&label.repeat(3), 15.0, width, 2);
+        assert_eq!(size, 9.0);
+        let last = lines.last().expect("a line");
+        assert!(last.ends_with("...") && text.width(last, size, false) <= width, "{last}");
+    }
 }

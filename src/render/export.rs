@@ -63,12 +63,25 @@ pub fn compose(
             img.put_pixel(ox + x, oy + y, Rgb([p.0[0], p.0[1], p.0[2]]));
         }
         text.draw(&mut img, &scene.plan_name, (ox + 12) as f32, (oy + 8) as f32, 18.0, dark, false);
+        // Side by side, each panel says what it was computed from: the two plans may differ in mesh (one
+        // still on its preview) or eye revision, and a header naming only the first would mislabel the other.
+        if scenes.len() > 1 {
+            let (size, lines) = text.fit(&scene.label, 12.0, pw as f32 - 24.0, 3);
+            for (j, line) in lines.iter().enumerate() {
+                let y = (oy + 32) as f32 + 1.15 * size * j as f32;
+                text.draw(&mut img, line, (ox + 12) as f32, y, size, [70, 70, 70], false);
+            }
+        }
     }
     let title = format!("{} ({}), displacement x{}", view.title(), view.unit(), scenes[0].displacement_scale);
     text.draw(&mut img, &title, 16.0, 8.0, 24.0, dark, false);
-    let from = format!("{} | {}", scenes[0].label, gpu.adapter);
-    for (k, line) in text.wrap(&from, 13.0, width as f32 - 32.0, 2).iter().enumerate() {
-        text.draw(&mut img, line, 16.0, 38.0 + 15.0 * k as f32, 13.0, [70, 70, 70], false);
+    let from = match scenes {
+        [one] => format!("{} | {}", one.label, gpu.adapter),
+        _ => format!("rendered on {}; each panel names what it was computed from", gpu.adapter),
+    };
+    let (size, lines) = text.fit(&from, 13.0, width as f32 - 32.0, 2);
+    for (k, line) in lines.iter().enumerate() {
+        text.draw(&mut img, line, 16.0, 38.0 + 1.15 * size * k as f32, size, [70, 70, 70], false);
     }
     let lx = width - layout.legend_w + 20;
     draw_legend(&mut img, &text, &scale, lx, layout.title_h + 30, height - 20, 32);
