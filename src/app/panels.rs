@@ -501,54 +501,61 @@ pub fn results_panel(ui: &mut egui::Ui, planner: &Planner, k: usize) {
     }
 }
 
+/// One meridian's profile for the plot: its name, its angle (0 to 180 deg) and (mm, D) points, the mm
+/// positive toward the angle and negative on the opposite half-meridian.
+pub struct MeridianProfile {
+    pub name: String,
+    pub angle_deg: f64,
+    pub points: Vec<[f64; 2]>,
+}
+
 /// Refractive change along the steep and flat meridians of the result (after surgery), in D against mm; the
 /// horizontal and vertical meridians where its cylinder has no axis (`AXIS_FROM_D`), so that the plot of a
 /// symmetric plan does not swing between along-the-cut and between-the-cuts with the round-off.
-pub fn meridian_profiles(o: &Outcome) -> [(String, Vec<[f64; 2]>); 2] {
+pub fn meridian_profiles(o: &Outcome) -> [MeridianProfile; 2] {
     let map = &o.refractive_change_map;
     let k = &o.sim_k_after;
-    let profile = |deg: f64| {
+    let profile = |name: &str, deg: f64| {
+        // The angle the name gives: positive mm must point at it, not at the opposite half-meridian.
+        let deg = deg.rem_euclid(180.0);
         let (s, c) = deg.to_radians().sin_cos();
         let rmax = map.grid.max_radius_mm;
-        (0..=120)
+        let points = (0..=120)
             .filter_map(|i| {
                 let t = -rmax + 2.0 * rmax * i as f64 / 120.0;
                 map.value_at(t * c, t * s).map(|v| [t, v])
             })
-            .collect::<Vec<_>>()
+            .collect();
+        MeridianProfile { name: format!("{name}{deg:.0} deg"), angle_deg: deg, points }
     };
     if k.cylinder_d.abs() < AXIS_FROM_D {
-        return [("0 deg".to_string(), profile(0.0)), ("90 deg".to_string(), profile(90.0))];
+        return [profile("", 0.0), profile("", 90.0)];
     }
-    let steep = k.steep_axis_deg;
-    [
-        (format!("steep {steep:.0} deg"), profile(steep)),
-        (format!("flat {:.0} deg", (steep + 90.0).rem_euclid(180.0)), profile(steep + 90.0)),
-    ]
+    [profile("steep ", k.steep_axis_deg), profile("flat ", k.steep_axis_deg + 90.0)]
 }
 
 pub fn meridian_plot(ui: &mut egui::Ui, planner: &Planner, k: usize) {
     let Some(o) = planner.slots[k].outcome() else { return };
     ui.label(RichText::new("Refractive change along the meridians").strong());
     // Steep and flat, or 0 and 90 degrees where there is no axis.
-    let [(steep_name, steep), (flat_name, flat)] = meridian_profiles(o);
+    let [steep, flat] = meridian_profiles(o);
     // The key sits above the plot, not in it: a legend inside covers a corner of the curves, and on an RK
     // profile that corner is the periphery's return to zero. Flat is dashed so it shows where the two coincide.
     let (steep_colour, flat_colour) = (Color32::from_rgb(235, 120, 95), Color32::from_rgb(105, 165, 235));
     ui.horizontal(|ui| {
-        ui.colored_label(steep_colour, format!("--- {steep_name}"));
-        ui.colored_label(flat_colour, format!("- - {flat_name}"));
+        ui.colored_label(steep_colour, format!("--- {}", steep.name));
+        ui.colored_label(flat_colour, format!("- - {}", flat.name));
     });
     // Powers of two for the grid (0.5, 1, 2 mm across the map's 9 mm), and x labels allowed closer than
     // egui_plot's 60 points: with its defaults a results column 270 points wide labels only 0 mm.
     Plot::new(("meridians", k))
         .height(170.0)
         .x_grid_spacer(log_grid_spacer(2))
-        .custom_x_axes(vec![AxisHints::new_x().label("mm from apex").label_spacing(36.0..=50.0)])
+        .custom_x_axes(vec![AxisHints::new_x().label("mm from apex, + toward the angle").label_spacing(36.0..=50.0)])
         .y_axis_label("D")
         .show(ui, |plot| {
-            plot.line(Line::new(steep_name, steep).color(steep_colour).width(1.5));
-            plot.line(Line::new(flat_name, flat).color(flat_colour).width(1.5).style(LineStyle::dashed_dense()));
+            plot.line(Line::new(steep.name, steep.points).color(steep_colour).width(1.5));
+            plot.line(Line::new(flat.name, flat.points).color(flat_colour).width(1.5).style(LineStyle::dashed_dense()));
         });
 }
 
@@ -605,15 +612,29 @@ mod tests {
         let options = SimulationOptions::new(Resolution::Preview);
         let rk4 = simulate(&eye, &Preset::Rk4.plan(), &options, None).expect("RK 4 solves");
         assert!(rk4.sim_k_after.cylinder_d < super::AXIS_FROM_D, "{:?}", rk4.sim_k_after);
-        let [(a, along), (b, _)] = meridian_profiles(&rk4);
-        assert_eq!((a.as_str(), b.as_str()), ("0 deg", "90 deg"));
+        let [a, b] = meridian_profiles(&rk4);
+        assert_eq!((a.name.as_str(), b.name.as_str()), ("0 deg", "90 deg"));
         // A whole diameter of the map, through the apex.
-        assert!(along.len() > 100 && along.iter().any(|p| p[0].abs() < 0.05), "{along:?}");
-        let arcs = simulate(&eye, &Preset::Arcs90.plan(), &options, None).expect("paired arcs solve");
+        assert!(a.points.len() > 100 && a.points.iter().any(|p| p[0].abs() < 0.05), "{:?}", a.points);
+        // One arc at 50 deg: astigmatic, steep near 140 deg, and not symmetric under a half turn.
+        let arc = r#"{"version": 1, "name": "one arc", "incisions": [{"type": "arcuate", "optical_zone_mm": 7.0,
+            "arc_deg": 40, "axis_deg": 50, "paired": false, "depth_fraction": 0.9}]}"#;
+        let arc = crate::plan::parse_plan("one arc", arc).expect("a plan");
+        let arcs = simulate(&eye, &arc, &options, None).expect("the arc solves");
         let k = arcs.sim_k_after;
-        assert!(k.cylinder_d > 0.5, "{k:?}");
-        let [(steep, _), (flat, _)] = meridian_profiles(&arcs);
-        assert_eq!(steep, format!("steep {:.0} deg", k.steep_axis_deg));
-        assert_eq!(flat, format!("flat {:.0} deg", (k.steep_axis_deg + 90.0).rem_euclid(180.0)));
+        assert!(k.cylinder_d > 0.1 && k.steep_axis_deg > 90.0, "{k:?}");
+        let [steep, flat] = meridian_profiles(&arcs);
+        assert_eq!(steep.name, format!("steep {:.0} deg", k.steep_axis_deg));
+        assert_eq!(flat.name, format!("flat {:.0} deg", (k.steep_axis_deg + 90.0).rem_euclid(180.0)));
+        // Positive mm lie toward the named angle (it once took steep + 90 unreduced: the half-meridian
+        // opposite the label, so this arc showed at -3.5 mm on the "flat 51 deg" curve).
+        let map = &arcs.refractive_change_map;
+        for p in [&steep, &flat] {
+            assert!((0.0..180.0).contains(&p.angle_deg) && p.name.ends_with(&format!("{:.0} deg", p.angle_deg)));
+            let (s, c) = p.angle_deg.to_radians().sin_cos();
+            for q in &p.points {
+                assert_eq!(Some(q[1]), map.value_at(q[0] * c, q[0] * s), "{} at {} mm", p.name, q[0]);
+            }
+        }
     }
 }
