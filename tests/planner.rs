@@ -189,6 +189,11 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     assert!(reports[0].contains(&format!("{:.2} px per mm", per_mm * ppp)), "{}", reports[0]);
     let before = central(&h, 0);
     assert!(before < -0.5, "RK 4 flattens the centre: {before}");
+    // The progress bar of the next solve is measured against this one.
+    let took = h.state().planner.slots[0].outcome().map(|o| o.timings_s.total_s);
+    assert!(took.is_some_and(|t| t > 0.0));
+    assert_eq!(h.state().planner.expected_solve_s(0, Resolution::Preview), took);
+    assert_eq!(h.state().planner.expected_solve_s(0, Resolution::Standard), None, "none solved on it");
     // The numbers panel shows the value.
     h.get_by_label(&format!("{before:+.2} D"));
     let image_before = h.render().expect("renders");

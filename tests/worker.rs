@@ -183,3 +183,41 @@ fn a_job_with_a_rest_is_cancelled_once_newer_submissions_stop() {
     assert!(published.result.is_ok());
     assert_eq!(publications.load(Ordering::SeqCst), 1, "only the newest job is published");
 }
+
+#[test]
+fn a_standard_solve_waits_for_the_other_plans_and_says_so() {
+    // Two workers (plans A and B) each given a standard-mesh job: one solves, the other waits for it (one
+    // large solve at a time) and reports no solving time until its turn, so its progress is not counted
+    // from the wait.
+    let (a, _) = counting_worker();
+    let (b, _) = counting_worker();
+    assert!(a.solving_since().is_none(), "idle");
+    a.submit(job(1, Preset::Rk4.plan(), Resolution::Standard));
+    b.submit(job(1, Preset::Rk4.plan(), Resolution::Standard));
+    let start = Instant::now();
+    let (first, second) = loop {
+        let (sa, sb) = (a.solving_since(), b.solving_since());
+        if a.running().is_some() && b.running().is_some() && (sa.is_some() || sb.is_some()) {
+            break if sa.is_some() { (&a, &b) } else { (&b, &a) };
+        }
+        assert!(start.elapsed() < Duration::from_secs(20), "both jobs taken up");
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert!(second.running().is_some() && second.solving_since().is_none(), "the second waits");
+    let began = first.solving_since().expect("the first solves");
+    // Cancelled, the first frees the large solve; the second then begins, later than the first did.
+    first.cancel();
+    let start = Instant::now();
+    while second.solving_since().is_none() {
+        assert!(start.elapsed() < Duration::from_secs(20), "the second begins once the first is cancelled");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(second.solving_since().expect("solving") > began);
+    second.cancel();
+    let start = Instant::now();
+    while a.running().is_some() || b.running().is_some() {
+        assert!(start.elapsed() < Duration::from_secs(20), "cancelled jobs stop");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(a.solving_since().is_none() && b.solving_since().is_none());
+}

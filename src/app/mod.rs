@@ -297,8 +297,29 @@ impl PlannerApp {
                 if let Some(res) = slot.solving() {
                     // No spinner: its animation repaints every frame, and on a software rasterizer those
                     // frames take the CPU the solver needs. The elapsed time ticks twice a second instead.
-                    let secs = slot.submitted_at.map(|t| t.elapsed().as_secs_f64()).unwrap_or(0.0);
-                    ui.label(format!("{} solving {:?} mesh {:.0} s", slot.name, res, secs).to_lowercase());
+                    let what = format!("{} solving {:?} mesh", slot.name, res).to_lowercase();
+                    let since = slot.solving_since();
+                    let secs = since.map(|t| t.elapsed().as_secs_f64()).unwrap_or(0.0);
+                    match self.planner.expected_solve_s(k, res) {
+                        // One standard or fine solve runs at a time: the other plan's goes first.
+                        _ if since.is_none() => {
+                            let other = self.planner.slots[1 - k].name;
+                            ui.label(format!("{} waits for {other}'s {res:?} solve", slot.name).to_lowercase());
+                        }
+                        // Measured against the last solve at this resolution; not animated, for the same reason.
+                        Some(expected) if expected > 0.0 => {
+                            let text = if secs <= expected {
+                                format!("{what}: {secs:.0} of ~{expected:.0} s")
+                            } else {
+                                format!("{what}: {secs:.0} s (last {expected:.0} s)")
+                            };
+                            let fraction = (secs / expected).min(0.99) as f32;
+                            ui.add(egui::ProgressBar::new(fraction).desired_width(230.0).text(text));
+                        }
+                        _ => {
+                            ui.label(format!("{what} {secs:.0} s"));
+                        }
+                    }
                     if ui.button(format!("Cancel {}", slot.name)).clicked() {
                         self.planner.cancel(k);
                     }

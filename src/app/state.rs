@@ -59,8 +59,6 @@ pub struct Slot {
     /// (eye revision, plan, resolution) of a job whose preview must be followed by the chosen resolution.
     refine: Option<(u64, Plan)>,
     cache: Vec<(u64, Arc<Published>)>,
-    /// When the job now running was submitted (progress display).
-    pub submitted_at: Option<Instant>,
     /// Index of the selected incision.
     pub selected: Option<usize>,
     /// The last solve failure for the current plan.
@@ -86,7 +84,6 @@ impl Slot {
             seen_job: 0,
             refine: None,
             cache: vec![],
-            submitted_at: None,
             selected: None,
             failure: None,
             last_resolution: Resolution::Standard,
@@ -102,6 +99,11 @@ impl Slot {
 
     pub fn outcome(&self) -> Option<&Outcome> {
         self.shown.as_ref().and_then(|p| p.result.as_ref().ok())
+    }
+
+    /// When the running solve began (None while it waits for the other plan's standard or fine solve).
+    pub fn solving_since(&self) -> Option<Instant> {
+        self.worker.solving_since()
     }
 
     /// Whether a solve for this plan is running.
@@ -365,7 +367,6 @@ impl Planner {
         let options = self.options(resolution);
         let slot = &mut self.slots[k];
         slot.next_job += 1;
-        slot.submitted_at = Some(Instant::now());
         if resolution != Resolution::Preview {
             slot.last_resolution = resolution;
         }
@@ -432,6 +433,18 @@ impl Planner {
             }
         }
         changed
+    }
+
+    /// How long the last finished solve at `resolution` took (s): plan k's own, else the other plan's (for
+    /// any eye: the time follows the mesh resolution far more than the eye or plan). What the progress bar
+    /// measures a running solve against.
+    pub fn expected_solve_s(&self, k: usize, resolution: Resolution) -> Option<f64> {
+        [k, 1 - k].into_iter().find_map(|j| {
+            self.slots[j].cache.iter().rev().find_map(|(_, p)| {
+                let ok = p.options.mesh.resolution == resolution;
+                ok.then(|| p.result.as_ref().ok().map(|o| o.timings_s.total_s)).flatten()
+            })
+        })
     }
 
     pub fn freshness(&self, k: usize) -> Freshness {

@@ -67,6 +67,8 @@ struct Shared {
     latest: Mutex<Option<Arc<Published>>>,
     /// Revision now running (0: idle).
     running: AtomicU64,
+    /// When the running job began to simulate (None while it waits for the other plan's large solve).
+    solving_since: Mutex<Option<Instant>>,
     /// Whether the running job may be cancelled by a newer one.
     running_preemptible: AtomicBool,
     /// Cancel flag of the running job.
@@ -100,6 +102,7 @@ impl Worker {
         let shared = Arc::new(Shared {
             latest: Mutex::new(None),
             running: AtomicU64::new(0),
+            solving_since: Mutex::new(None),
             running_preemptible: AtomicBool::new(true),
             cancel: Mutex::new(Arc::new(AtomicBool::new(false))),
             newest: AtomicU64::new(0),
@@ -155,6 +158,13 @@ impl Worker {
     }
 
     /// Revision being solved now, if any.
+    /// When the running job began to simulate; None while nothing runs or the job still waits for the
+    /// other plan's standard or fine solve (one at a time).
+    pub fn solving_since(&self) -> Option<Instant> {
+        self.running()?;
+        *self.shared.solving_since.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
     pub fn running(&self) -> Option<u64> {
         match self.shared.running.load(Ordering::SeqCst) {
             0 => None,
@@ -234,6 +244,7 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             let rest_us = job.rest.map_or(0, |r| u64::try_from(r.as_micros()).unwrap_or(u64::MAX).max(1));
             shared.running_rest_us.store(rest_us, Ordering::SeqCst);
             shared.running.store(job.revision, Ordering::SeqCst);
+            *shared.solving_since.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = None;
         }
         shared.pending.fetch_sub(1, Ordering::SeqCst);
         // One large solve at a time in the whole program: plans A and B factoring the standard mesh side
@@ -245,6 +256,7 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             shared.running.store(0, Ordering::SeqCst);
             continue;
         }
+        *shared.solving_since.lock().unwrap_or_else(std::sync::PoisonError::into_inner) = Some(Instant::now());
         let result = simulate_reusing(&job.eye, &job.plan, &job.options, Some(&flag), &mut elements);
         let cancelled = || flag.load(Ordering::SeqCst) || matches!(result, Err(SimulationError::Cancelled));
         // A job cancelled during its last stage does not build a scene nobody will see (about 9 ms on the
