@@ -481,6 +481,11 @@ pub fn results_panel(ui: &mut egui::Ui, planner: &Planner, k: usize) {
     };
     let fresh = planner.freshness(k);
     let status = match fresh {
+        // A draft is solved on the preview mesh only: current, but not at the chosen accuracy yet.
+        super::state::Freshness::Current if o.computed_from.resolution != planner.resolution => RichText::new(
+            format!("preview mesh of the cut being drawn; {:?} mesh on release", planner.resolution).to_lowercase(),
+        )
+        .color(Color32::from_rgb(200, 120, 0)),
         super::state::Freshness::Current => RichText::new("up to date").color(Color32::DARK_GREEN),
         super::state::Freshness::Refining => {
             RichText::new("preview mesh; refining").color(Color32::from_rgb(200, 120, 0))

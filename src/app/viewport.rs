@@ -6,6 +6,7 @@ use std::sync::Arc;
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 use eframe::egui_wgpu;
 
+use crate::mesh::Resolution;
 use crate::optics::ColourScale;
 use crate::plan::Incision;
 use crate::render::{Camera, CameraKind, Frame, Gpu, Renderer, Scene, View};
@@ -254,6 +255,9 @@ pub fn show_panel(
     }
     let label = match fresh {
         Freshness::None => "solving...".to_string(),
+        Freshness::Current if slot.draft.is_some() && planner.resolution != Resolution::Preview => {
+            "preview mesh while drawing".to_string()
+        }
         Freshness::Current => String::new(),
         Freshness::Refining => format!("preview mesh - solving the {:?} mesh...", planner.resolution).to_lowercase(),
         Freshness::Stale => "updating: the map shows an earlier plan".into(),
