@@ -179,6 +179,7 @@ fn simulate_json_has_every_documented_field() {
         "central_change_d",
         "induced_cylinder_d",
         "induced_axis_deg",
+        "induced_tilt_deg",
         "max_displacement_mm",
         "max_principal_stress_mpa",
         "unknowns",

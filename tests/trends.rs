@@ -120,3 +120,33 @@ fn central_change_converges_with_the_mesh() {
         c[1]
     );
 }
+
+/// A fifth radial cut at 45 deg beside RK 4 tilts the central cornea (no half-turn symmetry). The tilt is
+/// taken out before the powers are measured, so the refractive change is continuous through the apex:
+/// 0.1 mm from it, every meridian's value lies near the apex's. Measured about the fixed axis, the tilt
+/// read as about (n - 1) tilt / r, near 6 D of difference between opposite sides at that radius.
+#[test]
+fn an_asymmetric_plan_s_tilt_leaves_no_spike_at_the_apex() {
+    let eye = Eye::default_eye();
+    let mut plan = rk4(3.0, 9.0, 0.9);
+    plan.incisions.push(Incision::Radial {
+        count: 1,
+        optical_zone_mm: 3.0,
+        outer_diameter_mm: Some(8.5),
+        length_mm: None,
+        axis_deg: 45.0,
+        depth: Depth::fraction(0.9),
+    });
+    let out = simulate(&eye, &plan, &SimulationOptions::new(Resolution::Preview), None).expect("solves");
+    assert!((0.05..0.5).contains(&out.induced_tilt_deg), "tilt {} deg", out.induced_tilt_deg);
+    let map = &out.refractive_change_map;
+    assert!((map.grid.radius(1) - 0.1).abs() < 1e-12);
+    let apex = map.value(0, 0);
+    let ring: Vec<f64> = (0..map.grid.meridians).map(|j| map.value(j, 1)).collect();
+    let worst = ring.iter().map(|v| (v - apex).abs()).fold(0.0, f64::max);
+    assert!(worst < 0.8, "0.1 mm from the apex: {ring:?} against {apex}");
+    // A symmetric plan has next to no tilt.
+    let symmetric =
+        simulate(&eye, &rk4(3.0, 9.0, 0.9), &SimulationOptions::new(Resolution::Preview), None).expect("solves");
+    assert!(symmetric.induced_tilt_deg < 0.02, "RK 4 tilt {} deg", symmetric.induced_tilt_deg);
+}

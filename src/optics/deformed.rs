@@ -62,6 +62,23 @@ impl<S: Surface> DeformedSurface<S> {
         Self { base: self.base.clone(), nodes: Arc::clone(&self.nodes), delta, extent_mm: self.extent_mm }
     }
 
+    /// This surface turned to meet `reference` square at the apex: the difference of their sag slopes there
+    /// (the tilt the incisions give the central cornea: 0.1 deg for a fifth radial cut at 45 deg beside RK 4,
+    /// 0.27 deg for the crossing plan, under 0.01 deg for plans symmetric under a half turn) is taken out of
+    /// the sag change as a linear term, which the cubic fit reproduces exactly. Axial powers about the fixed
+    /// axis would otherwise read the tilt as (n - 1) tilt / r of power, one sign each side of the apex: 3 D
+    /// at 0.2 mm and 0.4 D at the 3 mm zone for the fifth cut. A topographer is aligned on the cornea at
+    /// each examination, so the change it shows has no such term. Sim-K, keratometry and the apical power
+    /// hardly feel a tilt; the maps do. Returns the surface and the tilt removed (sag slopes along x, y).
+    pub fn aligned_to(mut self, reference: &Self) -> (Self, [f64; 2]) {
+        let [own, other] = reference_slopes(&self, reference);
+        let tilt = [own.sx - other.sx, own.sy - other.sy];
+        for (d, p) in self.delta.iter_mut().zip(&self.nodes.points) {
+            *d -= tilt[0] * p[0] + tilt[1] * p[1];
+        }
+        (self, tilt)
+    }
+
     /// Sag change at (x, y) with derivatives, by the local cubic fit.
     pub fn delta_sag(&self, x: f64, y: f64) -> Sag {
         self.nodes.fit_widening([&self.delta[..]], x, y).map_or(ZERO_SAG, |[s]| s)
@@ -77,6 +94,15 @@ impl<S: Surface> DeformedSurface<S> {
         let [a, b] = self.nodes.fit_widening([&self.delta[..], &other.delta[..]], x, y).unwrap_or([ZERO_SAG; 2]);
         let (base_a, base_b) = (self.base.sag(x, y), other.base.sag(x, y));
         [base_a + a, base_b + b]
+    }
+}
+
+/// The sag changes of `a` and `b` at the apex, with their derivatives (one fit where they are siblings).
+fn reference_slopes<S: Surface>(a: &DeformedSurface<S>, b: &DeformedSurface<S>) -> [Sag; 2] {
+    if Arc::ptr_eq(&a.nodes, &b.nodes) {
+        a.nodes.fit_widening([&a.delta[..], &b.delta[..]], 0.0, 0.0).unwrap_or([ZERO_SAG; 2])
+    } else {
+        [a.delta_sag(0.0, 0.0), b.delta_sag(0.0, 0.0)]
     }
 }
 
@@ -310,5 +336,44 @@ mod tests {
         let k = d.principal_curvatures(1.5, 1.0);
         let expect = target.principal_curvatures(1.5, 1.0).mean();
         assert!((337.5 * (k.mean() - expect)).abs() < 5e-3);
+    }
+
+    /// A flattening with a tilt on top: aligned to the intact surface, the tilt is found and removed, and
+    /// the axial power near the apex is the untilted flattening's; left in, it adds about tilt / r.
+    #[test]
+    fn an_induced_tilt_is_removed_before_powers_are_taken() {
+        use crate::optics::curvature::axial_curvature;
+        let base = Conic::new(7.8, 0.0);
+        let target = Conic::new(7.9, 0.0);
+        let tilt = 0.003;
+        let mut pts = Vec::new();
+        for i in -40..=40 {
+            for j in -40..=40 {
+                let (x, y) = (i as f64 * 0.1 + 0.013 * j as f64 % 0.05, j as f64 * 0.1);
+                if x.hypot(y) <= 4.0 {
+                    pts.push([x, y]);
+                }
+            }
+        }
+        let flatten = |p: &[f64; 2]| base.sag(p[0], p[1]).s - target.sag(p[0], p[1]).s;
+        let intact = DeformedSurface::new(base, pts.clone(), &vec![[0.0; 3]; pts.len()], 0.5, 4.0);
+        let plain = intact.sibling(&pts.iter().map(|p| [0.0, 0.0, flatten(p)]).collect::<Vec<_>>());
+        // A vertical displacement of -tilt x is a sag change of +tilt x: the surface turned about y.
+        let tilted = intact.sibling(&pts.iter().map(|p| [0.0, 0.0, flatten(p) - tilt * p[0]]).collect::<Vec<_>>());
+        let (aligned, found) = tilted.clone().aligned_to(&intact);
+        assert!((found[0] - tilt).abs() < 1e-9 && found[1].abs() < 1e-9, "{found:?}");
+        let (same, none) = plain.clone().aligned_to(&intact);
+        assert!(none[0].abs() < 1e-9 && none[1].abs() < 1e-9, "an untilted flattening has no tilt: {none:?}");
+        for (x, y) in [(0.3, 0.0), (-0.3, 0.0), (1.5, 0.0), (0.0, 0.8), (1.0, -1.0)] {
+            let phi = f64::atan2(y, x);
+            let want = axial_curvature(&plain, x, y, phi);
+            assert!((axial_curvature(&aligned, x, y, phi) - want).abs() < 1e-9, "at ({x}, {y})");
+            assert!((axial_curvature(&same, x, y, phi) - want).abs() < 1e-12);
+            // Left in, the tilt reads as curvature tilt cos(phi) / r, less the slope's factor (1 + s_r^2)^-1.5
+            // (0.95 at 1.5 mm).
+            let r = f64::hypot(x, y);
+            let extra = axial_curvature(&tilted, x, y, phi) - want;
+            assert!((extra - tilt * phi.cos() / r).abs() < 0.1 * tilt / r, "at ({x}, {y}): {extra}");
+        }
     }
 }

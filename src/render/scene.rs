@@ -92,9 +92,11 @@ impl Scene {
         let extent = mesh.planar.radius_mm;
         let points: Vec<[f64; 2]> = f.anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
         let at_anterior = |s: &[[f64; 3]]| -> Vec<[f64; 3]> { f.anterior_nodes.iter().map(|&v| s[v]).collect() };
-        let after = DeformedSurface::new(anterior.clone(), points, &at_anterior(u), fit, extent);
-        // A sibling of `after`, so the refractive change at a node is one fit for both surfaces.
-        let before = (view == View::Refraction).then(|| after.sibling(&at_anterior(&f.intact.displacements)));
+        let intact = DeformedSurface::new(anterior.clone(), points, &at_anterior(&f.intact.displacements), fit, extent);
+        // Siblings, so the refractive change at a node is one fit for both surfaces; the incised one turned to
+        // meet the intact one square at the apex, as `study::simulate` measures it.
+        let (after, _) = intact.sibling(&at_anterior(u)).aligned_to(&intact);
+        let before = (view == View::Refraction).then_some(intact);
         let sphere = (view == View::Elevation).then(|| crate::optics::map::best_fit_sphere(&after, 4.0));
         let value_at = |node: usize| -> f64 {
             let p = mesh.node_info[node].planar;

@@ -139,6 +139,9 @@ pub struct Outcome {
     /// arcuate or transverse incisions.
     pub coupling_ratio: Option<f64>,
     pub apex_displacement_mm: [f64; 3],
+    /// Tilt of the incised central cornea against the intact one (deg), taken out before its powers, maps
+    /// and Sim-K are measured, as a topographer aligned on the cornea would (`DeformedSurface::aligned_to`).
+    pub induced_tilt_deg: f64,
     pub max_displacement_mm: f64,
     pub max_principal_stress_mpa: f64,
     pub unknowns: usize,
@@ -313,7 +316,7 @@ pub fn simulate_reusing(
             fit_radius,
             eye.limbus_radius_mm(),
         );
-        let after = before.sibling(&displacements(&incised));
+        let (after, tilt) = before.sibling(&displacements(&incised)).aligned_to(&before);
         let maps = axial_power_maps_together(
             &before,
             &after,
@@ -333,9 +336,9 @@ pub fn simulate_reusing(
             Ok([b, a]) => (Ok(b), Ok(a)),
             Err(e) => (Err(e.clone()), Err(e)),
         };
-        (optics(&before, sim_ks[0], map_before), optics(&after, sim_ks[1], map_after))
+        (optics(&before, sim_ks[0], map_before), optics(&after, sim_ks[1], map_after), tilt)
     };
-    let ((before, after), stress) =
+    let ((before, after, tilt), stress) =
         rayon::join(measure, || fem::max_principal_stress(&mesh, eye, &incised.displacements, integrated.as_ref()));
     let stress = stress.map_err(fem_err(State::Incised))?;
     if integrated.is_some() {
@@ -388,6 +391,7 @@ pub fn simulate_reusing(
         induced_axis_deg: sia.axis_deg,
         coupling_ratio,
         apex_displacement_mm: incised.displacements[apex],
+        induced_tilt_deg: tilt[0].hypot(tilt[1]).atan().to_degrees(),
         max_displacement_mm,
         max_principal_stress_mpa: stress.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         unknowns: incised.unknowns,
