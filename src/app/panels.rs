@@ -452,6 +452,8 @@ pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
             ),
         ),
         ("Max displacement", format!("{:.2} um", o.max_displacement_mm * 1e3)),
+        // The maps and powers are of the incised cornea turned back by this much (`study::Outcome`).
+        ("Central tilt taken out", format!("{:.3} deg", o.induced_tilt_deg)),
         ("Max principal stress", format!("{:.3} MPa", o.max_principal_stress_mpa)),
         ("Unknowns", o.unknowns.to_string()),
         ("Worst residual", format!("{:.1e}", o.relative_residual)),
@@ -525,9 +527,11 @@ pub fn meridian_profiles(o: &Outcome) -> [MeridianProfile; 2] {
         let deg = deg.rem_euclid(180.0);
         let (s, c) = deg.to_radians().sin_cos();
         let rmax = map.grid.max_radius_mm;
-        let points = (0..=120)
+        // Half a step off the apex: the map's apex value belongs to meridian 0 (value_at(0, 0)), so a point
+        // there would put a notch in every other meridian's curve.
+        let points = (0..120)
             .filter_map(|i| {
-                let t = -rmax + 2.0 * rmax * i as f64 / 120.0;
+                let t = -rmax + 2.0 * rmax * (i as f64 + 0.5) / 120.0;
                 map.value_at(t * c, t * s).map(|v| [t, v])
             })
             .collect();
