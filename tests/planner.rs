@@ -7,6 +7,7 @@ use eframe::egui::{self, Key, Modifiers, Pos2, Vec2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
+use keratoplan::app::pick::Projection;
 use keratoplan::app::tools::polar;
 use keratoplan::app::viewport::panel_point;
 use keratoplan::app::{PlannerApp, PlannerOptions};
@@ -380,4 +381,45 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     h.step();
     assert!(h.state().planner.slots[0].doc.plan.incisions.is_empty(), "discard starts a new plan");
     settle(&mut h, "after New");
+}
+
+#[test]
+fn in_the_3d_view_a_click_on_a_drawn_cut_selects_it() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    h.get_by_label("3D").click();
+    for _ in 0..3 {
+        h.step();
+    }
+    // RK 4's cut at 0 deg, 3 mm out (across the view, so that the lift moves it off itself on screen),
+    // where the GPU draws it: on the displaced surface, exaggerated x20.
+    let p = [3.0, 0.0];
+    let (drawn, reference) = {
+        let app = h.state_mut();
+        let rect = app.panel_rects[0].expect("panel drawn");
+        let scene = app.gpu.as_mut().expect("wgpu").scene(&app.planner, 0, &app.view).expect("a scene");
+        assert!(scene.displacement_scale > 1.0);
+        let proj = Projection::new(&app.view.camera, rect.width(), rect.height());
+        let q = proj.to_pixel(scene.displaced_point(&app.planner.eye.anterior, p[0], p[1])).expect("in front");
+        (rect.min + Vec2::new(q[0], q[1]), panel_point(rect, &app.view, &app.planner.eye, p).expect("in front"))
+    };
+    // The exaggerated inflation moves the cut on screen: a pick on the reference surface would miss it.
+    assert!(drawn.distance(reference) > 8.0, "drawn {drawn:?}, reference {reference:?}");
+    h.hover_at(drawn);
+    h.step();
+    h.drag_at(drawn);
+    h.step();
+    h.drop_at(drawn);
+    h.step();
+    h.step();
+    assert_eq!(h.state().planner.slots[0].selected, Some(0), "the click on the drawn cut selects RK 4");
+    // Clicking where the reference surface would put that point selects nothing there.
+    h.hover_at(reference);
+    h.step();
+    h.drag_at(reference);
+    h.step();
+    h.drop_at(reference);
+    h.step();
+    h.step();
+    assert_eq!(h.state().planner.slots[0].selected, None, "the reference point's pixel is off the drawn cut");
 }

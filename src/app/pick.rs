@@ -47,32 +47,68 @@ impl Projection {
     pub fn pick(&self, eye: &Eye, pixel: [f32; 2]) -> Option<[f64; 2]> {
         let (o, d) = self.ray(pixel);
         let (o, d) = (o.as_dvec3(), d.as_dvec3());
-        let limbus = eye.limbus_radius_mm();
         // Height of the ray above the surface (positive in front of the cornea).
         let above = |t: f64| {
             let p = o + d * t;
             p.z + eye.anterior.sag(p.x, p.y).s
         };
         // March from the near plane (the camera sits well in front of the eye) to the first crossing.
-        let (t_max, steps) = (80.0, 800);
-        let mut t0 = 0.0;
-        let mut f0 = above(t0);
-        for k in 1..=steps {
-            let t1 = t_max * k as f64 / steps as f64;
-            let f1 = above(t1);
-            if f0 > 0.0 && f1 <= 0.0 {
-                let (mut a, mut b) = (t0, t1);
-                for _ in 0..50 {
-                    let m = 0.5 * (a + b);
-                    if above(m) > 0.0 { a = m } else { b = m }
-                }
-                let p = o + d * (0.5 * (a + b));
-                return (p.x.hypot(p.y) <= limbus).then_some([p.x, p.y]);
-            }
-            (t0, f0) = (t1, f1);
-        }
-        None
+        let t = first_crossing(above, 0.0, 80.0, 800, 50)?;
+        let p = o + d * t;
+        (p.x.hypot(p.y) <= eye.limbus_radius_mm()).then_some([p.x, p.y])
     }
+
+    /// `pick` on the surface as drawn, of height `z(x, y)` (a scene's surface, displaced and exaggerated):
+    /// the ray's first crossing with it over the limbus disc, marched along the part of the ray above that
+    /// disc (about 160 height evaluations). None where the ray does not meet it there.
+    pub fn pick_on(&self, eye: &Eye, pixel: [f32; 2], z: impl Fn(f64, f64) -> f64) -> Option<[f64; 2]> {
+        let (o, d) = self.ray(pixel);
+        let (o, d) = (o.as_dvec3(), d.as_dvec3());
+        let limbus = eye.limbus_radius_mm();
+        // Where the ray is over the limbus disc: |o + t d| (in x, y) <= limbus.
+        let (a, b, c) = (d.x * d.x + d.y * d.y, o.x * d.x + o.y * d.y, o.x * o.x + o.y * o.y - limbus * limbus);
+        let (t0, t1) = if a < 1e-12 {
+            // Straight down (the top view): over the disc everywhere or nowhere.
+            if c > 0.0 {
+                return None;
+            }
+            (0.0, 80.0)
+        } else {
+            let disc = b * b - a * c;
+            if disc < 0.0 {
+                return None;
+            }
+            ((-b - disc.sqrt()) / a, (-b + disc.sqrt()) / a)
+        };
+        let above = |t: f64| {
+            let p = o + d * t;
+            p.z - z(p.x, p.y)
+        };
+        let t = first_crossing(above, t0.max(0.0), t1.max(0.0), 128, 30)?;
+        let p = o + d * t;
+        (p.x.hypot(p.y) <= limbus * (1.0 + 1e-9)).then_some([p.x, p.y])
+    }
+}
+
+/// The first t in [t0, t1] where `above` goes from positive to not, marched in `steps` and bisected
+/// `bisections` times.
+fn first_crossing(above: impl Fn(f64) -> f64, t0: f64, t1: f64, steps: usize, bisections: usize) -> Option<f64> {
+    let mut a = t0;
+    let mut fa = above(a);
+    for k in 1..=steps {
+        let b = t0 + (t1 - t0) * k as f64 / steps as f64;
+        let fb = above(b);
+        if fa > 0.0 && fb <= 0.0 {
+            let (mut lo, mut hi) = (a, b);
+            for _ in 0..bisections {
+                let m = 0.5 * (lo + hi);
+                if above(m) > 0.0 { lo = m } else { hi = m }
+            }
+            return Some(0.5 * (lo + hi));
+        }
+        (a, fa) = (b, fb);
+    }
+    None
 }
 
 /// The anterior-surface point over planar (x, y).
@@ -97,6 +133,34 @@ mod tests {
             }
             // A corner of the viewport misses the cornea.
             assert!(proj.pick(&eye, [1.0, 1.0]).is_none());
+        }
+    }
+
+    #[test]
+    fn pick_on_finds_the_drawn_surface_not_the_reference_one() {
+        let eye = Eye::default_eye();
+        // A drawn surface raised by up to 0.6 mm toward the viewer, more at the centre (an exaggerated
+        // inflation): a pixel of its point picks that point back, where picking the reference surface
+        // would land elsewhere in the 3D view.
+        let lift = |x: f64, y: f64| 0.6 * (-(x * x + y * y) / 20.0).exp();
+        let z = |x: f64, y: f64| surface_point(&eye, [x, y])[2] + lift(x, y);
+        let proj = Projection::new(&Camera::orbit(6.5), 800.0, 600.0);
+        for p in [[0.0, 0.0], [2.0, 1.0], [-3.5, 2.5], [1.0, -4.0]] {
+            let pixel = proj.to_pixel([p[0], p[1], z(p[0], p[1])]).expect("in front");
+            let back = proj.pick_on(&eye, pixel, z).unwrap_or_else(|| panic!("{p:?} hits the cornea"));
+            assert!((back[0] - p[0]).hypot(back[1] - p[1]) < 1e-3, "{p:?} -> {back:?}");
+            // Picking the reference surface lands elsewhere, or beyond the cornea.
+            let reference = proj.pick(&eye, pixel);
+            assert!(reference.is_none_or(|q| (q[0] - p[0]).hypot(q[1] - p[1]) > 0.05), "{p:?}: {reference:?}");
+        }
+        // On the reference surface itself it agrees with `pick`, in both cameras; off the cornea, nothing.
+        for camera in [Camera::top(6.5), Camera::orbit(6.5)] {
+            let proj = Projection::new(&camera, 800.0, 600.0);
+            let pixel = proj.to_pixel(surface_point(&eye, [2.0, 1.0])).expect("in front");
+            let (a, b) = (proj.pick_on(&eye, pixel, |x, y| surface_point(&eye, [x, y])[2]), proj.pick(&eye, pixel));
+            let (a, b) = (a.expect("hit"), b.expect("hit"));
+            assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 1e-6, "{a:?} {b:?}");
+            assert!(proj.pick_on(&eye, [1.0, 1.0], |x, y| surface_point(&eye, [x, y])[2]).is_none());
         }
     }
 }

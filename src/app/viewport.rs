@@ -86,6 +86,39 @@ pub struct GpuView {
     pub last_render_ms: f64,
     /// Offscreen renders so far (a panel is re-rendered only when its result, view, camera or size changes).
     pub renders: u64,
+    /// Per panel: the drawn surface's sag changes at overlay points, memoised for its scene.
+    heights: [Heights; 2],
+}
+
+/// Sag changes of a scene's drawn surface (`Scene::surface`) on a 0.01 mm lattice of planar points. The
+/// overlays (every incision's path, the snap circle, handles) are the same points frame after frame, and
+/// each value is a local surface fit of a few microseconds, so each is fitted once per scene.
+#[derive(Default)]
+struct Heights {
+    /// The scene the values are of (held, so that no other scene can take its address).
+    scene: Option<Arc<Scene>>,
+    delta: std::collections::HashMap<(i32, i32), f64>,
+}
+
+/// Lattice spacing of `Heights` (mm): the sag change varies by well under a micrometre across it.
+const HEIGHT_LATTICE_MM: f64 = 0.01;
+
+impl Heights {
+    /// The drawn point over planar `p`: on the scene's displaced, exaggerated surface where there is a
+    /// scene, else on the eye's reference surface.
+    fn point(&mut self, scene: Option<&Arc<Scene>>, eye: &crate::cornea::Eye, p: [f64; 2]) -> [f64; 3] {
+        let Some(scene) = scene.filter(|s| s.displacement_scale != 0.0) else { return surface_point(eye, p) };
+        if !self.scene.as_ref().is_some_and(|s| Arc::ptr_eq(s, scene)) || self.delta.len() > 200_000 {
+            self.scene = Some(Arc::clone(scene));
+            self.delta.clear();
+        }
+        let key = ((p[0] / HEIGHT_LATTICE_MM).round() as i32, (p[1] / HEIGHT_LATTICE_MM).round() as i32);
+        let delta = *self.delta.entry(key).or_insert_with(|| {
+            let q = [f64::from(key.0) * HEIGHT_LATTICE_MM, f64::from(key.1) * HEIGHT_LATTICE_MM];
+            scene.surface.delta_sag(q[0], q[1]).s
+        });
+        scene.displaced_with(&eye.anterior, p[0], p[1], delta)
+    }
 }
 
 impl GpuView {
@@ -105,6 +138,7 @@ impl GpuView {
             panels: [PanelTexture::default(), PanelTexture::default()],
             last_render_ms: 0.0,
             renders: 0,
+            heights: [Heights::default(), Heights::default()],
         }
     }
 
@@ -202,7 +236,8 @@ pub fn show_panel(
     let painter = ui.painter_at(rect);
     let ppp = ui.ctx().pixels_per_point();
     let px = [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
-    let texture = gpu.scene(planner, k, settings).and_then(|scene| gpu.texture(k, &scene, &settings.camera, scale, px));
+    let scene = gpu.scene(planner, k, settings);
+    let texture = scene.as_ref().and_then(|scene| gpu.texture(k, scene, &settings.camera, scale, px));
     // One layer of pixels only: on a software rasterizer every full-panel layer costs tens of milliseconds.
     match texture {
         Some(source) => {
@@ -214,7 +249,11 @@ pub fn show_panel(
     }
     let proj = Projection::new(&settings.camera, rect.width(), rect.height());
     let eye = Arc::clone(&planner.eye);
-    let on_screen = |p: [f64; 2]| to_screen(rect, &proj, surface_point(&eye, p));
+    // Overlays and picking on the surface as drawn (displaced and exaggerated), not the reference one:
+    // in the 3D view at x20 they would lie up to a millimetre off the cuts the GPU draws.
+    let heights = std::cell::RefCell::new(std::mem::take(&mut gpu.heights[k]));
+    let point = |p: [f64; 2]| heights.borrow_mut().point(scene.as_ref(), &eye, p);
+    let on_screen = |p: [f64; 2]| to_screen(rect, &proj, point(p));
 
     // Overlays: the plan being edited (it differs from the rendered one while a solve is pending), the
     // optical-zone circle the tools snap to, and the selected incision's handles.
@@ -289,7 +328,7 @@ pub fn show_panel(
     }
 
     let mut out = ViewportResponse { rect: Some(rect), ..Default::default() };
-    let pick = |pos: Pos2| proj.pick(&eye, [pos.x - rect.min.x, pos.y - rect.min.y]);
+    let pick = |pos: Pos2| proj.pick_on(&eye, [pos.x - rect.min.x, pos.y - rect.min.y], |x, y| point([x, y])[2]);
     if let Some(pos) = response.hover_pos() {
         out.hovered_mm = pick(pos);
     }
@@ -306,6 +345,7 @@ pub fn show_panel(
     }
     let press_origin = ui.input(|i| i.pointer.press_origin());
     handle_primary(planner, settings, k, &response, press_origin, drag, &pick);
+    gpu.heights[k] = heights.into_inner();
     out
 }
 
@@ -416,7 +456,9 @@ fn select_at(planner: &mut Planner, k: usize, response: &egui::Response, pick: &
     planner.slots[k].selected = hit;
 }
 
-/// Screen position of a planar point in the last drawn panel rect (tests drive the mouse with this).
+/// Screen position of a planar point of the reference surface in the last drawn panel rect (tests drive
+/// the mouse with this). In the top view it is also the drawn surface's point (the view is along z); in
+/// the 3D view the drawn surface is displaced and exaggerated (`Scene::displaced_point`).
 pub fn panel_point(rect: Rect, settings: &ViewSettings, eye: &crate::cornea::Eye, p: [f64; 2]) -> Option<Pos2> {
     let proj = Projection::new(&settings.camera, rect.width(), rect.height());
     to_screen(rect, &proj, surface_point(eye, p))

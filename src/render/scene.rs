@@ -1,6 +1,8 @@
 //! What the GPU draws, built on the CPU from an outcome: the displaced anterior surface and cut walls with a
 //! scalar per vertex, and overlay lines. No GPU types here, so scenes are testable anywhere.
 
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
 use crate::cornea::Anterior;
@@ -74,6 +76,9 @@ pub struct Scene {
     pub central_range: (f64, f64),
     pub label: String,
     pub plan_name: String,
+    /// The incised anterior surface as drawn (before `aligned_to`: the geometry, not the optics), for
+    /// overlays and picking that must lie on what the GPU shows (`displaced_point`).
+    pub surface: Arc<DeformedSurface<Anterior>>,
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -95,7 +100,8 @@ impl Scene {
         let intact = DeformedSurface::new(anterior.clone(), points, &at_anterior(&f.intact.displacements), fit, extent);
         // Siblings, so the refractive change at a node is one fit for both surfaces; the incised one turned to
         // meet the intact one square at the apex, as `study::simulate` measures it.
-        let (after, _) = intact.sibling(&at_anterior(u)).aligned_to(&intact);
+        let drawn = intact.sibling(&at_anterior(u));
+        let (after, _) = drawn.clone().aligned_to(&intact);
         let before = (view == View::Refraction).then_some(intact);
         let sphere = (view == View::Elevation).then(|| crate::optics::map::best_fit_sphere(&after, 4.0));
         let value_at = |node: usize| -> f64 {
@@ -196,7 +202,8 @@ impl Scene {
             let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-30);
             v.normal = [(n[0] / len) as f32, (n[1] / len) as f32, (n[2] / len) as f32];
         }
-        let lines = overlay_lines(outcome, anterior, &after, displacement_scale);
+        let surface = Arc::new(drawn);
+        let lines = overlay_lines(outcome, |x, y| displaced_point(anterior, &surface, displacement_scale, x, y));
         if !range.0.is_finite() {
             range = (0.0, 1.0);
         }
@@ -209,7 +216,20 @@ impl Scene {
             central_range: range,
             label: outcome.computed_from.label(),
             plan_name: plan_name.to_string(),
+            surface,
         }
+    }
+
+    /// The point of the drawn (displaced, exaggerated) anterior surface over planar (x, y), where the cut
+    /// outlines and meridians of `lines` lie: the reference sag plus `displacement_scale` times the
+    /// incised sag change (to first order the same surface as the displaced vertices).
+    pub fn displaced_point(&self, anterior: &Anterior, x: f64, y: f64) -> [f64; 3] {
+        displaced_point(anterior, &self.surface, self.displacement_scale, x, y)
+    }
+
+    /// `displaced_point` with the incised sag change `delta_mm` at (x, y) given (a cached value).
+    pub fn displaced_with(&self, anterior: &Anterior, x: f64, y: f64, delta_mm: f64) -> [f64; 3] {
+        [x, y, -(anterior.sag(x, y).s + self.displacement_scale * delta_mm)]
     }
 
     /// The colour scale a view is read with, from the values of the scenes shown together.
@@ -228,20 +248,15 @@ impl Scene {
 
 /// Incision outlines, the optical-zone circle of the first incision that has one, and the 0-180 and 90-270
 /// meridians, lying on the displaced surface.
-fn overlay_lines(
-    outcome: &Outcome,
-    anterior: &Anterior,
-    after: &DeformedSurface<Anterior>,
-    scale: f64,
-) -> Vec<LineVertex> {
+/// See `Scene::displaced_point`.
+fn displaced_point(anterior: &Anterior, drawn: &DeformedSurface<Anterior>, scale: f64, x: f64, y: f64) -> [f64; 3] {
+    // Displaced sag, exaggerated like the surface (its change scaled).
+    [x, y, -(anterior.sag(x, y).s + scale * drawn.delta_sag(x, y).s)]
+}
+
+fn overlay_lines(outcome: &Outcome, point: impl Fn(f64, f64) -> [f64; 3]) -> Vec<LineVertex> {
     let mesh = &outcome.fields.mesh;
-    let on_surface = |x: f64, y: f64| {
-        let s_ref = anterior.sag(x, y).s;
-        let s_def = after.sag(x, y).s;
-        // Displaced sag, exaggerated like the surface (its change scaled).
-        let z = -(s_ref + scale * (s_def - s_ref));
-        [x as f32, y as f32, z as f32]
-    };
+    let on_surface = |x: f64, y: f64| point(x, y).map(|c| c as f32);
     let mut out = Vec::new();
     let polyline = |pts: &[[f64; 2]], colour: [f32; 3], out: &mut Vec<LineVertex>| {
         for w in pts.windows(2) {
