@@ -229,7 +229,7 @@ impl Scene {
 
     /// `displaced_point` with the incised sag change `delta_mm` at (x, y) given (a cached value).
     pub fn displaced_with(&self, anterior: &Anterior, x: f64, y: f64, delta_mm: f64) -> [f64; 3] {
-        [x, y, -(anterior.sag(x, y).s + self.displacement_scale * delta_mm)]
+        exaggerated(anterior, self.displacement_scale, x, y, delta_mm)
     }
 
     /// The colour scale a view is read with, from the values of the scenes shown together.
@@ -250,8 +250,12 @@ impl Scene {
 /// meridians, lying on the displaced surface.
 /// See `Scene::displaced_point`.
 fn displaced_point(anterior: &Anterior, drawn: &DeformedSurface<Anterior>, scale: f64, x: f64, y: f64) -> [f64; 3] {
-    // Displaced sag, exaggerated like the surface (its change scaled).
-    [x, y, -(anterior.sag(x, y).s + scale * drawn.delta_sag(x, y).s)]
+    exaggerated(anterior, scale, x, y, drawn.delta_sag(x, y).s)
+}
+
+/// The displaced sag over (x, y), exaggerated like the surface: its change `delta_mm` times `scale`.
+fn exaggerated(anterior: &Anterior, scale: f64, x: f64, y: f64, delta_mm: f64) -> [f64; 3] {
+    [x, y, -(anterior.sag(x, y).s + scale * delta_mm)]
 }
 
 fn overlay_lines(outcome: &Outcome, point: impl Fn(f64, f64) -> [f64; 3]) -> Vec<LineVertex> {
