@@ -423,3 +423,34 @@ fn in_the_3d_view_a_click_on_a_drawn_cut_selects_it() {
     h.step();
     assert_eq!(h.state().planner.slots[0].selected, None, "the reference point's pixel is off the drawn cut");
 }
+
+/// While a cut is drawn, the result shown is the draft's preview-mesh solve: on a standard-mesh planner the
+/// results panel and the map say so, and "up to date" returns once the released plan is solved on the
+/// standard mesh.
+#[test]
+fn a_drawn_cut_s_preview_is_not_called_up_to_date() {
+    let mut h = harness_with(|options| options.resolution = Resolution::Standard);
+    settle(&mut h, "start-up");
+    assert!(h.query_by_label("up to date").is_some());
+    h.get_by_label("Radial").click();
+    h.step();
+    drag(&mut h, polar(1.52, 45.0), polar(5.0, 45.0));
+    let draft = h.state().planner.slots[0].draft.clone().expect("a draft while dragging");
+    let start = Instant::now();
+    while h.state().planner.slots[0].shown.as_ref().is_none_or(|p| p.plan != draft) {
+        h.step();
+        assert!(start.elapsed() < Duration::from_secs(60), "the draft was never solved");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    h.step();
+    h.step();
+    let shown = h.state().planner.slots[0].outcome().expect("shown").computed_from.resolution;
+    assert_eq!(shown, Resolution::Preview);
+    assert!(h.query_by_label_contains("preview mesh of the cut being drawn").is_some(), "results panel");
+    assert!(h.query_by_label("up to date").is_none(), "the preview is not called up to date");
+    drop_at(&mut h, polar(5.0, 45.0));
+    settle(&mut h, "after the drag");
+    assert_eq!(h.state().planner.slots[0].outcome().expect("shown").computed_from.resolution, Resolution::Standard);
+    assert!(h.query_by_label_contains("preview mesh of the cut being drawn").is_none());
+    assert!(h.query_by_label("up to date").is_some());
+}

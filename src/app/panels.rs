@@ -623,8 +623,11 @@ mod tests {
         assert!(rk4.sim_k_after.cylinder_d < super::AXIS_FROM_D, "{:?}", rk4.sim_k_after);
         let [a, b] = meridian_profiles(&rk4);
         assert_eq!((a.name.as_str(), b.name.as_str()), ("0 deg", "90 deg"));
-        // A whole diameter of the map, through the apex.
+        // A whole diameter of the map, near the apex on both sides but never on it (its value belongs to
+        // meridian 0 only), symmetric in mm.
         assert!(a.points.len() > 100 && a.points.iter().any(|p| p[0].abs() < 0.05), "{:?}", a.points);
+        assert!(a.points.iter().all(|p| p[0] != 0.0));
+        assert!(a.points.iter().zip(a.points.iter().rev()).all(|(p, q)| (p[0] + q[0]).abs() < 1e-12));
         // One arc at 50 deg: astigmatic, steep near 140 deg, and not symmetric under a half turn.
         let arc = r#"{"version": 1, "name": "one arc", "incisions": [{"type": "arcuate", "optical_zone_mm": 7.0,
             "arc_deg": 40, "axis_deg": 50, "paired": false, "depth_fraction": 0.9}]}"#;
