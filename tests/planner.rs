@@ -62,6 +62,16 @@ fn screen(h: &Harness<'static, PlannerApp>, k: usize, p: [f64; 2]) -> Pos2 {
     panel_point(rect, &app.view, &app.planner.eye, p).expect("point in front of the camera")
 }
 
+/// Step the UI, the button still down, until plan A shows the draft's (preview) result.
+fn wait_for_draft(h: &mut Harness<'static, PlannerApp>, draft: &keratoplan::plan::Plan) {
+    let start = Instant::now();
+    while h.state().planner.slots[0].shown.as_ref().is_none_or(|p| p.plan != *draft) {
+        h.step();
+        assert!(start.elapsed() < Duration::from_secs(60), "the draft was never solved");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 /// Press at `from`, move in steps to `to`, release.
 fn drag(h: &mut Harness<'static, PlannerApp>, from: [f64; 2], to: [f64; 2]) {
     let p0 = screen(h, 0, from);
@@ -209,12 +219,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     let n0 = Preset::Rk4.plan().incisions.len();
     assert_eq!(draft.incisions.len(), n0 + 1);
     // While the button is still down the preview solve of the draft arrives and the map follows it.
-    let start = Instant::now();
-    while h.state().planner.slots[0].shown.as_ref().is_none_or(|p| p.plan != draft) {
-        h.step();
-        assert!(start.elapsed() < Duration::from_secs(60), "the draft was never solved");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for_draft(&mut h, &draft);
     h.step();
     let follow = h.state().planner.slots[0].follow_ms.expect("the drag latency is measured");
     assert!(follow > 0.0 && follow < 60_000.0, "{follow}");
@@ -436,12 +441,7 @@ fn a_drawn_cut_s_preview_is_not_called_up_to_date() {
     h.step();
     drag(&mut h, polar(1.52, 45.0), polar(5.0, 45.0));
     let draft = h.state().planner.slots[0].draft.clone().expect("a draft while dragging");
-    let start = Instant::now();
-    while h.state().planner.slots[0].shown.as_ref().is_none_or(|p| p.plan != draft) {
-        h.step();
-        assert!(start.elapsed() < Duration::from_secs(60), "the draft was never solved");
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    wait_for_draft(&mut h, &draft);
     h.step();
     h.step();
     let shown = h.state().planner.slots[0].outcome().expect("shown").computed_from.resolution;
