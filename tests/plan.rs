@@ -226,6 +226,43 @@ fn cuts_running_side_by_side_are_refused() {
 }
 
 #[test]
+fn the_incised_meridian_is_that_of_the_astigmatic_cuts_and_none_where_they_balance() {
+    let arc = |axis_deg: f64, arc_deg: f64| Incision::Arcuate {
+        optical_zone_mm: 7.0,
+        arc_deg,
+        axis_deg,
+        paired: true,
+        depth: D,
+    };
+    let t = |axis_deg: f64| Incision::Transverse { length_mm: 2.4, distance_mm: 3.0, axis_deg, paired: true, depth: D };
+    let near = |got: Option<f64>, want: f64| {
+        let got = got.expect("an incised meridian");
+        let off = (got - want).rem_euclid(180.0);
+        assert!(off.min(180.0 - off) < 1e-9, "meridian {got}, expected {want}");
+    };
+    near(plan(vec![arc(90.0, 60.0)]).astigmatic_meridian_deg(), 90.0);
+    // 175 and 15 deg are 20 deg apart across 0: the mean is 5 deg, not 95.
+    near(plan(vec![arc(175.0, 60.0), arc(15.0, 60.0)]).astigmatic_meridian_deg(), 5.0);
+    // The longer cuts pull the mean their way.
+    let m = plan(vec![arc(80.0, 90.0), arc(100.0, 30.0)]).astigmatic_meridian_deg().expect("one meridian");
+    assert!(m > 80.0 && m < 90.0, "{m}");
+    // Radial cuts beside an arc pair leave the arcs' meridian.
+    let rk = Preset::Rk4.plan().incisions[0].clone();
+    near(plan(vec![rk.clone(), t(30.0)]).astigmatic_meridian_deg(), 30.0);
+    assert_eq!(plan(vec![rk]).astigmatic_meridian_deg(), None);
+    assert_eq!(Preset::Hexagonal.plan().astigmatic_meridian_deg(), None, "three meridians 60 deg apart");
+    assert_eq!(plan(vec![arc(0.0, 60.0), arc(90.0, 60.0)]).astigmatic_meridian_deg(), None, "two perpendicular");
+    for preset in [Preset::Arcs45, Preset::Arcs60, Preset::Arcs90, Preset::TCuts] {
+        let p = preset.plan();
+        let first = p.incisions.iter().find_map(|i| match i {
+            Incision::Arcuate { axis_deg, .. } | Incision::Transverse { axis_deg, .. } => Some(*axis_deg),
+            _ => None,
+        });
+        near(p.astigmatic_meridian_deg(), first.expect("an astigmatic preset"));
+    }
+}
+
+#[test]
 fn plan_file_round_trips_and_reports_lines() {
     for preset in Preset::ALL {
         let p = preset.plan();

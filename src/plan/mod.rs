@@ -202,6 +202,37 @@ impl Plan {
         let parts: Vec<String> = self.incisions.iter().map(describe_incision).collect();
         format!("{}: {}", self.name, parts.join("; "))
     }
+
+    /// The meridian (deg, in [0, 180)) that the plan's arcuate and transverse cuts lie across, which they
+    /// flatten: the coupling ratio is measured along it. The cuts' meridians are averaged on the double
+    /// angle (a meridian and the one 180 deg round are the same), each weighted by its length. None without
+    /// such cuts, or where they balance out, the resultant being under half their total length: cuts on
+    /// three meridians 60 deg apart (hexagonal keratotomy) or on two perpendicular ones incise no one
+    /// meridian, and a ratio along the first of them would mean nothing.
+    pub fn astigmatic_meridian_deg(&self) -> Option<f64> {
+        let (mut c, mut s, mut total) = (0.0, 0.0, 0.0);
+        for incision in &self.incisions {
+            let (length, axis_deg, paired) = match *incision {
+                Incision::Arcuate { optical_zone_mm, arc_deg, axis_deg, paired, .. } => {
+                    (arc_deg.to_radians() * optical_zone_mm / 2.0, axis_deg, paired)
+                }
+                Incision::Transverse { length_mm, axis_deg, paired, .. } => (length_mm, axis_deg, paired),
+                Incision::Radial { .. } | Incision::Polyline { .. } => continue,
+            };
+            let w = if paired { 2.0 * length } else { length };
+            if !(w.is_finite() && w > 0.0 && axis_deg.is_finite()) {
+                continue;
+            }
+            let double = 2.0 * axis_deg.to_radians();
+            c += w * double.cos();
+            s += w * double.sin();
+            total += w;
+        }
+        if total == 0.0 || c.hypot(s) < 0.5 * total {
+            return None;
+        }
+        Some((s.atan2(c).to_degrees() / 2.0).rem_euclid(180.0))
+    }
 }
 
 fn depth_label(d: Depth) -> String {

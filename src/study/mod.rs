@@ -19,7 +19,7 @@ use crate::optics::deformed::DeformedSurface;
 use crate::optics::keratometry::{Keratometry, SimK, keratometry, sim_k_together};
 use crate::optics::map::axial_power_maps_together;
 use crate::optics::{Astigmatism, Map, PolarGrid, alpins, power_from_curvature};
-use crate::plan::{Incision, Plan};
+use crate::plan::Plan;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimulationError {
@@ -135,8 +135,9 @@ pub struct Outcome {
     /// Surgically induced astigmatism (Alpins SIA of Sim-K).
     pub induced_cylinder_d: f64,
     pub induced_axis_deg: f64,
-    /// Keratometric (1.5 mm) flattening in the incised meridian over the steepening 90 deg away; null without
-    /// arcuate or transverse incisions.
+    /// Keratometric (1.5 mm) flattening in the incised meridian (`Plan::astigmatic_meridian_deg`) over the
+    /// steepening 90 deg away; null without arcuate or transverse incisions, or where they incise no one
+    /// meridian.
     pub coupling_ratio: Option<f64>,
     pub apex_displacement_mm: [f64; 3],
     /// Tilt of the incised central cornea against the intact one (deg), taken out before its powers, maps
@@ -202,14 +203,6 @@ pub fn apex_node(mesh: &Mesh) -> usize {
             pa[0].hypot(pa[1]).total_cmp(&pb[0].hypot(pb[1]))
         })
         .unwrap_or(0)
-}
-
-/// The meridian the astigmatic incisions are centred on, if the plan has any.
-fn astigmatic_axis(plan: &Plan) -> Option<f64> {
-    plan.incisions.iter().find_map(|i| match i {
-        Incision::Arcuate { axis_deg, .. } | Incision::Transverse { axis_deg, .. } => Some(*axis_deg),
-        _ => None,
-    })
 }
 
 pub fn simulate(
@@ -299,7 +292,7 @@ pub fn simulate_reusing(
     let points: Vec<[f64; 2]> = anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
     let displacements =
         |s: &Solution| -> Vec<[f64; 3]> { anterior_nodes.iter().map(|&v| s.displacements[v]).collect() };
-    let axis = astigmatic_axis(plan);
+    let axis = plan.astigmatic_meridian_deg();
     let source = format!("{}; {}", eye.name, plan.name);
     let grid = PolarGrid::new(
         options.map_radius_mm.min(eye.limbus_radius_mm() - 0.3),
