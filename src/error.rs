@@ -3,6 +3,12 @@
 use std::fmt;
 use std::path::PathBuf;
 
+/// A number from the user's input as a message shows it: as written where that is short, with an exponent
+/// where `{}` would print hundreds of digits (1e300) or a long run of zeros (1e-9).
+pub fn shown(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e6).contains(&v.abs()) { format!("{v}") } else { format!("{v:e}") }
+}
+
 /// Something wrong in what the user gave us, located as precisely as we can.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InputError {

@@ -146,6 +146,12 @@ fn bad_meridian_files() {
         })),
         &["must be positive", "field `value`"],
     );
+    // A radius far outside any cornea (a unit error): refused on its line, not integrated out to it (1e300
+    // overflowed the integration grid's size and panicked).
+    let mut t = meridian_csv(|j, r| Some(format!("{},{r},43", j as f64 * 45.0)));
+    t.push_str("315,1e300,43\n");
+    let lines = t.lines().count();
+    assert_names(&topo_error(&t), &[&format!("meridians.csv:{lines}:"), "field `radius_mm`", "radius 1e300 mm"]);
 }
 
 #[test]
@@ -176,4 +182,6 @@ fn bad_elevation_grids() {
     assert_names(&e(&grid(None, true, false)), &["grid.csv:123:", "duplicate grid point (1, 1)"]);
     assert_names(&e(&grid(None, false, true)), &["grid.csv:", "field `sag_mm`", "not a finite number"]);
     assert_names(&e("x_mm,y_mm\n1,2\n"), &["grid.csv:1:", "header"]);
+    let far = grid(None, false, false).replacen("\n-5,-5,", "\n-5e300,-5,", 1);
+    assert_names(&e(&far), &["grid.csv:2:", "field `x_mm`", "x_mm -5e300 is more than 12 mm"]);
 }

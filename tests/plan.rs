@@ -115,6 +115,28 @@ fn impossible_incisions_are_refused_with_reasons() {
         &["incision 1 (transverse)", "axis_deg -400"],
     );
     cuts_for(&plan(vec![radial(3.0, -360.0)]), &Eye::default_eye()).expect("a full turn back is an axis");
+    // Cuts reaching far outside the eye are refused before anything is laid along them: sampled every
+    // 50 um, the first of these asked for 1e301 points and the process was killed for memory.
+    assert_names(&error_of(poly(vec![[0.0, 0.0], [1.0, 1e300]], D)), &["r = 1.00e300 mm", "inside the limbus"]);
+    assert_names(
+        &error_of(Incision::Radial {
+            count: 4,
+            optical_zone_mm: 3.0,
+            outer_diameter_mm: Some(1e12),
+            length_mm: None,
+            axis_deg: 0.0,
+            depth: D,
+        }),
+        &["r = 5.00e11 mm", "inside the limbus"],
+    );
+    assert_names(
+        &error_of(Incision::Arcuate { optical_zone_mm: 1e15, arc_deg: 30.0, axis_deg: 0.0, paired: false, depth: D }),
+        &["inside the limbus"],
+    );
+    assert_names(
+        &error_of(Incision::Transverse { length_mm: 1e200, distance_mm: 3.0, axis_deg: 0.0, paired: true, depth: D }),
+        &["incision 1 (transverse)", "inside the limbus"],
+    );
 }
 
 #[test]

@@ -3,6 +3,11 @@
 
 use crate::error::InputError;
 
+/// Farthest a topography sample may lie from the apex (mm): a cornea is about 6 mm in radius and
+/// topographers cover up to 12 mm across, so a sample beyond is a unit error (micrometres, or a stray
+/// value), and reconstructing out to it would lay a grid of millions of steps.
+pub const MAX_SAMPLE_RADIUS_MM: f64 = 12.0;
+
 /// A parsed numeric table: `# key: value` directives and rows with their 1-based line numbers.
 #[derive(Debug, Clone)]
 pub struct NumericTable {

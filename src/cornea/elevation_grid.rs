@@ -1,9 +1,9 @@
 //! An elevation (sag) grid from a topographer, interpolated by a C2 tensor-product cubic spline.
 
-use super::csv_lines::parse_numeric_table;
+use super::csv_lines::{MAX_SAMPLE_RADIUS_MM, parse_numeric_table};
 use super::spline::CubicSpline;
 use super::surface::{Sag, Surface};
-use crate::error::InputError;
+use crate::error::{InputError, shown};
 
 const HEADER: [&str; 3] = ["x_mm", "y_mm", "sag_mm"];
 
@@ -35,6 +35,21 @@ impl ElevationGrid {
     /// Parse the elevation-grid CSV format (README, "Topography files").
     pub fn parse(file: &str, text: &str) -> Result<Self, InputError> {
         let table = parse_numeric_table(file, text, &HEADER)?;
+        for (line, row) in &table.rows {
+            for (value, field) in [(row[0], "x_mm"), (row[1], "y_mm")] {
+                if value.abs() > MAX_SAMPLE_RADIUS_MM {
+                    return Err(InputError::new(
+                        file,
+                        format!(
+                            "{field} {} is more than {MAX_SAMPLE_RADIUS_MM} mm from the apex (is the column in mm?)",
+                            shown(value)
+                        ),
+                    )
+                    .at_line(*line)
+                    .field(field));
+                }
+            }
+        }
         let xs = unique_sorted(table.rows.iter().map(|(_, r)| r[0]));
         let ys = unique_sorted(table.rows.iter().map(|(_, r)| r[1]));
         if xs.len() < 4 || ys.len() < 4 {

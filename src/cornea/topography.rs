@@ -7,10 +7,10 @@
 //! order), profiles are integrated on a fine radial grid, and the meridians are joined by trigonometric
 //! interpolation in the polar angle, with quintic Hermite interpolation in r of sag, slope and curvature.
 
-use super::csv_lines::parse_numeric_table;
+use super::csv_lines::{MAX_SAMPLE_RADIUS_MM, parse_numeric_table};
 use super::spline::{CubicSpline, quintic_hermite};
 use super::surface::{Sag, Surface};
-use crate::error::InputError;
+use crate::error::{InputError, shown};
 use crate::optics::KERATOMETRIC_INDEX_CONSTANT;
 
 /// Which curvature a topographer reported.
@@ -92,6 +92,17 @@ impl MeridianCurvature {
             }
             if r < 0.0 {
                 return Err(InputError::new(file, format!("negative radius {r} mm")).at_line(*line).field("radius_mm"));
+            }
+            if r > MAX_SAMPLE_RADIUS_MM {
+                return Err(InputError::new(
+                    file,
+                    format!(
+                        "radius {} mm is more than {MAX_SAMPLE_RADIUS_MM} mm from the apex (is the column in mm?)",
+                        shown(r)
+                    ),
+                )
+                .at_line(*line)
+                .field("radius_mm"));
             }
             if value <= 0.0 {
                 return Err(InputError::new(file, format!("curvature value {value} must be positive"))

@@ -51,6 +51,21 @@ impl CutPath {
         }
     }
 
+    /// The point of the curve farthest from the apex: a polyline's farthest vertex (the distance from the
+    /// apex is convex along each segment), any point of an arc (the middle). Found without sampling, so a
+    /// curve reaching far outside the eye is refused before anything is laid along it.
+    pub fn farthest_point(&self) -> [f64; 2] {
+        match self {
+            CutPath::Polyline(pts) => {
+                pts.iter().copied().max_by(|a, b| a[0].hypot(a[1]).total_cmp(&b[0].hypot(b[1]))).unwrap_or([0.0; 2])
+            }
+            CutPath::Arc { radius, centre_deg, .. } => {
+                let (s, c) = centre_deg.to_radians().sin_cos();
+                [radius * c, radius * s]
+            }
+        }
+    }
+
     /// End points (the tips of the cut).
     pub fn ends(&self) -> [[f64; 2]; 2] {
         let s = self.sample(f64::INFINITY);

@@ -304,6 +304,12 @@ pub struct IncisionError {
     pub message: String,
 }
 
+/// A length in mm for a message: two decimals, or an exponent where two decimals would run to hundreds of
+/// digits.
+fn mm(v: f64) -> String {
+    if v.abs() < 1e6 { format!("{v:.2}") } else { format!("{v:.2e}") }
+}
+
 /// Validate every incision against the eye and turn the plan into cuts.
 pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
     let mut cuts = Vec::new();
@@ -314,19 +320,22 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
         // The thinnest point of all its paths, for a depth in micrometres.
         let mut thinnest = f64::INFINITY;
         for path in &paths {
-            let pts = path.sample(0.05);
+            // Before sampling: a cut of 1e300 mm would otherwise be laid out 50 um at a time.
+            let far = path.farthest_point();
+            let r = far[0].hypot(far[1]);
+            if r > r_max + 1e-9 {
+                return Err(err(format!(
+                    "reaches r = {} mm at ({}, {}); it must stay {LIMBUS_MARGIN_MM} mm inside the limbus (r <= {r_max:.2} mm)",
+                    mm(r),
+                    mm(far[0]),
+                    mm(far[1])
+                )));
+            }
             let length = path.length();
             if length < 0.1 {
                 return Err(err(format!("the cut is {length:.3} mm long; it must be at least 0.1 mm")));
             }
-            for p in &pts {
-                let r = p[0].hypot(p[1]);
-                if r > r_max + 1e-9 {
-                    return Err(err(format!(
-                        "reaches r = {r:.2} mm at ({:.2}, {:.2}); it must stay {LIMBUS_MARGIN_MM} mm inside the limbus (r <= {r_max:.2} mm)",
-                        p[0], p[1]
-                    )));
-                }
+            for p in &path.sample(0.05) {
                 thinnest = thinnest.min(eye.posterior_below(p[0], p[1]).1);
             }
             let closest = path.min_distance_to_origin();
