@@ -146,6 +146,14 @@ fn bad_meridian_files() {
         })),
         &["must be positive", "field `value`"],
     );
+    // More meridians than are read (the transform would take minutes).
+    let mut t = String::from("# curvature: tangential\n# unit: diopter\nmeridian_deg,radius_mm,value\n");
+    for j in 0..2000 {
+        for r in [0.0, 2.0, 4.0, 6.0] {
+            t += &format!("{},{r},43\n", j as f64 * 0.18);
+        }
+    }
+    assert_names(&topo_error(&t), &["2000 meridians found; at most 1440", "field `meridian_deg`"]);
     // A radius far outside any cornea (a unit error): refused on its line, not integrated out to it (1e300
     // overflowed the integration grid's size and panicked).
     let mut t = meridian_csv(|j, r| Some(format!("{},{r},43", j as f64 * 45.0)));
@@ -184,4 +192,52 @@ fn bad_elevation_grids() {
     assert_names(&e("x_mm,y_mm\n1,2\n"), &["grid.csv:1:", "header"]);
     let far = grid(None, false, false).replacen("\n-5,-5,", "\n-5e300,-5,", 1);
     assert_names(&e(&far), &["grid.csv:2:", "field `x_mm`", "x_mm -5e300 is more than 12 mm"]);
+}
+
+/// The error `eye_with_topography` gives for a topography file with this text.
+fn topography_eye_error(name: &str, text: &str) -> String {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let path = dir.path().join(name);
+    std::fs::write(&path, text).expect("written");
+    match keratoplan::cornea::eye_with_topography(&keratoplan::cornea::Eye::default_eye(), &path) {
+        Ok(_) => panic!("accepted a topography no cornea has:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn topographies_no_cornea_has_are_refused() {
+    // Both readers accept these files; the surfaces they make are no cornea, and every number from them was
+    // nonsense: 0 D Sim-K, a NaN central power.
+    let grid = |sag: &dyn Fn(i32, i32) -> f64| {
+        let mut s = String::from("x_mm,y_mm,sag_mm\n");
+        for j in -6..=6 {
+            for i in -6..=6 {
+                s += &format!("{i},{j},{}\n", sag(i, j));
+            }
+        }
+        s
+    };
+    let msg = topography_eye_error("flat.csv", &grid(&|_, _| 0.0));
+    assert_names(&msg, &["flat.csv", "field `anterior`", "radius of curvature at the apex is infinite"]);
+    let msg =
+        topography_eye_error("huge.csv", &grid(&|i, j| if i == 1 { 1e300 } else { f64::from(i * i + j * j) / 15.4 }));
+    assert_names(&msg, &["huge.csv", "at the apex is undefined"]);
+    // 1 mm of sag at 1 mm from the apex: an apical radius of 0.5 mm.
+    let msg = topography_eye_error("steep.csv", &grid(&|i, j| f64::from(i * i + j * j)));
+    assert_names(&msg, &["radius of curvature at the apex is 0.500 mm", "between 3.5 and 20 mm"]);
+    let msg = topography_eye_error(
+        "flat-dioptres.csv",
+        &meridian_csv(|j, r| Some(format!("{},{r},1e-300", j as f64 * 45.0))),
+    );
+    assert_names(&msg, &["flat-dioptres.csv", "infinite"]);
+    // A sphere of 7.7 mm joined to a bowl 8 mm deep beyond 4 mm: right at the apex, not inside the limbus.
+    let msg = topography_eye_error(
+        "deep.csv",
+        &grid(&|i, j| {
+            let r2 = f64::from(i * i + j * j);
+            if r2 > 16.0 { 8.0 } else { 7.7 - (7.7f64 * 7.7 - r2).sqrt() }
+        }),
+    );
+    assert_names(&msg, &["deep.csv", "mm behind the apex at", "between -0.5 and 6 mm"]);
 }

@@ -257,10 +257,40 @@ fn load_topography(
     })
 }
 
-/// Checks that need the assembled eye: the anterior surface covers the limbus, and the cornea has a positive
-/// thickness everywhere inside it.
+/// Apical radii of curvature (mm) a cornea can have: 96 to 17 D. A conic's radius is held to 5-12 mm; a
+/// topography may be steeper (keratoconus) or flatter (after surgery), but beyond these it is a unit error or
+/// a broken export, and every number computed from it would be nonsense.
+const APICAL_RADIUS_RANGE_MM: (f64, f64) = (3.5, 20.0);
+
+/// Sag (mm into the eye) a cornea can reach inside its limbus: a conic of radius 5 mm at 6 mm from the apex
+/// is 3.3 mm deep; in front of the apex it cannot lie by more than a tilted apex allows.
+const SAG_RANGE_MM: (f64, f64) = (-0.5, 6.0);
+
+/// Checks that need the assembled eye: the anterior surface covers the limbus, has the sag and the apical
+/// curvature of a cornea, and the cornea has a positive thickness everywhere inside it.
 pub fn validate_geometry(eye: &Eye, file: &str, text: &str) -> Result<(), InputError> {
     let c = Checker { file, text };
+    // Principal curvatures at the apex, from the Hessian of the sag (the slope there is zero or nearly so).
+    let apex = eye.anterior.sag(0.0, 0.0);
+    let (mean, half_gap) =
+        (0.5 * (apex.sxx + apex.syy), (0.25 * (apex.sxx - apex.syy).powi(2) + apex.sxy.powi(2)).sqrt());
+    let (lo, hi) = APICAL_RADIUS_RANGE_MM;
+    for k in [mean - half_gap, mean + half_gap] {
+        if !(k.is_finite() && (1.0 / hi..=1.0 / lo).contains(&k)) {
+            let radius = match k {
+                k if !k.is_finite() => "is undefined (its curvature is not a finite number)".to_string(),
+                k if k.abs() < 1e-12 => "is infinite (the surface is flat there)".to_string(),
+                k if (1e-3..1e6).contains(&(1.0 / k).abs()) => format!("is {:.3} mm", 1.0 / k),
+                k => format!("is {} mm", crate::error::shown(1.0 / k)),
+            };
+            return Err(c.err(
+                "anterior",
+                format!(
+                    "the anterior surface's radius of curvature at the apex {radius}; a cornea's lies between {lo} and {hi} mm (96 to 17 D): are the file's values and units right?"
+                ),
+            ));
+        }
+    }
     let rl = eye.limbus_radius_mm();
     let extent = eye.anterior.extent_radius_mm();
     if extent + 1e-9 < rl {
@@ -279,6 +309,16 @@ pub fn validate_geometry(eye: &Eye, file: &str, text: &str) -> Result<(), InputE
             let d = eye.anterior.sag(x, y);
             if ![d.s, d.sx, d.sy, d.sxx, d.sxy, d.syy].iter().all(|v| v.is_finite()) {
                 return Err(c.err("anterior", format!("the anterior surface is undefined at ({x:.2}, {y:.2}) mm")));
+            }
+            let (lo, hi) = SAG_RANGE_MM;
+            if !(lo..=hi).contains(&d.s) {
+                return Err(c.err(
+                    "anterior",
+                    format!(
+                        "the anterior surface lies {} mm behind the apex at ({x:.2}, {y:.2}) mm; inside the limbus a cornea's sag lies between {lo} and {hi} mm",
+                        if d.s.abs() < 1e6 { format!("{:.2}", d.s) } else { crate::error::shown(d.s) }
+                    ),
+                ));
             }
             let (_, t) = eye.posterior_below(x, y);
             if !(t.is_finite() && t > 0.05) {

@@ -50,6 +50,9 @@ pub struct MeridianCurvature {
 
 const HEADER: [&str; 3] = ["meridian_deg", "radius_mm", "value"];
 
+/// Most semi-meridians a meridian-curvature file may hold (0.25 deg apart; topographers give 256 or 360).
+pub const MAX_MERIDIANS: usize = 1440;
+
 impl MeridianCurvature {
     /// Parse the meridian-curvature CSV format (README, "Topography files").
     pub fn parse(file: &str, text: &str) -> Result<Self, InputError> {
@@ -161,6 +164,17 @@ impl MeridianCurvature {
         let n = self.meridians.len();
         if n < 4 {
             return Err(InputError::new(file, format!("{n} meridian(s) found; at least 4 equally spaced are needed")));
+        }
+        // The reconstruction's Fourier transform costs n^2 per radial step: 2 s at this many, minutes at 20000.
+        if n > MAX_MERIDIANS {
+            return Err(InputError::new(
+                file,
+                format!(
+                    "{n} meridians found; at most {MAX_MERIDIANS} ({} deg apart) are read: give every k-th meridian",
+                    360.0 / MAX_MERIDIANS as f64
+                ),
+            )
+            .field("meridian_deg"));
         }
         for m in &self.meridians {
             let first_line = m.lines.first().copied().filter(|&l| l > 0);
@@ -291,9 +305,10 @@ fn integrate_meridian(
         InputError::new(
             file,
             format!(
-                "meridian {} deg: curvature too steep to integrate at r = {r:.3} mm (profile slope angle would reach {:.1} deg; sin(theta) = {psi:.4})",
+                "meridian {} deg: curvature too steep to integrate at r = {r:.3} mm (profile slope angle would reach {:.1} deg; sin(theta) = {})",
                 m.angle_deg,
-                psi.clamp(-1.0, 1.0).asin().to_degrees()
+                psi.clamp(-1.0, 1.0).asin().to_degrees(),
+                if psi.abs() < 1e6 { format!("{psi:.4}") } else { format!("{psi:.3e}") }
             ),
         )
         .with_line(line)
@@ -346,6 +361,11 @@ impl ReconstructedSurface {
             order.iter().map(|m| integrate_meridian(file, data.kind, m, dr, n_nodes)).collect::<Result<_, _>>()?;
         let harmonics = n / 2;
         let stride = 2 * harmonics + 1;
+        // cos and sin of 2 pi m / n: every angle k j of the transform is one of these (m = k j mod n), so
+        // the transform looks them up instead of calling sincos n_nodes * 3 * n * n / 2 times (a second for 360
+        // meridians, most of loading such a file).
+        let table: Vec<(f64, f64)> =
+            (0..n).map(|m| (2.0 * std::f64::consts::PI * m as f64 / n as f64).sin_cos()).map(|(s, c)| (c, s)).collect();
         let mut coefficients = vec![0.0; n_nodes * 3 * stride];
         for node in 0..n_nodes {
             for q in 0..3 {
@@ -362,9 +382,9 @@ impl ReconstructedSurface {
                     let w = if nyquist { 1.0 / n as f64 } else { 2.0 / n as f64 };
                     let (mut a, mut b) = (0.0, 0.0);
                     for j in 0..n {
-                        let psi = 2.0 * std::f64::consts::PI * (k * j) as f64 / n as f64;
-                        a += f(j) * psi.cos();
-                        b += f(j) * psi.sin();
+                        let (cos, sin) = table[(k * j) % n];
+                        a += f(j) * cos;
+                        b += f(j) * sin;
                     }
                     out[2 * k - 1] = w * a;
                     out[2 * k] = if nyquist { 0.0 } else { w * b };
@@ -408,8 +428,15 @@ impl Surface for ReconstructedSurface {
         let r = x.hypot(y).max(1e-6);
         let phi = if x.hypot(y) < 1e-6 { 0.0 } else { y.atan2(x) };
         let psi = phi - self.phi0;
-        let cs: Vec<(f64, f64)> =
-            (0..=self.harmonics).map(|k| ((k as f64 * psi).cos(), (k as f64 * psi).sin())).collect();
+        // cos and sin of k psi by turning through psi k times (angle addition): one sincos per evaluation
+        // instead of one per harmonic, the rounding growing by about one ulp a step (1e-14 at 180 harmonics).
+        let (sin_1, cos_1) = psi.sin_cos();
+        let mut cs: Vec<(f64, f64)> = Vec::with_capacity(self.harmonics + 1);
+        let (mut c, mut s) = (1.0, 0.0);
+        for _ in 0..=self.harmonics {
+            cs.push((c, s));
+            (c, s) = (c * cos_1 - s * sin_1, s * cos_1 + c * sin_1);
+        }
         let node = ((r / self.dr).floor() as usize).min(self.n_nodes - 2);
         let t = r - node as f64 * self.dr;
         let at = |nd: usize| [self.series(nd, 0, &cs), self.series(nd, 1, &cs), self.series(nd, 2, &cs)];
