@@ -454,3 +454,25 @@ fn a_drawn_cut_s_preview_is_not_called_up_to_date() {
     assert!(h.query_by_label_contains("preview mesh of the cut being drawn").is_none());
     assert!(h.query_by_label("up to date").is_some());
 }
+
+#[test]
+fn the_intact_cornea_s_numbers_say_when_they_are_for_the_previous_patient_settings() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    let stale = "updating: these are for the previous patient settings";
+    assert!(h.query_by_label_contains(stale).is_none(), "a settled result is the current eye's");
+    let before = h.state().planner.active_slot().outcome().expect("solved").intact.sim_k.k1_d;
+    let mut settings = h.state().planner.settings.clone();
+    settings.iop_mmhg = 30.0;
+    assert!(h.state_mut().planner.set_eye(settings));
+    // The first frame after the change still shows the 15 mmHg result (a preview takes 100 ms or more).
+    h.step();
+    h.get_by_label_contains(stale);
+    h.get_by_label_contains("updating: shows the previous patient settings");
+    h.get_by_label_contains("IOP 15 mmHg");
+    settle(&mut h, "IOP 30 mmHg");
+    assert!(h.query_by_label_contains(stale).is_none(), "the new result is the current eye's");
+    h.get_by_label_contains("IOP 30 mmHg");
+    let after = h.state().planner.active_slot().outcome().expect("solved").intact.sim_k.k1_d;
+    assert!(after < before - 0.1, "twice the pressure flattens the intact cornea: {before} -> {after} D");
+}

@@ -85,7 +85,8 @@ pub struct PlannerApp {
     difference: Option<((usize, usize), egui::TextureHandle)>,
     /// Whether the A minus B map is also shown at full size, in a window of its own.
     pub difference_open: bool,
-    intact_map: Option<(u64, egui::TextureHandle)>,
+    /// The loaded eye's axial map and Sim-K, for the eye revision they were made for.
+    intact_map: Option<(u64, egui::TextureHandle, crate::optics::keratometry::SimK)>,
     pub frames: FrameStats,
     options: PlannerOptions,
     smoke: SmokeResult,

@@ -118,11 +118,20 @@ fn short_eye(e: SchematicEye) -> &'static str {
     }
 }
 
-/// Sim-K of the intact cornea at IOP, from the result shown.
+/// Sim-K of the intact cornea at IOP, from the result shown; marked as updating while that result was
+/// computed for other patient settings (the IOP, material or eye just changed), so an old number is never
+/// shown as the current eye's.
 pub fn intact_summary(ui: &mut egui::Ui, planner: &Planner) {
     ui.label(RichText::new("Intact cornea at IOP").strong());
-    match planner.active_slot().outcome() {
+    let slot = planner.active_slot();
+    match slot.outcome() {
         Some(o) => {
+            if slot.shown.as_ref().is_some_and(|p| p.tag != planner.eye_revision) {
+                ui.label(
+                    RichText::new("updating: these are for the previous patient settings")
+                        .color(Color32::from_rgb(200, 90, 0)),
+                );
+            }
             let k = &o.intact.sim_k;
             ui.label(format!(
                 "Sim-K {:.2} / {:.2} D{} (cyl {:.2} D)",
@@ -136,6 +145,15 @@ pub fn intact_summary(ui: &mut egui::Ui, planner: &Planner) {
                 o.intact.central_power_d,
                 o.intact.apex_displacement_mm[2] * 1e3
             ));
+            let from = &o.computed_from;
+            ui.label(
+                RichText::new(format!(
+                    "computed from: {}; {} mesh",
+                    from.eye,
+                    format!("{:?}", from.resolution).to_lowercase()
+                ))
+                .small(),
+            );
         }
         None => {
             ui.label("solving...");
@@ -492,7 +510,7 @@ pub fn results_panel(ui: &mut egui::Ui, planner: &Planner, k: usize) {
         super::state::Freshness::Refining => {
             RichText::new("preview mesh; refining").color(Color32::from_rgb(200, 120, 0))
         }
-        _ => RichText::new("updating: shows an earlier plan").color(Color32::from_rgb(200, 90, 0)),
+        _ => RichText::new(format!("updating: shows {}", planner.stale_source(k))).color(Color32::from_rgb(200, 90, 0)),
     };
     ui.label(status);
     ui.label(RichText::new(format!("computed from: {}", o.computed_from.label())).small());

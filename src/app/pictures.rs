@@ -48,7 +48,7 @@ fn legend(ui: &mut egui::Ui, scale: &ColourScale, view: View, panel_h: f32) {
 impl PlannerApp {
     pub(super) fn intact_map(&mut self, ui: &mut egui::Ui) {
         let rev = self.planner.eye_revision;
-        if self.intact_map.as_ref().is_none_or(|(r, _)| *r != rev) {
+        if self.intact_map.as_ref().is_none_or(|(r, _, _)| *r != rev) {
             let eye = &self.planner.eye;
             let grid = crate::optics::PolarGrid::new(eye.limbus_radius_mm() * 0.95, 40, 72);
             let map = crate::optics::map::power_map(
@@ -71,7 +71,9 @@ impl PlannerApp {
                 Ok(img) => {
                     let c = egui::ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw());
                     let tex = ui.ctx().load_texture("intact-map", c, egui::TextureOptions::LINEAR);
-                    self.intact_map = Some((rev, tex));
+                    let k =
+                        crate::optics::keratometry::sim_k(&eye.anterior, 3.0, crate::optics::CurvatureMethod::Analytic);
+                    self.intact_map = Some((rev, tex, k));
                 }
                 Err(e) => {
                     self.planner.error(format!("intact map: {e}"));
@@ -80,7 +82,15 @@ impl PlannerApp {
                 }
             }
         }
-        if let Some((_, tex)) = &self.intact_map {
+        if let Some((_, tex, k)) = &self.intact_map {
+            // Beside the inflated cornea's numbers above: the surface as loaded, which the model takes as its
+            // stress-free shape.
+            ui.label(format!(
+                "as loaded (no IOP): Sim-K {:.2} / {:.2} D{}",
+                k.k1_d,
+                k.k2_d,
+                panels::at_axis(k.cylinder_d, k.steep_axis_deg)
+            ));
             ui.add(egui::Image::new(tex).max_width(ui.available_width().min(300.0)));
         }
     }

@@ -457,6 +457,15 @@ impl Planner {
         if slot.draft.is_some() || res == self.resolution { Freshness::Current } else { Freshness::Refining }
     }
 
+    /// What a stale result (`Freshness::Stale`) shows, for the "updating" labels: the patient settings
+    /// before the last change of the eye, or an earlier plan.
+    pub fn stale_source(&self, k: usize) -> &'static str {
+        match &self.slots[k].shown {
+            Some(p) if p.tag != self.eye_revision => "the previous patient settings",
+            _ => "an earlier plan",
+        }
+    }
+
     /// Whether either worker still has work for the plans on screen.
     pub fn settled(&self) -> bool {
         (0..2).all(|k| {

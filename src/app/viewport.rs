@@ -299,7 +299,7 @@ pub fn show_panel(
         }
         Freshness::Current => String::new(),
         Freshness::Refining => format!("preview mesh - solving the {:?} mesh...", planner.resolution).to_lowercase(),
-        Freshness::Stale => "updating: the map shows an earlier plan".into(),
+        Freshness::Stale => format!("updating: the map shows {}", planner.stale_source(k)),
     };
     painter.text(
         rect.left_top() + Vec2::new(8.0, 6.0),
