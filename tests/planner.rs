@@ -476,3 +476,29 @@ fn the_intact_cornea_s_numbers_say_when_they_are_for_the_previous_patient_settin
     let after = h.state().planner.active_slot().outcome().expect("solved").intact.sim_k.k1_d;
     assert!(after < before - 0.1, "twice the pressure flattens the intact cornea: {before} -> {after} D");
 }
+
+#[test]
+fn a_patient_file_s_material_and_iop_are_kept_as_the_file_gives_them() {
+    // Values inside the patient file's ranges but outside the panel's old ones (E 0.1-50 MPa, nu 0-0.49,
+    // IOP 5-60 mmHg): the planner refused nu 0.495, and the panel's fields clamped E and IOP and re-solved.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let path = dir.path().join("stiff.json");
+    let text = r#"{"version": 1, "name": "stiff", "material": {"model": "linear", "young_mpa": 80, "poisson": 0.495}, "iop_mmhg": 70}"#;
+    std::fs::write(&path, text).expect("written");
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    let mut settings = h.state().planner.settings.clone();
+    settings.patient_file = Some(path);
+    assert!(h.state_mut().planner.set_eye(settings), "the planner takes the file's values");
+    settle(&mut h, "the stiff patient");
+    let app = h.state();
+    let s = &app.planner.settings;
+    assert_eq!((s.young_mpa, s.poisson, s.iop_mmhg), (80.0, 0.495, 70.0), "the panel kept the file's values");
+    assert_eq!(
+        app.planner.eye.material,
+        keratoplan::cornea::Material::Linear { young_mpa: 80.0, poisson: 0.495 },
+        "the eye solved is the file's"
+    );
+    assert_eq!(app.planner.eye.iop_mmhg, 70.0);
+    h.get_by_label_contains("IOP 70 mmHg");
+}

@@ -4,7 +4,7 @@
 use eframe::egui::{self, Color32, RichText};
 use egui_plot::{AxisHints, Line, LineStyle, Plot, log_grid_spacer};
 
-use crate::cornea::{Boundary, SchematicEye};
+use crate::cornea::{Boundary, IOP_MMHG_RANGE, POISSON_RANGE, SchematicEye, YOUNG_MPA_RANGE};
 use crate::mesh::Resolution;
 use crate::optics::{Astigmatism, PowerVector};
 use crate::plan::{Depth, Incision, Preset};
@@ -75,16 +75,25 @@ pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &mut 
         ui.label("linear elastic, isotropic");
         ui.end_row();
         let label = ui.label("E (MPa)");
-        ui.add(egui::DragValue::new(&mut s.young_mpa).range(0.1..=50.0).speed(0.02).max_decimals(2))
-            .labelled_by(label.id);
+        ui.add(
+            egui::DragValue::new(&mut s.young_mpa)
+                .range(YOUNG_MPA_RANGE.0..=YOUNG_MPA_RANGE.1)
+                .speed(0.02)
+                .max_decimals(2),
+        )
+        .labelled_by(label.id);
         ui.end_row();
         let label = ui.label("Poisson's ratio");
-        ui.add(egui::DragValue::new(&mut s.poisson).range(0.0..=0.49).speed(0.002).max_decimals(3))
-            .labelled_by(label.id);
+        ui.add(
+            egui::DragValue::new(&mut s.poisson).range(POISSON_RANGE.0..=POISSON_RANGE.1).speed(0.002).max_decimals(3),
+        )
+        .labelled_by(label.id);
         ui.end_row();
         let label = ui.label("IOP (mmHg)");
-        ui.add(egui::DragValue::new(&mut s.iop_mmhg).range(5.0..=60.0).speed(0.1).max_decimals(1))
-            .labelled_by(label.id);
+        ui.add(
+            egui::DragValue::new(&mut s.iop_mmhg).range(IOP_MMHG_RANGE.0..=IOP_MMHG_RANGE.1).speed(0.1).max_decimals(1),
+        )
+        .labelled_by(label.id);
         ui.end_row();
         ui.label("Limbus");
         ui.horizontal(|ui| {

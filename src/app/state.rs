@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use crate::cornea::{Eye, Material, SchematicEye, eye_with_topography, load_patient};
+use crate::cornea::{
+    Eye, IOP_MMHG_RANGE, Material, POISSON_RANGE, SchematicEye, YOUNG_MPA_RANGE, eye_with_topography, load_patient,
+};
 use crate::error::Error;
 use crate::mesh::Resolution;
 use crate::plan::{Depth, Incision, Plan, Preset, cuts_for};
@@ -504,9 +506,9 @@ impl Planner {
             settings.iop_mmhg = eye.iop_mmhg;
             settings.boundary = eye.boundary;
         }
-        check_range("Young's modulus E", settings.young_mpa, 0.01, 100.0, "MPa")?;
-        check_range("Poisson's ratio", settings.poisson, 0.0, 0.49, "")?;
-        check_range("IOP", settings.iop_mmhg, 1.0, 80.0, "mmHg")?;
+        check_range("Young's modulus E", settings.young_mpa, YOUNG_MPA_RANGE, "MPa")?;
+        check_range("Poisson's ratio", settings.poisson, POISSON_RANGE, "")?;
+        check_range("IOP", settings.iop_mmhg, IOP_MMHG_RANGE, "mmHg")?;
         eye.material = Material::Linear { young_mpa: settings.young_mpa, poisson: settings.poisson };
         eye.iop_mmhg = settings.iop_mmhg;
         eye.boundary = settings.boundary;
@@ -670,7 +672,7 @@ impl Planner {
     }
 }
 
-fn check_range(what: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<(), Error> {
+fn check_range(what: &str, v: f64, (lo, hi): (f64, f64), unit: &str) -> Result<(), Error> {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {

@@ -11,6 +11,14 @@ use super::zernike::{ZernikeTerm, zernike_elevation};
 /// 1 mmHg in MPa (N/mm^2).
 pub const MMHG_TO_MPA: f64 = 1.333_22e-4;
 
+/// The values the model accepts, wherever they are entered (patient file, planner panel): Young's modulus
+/// (MPa), Poisson's ratio (the elements are tested free of locking up to 0.49; patient files have always
+/// been allowed up to 0.499) and the IOP (mmHg). One set, so a value a patient file holds is never clamped
+/// by the panel's fields (egui clamps a shown value to the field's range) nor refused by the planner.
+pub const YOUNG_MPA_RANGE: (f64, f64) = (0.01, 100.0);
+pub const POISSON_RANGE: (f64, f64) = (0.0, 0.499);
+pub const IOP_MMHG_RANGE: (f64, f64) = (1.0, 80.0);
+
 /// The base shape of the anterior surface.
 #[derive(Debug, Clone)]
 pub enum AnteriorShape {

@@ -13,7 +13,10 @@ pub mod zernike;
 
 pub use conic::{Conic, ToricConic};
 pub use elevation_grid::ElevationGrid;
-pub use eye::{Anterior, AnteriorShape, Boundary, Eye, MMHG_TO_MPA, Material, Posterior, SchematicEye, ZernikeSet};
+pub use eye::{
+    Anterior, AnteriorShape, Boundary, Eye, IOP_MMHG_RANGE, MMHG_TO_MPA, Material, POISSON_RANGE, Posterior,
+    SchematicEye, YOUNG_MPA_RANGE, ZernikeSet,
+};
 pub use patient::{eye_with_topography, load_patient, parse_patient};
 pub use surface::{PrincipalCurvatures, Sag, Surface};
 pub use topography::{CurvatureKind, CurvatureUnit, MeridianCurvature, MeridianSamples, ReconstructedSurface};

@@ -7,7 +7,9 @@ use serde::Deserialize;
 
 use super::conic::{Conic, ToricConic};
 use super::elevation_grid::ElevationGrid;
-use super::eye::{AnteriorShape, Boundary, Eye, Material, Posterior, ZernikeSet};
+use super::eye::{
+    AnteriorShape, Boundary, Eye, IOP_MMHG_RANGE, Material, POISSON_RANGE, Posterior, YOUNG_MPA_RANGE, ZernikeSet,
+};
 use super::surface::Surface;
 use super::topography::{MeridianCurvature, ReconstructedSurface};
 use super::zernike::{ZernikeTerm, is_valid_nm, osa_index_to_nm};
@@ -99,7 +101,7 @@ impl Checker<'_> {
     }
 
     /// A finite number inside [lo, hi] (inclusive unless told otherwise by the message).
-    fn range(&self, field: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<f64, InputError> {
+    fn range(&self, field: &str, v: f64, (lo, hi): (f64, f64), what: &str) -> Result<f64, InputError> {
         if !v.is_finite() || v < lo || v > hi {
             return Err(self.err(field, format!("{v} is out of range: {what} must lie in [{lo}, {hi}]")));
         }
@@ -132,44 +134,43 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
     });
     if let Some(d) = spec.limbus_diameter_mm {
         eye.limbus_diameter_mm =
-            c.range("limbus_diameter_mm", d, 8.0, 14.0, "the limbus (white-to-white) diameter in mm")?;
+            c.range("limbus_diameter_mm", d, (8.0, 14.0), "the limbus (white-to-white) diameter in mm")?;
     }
     if let Some(a) = spec.anterior {
         eye.anterior.shape = match a {
             AnteriorSpec::Conic { radius_mm, q } => AnteriorShape::Conic(Conic::new(
-                c.range("anterior.radius_mm", radius_mm, 5.0, 12.0, "the apical radius in mm")?,
-                c.range("anterior.q", q.unwrap_or(0.0), -2.0, 2.0, "the asphericity Q")?,
+                c.range("anterior.radius_mm", radius_mm, (5.0, 12.0), "the apical radius in mm")?,
+                c.range("anterior.q", q.unwrap_or(0.0), (-2.0, 2.0), "the asphericity Q")?,
             )),
             AnteriorSpec::Toric { flat_radius_mm, steep_radius_mm, steep_axis_deg, q, q_flat, q_steep } => {
-                let flat = c.range("anterior.flat_radius_mm", flat_radius_mm, 5.0, 12.0, "the flat radius in mm")?;
+                let flat = c.range("anterior.flat_radius_mm", flat_radius_mm, (5.0, 12.0), "the flat radius in mm")?;
                 let steep =
-                    c.range("anterior.steep_radius_mm", steep_radius_mm, 5.0, 12.0, "the steep radius in mm")?;
+                    c.range("anterior.steep_radius_mm", steep_radius_mm, (5.0, 12.0), "the steep radius in mm")?;
                 if steep > flat {
                     return Err(c.err(
                         "anterior.steep_radius_mm",
                         format!("the steep radius {steep} mm is larger than the flat radius {flat} mm"),
                     ));
                 }
-                let q = c.range("anterior.q", q.unwrap_or(0.0), -2.0, 2.0, "the asphericity Q")?;
+                let q = c.range("anterior.q", q.unwrap_or(0.0), (-2.0, 2.0), "the asphericity Q")?;
                 AnteriorShape::Toric(ToricConic {
                     steep_radius_mm: steep,
                     flat_radius_mm: flat,
                     steep_axis_deg: c.range(
                         "anterior.steep_axis_deg",
                         steep_axis_deg,
-                        0.0,
-                        180.0,
+                        (0.0, 180.0),
                         "the steep axis in degrees",
                     )?,
-                    q_steep: c.range("anterior.q_steep", q_steep.unwrap_or(q), -2.0, 2.0, "the asphericity Q")?,
-                    q_flat: c.range("anterior.q_flat", q_flat.unwrap_or(q), -2.0, 2.0, "the asphericity Q")?,
+                    q_steep: c.range("anterior.q_steep", q_steep.unwrap_or(q), (-2.0, 2.0), "the asphericity Q")?,
+                    q_flat: c.range("anterior.q_flat", q_flat.unwrap_or(q), (-2.0, 2.0), "the asphericity Q")?,
                 })
             }
             AnteriorSpec::Topography { file: topo, format } => load_topography(&c, dir, &topo, format)?,
         };
     }
     if let Some(z) = spec.zernike {
-        let radius = c.range("zernike.radius_mm", z.radius_mm, 0.5, 7.0, "the Zernike normalisation radius in mm")?;
+        let radius = c.range("zernike.radius_mm", z.radius_mm, (0.5, 7.0), "the Zernike normalisation radius in mm")?;
         let mut terms = Vec::with_capacity(z.terms.len());
         for t in &z.terms {
             let (n, m) = match (t.n, t.m, t.j) {
@@ -183,7 +184,7 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
                     format!("(n, m) = ({n}, {m}) is not a Zernike polynomial (need |m| <= n <= 20, n - |m| even)"),
                 ));
             }
-            let um = c.range("zernike.terms.um", t.um, -200.0, 200.0, "a coefficient in micrometres")?;
+            let um = c.range("zernike.terms.um", t.um, (-200.0, 200.0), "a coefficient in micrometres")?;
             terms.push(ZernikeTerm { n, m, coefficient_um: um });
         }
         eye.anterior.zernike = Some(ZernikeSet { radius_mm: radius, terms });
@@ -191,10 +192,10 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
     if let Some(t) = &spec.thickness {
         let (mut central, mut peripheral) = (0.55, 0.70);
         if let Some(v) = t.central_mm {
-            central = c.range("thickness.central_mm", v, 0.1, 1.5, "the central thickness in mm")?;
+            central = c.range("thickness.central_mm", v, (0.1, 1.5), "the central thickness in mm")?;
         }
         if let Some(v) = t.peripheral_mm {
-            peripheral = c.range("thickness.peripheral_mm", v, 0.1, 2.0, "the peripheral thickness in mm")?;
+            peripheral = c.range("thickness.peripheral_mm", v, (0.1, 2.0), "the peripheral thickness in mm")?;
         }
         eye.posterior = Posterior::ThicknessProfile { central_mm: central, peripheral_mm: peripheral };
     }
@@ -205,8 +206,8 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
         };
         eye.posterior = Posterior::Conic {
             conic: Conic::new(
-                c.range("posterior.radius_mm", radius_mm, 4.0, 12.0, "the posterior apical radius in mm")?,
-                c.range("posterior.q", q.unwrap_or(0.0), -2.0, 2.0, "the posterior asphericity Q")?,
+                c.range("posterior.radius_mm", radius_mm, (4.0, 12.0), "the posterior apical radius in mm")?,
+                c.range("posterior.q", q.unwrap_or(0.0), (-2.0, 2.0), "the posterior asphericity Q")?,
             ),
             central_thickness_mm: central,
         };
@@ -217,15 +218,14 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
             young_mpa: c.range(
                 "material.young_mpa",
                 young_mpa.unwrap_or(3.0),
-                0.01,
-                100.0,
+                YOUNG_MPA_RANGE,
                 "Young's modulus in MPa",
             )?,
-            poisson: c.range("material.poisson", poisson.unwrap_or(0.45), 0.0, 0.499, "Poisson's ratio")?,
+            poisson: c.range("material.poisson", poisson.unwrap_or(0.45), POISSON_RANGE, "Poisson's ratio")?,
         };
     }
     if let Some(p) = spec.iop_mmhg {
-        eye.iop_mmhg = c.range("iop_mmhg", p, 1.0, 80.0, "the intraocular pressure in mmHg")?;
+        eye.iop_mmhg = c.range("iop_mmhg", p, IOP_MMHG_RANGE, "the intraocular pressure in mmHg")?;
     }
     if let Some(b) = spec.boundary {
         eye.boundary = b;
