@@ -502,3 +502,32 @@ fn a_patient_file_s_material_and_iop_are_kept_as_the_file_gives_them() {
     assert_eq!(app.planner.eye.iop_mmhg, 70.0);
     h.get_by_label_contains("IOP 70 mmHg");
 }
+
+#[test]
+fn selecting_an_incision_from_a_file_does_not_change_it() {
+    // Each value lies outside its editor field's dragging range but is a valid cut: egui clamped a shown value
+    // to the range and reported it as an edit, so selecting the incision rewrote the plan.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let path = dir.path().join("wide.json");
+    let text = r#"{"version": 1, "name": "wide", "incisions": [
+        {"type": "radial", "count": 24, "optical_zone_mm": 3.0, "outer_diameter_mm": 9.0, "axis_deg": -45, "depth_fraction": 0.9},
+        {"type": "arcuate", "optical_zone_mm": 10.0, "arc_deg": 200, "axis_deg": 90, "depth_fraction": 0.5},
+        {"type": "transverse", "length_mm": 2.0, "distance_mm": 3.5, "axis_deg": -10, "depth_fraction": 0.97}
+    ]}"#;
+    std::fs::write(&path, text).expect("written");
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    assert!(h.state_mut().planner.open_plan(0, &path), "the plan is valid");
+    settle(&mut h, "the wide plan");
+    let opened = h.state().planner.slots[0].doc.plan.clone();
+    for i in 0..opened.incisions.len() {
+        h.state_mut().planner.slots[0].selected = Some(i);
+        for _ in 0..3 {
+            h.step();
+        }
+        h.get_by_label("Delete incision");
+        let slot = &h.state().planner.slots[0];
+        assert_eq!(slot.doc.plan, opened, "showing incision {} in the editor changed the plan", i + 1);
+        assert!(!slot.doc.is_dirty(), "showing incision {} made the plan unsaved", i + 1);
+    }
+}

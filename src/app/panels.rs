@@ -339,7 +339,10 @@ fn incision_editor(ui: &mut egui::Ui, inc: &mut Incision) -> Option<&'static str
                range: std::ops::RangeInclusive<f64>,
                speed: f64| {
         let l = ui.label(label);
-        if ui.add(egui::DragValue::new(v).range(range).speed(speed).max_decimals(2)).labelled_by(l.id).changed() {
+        // A value from a plan file outside the field's range is shown as it is, not clamped into a silent
+        // edit (egui clamps a shown value by default, and reports that as a change); the plan check judges it.
+        let field = egui::DragValue::new(v).range(range).clamp_existing_to_range(false).speed(speed).max_decimals(2);
+        if ui.add(field).labelled_by(l.id).changed() {
             *changed = Some(label);
         }
         ui.end_row();
@@ -347,7 +350,11 @@ fn incision_editor(ui: &mut egui::Ui, inc: &mut Incision) -> Option<&'static str
     egui::Grid::new("incision").num_columns(2).show(ui, |ui| match inc {
         Incision::Radial { count, optical_zone_mm, outer_diameter_mm, length_mm, axis_deg, depth } => {
             let l = ui.label("count");
-            if ui.add(egui::DragValue::new(count).range(1..=16)).labelled_by(l.id).changed() {
+            if ui
+                .add(egui::DragValue::new(count).range(1..=16).clamp_existing_to_range(false))
+                .labelled_by(l.id)
+                .changed()
+            {
                 changed = Some("count");
             }
             ui.end_row();
@@ -413,7 +420,13 @@ fn depth_editor(ui: &mut egui::Ui, depth: &mut Depth, changed: &mut Option<&'sta
         if let Some(f) = depth.depth_fraction.as_mut() {
             let mut pct = *f * 100.0;
             if ui
-                .add(egui::DragValue::new(&mut pct).range(5.0..=99.0).speed(0.5).suffix(" %"))
+                .add(
+                    egui::DragValue::new(&mut pct)
+                        .range(5.0..=99.0)
+                        .clamp_existing_to_range(false)
+                        .speed(0.5)
+                        .suffix(" %"),
+                )
                 .labelled_by(label.id)
                 .changed()
             {
@@ -422,7 +435,13 @@ fn depth_editor(ui: &mut egui::Ui, depth: &mut Depth, changed: &mut Option<&'sta
             }
         } else if let Some(um) = depth.depth_um.as_mut() {
             if ui
-                .add(egui::DragValue::new(um).range(20.0..=900.0).speed(2.0).suffix(" um"))
+                .add(
+                    egui::DragValue::new(um)
+                        .range(20.0..=900.0)
+                        .clamp_existing_to_range(false)
+                        .speed(2.0)
+                        .suffix(" um"),
+                )
                 .labelled_by(label.id)
                 .changed()
             {
