@@ -432,7 +432,10 @@ fn main() -> Result<()> {
             let eye = load_eye(&patient)?;
             let (w, h) = parse_size(&size)?;
             if !(displacement_scale.is_finite() && (0.0..=1000.0).contains(&displacement_scale)) {
-                anyhow::bail!("--displacement-scale {displacement_scale}: must lie in [0, 1000]");
+                anyhow::bail!(
+                    "--displacement-scale {}: must lie in [0, 1000]",
+                    keratoplan::error::shown(displacement_scale)
+                );
             }
             let options = SimulationOptions::new(mesh);
             let mut scenes = Vec::new();
@@ -503,7 +506,7 @@ fn main() -> Result<()> {
         Some(Command::ExportTopography { patient, format, curvature, meridians, step_mm, out }) => {
             let eye = load_eye(&patient)?;
             if !(step_mm > 0.005 && step_mm <= 1.0) {
-                anyhow::bail!("--step-mm {step_mm}: must lie in (0.005, 1] mm");
+                anyhow::bail!("--step-mm {}: must lie in (0.005, 1] mm", keratoplan::error::shown(step_mm));
             }
             if !(4..=720).contains(&meridians) {
                 anyhow::bail!("--meridians {meridians}: must lie in 4..=720");
