@@ -277,8 +277,10 @@ fn run_gui(
     frame_report: Option<f64>,
     drag_report: bool,
 ) -> Result<()> {
+    // Checked here against the eye the planner opens on, as `simulate` checks its plan: an impossible plan
+    // is refused with its file, line and incision before any window opens.
     let plan = match plan {
-        Some(p) => keratoplan::plan::load_plan(&p).with_context(|| format!("opening plan {}", p.display()))?,
+        Some(p) => load_plan_for(&p.to_string_lossy(), &Eye::default_eye())?.0,
         None => Preset::Rk4.plan(),
     };
     let mut options = keratoplan::app::PlannerOptions::new(plan);

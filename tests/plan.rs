@@ -137,6 +137,15 @@ fn impossible_incisions_are_refused_with_reasons() {
         &error_of(Incision::Transverse { length_mm: 1e200, distance_mm: 3.0, axis_deg: 0.0, paired: true, depth: D }),
         &["incision 1 (transverse)", "inside the limbus"],
     );
+    // The window draws a plan's cuts from their samples, and an unchecked plan (a corrupt autosave) could hold
+    // such a curve: sampling stays bounded whatever the curve.
+    let far = CutPath::Polyline(vec![[0.0, 0.0], [1.0, 1e300], [2.0, -1e300]]);
+    let n = far.sample(0.05).len();
+    assert!(n <= 200_001, "{n} samples");
+    assert_eq!(far.sample(0.05)[n - 1], [2.0, -1e300], "the curve still ends where it ends");
+    let huge_arc = CutPath::Arc { radius: 1e300, centre_deg: 0.0, arc_deg: 30.0 };
+    assert!(huge_arc.sample(0.05).len() <= 100_001);
+    assert_eq!(CutPath::Polyline(vec![[0.0, 0.0], [f64::NAN, 1.0]]).sample(0.05).len(), 2);
 }
 
 #[test]

@@ -12,17 +12,26 @@ pub enum CutPath {
     },
 }
 
+/// Most points `CutPath::sample` lays along one segment or arc: 20 m at 0.2 um spacing, far beyond any cut
+/// inside an eye (at most 25 mm), so only a curve the plan check refuses gets coarser samples, instead of
+/// an allocation that kills the process (a polyline to y = 1e300 drawn as an overlay before it was checked).
+const MAX_SAMPLES_PER_PIECE: f64 = 1e5;
+
 impl CutPath {
-    /// Points along the curve no more than `spacing` apart, ends included, corners of polylines kept.
+    /// Points along the curve no more than `spacing` apart, ends included, corners of polylines kept (at most
+    /// `MAX_SAMPLES_PER_PIECE` per segment or arc, whatever the spacing).
     pub fn sample(&self, spacing: f64) -> Vec<[f64; 2]> {
         let spacing = spacing.max(1e-4);
+        // A piece of no finite length (a NaN point) is one piece, its ends.
+        let pieces =
+            |len: f64| if len.is_finite() { (len / spacing).ceil().min(MAX_SAMPLES_PER_PIECE) as usize } else { 1 };
         match self {
             CutPath::Polyline(pts) => {
                 let mut out = vec![pts[0]];
                 for w in pts.windows(2) {
                     let (a, b) = (w[0], w[1]);
                     let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-                    let n = ((len / spacing).ceil() as usize).max(1);
+                    let n = pieces(len).max(1);
                     for k in 1..=n {
                         let t = k as f64 / n as f64;
                         out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
@@ -32,7 +41,7 @@ impl CutPath {
             }
             CutPath::Arc { radius, centre_deg, arc_deg } => {
                 let len = radius * arc_deg.to_radians();
-                let n = ((len / spacing).ceil() as usize).max(2);
+                let n = pieces(len).max(2);
                 let start = (centre_deg - 0.5 * arc_deg).to_radians();
                 (0..=n)
                     .map(|k| {
