@@ -251,4 +251,14 @@ fn impossible_plan_is_refused_with_the_incision_named() {
         "/dev/null",
     ]);
     assert!(!out.status.success());
+    // The planner refuses it too, before any window opens (no display is needed to see it).
+    let out = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
+        .args(["gui", "--no-autosave", "--plan", plan.to_str().expect("utf-8")])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .expect("binary runs");
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.json:3") && err.contains("incision 2 (polyline)"), "{err}");
 }
