@@ -453,15 +453,7 @@ fn depth_editor(ui: &mut egui::Ui, depth: &mut Depth, changed: &mut Option<&'sta
 }
 
 /// The numbers of one result, in rows (label, value).
-/// Cylinders under this have no axis on screen. Plans with no astigmatic intent (RK 4, RK 8, hexagonal, on
-/// the default eye) still show up to 0.015 D of cylinder, from meshes that are not exactly symmetric, and its
-/// axis jumps from one result to the next; clinical keratometry resolves 0.12 D. The JSON keeps every value.
-pub const AXIS_FROM_D: f64 = 0.05;
-
-/// " @ 86 deg", or ", no axis" for a cylinder under `AXIS_FROM_D`.
-pub fn at_axis(cylinder_d: f64, axis_deg: f64) -> String {
-    if cylinder_d.abs() < AXIS_FROM_D { ", no axis".into() } else { format!(" @ {axis_deg:.0} deg") }
-}
+pub use crate::optics::keratometry::{AXIS_FROM_D, at_axis};
 
 pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
     let k = |s: &crate::optics::keratometry::SimK| {

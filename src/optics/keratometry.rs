@@ -23,6 +23,32 @@ pub struct SimK {
     pub ring_diameter_mm: f64,
 }
 
+/// Cylinders under this are written without an axis (the planner's panels, the command line's summaries).
+/// Plans with no astigmatic intent (RK 4, RK 8, hexagonal, on the default eye) still show up to 0.015 D of
+/// cylinder, from meshes that are not exactly symmetric, and its axis jumps from one result to the next; a
+/// sphere's axis is arbitrary; clinical keratometry resolves 0.12 D. The JSON keeps every value.
+pub const AXIS_FROM_D: f64 = 0.05;
+
+/// " @ 86 deg", or ", no axis" for a cylinder under `AXIS_FROM_D`.
+pub fn at_axis(cylinder_d: f64, axis_deg: f64) -> String {
+    if cylinder_d.abs() < AXIS_FROM_D { ", no axis".into() } else { format!(" @ {axis_deg:.0} deg") }
+}
+
+impl SimK {
+    /// One line for a summary: "K1 42.52 D @ 0  K2 44.18 D @ 90  cyl 1.66 D", the axes left out (", no axis")
+    /// under `AXIS_FROM_D`.
+    pub fn text(&self) -> String {
+        if self.cylinder_d.abs() < AXIS_FROM_D {
+            format!("K1 {:.2} D  K2 {:.2} D  cyl {:.2} D, no axis", self.k1_d, self.k2_d, self.cylinder_d)
+        } else {
+            format!(
+                "K1 {:.2} D @ {:.0}  K2 {:.2} D @ {:.0}  cyl {:.2} D",
+                self.k1_d, self.flat_axis_deg, self.k2_d, self.steep_axis_deg, self.cylinder_d
+            )
+        }
+    }
+}
+
 /// Sim-K from the axial power on a ring: the power along the ring is fitted by M + A cos 2(phi - axis) (the
 /// regular-astigmatism part; higher harmonics of an irregular cornea do not move K1/K2), K1 = M - A, K2 = M + A.
 pub fn sim_k(surface: &dyn Surface, ring_diameter_mm: f64, method: CurvatureMethod) -> SimK {
@@ -143,6 +169,17 @@ pub fn central_power_d(surface: &dyn Surface) -> f64 {
 mod tests {
     use super::*;
     use crate::cornea::{Conic, ToricConic};
+
+    #[test]
+    fn a_summary_gives_axes_only_to_a_cylinder_that_has_one() {
+        let sphere = sim_k(&Conic::new(7.8, 0.0), 3.0, CurvatureMethod::Analytic);
+        assert_eq!(sphere.text(), "K1 43.27 D  K2 43.27 D  cyl 0.00 D, no axis");
+        let t =
+            ToricConic { steep_radius_mm: 7.6, flat_radius_mm: 7.9, steep_axis_deg: 90.0, q_steep: 0.0, q_flat: 0.0 };
+        let toric = sim_k(&t, 3.0, CurvatureMethod::Analytic);
+        let text = toric.text();
+        assert!(text.starts_with("K1 42.72 D @ 0  K2 44.41 D @ 90  cyl 1.69 D"), "{text}");
+    }
 
     #[test]
     fn sphere_sim_k_is_exact() {

@@ -51,14 +51,10 @@ impl TopographyReport {
         let k = &self.sim_k;
         let kt = &self.keratometry;
         format!(
-            "patient        {}\ncomputed from  {}\nSim-K (3 mm)   K1 {:.2} D @ {:.0}   K2 {:.2} D @ {:.0}   cyl {:.2} D   mean {:.2} D\ncentral power  {:.2} D\nkeratometry    {:.1} mm: horizontal {:.2} D (R {:.3} mm), vertical {:.2} D (R {:.3} mm)\npower vector   M {:.2} D  J0 {:+.3} D  J45 {:+.3} D\nthickness      {:.3} mm central, {:.3} mm at the limbus ({:.2} mm)\n",
+            "patient        {}\ncomputed from  {}\nSim-K (3 mm)   {}   mean {:.2} D\ncentral power  {:.2} D\nkeratometry    {:.1} mm: horizontal {:.2} D (R {:.3} mm), vertical {:.2} D (R {:.3} mm)\npower vector   M {:.2} D  J0 {:+.3} D  J45 {:+.3} D\nthickness      {:.3} mm central, {:.3} mm at the limbus ({:.2} mm)\n",
             self.patient,
             self.computed_from,
-            k.k1_d,
-            k.flat_axis_deg,
-            k.k2_d,
-            k.steep_axis_deg,
-            k.cylinder_d,
+            k.text(),
             k.mean_k_d,
             self.central_power_d,
             kt.diameter_mm,
