@@ -531,3 +531,22 @@ fn selecting_an_incision_from_a_file_does_not_change_it() {
         assert!(!slot.doc.is_dirty(), "showing incision {} made the plan unsaved", i + 1);
     }
 }
+
+#[test]
+fn a_long_message_wraps_inside_the_window_with_its_dismiss_button() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    let long = format!("{} and the end of the message", "a long error naming a file, a field and a range; ".repeat(6));
+    h.state_mut().planner.error(long.clone());
+    h.step();
+    h.step();
+    let width = h.ctx.content_rect().width();
+    let text = h.get_by_label(&long).rect();
+    let button = h.get_by_label("dismiss").rect();
+    assert!(text.right() <= width && button.right() <= width, "message {text:?}, button {button:?}, window {width}");
+    assert!(text.height() > 2.0 * button.height() - 4.0, "the message wraps onto more lines: {text:?}");
+    h.get_by_label("dismiss").click();
+    h.step();
+    h.step();
+    assert!(h.query_by_label(&long).is_none(), "dismissed");
+}

@@ -337,12 +337,14 @@ impl PlannerApp {
         let mut dismiss = None;
         let n = self.planner.messages.len();
         for (i, m) in self.planner.messages.iter().enumerate().skip(n.saturating_sub(3)) {
+            // The button first and the text wrapped in what is left: an error naming a file, a field and the
+            // allowed range runs past the window's width, and on one line its end and the button were cut off.
             ui.horizontal(|ui| {
                 let colour = if m.error { Color32::from_rgb(190, 0, 0) } else { Color32::from_rgb(0, 90, 0) };
-                ui.label(RichText::new(&m.text).color(colour));
                 if ui.small_button("dismiss").clicked() {
                     dismiss = Some(i);
                 }
+                ui.add(egui::Label::new(RichText::new(&m.text).color(colour)).wrap());
             });
         }
         if let Some(i) = dismiss {

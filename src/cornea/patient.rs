@@ -286,7 +286,7 @@ pub fn validate_geometry(eye: &Eye, file: &str, text: &str) -> Result<(), InputE
             return Err(c.err(
                 "anterior",
                 format!(
-                    "the anterior surface's radius of curvature at the apex {radius}; a cornea's lies between {lo} and {hi} mm (96 to 17 D): are the file's values and units right?"
+                    "the anterior surface's radius of curvature at the apex {radius}; a cornea's lies between {lo} and {hi} mm (96 to 17 D): check the file's values and units"
                 ),
             ));
         }
