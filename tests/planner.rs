@@ -550,3 +550,30 @@ fn a_long_message_wraps_inside_the_window_with_its_dismiss_button() {
     h.step();
     assert!(h.query_by_label(&long).is_none(), "dismissed");
 }
+
+#[test]
+fn undo_and_redo_keys_in_a_text_field_leave_the_plan_alone() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    let original = h.state().planner.slots[0].doc.plan.clone();
+    let mut more = original.clone();
+    more.incisions.push(Preset::Arcs60.plan().incisions[0].clone());
+    assert!(h.state_mut().planner.edit(more, None));
+    h.state_mut().planner.undo();
+    h.step();
+    assert!(h.state().planner.slots[0].doc.can_redo());
+    h.get_by_label("File path").focus();
+    h.step();
+    for (modifiers, key) in
+        [(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z), (Modifiers::COMMAND, Key::Y), (Modifiers::COMMAND, Key::Z)]
+    {
+        h.key_press_modifiers(modifiers, key);
+        h.step();
+        assert_eq!(
+            h.state().planner.slots[0].doc.plan,
+            original,
+            "{modifiers:?} {key:?} in a text field edited the plan"
+        );
+    }
+    assert!(h.state().planner.slots[0].doc.can_redo(), "the redo is still there for outside the field");
+}

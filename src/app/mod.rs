@@ -223,11 +223,12 @@ impl PlannerApp {
         let sc = |m, k| KeyboardShortcut::new(m, k);
         let typing = ctx.egui_wants_keyboard_input();
         // Ctrl+Shift+Z is consumed before Ctrl+Z, which would otherwise match it too.
+        // Undo and redo while typing in a field are the field's own (its text), so they are left to it.
         let (redo, undo, redo2, save, open, shot, shot2, del, esc) = ctx.input_mut(|i| {
             (
-                i.consume_shortcut(&sc(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z)),
-                i.consume_shortcut(&sc(Modifiers::COMMAND, Key::Z)),
-                i.consume_shortcut(&sc(Modifiers::COMMAND, Key::Y)),
+                !typing && i.consume_shortcut(&sc(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z)),
+                !typing && i.consume_shortcut(&sc(Modifiers::COMMAND, Key::Z)),
+                !typing && i.consume_shortcut(&sc(Modifiers::COMMAND, Key::Y)),
                 i.consume_shortcut(&sc(Modifiers::COMMAND, Key::S)),
                 i.consume_shortcut(&sc(Modifiers::COMMAND, Key::O)),
                 i.consume_shortcut(&sc(Modifiers::NONE, Key::F12)),
@@ -238,7 +239,7 @@ impl PlannerApp {
         });
         if redo || redo2 {
             self.planner.redo();
-        } else if undo && !typing {
+        } else if undo {
             self.planner.undo();
         }
         if save {
