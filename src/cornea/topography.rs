@@ -7,6 +7,8 @@
 //! order), profiles are integrated on a fine radial grid, and the meridians are joined by trigonometric
 //! interpolation in the polar angle, with quintic Hermite interpolation in r of sag, slope and curvature.
 
+use rayon::prelude::*;
+
 use super::csv_lines::{MAX_SAMPLE_RADIUS_MM, parse_numeric_table};
 use super::spline::{CubicSpline, quintic_hermite};
 use super::surface::{Sag, Surface};
@@ -366,31 +368,43 @@ impl ReconstructedSurface {
         // meridians, most of loading such a file).
         let table: Vec<(f64, f64)> =
             (0..n).map(|m| (2.0 * std::f64::consts::PI * m as f64 / n as f64).sin_cos()).map(|(s, c)| (c, s)).collect();
+        // One radial node's three quantities per chunk, the nodes side by side on the cores.
         let mut coefficients = vec![0.0; n_nodes * 3 * stride];
-        for node in 0..n_nodes {
-            for q in 0..3 {
-                let f = |j: usize| match q {
-                    0 => profiles[j].s[node],
-                    1 => profiles[j].s_r[node],
-                    _ => profiles[j].s_rr[node],
-                };
-                let out = &mut coefficients[(node * 3 + q) * stride..(node * 3 + q + 1) * stride];
-                out[0] = (0..n).map(f).sum::<f64>() / n as f64;
+        coefficients.par_chunks_mut(3 * stride).enumerate().for_each(|(node, chunk)| {
+            let mut values = vec![0.0; n];
+            for (q, out) in chunk.chunks_mut(stride).enumerate() {
+                // The node's values gathered first: the transform then reads one short array n / 2 times
+                // instead of every meridian's profile.
+                for (j, v) in values.iter_mut().enumerate() {
+                    let p = &profiles[j];
+                    *v = match q {
+                        0 => p.s[node],
+                        1 => p.s_r[node],
+                        _ => p.s_rr[node],
+                    };
+                }
+                out[0] = values.iter().sum::<f64>() / n as f64;
                 for k in 1..=harmonics {
                     // The Nyquist harmonic (k = n/2 for even n) has only a cosine part, weighted 1/n.
                     let nyquist = 2 * k == n;
                     let w = if nyquist { 1.0 / n as f64 } else { 2.0 / n as f64 };
                     let (mut a, mut b) = (0.0, 0.0);
-                    for j in 0..n {
-                        let (cos, sin) = table[(k * j) % n];
-                        a += f(j) * cos;
-                        b += f(j) * sin;
+                    // m = k j mod n, stepped instead of divided.
+                    let mut m = 0;
+                    for &v in &values {
+                        let (cos, sin) = table[m];
+                        a += v * cos;
+                        b += v * sin;
+                        m += k;
+                        if m >= n {
+                            m -= n;
+                        }
                     }
                     out[2 * k - 1] = w * a;
                     out[2 * k] = if nyquist { 0.0 } else { w * b };
                 }
             }
-        }
+        });
         Ok(Self {
             phi0: order[0].angle_deg.to_radians(),
             n_meridians: n,
