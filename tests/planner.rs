@@ -577,3 +577,53 @@ fn undo_and_redo_keys_in_a_text_field_leave_the_plan_alone() {
     }
     assert!(h.state().planner.slots[0].doc.can_redo(), "the redo is still there for outside the field");
 }
+
+/// Type `text` into the number field labelled `label` and press Enter.
+fn type_into(h: &mut Harness<'static, PlannerApp>, label: &str, text: &str) {
+    // Scrolling into view animates over a few frames; the click must land where the field ends up.
+    h.get_by_label(label).scroll_to_me();
+    for _ in 0..20 {
+        h.step();
+    }
+    h.get_by_label(label).click();
+    h.step();
+    h.key_press_modifiers(Modifiers::COMMAND, Key::A);
+    h.step();
+    h.get_by_label(label).type_text(text);
+    h.step();
+    h.key_press(Key::Enter);
+    h.step();
+    h.step();
+}
+
+#[test]
+fn a_number_typed_out_of_range_is_refused_by_name_not_clamped() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    // egui's field clamped a typed 150 mmHg to 80 and solved that without a word.
+    type_into(&mut h, "IOP (mmHg)", "150");
+    assert_eq!(h.state().planner.eye.iop_mmhg, 15.0, "the eye was kept");
+    h.get_by_label_contains("IOP = 150 mmHg is outside 1..80 mmHg");
+    // A number in range is taken when Enter is pressed, not digit by digit (typing 30 solved 3 mmHg first).
+    let submitted = h.state().planner.eye_revision;
+    type_into(&mut h, "IOP (mmHg)", "30");
+    assert_eq!(h.state().planner.eye.iop_mmhg, 30.0);
+    assert_eq!(h.state().planner.eye_revision, submitted + 1, "one new eye, not one per digit");
+    settle(&mut h, "IOP 30");
+    // An incision field: a typed count beyond the dragging range (16) but valid is taken as typed.
+    h.state_mut().planner.slots[0].selected = Some(0);
+    h.step();
+    type_into(&mut h, "count", "24");
+    assert!(
+        matches!(h.state().planner.slots[0].doc.plan.incisions[0], Incision::Radial { count: 24, .. }),
+        "{:?}; messages {:?}",
+        h.state().planner.slots[0].doc.plan.incisions[0],
+        h.state().planner.messages.iter().map(|m| m.text.clone()).collect::<Vec<_>>()
+    );
+    // One the plan check refuses is refused by name, and the plan kept.
+    let kept = h.state().planner.slots[0].doc.plan.clone();
+    type_into(&mut h, "optical zone (mm)", "14");
+    assert_eq!(h.state().planner.slots[0].doc.plan, kept);
+    h.get_by_label_contains("incision 1 (radial): the cut would have zero or negative length");
+    h.get_by_label_contains("The plan was left as it was");
+}

@@ -75,25 +75,13 @@ pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &mut 
         ui.label("linear elastic, isotropic");
         ui.end_row();
         let label = ui.label("E (MPa)");
-        ui.add(
-            egui::DragValue::new(&mut s.young_mpa)
-                .range(YOUNG_MPA_RANGE.0..=YOUNG_MPA_RANGE.1)
-                .speed(0.02)
-                .max_decimals(2),
-        )
-        .labelled_by(label.id);
+        number_field(ui, &mut s.young_mpa, YOUNG_MPA_RANGE.0..=YOUNG_MPA_RANGE.1, 0.02, 2, "").labelled_by(label.id);
         ui.end_row();
         let label = ui.label("Poisson's ratio");
-        ui.add(
-            egui::DragValue::new(&mut s.poisson).range(POISSON_RANGE.0..=POISSON_RANGE.1).speed(0.002).max_decimals(3),
-        )
-        .labelled_by(label.id);
+        number_field(ui, &mut s.poisson, POISSON_RANGE.0..=POISSON_RANGE.1, 0.002, 3, "").labelled_by(label.id);
         ui.end_row();
         let label = ui.label("IOP (mmHg)");
-        ui.add(
-            egui::DragValue::new(&mut s.iop_mmhg).range(IOP_MMHG_RANGE.0..=IOP_MMHG_RANGE.1).speed(0.1).max_decimals(1),
-        )
-        .labelled_by(label.id);
+        number_field(ui, &mut s.iop_mmhg, IOP_MMHG_RANGE.0..=IOP_MMHG_RANGE.1, 0.1, 1, "").labelled_by(label.id);
         ui.end_row();
         ui.label("Limbus");
         ui.horizontal(|ui| {
@@ -329,6 +317,48 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, re
     }
 }
 
+/// A number field. Dragging keeps to `range`; a typed number is taken as typed, even outside it (egui's own
+/// field clamps a typed value into its range without a word: an IOP typed as 150 became 80 mmHg), and is
+/// applied when the field is left or Enter pressed, not at every keystroke (typing 30 solved 3 first). The
+/// checks downstream (the eye's ranges, the plan check) then refuse an impossible value with a message and
+/// keep what was there. A value from a file outside `range` is shown as it is, not clamped into an edit.
+pub fn number_field(
+    ui: &mut egui::Ui,
+    v: &mut f64,
+    range: std::ops::RangeInclusive<f64>,
+    speed: f64,
+    decimals: usize,
+    suffix: &str,
+) -> egui::Response {
+    let typed = std::cell::Cell::new(None);
+    let field = egui::DragValue::new(v)
+        .range(range)
+        .clamp_existing_to_range(false)
+        .update_while_editing(false)
+        .speed(speed)
+        .max_decimals(decimals)
+        .suffix(suffix)
+        .custom_parser(|text| {
+            let value = parse_typed(text)?;
+            typed.set(Some(value));
+            Some(value)
+        });
+    let mut response = ui.add(field);
+    if let Some(value) = typed.get() {
+        if value != *v {
+            *v = value;
+            response.mark_changed();
+        }
+    }
+    response
+}
+
+/// A number as typed into a field, a unit after it allowed ("95 %", "3.5 mm"); None if it is not one.
+fn parse_typed(text: &str) -> Option<f64> {
+    let number = text.trim().trim_end_matches(|c: char| c.is_alphabetic() || c == '%' || c.is_whitespace());
+    number.replace('\u{2212}', "-").parse::<f64>().ok()
+}
+
 /// Numeric fields of one incision; returns the name of the field changed.
 fn incision_editor(ui: &mut egui::Ui, inc: &mut Incision) -> Option<&'static str> {
     let mut changed = None;
@@ -339,10 +369,7 @@ fn incision_editor(ui: &mut egui::Ui, inc: &mut Incision) -> Option<&'static str
                range: std::ops::RangeInclusive<f64>,
                speed: f64| {
         let l = ui.label(label);
-        // A value from a plan file outside the field's range is shown as it is, not clamped into a silent
-        // edit (egui clamps a shown value by default, and reports that as a change); the plan check judges it.
-        let field = egui::DragValue::new(v).range(range).clamp_existing_to_range(false).speed(speed).max_decimals(2);
-        if ui.add(field).labelled_by(l.id).changed() {
+        if number_field(ui, v, range, speed, 2, "").labelled_by(l.id).changed() {
             *changed = Some(label);
         }
         ui.end_row();
@@ -350,11 +377,10 @@ fn incision_editor(ui: &mut egui::Ui, inc: &mut Incision) -> Option<&'static str
     egui::Grid::new("incision").num_columns(2).show(ui, |ui| match inc {
         Incision::Radial { count, optical_zone_mm, outer_diameter_mm, length_mm, axis_deg, depth } => {
             let l = ui.label("count");
-            if ui
-                .add(egui::DragValue::new(count).range(1..=16).clamp_existing_to_range(false))
-                .labelled_by(l.id)
-                .changed()
-            {
+            let mut c = f64::from(*count);
+            if number_field(ui, &mut c, 1.0..=16.0, 0.05, 0, "").labelled_by(l.id).changed() {
+                // Out of 1..=64 stays out (0 or 4294967295 at worst), for the plan check to refuse by name.
+                *count = c.round() as u32;
                 changed = Some("count");
             }
             ui.end_row();
@@ -419,32 +445,12 @@ fn depth_editor(ui: &mut egui::Ui, depth: &mut Depth, changed: &mut Option<&'sta
         }
         if let Some(f) = depth.depth_fraction.as_mut() {
             let mut pct = *f * 100.0;
-            if ui
-                .add(
-                    egui::DragValue::new(&mut pct)
-                        .range(5.0..=99.0)
-                        .clamp_existing_to_range(false)
-                        .speed(0.5)
-                        .suffix(" %"),
-                )
-                .labelled_by(label.id)
-                .changed()
-            {
+            if number_field(ui, &mut pct, 5.0..=99.0, 0.5, 1, " %").labelled_by(label.id).changed() {
                 *f = pct / 100.0;
                 *changed = Some("depth");
             }
         } else if let Some(um) = depth.depth_um.as_mut() {
-            if ui
-                .add(
-                    egui::DragValue::new(um)
-                        .range(20.0..=900.0)
-                        .clamp_existing_to_range(false)
-                        .speed(2.0)
-                        .suffix(" um"),
-                )
-                .labelled_by(label.id)
-                .changed()
-            {
+            if number_field(ui, um, 20.0..=900.0, 2.0, 0, " um").labelled_by(label.id).changed() {
                 *changed = Some("depth");
             }
         }

@@ -676,6 +676,6 @@ fn check_range(what: &str, v: f64, (lo, hi): (f64, f64), unit: &str) -> Result<(
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(Error::Invalid(format!("{what} = {v} {unit} is outside {lo}..{hi} {unit}")))
+        Err(Error::Invalid(format!("{what} = {} {unit} is outside {lo}..{hi} {unit}", crate::error::shown(v))))
     }
 }
