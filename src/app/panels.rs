@@ -344,11 +344,9 @@ pub fn number_field(
             Some(value)
         });
     let mut response = ui.add(field);
-    if let Some(value) = typed.get() {
-        if value != *v {
-            *v = value;
-            response.mark_changed();
-        }
+    if let Some(value) = typed.get().filter(|&value| value != *v) {
+        *v = value;
+        response.mark_changed();
     }
     response
 }
