@@ -10,6 +10,7 @@ mod files;
 pub mod panels;
 pub mod pick;
 mod pictures;
+pub mod results;
 mod smoke;
 pub mod state;
 pub mod tools;
@@ -432,8 +433,8 @@ impl eframe::App for PlannerApp {
             egui::ScrollArea::vertical().id_salt("right").show(ui, |ui| {
                 let slots: Vec<usize> = if self.planner.compare { vec![0, 1] } else { vec![self.planner.active] };
                 for k in slots {
-                    panels::results_panel(ui, &self.planner, k);
-                    panels::meridian_plot(ui, &self.planner, k);
+                    results::results_panel(ui, &self.planner, k);
+                    results::meridian_plot(ui, &self.planner, k);
                     ui.separator();
                 }
             });

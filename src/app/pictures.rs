@@ -6,7 +6,7 @@ use std::sync::Arc;
 use eframe::egui::{self, Color32, Vec2};
 
 use super::PlannerApp;
-use super::panels;
+use super::results;
 use super::viewport::show_panel;
 use crate::optics::map_image::render_map;
 use crate::optics::{ColourScale, Map};
@@ -89,7 +89,7 @@ impl PlannerApp {
                 "as loaded (no IOP): Sim-K {:.2} / {:.2} D{}",
                 k.k1_d,
                 k.k2_d,
-                panels::at_axis(k.cylinder_d, k.steep_axis_deg)
+                crate::optics::keratometry::at_axis(k.cylinder_d, k.steep_axis_deg)
             ));
             ui.add(egui::Image::new(tex).max_width(ui.available_width().min(300.0)));
         }
@@ -180,7 +180,7 @@ impl PlannerApp {
                 ui.vertical(|ui| {
                     // Both ways: the plan descriptions in the header are wider than the column left to it.
                     egui::ScrollArea::both().id_salt("compare-table").show(ui, |ui| {
-                        panels::compare_table(ui, &self.planner);
+                        results::compare_table(ui, &self.planner);
                     });
                 });
             });
