@@ -9,6 +9,16 @@ pub fn shown(v: f64) -> String {
     if v == 0.0 || !v.is_finite() || (1e-4..1e6).contains(&v.abs()) { format!("{v}") } else { format!("{v:e}") }
 }
 
+/// A computed number for a message with `decimals` places, or as many in an exponent form (1.00e300) where
+/// the places would run to hundreds of digits or show only zeros.
+pub fn fixed(v: f64, decimals: usize) -> String {
+    if !v.is_finite() || v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.decimals$e}")
+    }
+}
+
 /// Something wrong in what the user gave us, located as precisely as we can.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InputError {

@@ -13,7 +13,7 @@ use super::eye::{
 use super::surface::Surface;
 use super::topography::{MeridianCurvature, ReconstructedSurface};
 use super::zernike::{ZernikeTerm, is_valid_nm, osa_index_to_nm};
-use crate::error::{Error, InputError, json_line_of as line_of};
+use crate::error::{Error, InputError, fixed, json_line_of as line_of};
 
 #[derive(Debug, Deserialize)]
 struct PatientFile {
@@ -270,18 +270,14 @@ const SAG_RANGE_MM: (f64, f64) = (-0.5, 6.0);
 /// curvature of a cornea, and the cornea has a positive thickness everywhere inside it.
 pub fn validate_geometry(eye: &Eye, file: &str, text: &str) -> Result<(), InputError> {
     let c = Checker { file, text };
-    // Principal curvatures at the apex, from the Hessian of the sag (the slope there is zero or nearly so).
-    let apex = eye.anterior.sag(0.0, 0.0);
-    let (mean, half_gap) =
-        (0.5 * (apex.sxx + apex.syy), (0.25 * (apex.sxx - apex.syy).powi(2) + apex.sxy.powi(2)).sqrt());
+    let apex = eye.anterior.principal_curvatures(0.0, 0.0);
     let (lo, hi) = APICAL_RADIUS_RANGE_MM;
-    for k in [mean - half_gap, mean + half_gap] {
+    for k in [apex.k_min, apex.k_max] {
         if !(k.is_finite() && (1.0 / hi..=1.0 / lo).contains(&k)) {
             let radius = match k {
                 k if !k.is_finite() => "is undefined (its curvature is not a finite number)".to_string(),
                 k if k.abs() < 1e-12 => "is infinite (the surface is flat there)".to_string(),
-                k if (1e-3..1e6).contains(&(1.0 / k).abs()) => format!("is {:.3} mm", 1.0 / k),
-                k => format!("is {} mm", crate::error::shown(1.0 / k)),
+                k => format!("is {} mm", fixed(1.0 / k, 3)),
             };
             return Err(c.err(
                 "anterior",
@@ -316,7 +312,7 @@ pub fn validate_geometry(eye: &Eye, file: &str, text: &str) -> Result<(), InputE
                     "anterior",
                     format!(
                         "the anterior surface lies {} mm behind the apex at ({x:.2}, {y:.2}) mm; inside the limbus a cornea's sag lies between {lo} and {hi} mm",
-                        if d.s.abs() < 1e6 { format!("{:.2}", d.s) } else { crate::error::shown(d.s) }
+                        fixed(d.s, 2)
                     ),
                 ));
             }

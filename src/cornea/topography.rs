@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use super::csv_lines::{MAX_SAMPLE_RADIUS_MM, parse_numeric_table};
 use super::spline::{CubicSpline, quintic_hermite};
 use super::surface::{Sag, Surface};
-use crate::error::{InputError, shown};
+use crate::error::{InputError, fixed, shown};
 use crate::optics::KERATOMETRIC_INDEX_CONSTANT;
 
 /// Which curvature a topographer reported.
@@ -167,7 +167,8 @@ impl MeridianCurvature {
         if n < 4 {
             return Err(InputError::new(file, format!("{n} meridian(s) found; at least 4 equally spaced are needed")));
         }
-        // The reconstruction's Fourier transform costs n^2 per radial step: 2 s at this many, minutes at 20000.
+        // The reconstruction's Fourier transform costs n^2 per radial step: 0.8 s at this many (this box), minutes
+        // at 20000.
         if n > MAX_MERIDIANS {
             return Err(InputError::new(
                 file,
@@ -310,7 +311,7 @@ fn integrate_meridian(
                 "meridian {} deg: curvature too steep to integrate at r = {r:.3} mm (profile slope angle would reach {:.1} deg; sin(theta) = {})",
                 m.angle_deg,
                 psi.clamp(-1.0, 1.0).asin().to_degrees(),
-                if psi.abs() < 1e6 { format!("{psi:.4}") } else { format!("{psi:.3e}") }
+                fixed(psi, 4)
             ),
         )
         .with_line(line)

@@ -11,7 +11,7 @@ pub use presets::Preset;
 use serde::{Deserialize, Serialize};
 
 use crate::cornea::Eye;
-use crate::error::InputError;
+use crate::error::{InputError, fixed};
 
 /// How deep an incision goes: a fraction of the local thickness, or micrometres converted with the thinnest
 /// point of its path (so no point of the cut is deeper than asked).
@@ -304,12 +304,6 @@ pub struct IncisionError {
     pub message: String,
 }
 
-/// A length in mm for a message: two decimals, or an exponent where two decimals would run to hundreds of
-/// digits.
-fn mm(v: f64) -> String {
-    if v.abs() < 1e6 { format!("{v:.2}") } else { format!("{v:.2e}") }
-}
-
 /// Validate every incision against the eye and turn the plan into cuts.
 pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
     let mut cuts = Vec::new();
@@ -326,9 +320,9 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
             if r > r_max + 1e-9 {
                 return Err(err(format!(
                     "reaches r = {} mm at ({}, {}); it must stay {LIMBUS_MARGIN_MM} mm inside the limbus (r <= {r_max:.2} mm)",
-                    mm(r),
-                    mm(far[0]),
-                    mm(far[1])
+                    fixed(r, 2),
+                    fixed(far[0], 2),
+                    fixed(far[1], 2)
                 )));
             }
             let length = path.length();
