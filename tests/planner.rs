@@ -627,3 +627,67 @@ fn a_number_typed_out_of_range_is_refused_by_name_not_clamped() {
     h.get_by_label_contains("incision 1 (radial): the cut would have zero or negative length");
     h.get_by_label_contains("The plan was left as it was");
 }
+
+fn planner(autosave: Option<keratoplan::app::document::Autosave>) -> keratoplan::app::state::Planner {
+    keratoplan::app::state::Planner::new(Preset::Rk4.plan(), Resolution::Preview, autosave, || {})
+        .expect("worker threads start")
+}
+
+#[test]
+fn a_patient_file_is_read_once_so_moving_it_away_does_not_block_an_iop_change() {
+    // The eye was rebuilt from its files on every change of E, nu, IOP or limbus: with the file gone, an IOP
+    // change was refused ("cannot read ..."), and a file edited on disk changed the cornea unasked.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let path = dir.path().join("patient.json");
+    let file = |r: f64| format!(r#"{{"version": 1, "name": "p", "anterior": {{"type": "conic", "radius_mm": {r}}}}}"#);
+    std::fs::write(&path, file(7.5)).expect("written");
+    let mut p = planner(None);
+    let mut s = p.settings.clone();
+    s.patient_file = Some(path.clone());
+    assert!(p.set_eye(s), "the patient loads");
+    let cornea = p.eye.anterior.clone();
+    std::fs::write(&path, file(8.2)).expect("edited on disk");
+    let mut s = p.settings.clone();
+    s.iop_mmhg = 20.0;
+    assert!(p.set_eye(s), "an IOP change with the file edited on disk");
+    std::fs::remove_file(&path).expect("removed");
+    let mut s = p.settings.clone();
+    s.young_mpa = 2.0;
+    assert!(p.set_eye(s), "an E change with the file gone: {:?}", p.messages.last().map(|m| &m.text));
+    assert_eq!(
+        (p.eye.iop_mmhg, p.eye.material),
+        (20.0, keratoplan::cornea::Material::Linear { young_mpa: 2.0, poisson: 0.45 })
+    );
+    assert_eq!(format!("{:?}", p.eye.anterior), format!("{cornea:?}"), "the cornea is the one first read");
+    assert!(p.messages.iter().all(|m| !m.error), "no errors: {:?}", p.messages);
+    // Loading the file again (the panel's Load buttons) reads it anew, and takes its values again.
+    std::fs::write(&path, file(8.2)).expect("written again");
+    assert!(p.reload_eye(p.settings.clone()), "reloads");
+    assert_ne!(format!("{:?}", p.eye.anterior), format!("{cornea:?}"), "the edited file's cornea");
+    assert_eq!(p.eye.material, keratoplan::cornea::Material::Linear { young_mpa: 3.0, poisson: 0.45 });
+}
+
+#[test]
+fn a_restored_session_keeps_its_edited_iop_over_its_patient_file_s() {
+    // Restoring took the patient file's material and IOP, so an IOP the user had typed was lost.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let path = dir.path().join("patient.json");
+    std::fs::write(&path, r#"{"version": 1, "name": "restored-patient", "iop_mmhg": 15}"#).expect("written");
+    let autosave = keratoplan::app::document::Autosave { path: dir.path().join("autosave.json") };
+    let mut first = planner(Some(autosave.clone()));
+    let mut s = first.settings.clone();
+    s.patient_file = Some(path);
+    assert!(first.set_eye(s));
+    let mut s = first.settings.clone();
+    s.iop_mmhg = 30.0;
+    s.young_mpa = 1.5;
+    assert!(first.set_eye(s));
+    // The first run "crashes": its autosave stays.
+    drop(first);
+    let mut second = planner(Some(autosave));
+    assert!(second.recovered.is_some(), "the crashed session is offered");
+    second.restore_recovered();
+    assert_eq!((second.settings.iop_mmhg, second.settings.young_mpa), (30.0, 1.5), "{:?}", second.messages);
+    assert_eq!(second.eye.iop_mmhg, 30.0);
+    assert!(second.eye.name.contains("restored-patient"), "the patient's eye: {}", second.eye.name);
+}

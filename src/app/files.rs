@@ -99,13 +99,13 @@ impl PlannerApp {
         let mut s = self.planner.settings.clone();
         s.patient_file = Some(p);
         s.topography_file = None;
-        self.planner.set_eye(s);
+        self.planner.reload_eye(s);
     }
 
     pub(super) fn load_topography(&mut self, p: PathBuf) {
         let mut s = self.planner.settings.clone();
         s.topography_file = Some(p);
-        self.planner.set_eye(s);
+        self.planner.reload_eye(s);
     }
 
     /// Run an action that would drop unsaved changes only after asking.

@@ -152,6 +152,48 @@ pub struct Planner {
     pub recovered: Option<Session>,
     /// View and displacement scale the workers build scenes for (the viewport's current ones).
     pub scene_hint: Option<(crate::render::View, f64)>,
+    /// The eye as read from its schematic, patient file and topography, before the panel's material, IOP
+    /// and boundary: changing those does not read the files again (a file moved or deleted since it was
+    /// loaded would otherwise refuse an IOP change, and one edited since would change the cornea unasked).
+    loaded: Option<(EyeSource, Arc<Eye>)>,
+}
+
+/// Where an eye's geometry comes from.
+#[derive(Debug, Clone, PartialEq)]
+struct EyeSource {
+    schematic: SchematicEye,
+    patient_file: Option<PathBuf>,
+    topography_file: Option<PathBuf>,
+}
+
+impl EyeSource {
+    fn of(s: &EyeSettings) -> Self {
+        Self {
+            schematic: s.schematic,
+            patient_file: s.patient_file.clone(),
+            topography_file: s.topography_file.clone(),
+        }
+    }
+
+    fn read(&self) -> Result<Eye, Error> {
+        let eye = match &self.patient_file {
+            Some(p) => load_patient(p)?,
+            None => self.schematic.eye(),
+        };
+        match &self.topography_file {
+            Some(t) => eye_with_topography(&eye, t),
+            None => Ok(eye),
+        }
+    }
+}
+
+/// How a change of the eye treats a patient file's material, IOP and boundary.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FileValues {
+    /// A newly chosen patient file sets them (the panel's values then follow the file).
+    Adopt,
+    /// The settings' values stand as given (a restored session, whose values the user may have edited).
+    Keep,
 }
 
 impl Planner {
@@ -184,6 +226,7 @@ impl Planner {
             autosave,
             recovered,
             scene_hint: None,
+            loaded: None,
         };
         if let Some(e) = unreadable {
             planner.error(format!("The last session's autosave could not be read: {e}"));
@@ -489,18 +532,16 @@ impl Planner {
 
     // ---- the eye -------------------------------------------------------------------------------------
 
-    fn rebuild_eye(&mut self, settings: EyeSettings) -> Result<(), Error> {
-        let mut eye = match &settings.patient_file {
-            Some(p) => load_patient(p)?,
-            None => settings.schematic.eye(),
+    fn rebuild_eye(&mut self, settings: EyeSettings, file_values: FileValues) -> Result<(), Error> {
+        let source = EyeSource::of(&settings);
+        let base = match &self.loaded {
+            Some((s, eye)) if *s == source => Arc::clone(eye),
+            _ => Arc::new(source.read()?),
         };
-        if let Some(t) = &settings.topography_file {
-            eye = eye_with_topography(&eye, t)?;
-        }
-        // A patient file sets its own material, IOP and boundary; the panel's values then follow it.
-        let from_file = settings.patient_file.is_some() && self.settings.patient_file != settings.patient_file;
+        let mut eye = Eye::clone(&base);
+        let new_file = settings.patient_file.is_some() && self.settings.patient_file != settings.patient_file;
         let mut settings = settings;
-        if from_file {
+        if new_file && file_values == FileValues::Adopt {
             let Material::Linear { young_mpa, poisson } = eye.material;
             (settings.young_mpa, settings.poisson) = (young_mpa, poisson);
             settings.iop_mmhg = eye.iop_mmhg;
@@ -512,6 +553,7 @@ impl Planner {
         eye.material = Material::Linear { young_mpa: settings.young_mpa, poisson: settings.poisson };
         eye.iop_mmhg = settings.iop_mmhg;
         eye.boundary = settings.boundary;
+        self.loaded = Some((source, base));
         self.eye = Arc::new(eye);
         self.settings = settings;
         self.eye_revision += 1;
@@ -527,13 +569,31 @@ impl Planner {
     }
 
     /// Change the eye; on an error (a broken file, a value out of range) say so and keep the eye as it was.
+    /// Files already read are not read again unless their paths change.
     pub fn set_eye(&mut self, settings: EyeSettings) -> bool {
         if settings == self.settings {
             return true;
         }
-        match self.rebuild_eye(settings) {
+        self.apply_eye(settings, FileValues::Adopt)
+    }
+
+    /// Read the eye's files again, as when the user loads a file anew (it may have been edited since), and
+    /// apply `settings`.
+    pub fn reload_eye(&mut self, settings: EyeSettings) -> bool {
+        self.loaded = None;
+        // A reloaded patient file sets its values again, as when it was first chosen.
+        if settings.patient_file.is_some() && settings.patient_file == self.settings.patient_file {
+            self.settings.patient_file = None;
+        }
+        self.apply_eye(settings, FileValues::Adopt)
+    }
+
+    fn apply_eye(&mut self, settings: EyeSettings, file_values: FileValues) -> bool {
+        let previous = self.settings.clone();
+        match self.rebuild_eye(settings, file_values) {
             Ok(()) => true,
             Err(e) => {
+                self.settings = previous;
                 self.error(format!("{e}. The eye was left as it was."));
                 false
             }
@@ -650,8 +710,11 @@ impl Planner {
             }
         }
         self.resolution = session.resolution;
-        // set_eye resubmits when the eye changes; resubmit anyway for the restored plans.
-        self.set_eye(session.eye);
+        // The session's material and IOP are kept as saved, not taken from its patient file. Changing the eye
+        // resubmits; resubmit anyway for the restored plans.
+        if session.eye != self.settings {
+            self.apply_eye(session.eye, FileValues::Keep);
+        }
         self.resubmit_all();
         self.info("Restored the plans of the last session from the autosave.");
         self.write_autosave();
