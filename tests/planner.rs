@@ -691,3 +691,35 @@ fn a_restored_session_keeps_its_edited_iop_over_its_patient_file_s() {
     assert_eq!(second.eye.iop_mmhg, 30.0);
     assert!(second.eye.name.contains("restored-patient"), "the patient's eye: {}", second.eye.name);
 }
+
+#[test]
+fn an_edited_preset_is_no_longer_called_by_the_preset_s_name() {
+    // "RK 4 incisions, 3 mm optical zone" stayed on the viewport, the exports and the computed-from lines of
+    // a plan edited to 5 radials; the empty preset stayed "empty plan" with cuts drawn into it.
+    let mut p = planner(None);
+    let mut plan = Preset::Rk4.plan();
+    let Incision::Radial { count, .. } = &mut plan.incisions[0] else { panic!("RK 4 is radial") };
+    *count = 5;
+    assert!(p.edit(plan, Some("count")));
+    assert_eq!(p.active_slot().doc.plan.name, "RK 4 incisions, 3 mm optical zone (edited)");
+    let mut more = p.active_slot().doc.plan.clone();
+    more.incisions.push(Preset::Arcs45.plan().incisions[0].clone());
+    assert!(p.edit(more, None));
+    assert_eq!(p.active_slot().doc.plan.name, "RK 4 incisions, 3 mm optical zone (edited)", "marked once");
+    p.undo();
+    p.undo();
+    assert_eq!(p.active_slot().doc.plan, Preset::Rk4.plan(), "undo gives the preset back, name and all");
+    // A name typed in the same edit is the user's.
+    let mut named = Preset::Rk8.plan();
+    named.name = "Mrs K, left eye".into();
+    assert!(p.edit(named, Some("name")));
+    assert_eq!(p.active_slot().doc.plan.name, "Mrs K, left eye");
+    // Cuts drawn into the empty preset, while drawing (the draft) and once drawn.
+    assert!(p.edit(Preset::Empty.plan(), None));
+    let mut drawn = Preset::Empty.plan();
+    drawn.incisions = Preset::TCuts.plan().incisions;
+    p.set_draft(drawn).expect("valid cut");
+    assert_eq!(p.active_slot().plan().name, "untitled", "the draft");
+    p.commit_draft();
+    assert_eq!(p.active_slot().doc.plan.name, "untitled");
+}

@@ -260,10 +260,11 @@ impl Planner {
         self.edit_slot(self.active, plan, field)
     }
 
-    pub fn edit_slot(&mut self, k: usize, plan: Plan, field: Option<&str>) -> bool {
+    pub fn edit_slot(&mut self, k: usize, mut plan: Plan, field: Option<&str>) -> bool {
         if plan == self.slots[k].doc.plan {
             return true;
         }
+        plan.name = Preset::name_after_edit(&self.slots[k].doc.plan, &plan);
         if let Err(e) = self.validate(&plan) {
             self.error(format!("Plan {}: {e}. The plan was left as it was.", self.slots[k].name));
             return false;
@@ -301,8 +302,9 @@ impl Planner {
 
     /// Start or update a mouse-drawn draft of the active plan: solved on the preview mesh, jobs left to
     /// finish so the map keeps following the pointer. An invalid draft is shown but not solved.
-    pub fn set_draft(&mut self, plan: Plan) -> Result<(), String> {
+    pub fn set_draft(&mut self, mut plan: Plan) -> Result<(), String> {
         let k = self.active;
+        plan.name = Preset::name_after_edit(&self.slots[k].doc.plan, &plan);
         let check = self.validate(&plan);
         if self.slots[k].draft.as_ref() == Some(&plan) {
             return check;

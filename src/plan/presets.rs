@@ -100,4 +100,18 @@ impl Preset {
         };
         Plan { name: name.into(), incisions }
     }
+
+    /// The name for `after`, an edit of `before`: a preset's name describes its cuts ("RK 4 incisions, 3 mm
+    /// optical zone"), so once the cuts change while the name does not, the name says it was edited
+    /// (the empty preset's becomes "untitled"). A name the user gave, or changed in the same edit, is kept.
+    pub fn name_after_edit(before: &Plan, after: &Plan) -> String {
+        if after.name != before.name || after.incisions == before.incisions {
+            return after.name.clone();
+        }
+        match Preset::ALL.into_iter().find(|p| p.plan() == *before) {
+            Some(Preset::Empty) => "untitled".into(),
+            Some(_) => format!("{} (edited)", before.name),
+            None => after.name.clone(),
+        }
+    }
 }
