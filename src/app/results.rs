@@ -9,7 +9,7 @@ use crate::study::Outcome;
 
 use super::state::Planner;
 
-use crate::optics::keratometry::{AXIS_FROM_D, at_axis};
+use crate::optics::keratometry::{AXIS_FROM_D, at_axis, axis_text};
 
 /// The numbers of one result, in rows (label, value).
 pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
@@ -130,7 +130,7 @@ pub fn meridian_profiles(o: &Outcome) -> [MeridianProfile; 2] {
                 map.value_at(t * c, t * s).map(|v| [t, v])
             })
             .collect();
-        MeridianProfile { name: format!("{name}{deg:.0} deg"), angle_deg: deg, points }
+        MeridianProfile { name: format!("{name}{} deg", axis_text(deg)), angle_deg: deg, points }
     };
     if k.cylinder_d.abs() < AXIS_FROM_D {
         return [profile("", 0.0), profile("", 90.0)];
@@ -196,7 +196,7 @@ pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) {
 
 #[cfg(test)]
 mod tests {
-    use super::{at_axis, meridian_profiles};
+    use super::{at_axis, axis_text, meridian_profiles};
     use crate::cornea::eye::Eye;
     use crate::mesh::Resolution;
     use crate::plan::Preset;
@@ -207,7 +207,9 @@ mod tests {
         assert_eq!(at_axis(0.0499, 22.0), ", no axis");
         assert_eq!(at_axis(-0.0499, 22.0), ", no axis");
         assert_eq!(at_axis(0.05, 86.4), " @ 86 deg");
-        assert_eq!(at_axis(1.25, 179.6), " @ 180 deg");
+        assert_eq!(at_axis(1.25, 179.6), " @ 0 deg", "one meridian, one name");
+        assert_eq!(at_axis(1.25, 0.3), " @ 0 deg");
+        assert_eq!(at_axis(1.25, 179.4), " @ 179 deg");
     }
 
     #[test]
@@ -231,13 +233,15 @@ mod tests {
         let k = arcs.sim_k_after;
         assert!(k.cylinder_d > 0.1 && k.steep_axis_deg > 90.0, "{k:?}");
         let [steep, flat] = meridian_profiles(&arcs);
-        assert_eq!(steep.name, format!("steep {:.0} deg", k.steep_axis_deg));
-        assert_eq!(flat.name, format!("flat {:.0} deg", (k.steep_axis_deg + 90.0).rem_euclid(180.0)));
+        assert_eq!(steep.name, format!("steep {} deg", axis_text(k.steep_axis_deg)));
+        assert_eq!(flat.name, format!("flat {} deg", axis_text(k.steep_axis_deg + 90.0)));
         // Positive mm lie toward the named angle (it once took steep + 90 unreduced: the half-meridian
         // opposite the label, so this arc showed at -3.5 mm on the "flat 51 deg" curve).
         let map = &arcs.refractive_change_map;
         for p in [&steep, &flat] {
-            assert!((0.0..180.0).contains(&p.angle_deg) && p.name.ends_with(&format!("{:.0} deg", p.angle_deg)));
+            assert!(
+                (0.0..180.0).contains(&p.angle_deg) && p.name.ends_with(&format!("{} deg", axis_text(p.angle_deg)))
+            );
             let (s, c) = p.angle_deg.to_radians().sin_cos();
             for q in &p.points {
                 assert_eq!(Some(q[1]), map.value_at(q[0] * c, q[0] * s), "{} at {} mm", p.name, q[0]);

@@ -31,7 +31,13 @@ pub const AXIS_FROM_D: f64 = 0.05;
 
 /// " @ 86 deg", or ", no axis" for a cylinder under `AXIS_FROM_D`.
 pub fn at_axis(cylinder_d: f64, axis_deg: f64) -> String {
-    if cylinder_d.abs() < AXIS_FROM_D { ", no axis".into() } else { format!(" @ {axis_deg:.0} deg") }
+    if cylinder_d.abs() < AXIS_FROM_D { ", no axis".into() } else { format!(" @ {} deg", axis_text(axis_deg)) }
+}
+
+/// An axis as shown: whole degrees in 0-179, so one meridian is always written the same way (179.6 and 0.3
+/// are both "0", not "180" and "0").
+pub fn axis_text(axis_deg: f64) -> String {
+    format!("{:.0}", axis_deg.round().rem_euclid(180.0))
 }
 
 impl SimK {
@@ -42,8 +48,12 @@ impl SimK {
             format!("K1 {:.2} D  K2 {:.2} D  cyl {:.2} D, no axis", self.k1_d, self.k2_d, self.cylinder_d)
         } else {
             format!(
-                "K1 {:.2} D @ {:.0}  K2 {:.2} D @ {:.0}  cyl {:.2} D",
-                self.k1_d, self.flat_axis_deg, self.k2_d, self.steep_axis_deg, self.cylinder_d
+                "K1 {:.2} D @ {}  K2 {:.2} D @ {}  cyl {:.2} D",
+                self.k1_d,
+                axis_text(self.flat_axis_deg),
+                self.k2_d,
+                axis_text(self.steep_axis_deg),
+                self.cylinder_d
             )
         }
     }
