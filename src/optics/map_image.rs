@@ -152,11 +152,26 @@ fn fill_rect(img: &mut RgbImage, x0: u32, y0: u32, x1: u32, y1: u32, c: [u8; 3])
     }
 }
 
+/// The pictures' size limits (`map` and `render` alike): `render`'s top is wgpu's default texture limit (8192),
+/// and a map the same size as a render can be put beside it.
+pub const IMAGE_MIN_PX: (u32, u32) = (400, 300);
+pub const IMAGE_MAX_PX: u32 = 8192;
+
+/// Check a picture's size against `IMAGE_MIN_PX` and `IMAGE_MAX_PX`.
+pub fn check_image_size(width: u32, height: u32) -> Result<(), Error> {
+    let (w0, h0) = IMAGE_MIN_PX;
+    if (w0..=IMAGE_MAX_PX).contains(&width) && (h0..=IMAGE_MAX_PX).contains(&height) {
+        Ok(())
+    } else {
+        Err(Error::Invalid(format!(
+            "image size {width}x{height} must lie within {w0}x{h0} .. {IMAGE_MAX_PX}x{IMAGE_MAX_PX}"
+        )))
+    }
+}
+
 /// Draw a map with its legend. `title` is the first line (what and whose); the map's `source` follows.
 pub fn render_map(map: &Map, scale: &ColourScale, title: &str, width: u32, height: u32) -> Result<RgbImage, Error> {
-    if width < 400 || height < 300 || width > 8000 || height > 8000 {
-        return Err(Error::Invalid(format!("image size {width}x{height} must lie within 400x300 .. 8000x8000")));
-    }
+    check_image_size(width, height)?;
     let text = TextPainter::new()?;
     let layout = MapLayout::new(width, height);
     let mut img = RgbImage::from_pixel(width, height, Rgb([255, 255, 255]));
@@ -241,7 +256,16 @@ pub fn write_map_png(map: &Map, scale: &ColourScale, title: &str, size: (u32, u3
 
 #[cfg(test)]
 mod tests {
-    use super::TextPainter;
+    use super::{TextPainter, check_image_size};
+
+    #[test]
+    fn maps_and_renders_share_one_size_range() {
+        assert!(check_image_size(8192, 8192).is_ok() && check_image_size(400, 300).is_ok());
+        for (w, h) in [(8193, 300), (400, 8193), (399, 300), (400, 299), (0, 0)] {
+            let e = check_image_size(w, h).expect_err("out of range").to_string();
+            assert!(e.contains(&format!("{w}x{h}")) && e.contains("8192x8192"), "{e}");
+        }
+    }
 
     #[test]
     fn a_long_label_shrinks_to_fit_and_is_cut_visibly_only_past_that() {

@@ -45,8 +45,9 @@ pub fn compose(
     width: u32,
     height: u32,
 ) -> Result<RgbImage, Error> {
-    if !(400..=8192).contains(&width) || !(300..=8192).contains(&height) || scenes.is_empty() {
-        return Err(Error::Invalid(format!("image size {width}x{height} must lie within 400x300 .. 8192x8192")));
+    crate::optics::map_image::check_image_size(width, height)?;
+    if scenes.is_empty() {
+        return Err(Error::Invalid("no scene to draw".into()));
     }
     let view = scenes[0].view;
     let scale = Scene::scale_for(view, scenes);
