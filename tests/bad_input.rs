@@ -188,6 +188,9 @@ fn bad_elevation_grids() {
     let e = |t: &str| ElevationGrid::parse("grid.csv", t).expect_err("bad grid").to_string();
     assert_names(&e(&grid(Some((2, 3)), false, false)), &["grid.csv", "incomplete", "(2, 3)"]);
     assert_names(&e(&grid(None, true, false)), &["grid.csv:123:", "duplicate grid point (1, 1)"]);
+    // Coordinates that differ only by rounding are one point, and the message says so.
+    let near = grid(None, false, false) + "1.0000000001,1,0.02\n";
+    assert_names(&e(&near), &["grid.csv:123:", "(1.0000000001, 1)", "as (1, 1)", "within 1e-9 mm are one point"]);
     assert_names(&e(&grid(None, false, true)), &["grid.csv:", "field `sag_mm`", "not a finite number"]);
     assert_names(&e("x_mm,y_mm\n1,2\n"), &["grid.csv:1:", "header"]);
     let far = grid(None, false, false).replacen("\n-5,-5,", "\n-5e300,-5,", 1);

@@ -24,10 +24,13 @@ fn spline_m(x: &[f64], y: &[f64]) -> Vec<f64> {
     CubicSpline::new(x, y).map(|s| s.second_derivatives().to_vec()).unwrap_or_else(|| vec![0.0; x.len()])
 }
 
+/// Grid coordinates closer than this are one grid line (a file's rounding of the same x or y).
+const SAME_POINT_MM: f64 = 1e-9;
+
 fn unique_sorted(values: impl Iterator<Item = f64>) -> Vec<f64> {
     let mut v: Vec<f64> = values.collect();
     v.sort_by(f64::total_cmp);
-    v.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    v.dedup_by(|a, b| (*a - *b).abs() < SAME_POINT_MM);
     v
 }
 
@@ -58,7 +61,7 @@ impl ElevationGrid {
                 format!("the grid has {} x values and {} y values; at least 4 of each are needed", xs.len(), ys.len()),
             ));
         }
-        let find = |v: &[f64], t: f64| v.iter().position(|&a| (a - t).abs() < 1e-9);
+        let find = |v: &[f64], t: f64| v.iter().position(|&a| (a - t).abs() < SAME_POINT_MM);
         let (nx, ny) = (xs.len(), ys.len());
         let mut f = vec![f64::NAN; nx * ny];
         let mut seen = vec![0usize; nx * ny];
@@ -69,9 +72,15 @@ impl ElevationGrid {
             };
             let k = j * nx + i;
             if seen[k] != 0 {
+                let first = table.rows.iter().find(|(l, _)| *l == seen[k]).map_or(&row[..2], |(_, r)| &r[..2]);
+                let same = if first == &row[..2] {
+                    String::new()
+                } else {
+                    format!(" as ({}, {}): coordinates within {SAME_POINT_MM:e} mm are one point", first[0], first[1])
+                };
                 return Err(InputError::new(
                     file,
-                    format!("duplicate grid point ({}, {}) (first on line {})", row[0], row[1], seen[k]),
+                    format!("duplicate grid point ({}, {}) (first on line {}{same})", row[0], row[1], seen[k]),
                 )
                 .at_line(*line));
             }
