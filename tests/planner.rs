@@ -284,8 +284,11 @@ fn compare_view_shows_both_plans_with_one_scale_and_their_difference() {
     assert!(ra.max.x <= rb.min.x + 1.0, "side by side: {ra:?} {rb:?}");
     h.get_by_label("Compare A and B");
     h.get_by_label(&format!("{:+.2}", a - b));
-    assert!(h.query_by_label_contains("A: RK 4").is_some());
-    assert!(h.query_by_label_contains("B: Paired arcuate").is_some() || h.query_by_label_contains("B: ").is_some());
+    h.get_by_label_contains("A: RK 4 incisions, 3 mm optical zone: 4 radial");
+    h.get_by_label_contains("B: paired 60 deg arcs at 7 mm: paired arc 60 deg");
+    // The difference column is in sight without scrolling: left of the results panel.
+    let (column, results) = (h.get_by_label("A - B").rect(), h.get_by_label("Results A").rect());
+    assert!(column.max.x <= results.min.x, "A - B at {column:?}, the results panel from x = {}", results.min.x);
     // The A minus B map beside the table opens at full size in a window of its own.
     assert!(h.query_by_label("Refractive change, A minus B").is_none());
     h.get_by_label("Open A - B larger").click();

@@ -178,7 +178,7 @@ impl PlannerApp {
                 let h = ui.available_height();
                 self.difference_view(ui, Vec2::new(h * 1.3, h));
                 ui.vertical(|ui| {
-                    // Both ways: the plan descriptions in the header are wider than the column left to it.
+                    // Both ways: in a small window the rows are wider and taller than the space left to them.
                     egui::ScrollArea::both().id_salt("compare-table").show(ui, |ui| {
                         results::compare_table(ui, &self.planner);
                     });

@@ -178,10 +178,13 @@ pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) {
         ("K change 1.5 mm V", diff(a.keratometric_change_d.vertical, b.keratometric_change_d.vertical)),
         ("Induced cylinder", diff(a.induced_cylinder_d, b.induced_cylinder_d)),
     ];
+    // The columns are headed A and B only, and the plans are named under the table, wrapped: a plan's
+    // description in the header made its column wider than the space beside the difference map, so B and
+    // A - B were out of sight until scrolled to.
     egui::Grid::new("compare").num_columns(4).striped(true).show(ui, |ui| {
         ui.label("");
-        ui.label(RichText::new(format!("A: {}", a.computed_from.plan)).strong());
-        ui.label(RichText::new(format!("B: {}", b.computed_from.plan)).strong());
+        ui.label(RichText::new("A").strong()).on_hover_text(&a.computed_from.plan);
+        ui.label(RichText::new("B").strong()).on_hover_text(&b.computed_from.plan);
         ui.label(RichText::new("A - B").strong());
         ui.end_row();
         for ((label, va), (_, vb)) in outcome_rows(a).into_iter().zip(outcome_rows(b)) {
@@ -192,6 +195,10 @@ pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) {
             ui.end_row();
         }
     });
+    for (name, o) in [("A", a), ("B", b)] {
+        ui.add(egui::Label::new(RichText::new(format!("{name}: {}", o.computed_from.plan)).strong()).wrap());
+        ui.add(egui::Label::new(RichText::new(format!("computed from: {}", o.computed_from.label())).small()).wrap());
+    }
 }
 
 #[cfg(test)]
