@@ -61,7 +61,10 @@ impl Default for Snap {
 impl Snap {
     pub fn angle(&self, deg: f64) -> f64 {
         let a = deg.rem_euclid(360.0);
-        if self.enabled { ((a / self.meridian_step_deg).round() * self.meridian_step_deg).rem_euclid(360.0) } else { a }
+        // Unsnapped, to 0.1 deg: finer than a hand places a cut, and the plan file and labels say 47.4, not
+        // 47.38261092.
+        let step = if self.enabled { self.meridian_step_deg } else { 0.1 };
+        round(a, step).rem_euclid(360.0)
     }
     pub fn radius(&self, r: f64) -> f64 {
         let oz = 0.5 * self.optical_zone_mm;
@@ -74,6 +77,11 @@ impl Snap {
     }
 }
 
+/// A drawn point to the micrometre (polyline vertices), for the same reason.
+fn round_point(p: [f64; 2]) -> [f64; 2] {
+    [round(p[0], 0.001), round(p[1], 0.001)]
+}
+
 pub fn angle_deg(p: [f64; 2]) -> f64 {
     p[1].atan2(p[0]).to_degrees().rem_euclid(360.0)
 }
@@ -83,8 +91,16 @@ pub fn polar(r: f64, deg: f64) -> [f64; 2] {
     [r * c, r * s]
 }
 
+/// `v` to the nearest multiple of `step`. A decimal step divides by its reciprocal, so the result is the
+/// double nearest the decimal (706 / 100 = 7.06, where 706 * 0.01 = 7.0600000000000005 went into the plan
+/// file and every label).
 fn round(v: f64, step: f64) -> f64 {
-    (v / step).round() * step
+    let per_unit = (1.0 / step).round();
+    if step < 1.0 && (per_unit * step - 1.0).abs() < 1e-12 {
+        (v * per_unit).round() / per_unit
+    } else {
+        (v / step).round() * step
+    }
 }
 
 /// Signed smallest angle from a to b (deg), in (-180, 180].
@@ -158,7 +174,7 @@ pub fn incision_from_drag(
                     depth,
                 })
             } else {
-                Some(Incision::Polyline { points_mm: vec![start, end], depth })
+                Some(Incision::Polyline { points_mm: vec![round_point(start), round_point(end)], depth })
             }
         }
         Tool::Polyline => {
@@ -169,7 +185,8 @@ pub fn incision_from_drag(
                     points.push(p);
                 }
             }
-            (points.len() >= 2).then_some(Incision::Polyline { points_mm: points, depth })
+            (points.len() >= 2)
+                .then(|| Incision::Polyline { points_mm: points.into_iter().map(round_point).collect(), depth })
         }
     }
 }
@@ -276,7 +293,9 @@ pub fn drag_handle(incision: &Incision, kind: HandleKind, p: [f64; 2], snap: &Sn
             *distance_mm = round(r, 0.01);
             *axis_deg = a;
         }
-        (Incision::Polyline { points_mm, .. }, HandleKind::Vertex(k)) if k < points_mm.len() => points_mm[k] = p,
+        (Incision::Polyline { points_mm, .. }, HandleKind::Vertex(k)) if k < points_mm.len() => {
+            points_mm[k] = round_point(p)
+        }
         _ => return None,
     }
     Some(out)
@@ -316,6 +335,23 @@ mod tests {
 
     fn depth() -> Depth {
         Depth::fraction(0.9)
+    }
+
+    #[test]
+    fn rounded_values_are_the_decimals_they_stand_for() {
+        for k in 0..2000 {
+            let v = round(k as f64 * 0.005 + 0.0013, 0.01);
+            let text = v.to_string();
+            assert!(text.split('.').nth(1).is_none_or(|d| d.len() <= 2), "{k}: {text}");
+        }
+        assert_eq!(round(7.0612, 0.01).to_string(), "7.06");
+        assert_eq!(round(47.4, 5.0), 45.0);
+        assert_eq!(round(-3.3, 0.5), -3.5);
+        let free = Snap { enabled: false, ..Snap::default() };
+        assert_eq!(free.angle(47.38261092).to_string(), "47.4");
+        let drawn = incision_from_drag(Tool::Polyline, [1.23456789, 2.0], [2.2, 2.98765], &[], &free, depth());
+        let Some(Incision::Polyline { points_mm, .. }) = drawn else { panic!("a polyline: {drawn:?}") };
+        assert_eq!(format!("{points_mm:?}"), "[[1.235, 2.0], [2.2, 2.988]]");
     }
 
     #[test]
