@@ -636,6 +636,16 @@ fn planner(autosave: Option<keratoplan::app::document::Autosave>) -> keratoplan:
         .expect("worker threads start")
 }
 
+/// Poll until the files being read for the next eye are read (or refused).
+fn read_eye(p: &mut keratoplan::app::state::Planner) {
+    let start = Instant::now();
+    while p.reading().is_some() {
+        p.poll();
+        assert!(start.elapsed() < Duration::from_secs(60), "reading {:?} did not finish", p.reading());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 #[test]
 fn a_patient_file_is_read_once_so_moving_it_away_does_not_block_an_iop_change() {
     // The eye was rebuilt from its files on every change of E, nu, IOP or limbus: with the file gone, an IOP
@@ -648,6 +658,7 @@ fn a_patient_file_is_read_once_so_moving_it_away_does_not_block_an_iop_change() 
     let mut s = p.settings.clone();
     s.patient_file = Some(path.clone());
     assert!(p.set_eye(s), "the patient loads");
+    read_eye(&mut p);
     let cornea = p.eye.anterior.clone();
     std::fs::write(&path, file(8.2)).expect("edited on disk");
     let mut s = p.settings.clone();
@@ -666,6 +677,7 @@ fn a_patient_file_is_read_once_so_moving_it_away_does_not_block_an_iop_change() 
     // Loading the file again (the panel's Load buttons) reads it anew, and takes its values again.
     std::fs::write(&path, file(8.2)).expect("written again");
     assert!(p.reload_eye(p.settings.clone()), "reloads");
+    read_eye(&mut p);
     assert_ne!(format!("{:?}", p.eye.anterior), format!("{cornea:?}"), "the edited file's cornea");
     assert_eq!(p.eye.material, keratoplan::cornea::Material::Linear { young_mpa: 3.0, poisson: 0.45 });
 }
@@ -681,6 +693,7 @@ fn a_restored_session_keeps_its_edited_iop_over_its_patient_file_s() {
     let mut s = first.settings.clone();
     s.patient_file = Some(path);
     assert!(first.set_eye(s));
+    read_eye(&mut first);
     let mut s = first.settings.clone();
     s.iop_mmhg = 30.0;
     s.young_mpa = 1.5;
@@ -690,6 +703,7 @@ fn a_restored_session_keeps_its_edited_iop_over_its_patient_file_s() {
     let mut second = planner(Some(autosave));
     assert!(second.recovered.is_some(), "the crashed session is offered");
     second.restore_recovered();
+    read_eye(&mut second);
     assert_eq!((second.settings.iop_mmhg, second.settings.young_mpa), (30.0, 1.5), "{:?}", second.messages);
     assert_eq!(second.eye.iop_mmhg, 30.0);
     assert!(second.eye.name.contains("restored-patient"), "the patient's eye: {}", second.eye.name);
@@ -725,4 +739,56 @@ fn an_edited_preset_is_no_longer_called_by_the_preset_s_name() {
     assert_eq!(p.active_slot().plan().name, "untitled", "the draft");
     p.commit_draft();
     assert_eq!(p.active_slot().doc.plan.name, "untitled");
+}
+
+#[test]
+fn files_are_read_off_the_ui_thread_and_the_eye_on_screen_stays_until_they_are() {
+    // A 1440-meridian topography took 0.8 s to read on the UI thread, the window frozen meanwhile.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let path = dir.path().join("soft.json");
+    std::fs::write(
+        &path,
+        r#"{"version": 1, "name": "soft", "material": {"model": "linear", "young_mpa": 1.0}, "iop_mmhg": 18}"#,
+    )
+    .expect("written");
+    let mut p = planner(None);
+    let (eye, revision) = (p.eye.clone(), p.eye_revision);
+    let mut s = p.settings.clone();
+    s.patient_file = Some(path.clone());
+    assert!(p.set_eye(s.clone()), "the read is started");
+    let what = p.reading().expect("being read");
+    assert!(what.contains("soft.json"), "{what}");
+    assert!(!p.settled(), "a planner reading an eye has not settled");
+    assert_eq!((p.eye.name.as_str(), p.eye_revision), (eye.name.as_str(), revision), "the eye on screen stays");
+    // An edit made meanwhile applies to the eye on screen at once, and stands over the file's value.
+    let mut edit = p.settings.clone();
+    edit.iop_mmhg = 25.0;
+    assert!(p.set_eye(edit));
+    assert_eq!(p.eye.iop_mmhg, 25.0);
+    assert!(p.reading().is_some(), "the edit does not stop the read");
+    read_eye(&mut p);
+    assert!(p.eye.name.contains("soft"), "{}", p.eye.name);
+    assert_eq!((p.settings.young_mpa, p.settings.iop_mmhg), (1.0, 25.0), "the file's E, the later IOP");
+    // Cancelled: the eye stays, and the finished read is not installed later.
+    let other = dir.path().join("other.json");
+    std::fs::write(&other, r#"{"version": 1, "name": "other"}"#).expect("written");
+    let mut s = p.settings.clone();
+    s.patient_file = Some(other);
+    assert!(p.set_eye(s));
+    p.cancel_reading();
+    assert!(p.reading().is_none());
+    std::thread::sleep(Duration::from_millis(200));
+    p.poll();
+    assert!(p.eye.name.contains("soft"), "still the soft patient: {}", p.eye.name);
+    // A broken file: refused by name once read, the eye as it was.
+    let broken = dir.path().join("broken.json");
+    std::fs::write(&broken, "{ not json").expect("written");
+    let mut s = p.settings.clone();
+    s.patient_file = Some(broken);
+    assert!(p.set_eye(s), "the read is started");
+    read_eye(&mut p);
+    let last = p.messages.last().expect("a message");
+    assert!(last.error && last.text.contains("broken.json") && last.text.contains("left as it was"), "{}", last.text);
+    assert!(p.eye.name.contains("soft"), "{}", p.eye.name);
+    assert_eq!(p.settings.patient_file.as_deref(), Some(path.as_path()), "the panel shows the eye on screen");
 }

@@ -35,6 +35,15 @@ pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &mut 
     if let Some(p) = &s.topography_file {
         ui.label(format!("topography: {}", p.display()));
     }
+    if let Some(what) = planner.reading() {
+        ui.horizontal_wrapped(|ui| {
+            ui.spinner();
+            ui.label(format!("reading {what}; the eye above stays until it is read"));
+            if ui.button("Cancel reading").clicked() {
+                planner.cancel_reading();
+            }
+        });
+    }
     ui.horizontal(|ui| {
         let label = ui.label("Schematic eye");
         egui::ComboBox::from_id_salt("schematic")
