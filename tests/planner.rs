@@ -389,6 +389,24 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     h.step();
     assert!(h.state().planner.slots[0].doc.plan.incisions.is_empty(), "discard starts a new plan");
     settle(&mut h, "after New");
+
+    // Save for plan B, which has no file yet, where no file dialog can open (no xdg-desktop-portal here): the
+    // plan stays, and a message says how to save it without a dialog.
+    h.get_by_label("B").click();
+    h.step();
+    h.get_by_label("RK 8").click();
+    h.step();
+    let edited = h.state().planner.slots[1].doc.plan.clone();
+    assert!(h.state().planner.slots[1].doc.is_dirty() && h.state().planner.slots[1].doc.path.is_none());
+    h.get_by_label("New").click();
+    h.step();
+    h.step();
+    // The prompt's Save, not the plan panel's: the modal is drawn last.
+    h.get_all_by_label("Save").last().expect("the prompt's Save").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().planner.slots[1].doc.plan, edited, "an unsaved plan is not replaced");
+    h.get_by_label_contains("Save plan B: no file chosen");
 }
 
 #[test]

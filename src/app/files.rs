@@ -155,8 +155,11 @@ impl PlannerApp {
                 };
                 let mut all_saved = true;
                 for k in ks {
-                    let path =
-                        self.planner.slots[k].doc.path.clone().or_else(|| pick_file("Save plan", &["json"], true));
+                    // Through the method, so that a dialog that cannot open says how to save without one.
+                    let path = match self.planner.slots[k].doc.path.clone() {
+                        Some(p) => Some(p),
+                        None => self.pick_file(&format!("Save plan {}", self.planner.slots[k].name), &["json"], true),
+                    };
                     all_saved &= path.is_some() && self.planner.save_plan(k, path);
                 }
                 self.pending = None;
