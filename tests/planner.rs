@@ -403,10 +403,14 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     h.step();
     // The prompt's Save, not the plan panel's: the modal is drawn last.
     h.get_all_by_label("Save").last().expect("the prompt's Save").click();
-    h.step();
-    h.step();
+    // The dialog runs on a thread of its own: the window goes on drawing until its answer comes.
+    let start = Instant::now();
+    while h.query_by_label_contains("Save plan B: no file chosen").is_none() {
+        h.step();
+        assert!(start.elapsed() < Duration::from_secs(30), "no answer from the file dialog's thread");
+        std::thread::sleep(Duration::from_millis(5));
+    }
     assert_eq!(h.state().planner.slots[1].doc.plan, edited, "an unsaved plan is not replaced");
-    h.get_by_label_contains("Save plan B: no file chosen");
 }
 
 #[test]
@@ -809,4 +813,44 @@ fn files_are_read_off_the_ui_thread_and_the_eye_on_screen_stays_until_they_are()
     assert!(last.error && last.text.contains("broken.json") && last.text.contains("left as it was"), "{}", last.text);
     assert!(p.eye.name.contains("soft"), "{}", p.eye.name);
     assert_eq!(p.settings.patient_file.as_deref(), Some(path.as_path()), "the panel shows the eye on screen");
+}
+
+#[test]
+fn the_window_goes_on_while_a_file_dialog_is_open_and_then_takes_its_answer() {
+    // The dialog ran on the UI thread: the window stopped drawing (and answering the desktop) until it closed.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let file = dir.path().join("rk8.json");
+    keratoplan::app::document::PlanDocument::new(Preset::Rk8.plan()).save_as(&file).expect("written");
+    let (answer, answers) = std::sync::mpsc::channel::<Option<std::path::PathBuf>>();
+    let answers = std::sync::Mutex::new(answers);
+    let asked = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let log = std::sync::Arc::clone(&asked);
+    let mut h = harness_with(move |o| {
+        o.file_dialog = std::sync::Arc::new(move |title: &str, extensions: &[&str], save: bool| {
+            log.lock().expect("log").push(format!("{title} {extensions:?} save {save}"));
+            // A user who takes a while; never longer than the test waits, should the window be the one waiting.
+            answers.lock().expect("answers").recv_timeout(Duration::from_secs(20)).ok().flatten()
+        });
+    });
+    settle(&mut h, "start-up");
+    h.get_by_label("Open...").click();
+    for _ in 0..5 {
+        h.step();
+    }
+    h.get_by_label("file dialog open: Open plan");
+    h.get_by_label("Open...").click();
+    h.step();
+    h.step();
+    h.get_by_label_contains("the file dialog \"Open plan\" is still open");
+    assert_eq!(h.state().planner.slots[0].doc.plan, Preset::Rk4.plan(), "nothing changes before the answer");
+    answer.send(Some(file)).expect("the dialog is waiting");
+    let start = Instant::now();
+    while h.state().planner.slots[0].doc.plan != Preset::Rk8.plan() {
+        h.step();
+        assert!(start.elapsed() < Duration::from_secs(30), "the chosen plan was not opened");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    h.step();
+    assert!(h.query_by_label_contains("file dialog open:").is_none(), "the status line no longer says so");
+    assert_eq!(*asked.lock().expect("log"), ["Open plan [\"json\"] save false"], "one dialog, for a plan file");
 }

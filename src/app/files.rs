@@ -2,6 +2,8 @@
 //! question before anything replaces a plan or closes the window, and the crashed-session banner.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, TryRecvError};
 
 use eframe::egui::{self, Color32, RichText};
 
@@ -20,8 +22,39 @@ fn is_plan_file(p: &Path) -> bool {
     std::fs::read_to_string(p).is_ok_and(|t| t.contains("\"incisions\""))
 }
 
+/// What a file dialog's answer is for.
+#[derive(Debug, Clone)]
+pub(super) enum Choice {
+    OpenPlan(usize),
+    SavePlan(usize),
+    LoadPatient,
+    LoadTopography,
+    /// The unsaved-changes prompt's Save: plan k, then the plans in `rest`, then `then`.
+    SaveBefore {
+        k: usize,
+        rest: Vec<usize>,
+        then: Pending,
+    },
+}
+
+/// A file dialog open on a thread of its own: the window goes on drawing (and answering the desktop's
+/// "is it responding?") while the user chooses, and results that arrive meanwhile are shown.
+pub(super) struct Chooser {
+    choice: Choice,
+    title: String,
+    save: bool,
+    answer: Receiver<Option<PathBuf>>,
+}
+
+impl Chooser {
+    /// The dialog's title, for the window's status line.
+    pub(super) fn title(&self) -> &str {
+        &self.title
+    }
+}
+
 /// A native file dialog (xdg-desktop-portal); None if cancelled or no portal is running.
-fn pick_file(title: &str, extensions: &[&str], save: bool) -> Option<PathBuf> {
+pub(super) fn native_dialog(title: &str, extensions: &[&str], save: bool) -> Option<PathBuf> {
     let dialog = rfd::FileDialog::new().set_title(title).add_filter(extensions.join(", "), extensions);
     if save { dialog.save_file() } else { dialog.pick_file() }
 }
@@ -31,33 +64,17 @@ impl PlannerApp {
         let k = self.planner.active;
         match r {
             Request::NewPlan => self.guard(Pending::NewPlan(k)),
-            Request::OpenPlan => {
-                if let Some(p) = self.pick_file("Open plan", &["json"], false) {
-                    self.open_plan(k, &p);
-                }
-            }
+            Request::OpenPlan => self.choose(Choice::OpenPlan(k), "Open plan"),
             Request::SavePlan => {
                 if self.planner.slots[k].doc.path.is_some() {
                     self.planner.save_plan(k, None);
-                } else if let Some(p) = self.pick_file("Save plan", &["json"], true) {
-                    self.planner.save_plan(k, Some(p));
+                } else {
+                    self.choose(Choice::SavePlan(k), "Save plan");
                 }
             }
-            Request::SavePlanAs => {
-                if let Some(p) = self.pick_file("Save plan as", &["json"], true) {
-                    self.planner.save_plan(k, Some(p));
-                }
-            }
-            Request::LoadPatient => {
-                if let Some(p) = self.pick_file("Load patient", &["json"], false) {
-                    self.load_patient(p);
-                }
-            }
-            Request::LoadTopography => {
-                if let Some(p) = self.pick_file("Load topography", &["csv"], false) {
-                    self.load_topography(p);
-                }
-            }
+            Request::SavePlanAs => self.choose(Choice::SavePlan(k), "Save plan as"),
+            Request::LoadPatient => self.choose(Choice::LoadPatient, "Load patient"),
+            Request::LoadTopography => self.choose(Choice::LoadTopography, "Load topography"),
             Request::SaveTypedPath(text) => {
                 self.planner.save_plan(k, Some(PathBuf::from(text)));
             }
@@ -74,17 +91,86 @@ impl PlannerApp {
         }
     }
 
-    /// A native file dialog (xdg-desktop-portal). rfd cannot tell a cancelled dialog from a desktop without
-    /// a portal, so an empty answer says how to go on without one.
-    pub(super) fn pick_file(&mut self, title: &str, extensions: &[&str], save: bool) -> Option<PathBuf> {
-        let chosen = pick_file(title, extensions, save);
-        if chosen.is_none() {
+    /// Open a file dialog for `choice` on a thread of its own; `take_choice` acts on its answer. One at a
+    /// time: the dialog is not tied to the window, which could otherwise open a second.
+    pub(super) fn choose(&mut self, choice: Choice, title: &str) {
+        if let Some(open) = &self.chooser {
+            let open = open.title.clone();
+            self.planner.info(format!("{title}: the file dialog \"{open}\" is still open; answer it first."));
+            return;
+        }
+        let (extensions, save): (&'static [&'static str], bool) = match &choice {
+            Choice::OpenPlan(_) | Choice::LoadPatient => (&["json"], false),
+            Choice::SavePlan(_) | Choice::SaveBefore { .. } => (&["json"], true),
+            Choice::LoadTopography => (&["csv"], false),
+        };
+        let (send, answer) = std::sync::mpsc::channel();
+        let (thread_title, ctx, dialog) =
+            (title.to_string(), self.repaint.clone(), Arc::clone(&self.options.file_dialog));
+        let spawned = std::thread::Builder::new().name("file dialog".into()).spawn(move || {
+            // Nobody is waiting if the window closed meanwhile: then there is nothing to do.
+            let _ = send.send(dialog(&thread_title, extensions, save));
+            ctx.request_repaint();
+        });
+        match spawned {
+            Ok(_) => self.chooser = Some(Chooser { choice, title: title.into(), save, answer }),
+            Err(e) => self.planner.error(format!("{title}: cannot open a file dialog: {e}")),
+        }
+    }
+
+    /// The file dialog open, if one is.
+    pub(super) fn chooser(&self) -> Option<&Chooser> {
+        self.chooser.as_ref()
+    }
+
+    /// Act on the file dialog's answer once it has come.
+    pub(super) fn take_choice(&mut self) {
+        let Some(c) = &self.chooser else { return };
+        let answer = match c.answer.try_recv() {
+            Ok(answer) => answer,
+            Err(TryRecvError::Empty) => return,
+            Err(TryRecvError::Disconnected) => None,
+        };
+        let Some(Chooser { choice, title, save, .. }) = self.chooser.take() else { return };
+        // rfd cannot tell a cancelled dialog from a desktop without a portal, so an empty answer says how
+        // to go on without one.
+        let Some(path) = answer else {
             self.planner.info(format!(
                 "{title}: no file chosen. If no dialog appeared, this desktop has no xdg-desktop-portal: type the path into File path and press {}.",
                 if save { "Save to File path" } else { "Load path" }
             ));
+            return;
+        };
+        match choice {
+            Choice::OpenPlan(k) => self.open_plan(k, &path),
+            Choice::SavePlan(k) => {
+                self.planner.save_plan(k, Some(path));
+            }
+            Choice::LoadPatient => self.load_patient(path),
+            Choice::LoadTopography => self.load_topography(path),
+            Choice::SaveBefore { k, rest, then } => {
+                if self.planner.save_plan(k, Some(path)) {
+                    self.save_then(rest, then);
+                }
+            }
         }
-        chosen
+    }
+
+    /// Save the plans `ks` (asking for a file where one has none), then do `then`; stop at the first that
+    /// is not saved, so nothing unsaved is dropped.
+    fn save_then(&mut self, ks: Vec<usize>, then: Pending) {
+        let mut ks = ks.into_iter();
+        while let Some(k) = ks.next() {
+            if self.planner.slots[k].doc.path.is_none() {
+                let title = format!("Save plan {}", self.planner.slots[k].name);
+                self.choose(Choice::SaveBefore { k, rest: ks.collect(), then }, &title);
+                return;
+            }
+            if !self.planner.save_plan(k, None) {
+                return;
+            }
+        }
+        self.perform(then);
     }
 
     /// Read the file first (a broken one is reported and changes nothing), then ask before replacing
@@ -153,19 +239,8 @@ impl PlannerApp {
                     Pending::Close => (0..2).filter(|&k| self.planner.slots[k].doc.is_dirty()).collect(),
                     Pending::NewPlan(k) | Pending::OpenPlan(k, _) => vec![*k],
                 };
-                let mut all_saved = true;
-                for k in ks {
-                    // Through the method, so that a dialog that cannot open says how to save without one.
-                    let path = match self.planner.slots[k].doc.path.clone() {
-                        Some(p) => Some(p),
-                        None => self.pick_file(&format!("Save plan {}", self.planner.slots[k].name), &["json"], true),
-                    };
-                    all_saved &= path.is_some() && self.planner.save_plan(k, path);
-                }
                 self.pending = None;
-                if all_saved {
-                    self.perform(action);
-                }
+                self.save_then(ks, action);
             }
             Some("discard") => {
                 self.pending = None;

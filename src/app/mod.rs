@@ -37,8 +37,12 @@ use self::state::{Freshness, Planner};
 use self::ui_paint::UiPainter;
 use self::viewport::{Drag, GpuView, VIEWS, ViewSettings};
 
+/// A file dialog: (title, extensions, save) to the chosen path, None if cancelled. It runs on a thread of
+/// its own.
+pub type FileDialog = Arc<dyn Fn(&str, &[&str], bool) -> Option<PathBuf> + Send + Sync>;
+
 /// How the planner starts.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct PlannerOptions {
     pub plan: Plan,
     pub resolution: crate::mesh::Resolution,
@@ -55,6 +59,24 @@ pub struct PlannerOptions {
     pub frame_report: Option<Duration>,
     /// Print to stderr, for every drag, when the map showed the draft of the last pointer move.
     pub drag_report: bool,
+    /// The desktop's file dialog (xdg-desktop-portal through rfd); tests give one that answers as a user
+    /// would.
+    pub file_dialog: FileDialog,
+}
+
+impl std::fmt::Debug for PlannerOptions {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PlannerOptions")
+            .field("plan", &self.plan.name)
+            .field("resolution", &self.resolution)
+            .field("autosave", &self.autosave)
+            .field("screenshot_dir", &self.screenshot_dir)
+            .field("screenshot_and_exit", &self.screenshot_and_exit)
+            .field("smoke_timeout", &self.smoke_timeout)
+            .field("frame_report", &self.frame_report)
+            .field("drag_report", &self.drag_report)
+            .finish_non_exhaustive()
+    }
 }
 
 impl PlannerOptions {
@@ -68,6 +90,7 @@ impl PlannerOptions {
             smoke_timeout: Duration::from_secs(300),
             frame_report: None,
             drag_report: false,
+            file_dialog: Arc::new(files::native_dialog),
         }
     }
 }
@@ -81,6 +104,10 @@ pub struct PlannerApp {
     drag: Option<Drag>,
     typed_path: String,
     pending: Option<Pending>,
+    /// The file dialog open, if one is.
+    chooser: Option<files::Chooser>,
+    /// Asks for a repaint from other threads (a file dialog's answer).
+    repaint: egui::Context,
     /// Where each panel was drawn in the last frame (tests move the mouse with it).
     pub panel_rects: [Option<egui::Rect>; 2],
     difference: Option<((usize, usize), egui::TextureHandle)>,
@@ -110,6 +137,7 @@ pub struct PlannerApp {
 impl PlannerApp {
     pub fn new(cc: &eframe::CreationContext<'_>, options: PlannerOptions, smoke: SmokeResult) -> std::io::Result<Self> {
         let ctx = cc.egui_ctx.clone();
+        let repaint = ctx.clone();
         let notify = move || ctx.request_repaint();
         let planner = Planner::new(options.plan.clone(), options.resolution, options.autosave.clone(), notify)?;
         let gpu = cc.wgpu_render_state.as_ref().map(GpuView::new);
@@ -122,6 +150,8 @@ impl PlannerApp {
             drag: None,
             typed_path: String::new(),
             pending: None,
+            chooser: None,
+            repaint,
             panel_rects: [None, None],
             difference: None,
             difference_open: false,
@@ -401,6 +431,9 @@ impl eframe::App for PlannerApp {
         egui::Panel::bottom("status").frame(panel_frame.clone()).show(ui, |ui| {
             self.messages(ui);
             ui.horizontal(|ui| {
+                if let Some(c) = self.chooser() {
+                    ui.label(RichText::new(format!("file dialog open: {}", c.title())).strong());
+                }
                 let hover: Option<[f64; 2]> = ctx.data(|d| d.get_temp(egui::Id::unique("hover-mm")));
                 if let Some(p) = hover {
                     ui.label(format!(
@@ -446,6 +479,7 @@ impl eframe::App for PlannerApp {
         for r in requests {
             self.handle_request(r);
         }
+        self.take_choice();
         self.prompt(&ctx);
         self.smoke_test(&ctx);
         if self.options.drag_report {
