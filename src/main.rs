@@ -309,7 +309,36 @@ fn run_gui(
     Ok(())
 }
 
-fn main() -> Result<()> {
+/// An error is printed as one line, context first and then its causes ("writing x.json: No such file or
+/// directory (os error 2)"), exit status 1. Returned from `main`, anyhow would add a stack backtrace
+/// whenever RUST_BACKTRACE is set, which tells nothing to someone who typed a wrong path.
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("Error: {}", one_line(&e));
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+/// The error and its causes joined by ": ", leaving out a cause its parent's message already says (the
+/// library's errors name their cause in their own message, for the planner's one-line messages).
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+    }
+    line
+}
+
+fn run() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         None => run_gui(None, Resolution::Standard, PathBuf::from("."), None, false, None, false)?,

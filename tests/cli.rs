@@ -262,3 +262,19 @@ fn impossible_plan_is_refused_with_the_incision_named() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("bad.json:3") && err.contains("incision 2 (polyline)"), "{err}");
 }
+
+#[test]
+fn an_error_is_one_line_that_names_the_file_and_why_even_with_rust_backtrace_set() {
+    // With RUST_BACKTRACE=1 (set here, and by many developers), a mistyped path printed a 40-line stack
+    // backtrace, and the operating system's reason twice.
+    let out = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
+        .args(["simulate", "--patient", "/no/such/patient.json", "--plan", "rk4"])
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .expect("binary runs");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    assert!(err.starts_with("Error: loading patient /no/such/patient.json: cannot read"), "{err}");
+    assert_eq!(err.matches("No such file or directory").count(), 1, "the reason once: {err}");
+}
