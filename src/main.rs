@@ -32,7 +32,7 @@ struct Cli {
 enum Command {
     /// Open the desktop planner (what running keratoplan with no subcommand does).
     Gui {
-        /// Plan A to open (a plan file); default: RK 4.
+        /// Plan A to open (a plan file, or a preset by name); default: RK 4.
         #[arg(long)]
         plan: Option<PathBuf>,
         /// Mesh a settled plan is solved on (drags are always previewed on the preview mesh).
@@ -110,7 +110,7 @@ enum Command {
     Mesh {
         #[arg(long, default_value = "default")]
         patient: String,
-        /// Plan file (JSON), or `default` (4-incision RK, 3 mm optical zone).
+        /// Plan file (JSON), or a preset by name (rk4, arcs60, ...; `default` is rk4).
         #[arg(long, default_value = "default")]
         plan: String,
         #[arg(long, value_enum, default_value_t = Resolution::Standard)]
@@ -128,6 +128,7 @@ enum Command {
     Simulate {
         #[arg(long, default_value = "default")]
         patient: String,
+        /// Plan file (JSON), or a preset by name (rk4, arcs60, ...; `default` is rk4).
         #[arg(long, default_value = "default")]
         plan: String,
         #[arg(long, value_enum, default_value_t = Resolution::Standard)]
@@ -143,6 +144,7 @@ enum Command {
     Export {
         #[arg(long, default_value = "default")]
         patient: String,
+        /// Plan file (JSON), or a preset by name (rk4, arcs60, ...; `default` is rk4).
         #[arg(long, default_value = "default")]
         plan: String,
         #[arg(long, value_enum)]
@@ -160,6 +162,7 @@ enum Command {
     Render {
         #[arg(long, default_value = "default")]
         patient: String,
+        /// Plan file (JSON), or a preset by name (rk4, arcs60, ...; `default` is rk4).
         #[arg(long, default_value = "default")]
         plan: String,
         #[arg(long, value_enum, default_value_t = View::Refraction)]
@@ -169,7 +172,7 @@ enum Command {
         /// Image size WIDTHxHEIGHT in pixels.
         #[arg(long, default_value = "1600x1000")]
         size: String,
-        /// A second plan shown side by side with one shared colour scale.
+        /// A second plan (a file or a preset name) shown side by side with one shared colour scale.
         #[arg(long)]
         compare: Option<String>,
         #[arg(long, value_enum, default_value_t = Resolution::Standard)]
@@ -250,14 +253,22 @@ fn load_eye(patient: &str) -> Result<Eye> {
     load_patient(Path::new(patient)).with_context(|| format!("loading patient {patient}"))
 }
 
-/// A plan by file name (`default`: 4-incision RK at 3 mm), validated against the eye with located errors.
+/// A plan by file name, validated against the eye with located errors; where no such file exists, a preset
+/// by name (`rk4`, `arcs60`, ...; `default` is `rk4`).
 fn load_plan_for(arg: &str, eye: &Eye) -> Result<(Plan, Vec<Cut>)> {
-    if arg == "default" {
-        let plan = Preset::Rk4.plan();
-        let cuts = cuts_for(&plan, eye).context("the default plan")?;
+    let preset = if arg == "default" { Some(Preset::Rk4) } else { Preset::from_str(arg, true).ok() };
+    if let Some(preset) = preset.filter(|_| !Path::new(arg).exists()) {
+        let plan = preset.plan();
+        let cuts = cuts_for(&plan, eye).with_context(|| format!("the preset plan {arg}"))?;
         return Ok((plan, cuts));
     }
-    let text = std::fs::read_to_string(arg).with_context(|| format!("reading plan {arg}"))?;
+    let presets: Vec<String> = Preset::value_variants()
+        .iter()
+        .filter_map(|p| p.to_possible_value())
+        .map(|v| v.get_name().to_string())
+        .collect();
+    let text = std::fs::read_to_string(arg)
+        .with_context(|| format!("reading plan {arg} (a plan file, or a preset: {})", presets.join(", ")))?;
     let plan = parse_plan(arg, &text)?;
     let cuts = validate_plan_file(&plan, eye, arg, &text)?;
     Ok((plan, cuts))

@@ -278,3 +278,19 @@ fn an_error_is_one_line_that_names_the_file_and_why_even_with_rust_backtrace_set
     assert!(err.starts_with("Error: loading patient /no/such/patient.json: cannot read"), "{err}");
     assert_eq!(err.matches("No such file or directory").count(), 1, "the reason once: {err}");
 }
+
+#[test]
+fn a_plan_is_a_file_or_a_preset_by_name() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let out = dir.path().join("arcs.json");
+    let run =
+        keratoplan(&["simulate", "--plan", "arcs90", "--mesh", "preview", "--json", out.to_str().expect("utf-8")]);
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).expect("written")).expect("JSON");
+    let plan = v["computed_from"]["plan"].as_str().expect("plan named");
+    assert!(plan.starts_with("paired 90 deg arcs at 7 mm"), "{plan}");
+    // A name that is neither says what would do.
+    let bad = keratoplan(&["simulate", "--plan", "rk5", "--mesh", "preview"]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && err.contains("reading plan rk5") && err.contains("rk4, rk8, arcs45"), "{err}");
+}
