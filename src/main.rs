@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 
 use keratoplan::cornea::surface::Surface;
-use keratoplan::cornea::{CurvatureKind, CurvatureUnit, ElevationGrid, Eye, load_patient};
+use keratoplan::cornea::{CurvatureKind, CurvatureUnit, ElevationGrid, Eye, SchematicEye, load_patient};
 use keratoplan::fem::{Ordering, State};
 use keratoplan::mesh::vtk::write_vtu;
 use keratoplan::mesh::{ElementOrder, MeshOptions, Resolution};
@@ -59,7 +59,7 @@ enum Command {
     Pipeline,
     /// Topography summary of a patient: Sim-K, central power, keratometry, astigmatism.
     Topo {
-        /// Patient file (JSON), or `default` for the built-in schematic eye.
+        /// Patient file (JSON), or a schematic eye by name: default, steep, flat, with-the-rule, thin.
         #[arg(long, default_value = "default")]
         patient: String,
         /// Print JSON instead of text.
@@ -70,6 +70,7 @@ enum Command {
     },
     /// Write a curvature or elevation map of the anterior surface as a PNG with its legend.
     Map {
+        /// Patient file (JSON), or a schematic eye by name: default, steep, flat, with-the-rule, thin.
         #[arg(long, default_value = "default")]
         patient: String,
         #[arg(long, value_enum)]
@@ -90,6 +91,7 @@ enum Command {
     },
     /// Act as a virtual topographer: write a patient's anterior surface as a topography file.
     ExportTopography {
+        /// Patient file (JSON), or a schematic eye by name: default, steep, flat, with-the-rule, thin.
         #[arg(long, default_value = "default")]
         patient: String,
         #[arg(long, value_enum)]
@@ -108,6 +110,7 @@ enum Command {
     },
     /// Build the layered mesh of a patient with a plan's cuts opened; print its quality, write .vtu.
     Mesh {
+        /// Patient file (JSON), or a schematic eye by name: default, steep, flat, with-the-rule, thin.
         #[arg(long, default_value = "default")]
         patient: String,
         /// Plan file (JSON), or a preset by name (rk4, arcs60, ...; `default` is rk4).
@@ -126,6 +129,7 @@ enum Command {
     },
     /// Inflate the intact and the incised cornea and report the surgical effect.
     Simulate {
+        /// Patient file (JSON), or a schematic eye by name: default, steep, flat, with-the-rule, thin.
         #[arg(long, default_value = "default")]
         patient: String,
         /// Plan file (JSON), or a preset by name (rk4, arcs60, ...; `default` is rk4).
@@ -142,6 +146,7 @@ enum Command {
     },
     /// Export the model: the deformed mesh with its fields (.vtu) or an Abaqus/CalculiX input deck (.inp).
     Export {
+        /// Patient file (JSON), or a schematic eye by name: default, steep, flat, with-the-rule, thin.
         #[arg(long, default_value = "default")]
         patient: String,
         /// Plan file (JSON), or a preset by name (rk4, arcs60, ...; `default` is rk4).
@@ -160,6 +165,7 @@ enum Command {
     },
     /// Render a result with the GPU (software adapter when there is none) and write a PNG, no window needed.
     Render {
+        /// Patient file (JSON), or a schematic eye by name: default, steep, flat, with-the-rule, thin.
         #[arg(long, default_value = "default")]
         patient: String,
         /// Plan file (JSON), or a preset by name (rk4, arcs60, ...; `default` is rk4).
@@ -199,6 +205,7 @@ enum Command {
         /// Check this plan file (against --patient) instead of writing a preset.
         #[arg(long)]
         check: Option<PathBuf>,
+        /// Patient file (JSON), or a schematic eye by name: default, steep, flat, with-the-rule, thin.
         #[arg(long, default_value = "default")]
         patient: String,
         #[arg(long)]
@@ -246,11 +253,17 @@ impl From<Method> for CurvatureMethod {
     }
 }
 
+/// A patient by file name; where no such file exists, a schematic eye by name (`default`, `steep`, ...).
 fn load_eye(patient: &str) -> Result<Eye> {
-    if patient == "default" {
-        return Ok(Eye::default_eye());
+    if !Path::new(patient).exists() {
+        if let Some(e) = SchematicEye::ALL.into_iter().find(|e| e.name() == patient) {
+            return Ok(e.eye());
+        }
     }
-    load_patient(Path::new(patient)).with_context(|| format!("loading patient {patient}"))
+    let names: Vec<&str> = SchematicEye::ALL.iter().map(|e| e.name()).collect();
+    load_patient(Path::new(patient)).with_context(|| {
+        format!("loading patient {patient} (a patient file, or a schematic eye: {})", names.join(", "))
+    })
 }
 
 /// A plan by file name, validated against the eye with located errors; where no such file exists, a preset

@@ -294,3 +294,16 @@ fn a_plan_is_a_file_or_a_preset_by_name() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(!bad.status.success() && err.contains("reading plan rk5") && err.contains("rk4, rk8, arcs45"), "{err}");
 }
+
+#[test]
+fn a_patient_is_a_file_or_a_schematic_eye_by_name() {
+    let v = json(&["topo", "--patient", "steep", "--json"]);
+    assert!(v["computed_from"].as_str().expect("text").contains("steep schematic eye"), "{v}");
+    // The steep eye's apical radius is 7.3 mm: its central power is 337.5 / 7.3 D.
+    assert!((v["central_power_d"].as_f64().expect("number") - 337.5 / 7.3).abs() < 1e-9, "{v}");
+    let thin = json(&["topo", "--patient", "thin", "--json"]);
+    assert!(thin["computed_from"].as_str().expect("text").contains("thickness 0.480"), "{thin}");
+    let bad = keratoplan(&["topo", "--patient", "stiff"]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && err.contains("default, steep, flat, with-the-rule, thin"), "{err}");
+}

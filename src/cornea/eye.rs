@@ -296,6 +296,17 @@ impl SchematicEye {
     pub const ALL: [SchematicEye; 5] =
         [SchematicEye::Default, SchematicEye::Steep, SchematicEye::Flat, SchematicEye::WithTheRule, SchematicEye::Thin];
 
+    /// The name the command line takes (`--patient steep`), as in the autosave file.
+    pub fn name(self) -> &'static str {
+        match self {
+            SchematicEye::Default => "default",
+            SchematicEye::Steep => "steep",
+            SchematicEye::Flat => "flat",
+            SchematicEye::WithTheRule => "with-the-rule",
+            SchematicEye::Thin => "thin",
+        }
+    }
+
     pub fn label(self) -> &'static str {
         match self {
             SchematicEye::Default => "default schematic eye",
@@ -325,5 +336,17 @@ impl SchematicEye {
             SchematicEye::Thin => eye.posterior = Posterior::ThicknessProfile { central_mm: 0.48, peripheral_mm: 0.62 },
         }
         eye
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SchematicEye;
+
+    #[test]
+    fn a_schematic_eye_s_command_line_name_is_its_autosave_name() {
+        for e in SchematicEye::ALL {
+            assert_eq!(serde_json::to_string(&e).expect("serialises"), format!("\"{}\"", e.name()));
+        }
     }
 }
