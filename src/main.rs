@@ -502,9 +502,14 @@ fn run() -> Result<()> {
             }
             let gpu = Gpu::new()?;
             let renderer = Renderer::new(&gpu);
+            // The whole cornea in every panel: 6.2 mm either side of the apex across (the limbus and a margin),
+            // and in the orbit view at least 5 mm up and down (it is foreshortened, so a wide panel need not
+            // show more). Side by side, a panel is narrower than tall, and 5 mm cut the limbus off.
+            let (pw, ph) = keratoplan::render::export::PictureLayout::new(w, h, scenes.len() as u32).panel_size();
+            let aspect = pw as f32 / ph.max(1) as f32;
             let cam = match camera {
                 CameraKind::Top => Camera::top(6.2),
-                CameraKind::Orbit => Camera::orbit(5.0),
+                CameraKind::Orbit => Camera::orbit((6.2 / aspect.max(1.0)).max(5.0)),
             };
             let refs: Vec<&Scene> = scenes.iter().collect();
             let img = keratoplan::render::export::compose(&gpu, &renderer, &refs, &cam, w, h)?;

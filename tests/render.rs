@@ -155,6 +155,12 @@ fn headless_export_needs_no_display() {
         let (ox, oy) = layout.panel_origin(k);
         let p = img.get_pixel(ox + pw / 2, oy + ph / 2).0;
         assert!(p != [255, 255, 255], "panel {k} is empty");
+        // The whole cornea, limbus included: nothing drawn in the panel's outer columns (the orbit view
+        // framed 5 mm either side, and side by side the panels are narrower than tall).
+        for x in [ox + 1, ox + pw - 2] {
+            let drawn = (oy + 60..oy + ph).filter(|&y| img.get_pixel(x, y).0 != [255, 255, 255]).count();
+            assert_eq!(drawn, 0, "panel {k}: {drawn} pixels drawn in column {x}, at the panel's edge");
+        }
     }
 }
 
