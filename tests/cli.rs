@@ -275,7 +275,8 @@ fn an_error_is_one_line_that_names_the_file_and_why_even_with_rust_backtrace_set
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.lines().count(), 1, "one line: {err}");
-    assert!(err.starts_with("Error: loading patient /no/such/patient.json: cannot read"), "{err}");
+    assert!(err.starts_with("Error: loading patient /no/such/patient.json"), "{err}");
+    assert!(err.contains(": cannot read /no/such/patient.json: No such file or directory"), "{err}");
     assert_eq!(err.matches("No such file or directory").count(), 1, "the reason once: {err}");
 }
 
