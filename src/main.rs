@@ -255,14 +255,18 @@ impl From<Method> for CurvatureMethod {
 
 /// A patient by file name; where no such file exists, a schematic eye by name (`default`, `steep`, ...).
 fn load_eye(patient: &str) -> Result<Eye> {
-    if !Path::new(patient).exists() {
+    let exists = Path::new(patient).exists();
+    if !exists {
         if let Some(e) = SchematicEye::ALL.into_iter().find(|e| e.name() == patient) {
             return Ok(e.eye());
         }
     }
-    let names: Vec<&str> = SchematicEye::ALL.iter().map(|e| e.name()).collect();
     load_patient(Path::new(patient)).with_context(|| {
-        format!("loading patient {patient} (a patient file, or a schematic eye: {})", names.join(", "))
+        // A file that is there but broken needs no word about names.
+        let names: Vec<&str> = SchematicEye::ALL.iter().map(|e| e.name()).collect();
+        let hint =
+            if exists { String::new() } else { format!(" (a patient file, or a schematic eye: {})", names.join(", ")) };
+        format!("loading patient {patient}{hint}")
     })
 }
 
@@ -275,13 +279,14 @@ fn load_plan_for(arg: &str, eye: &Eye) -> Result<(Plan, Vec<Cut>)> {
         let cuts = cuts_for(&plan, eye).with_context(|| format!("the preset plan {arg}"))?;
         return Ok((plan, cuts));
     }
-    let presets: Vec<String> = Preset::value_variants()
-        .iter()
-        .filter_map(|p| p.to_possible_value())
-        .map(|v| v.get_name().to_string())
-        .collect();
-    let text = std::fs::read_to_string(arg)
-        .with_context(|| format!("reading plan {arg} (a plan file, or a preset: {})", presets.join(", ")))?;
+    let text = std::fs::read_to_string(arg).with_context(|| {
+        let presets: Vec<String> = Preset::value_variants()
+            .iter()
+            .filter_map(|p| p.to_possible_value())
+            .map(|v| v.get_name().to_string())
+            .collect();
+        format!("reading plan {arg} (a plan file, or a preset: {})", presets.join(", "))
+    })?;
     let plan = parse_plan(arg, &text)?;
     let cuts = validate_plan_file(&plan, eye, arg, &text)?;
     Ok((plan, cuts))

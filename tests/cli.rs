@@ -307,4 +307,12 @@ fn a_patient_is_a_file_or_a_schematic_eye_by_name() {
     let bad = keratoplan(&["topo", "--patient", "stiff"]);
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(!bad.status.success() && err.contains("default, steep, flat, with-the-rule, thin"), "{err}");
+    // A file that is there but broken is named with what is wrong in it, and no word about names.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let broken = dir.path().join("broken.json");
+    std::fs::write(&broken, r#"{"version": 1, "iop_mmhg": 500}"#).expect("written");
+    let out = keratoplan(&["topo", "--patient", broken.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("broken.json:1: field `iop_mmhg`"), "{err}");
+    assert!(!err.contains("schematic eye"), "{err}");
 }
