@@ -308,11 +308,13 @@ fn run_gui(
 ) -> Result<()> {
     // Checked here against the eye the planner opens on, as `simulate` checks its plan: an impossible plan
     // is refused with its file, line and incision before any window opens.
-    let plan = match plan {
-        Some(p) => load_plan_for(&p.to_string_lossy(), &Eye::default_eye())?.0,
-        None => Preset::Rk4.plan(),
+    let (plan, file) = match plan {
+        // A file (not a preset's name): Save then writes it back, as after Open.
+        Some(p) => (load_plan_for(&p.to_string_lossy(), &Eye::default_eye())?.0, Some(p).filter(|p| p.is_file())),
+        None => (Preset::Rk4.plan(), None),
     };
     let mut options = keratoplan::app::PlannerOptions::new(plan);
+    options.plan_file = file;
     options.resolution = mesh;
     options.screenshot_dir = screenshot_dir;
     options.screenshot_and_exit = screenshot_and_exit.clone();

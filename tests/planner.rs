@@ -854,3 +854,32 @@ fn the_window_goes_on_while_a_file_dialog_is_open_and_then_takes_its_answer() {
     assert!(h.query_by_label_contains("file dialog open:").is_none(), "the status line no longer says so");
     assert_eq!(*asked.lock().expect("log"), ["Open plan [\"json\"] save false"], "one dialog, for a plan file");
 }
+
+#[test]
+fn a_plan_the_window_was_opened_with_is_saved_back_to_its_file() {
+    // `gui --plan FILE` opened the plan without its file: Save asked for one, as for a new plan.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let file = dir.path().join("mine.json");
+    keratoplan::app::document::PlanDocument::new(Preset::Arcs45.plan()).save_as(&file).expect("written");
+    let path = file.clone();
+    let mut h = harness_with(move |o| {
+        o.plan = Preset::Arcs45.plan();
+        o.plan_file = Some(path);
+        // Any dialog is a failure here: the plan has its file.
+        o.file_dialog = std::sync::Arc::new(|title: &str, _: &[&str], _: bool| panic!("a file dialog opened: {title}"));
+    });
+    settle(&mut h, "start-up");
+    assert!(!h.state().planner.slots[0].doc.is_dirty());
+    h.get_by_label("RK 8").click();
+    h.step();
+    h.get_by_label("Save").click();
+    h.step();
+    let text = std::fs::read_to_string(&file).expect("still there");
+    assert_eq!(keratoplan::plan::parse_plan("mine.json", &text).expect("a plan"), Preset::Rk8.plan(), "written back");
+    assert!(!h.state().planner.slots[0].doc.is_dirty());
+    assert!(
+        h.state().planner.messages.iter().any(|m| m.text.contains("mine.json")),
+        "{:?}",
+        h.state().planner.messages
+    );
+}

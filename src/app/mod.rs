@@ -45,6 +45,8 @@ pub type FileDialog = Arc<dyn Fn(&str, &[&str], bool) -> Option<PathBuf> + Send 
 #[derive(Clone)]
 pub struct PlannerOptions {
     pub plan: Plan,
+    /// The file `plan` was read from, if any: plan A's Save writes it, as after Open.
+    pub plan_file: Option<PathBuf>,
     pub resolution: crate::mesh::Resolution,
     /// None: no autosave (tests).
     pub autosave: Option<Autosave>,
@@ -68,6 +70,7 @@ impl std::fmt::Debug for PlannerOptions {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("PlannerOptions")
             .field("plan", &self.plan.name)
+            .field("plan_file", &self.plan_file)
             .field("resolution", &self.resolution)
             .field("autosave", &self.autosave)
             .field("screenshot_dir", &self.screenshot_dir)
@@ -83,6 +86,7 @@ impl PlannerOptions {
     pub fn new(plan: Plan) -> Self {
         Self {
             plan,
+            plan_file: None,
             resolution: crate::mesh::Resolution::Standard,
             autosave: Some(Autosave::default_location()),
             screenshot_dir: PathBuf::from("."),
@@ -139,7 +143,8 @@ impl PlannerApp {
         let ctx = cc.egui_ctx.clone();
         let repaint = ctx.clone();
         let notify = move || ctx.request_repaint();
-        let planner = Planner::new(options.plan.clone(), options.resolution, options.autosave.clone(), notify)?;
+        let mut planner = Planner::new(options.plan.clone(), options.resolution, options.autosave.clone(), notify)?;
+        planner.slots[0].doc.path = options.plan_file.clone();
         let gpu = cc.wgpu_render_state.as_ref().map(GpuView::new);
         let ui_painter = cc.wgpu_render_state.as_ref().map(|rs| UiPainter::new(rs.target_format));
         let mut app = Self {
