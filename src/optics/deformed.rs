@@ -22,16 +22,25 @@ pub struct DeformedSurface<S> {
     extent_mm: f64,
 }
 
-/// The reference points of the fit and their buckets. Shared by the deformed states of one mesh (the intact
-/// and the incised cornea), whose fits then have the same neighbourhoods and normal equations.
+/// The reference points of the fit, stored bucket by bucket. Shared by the deformed states of one mesh (the
+/// intact and the incised cornea), whose fits then have the same neighbourhoods and normal equations.
+///
+/// The buckets are square cells of half the fit radius, numbered row by row, and the points (and every
+/// surface's sag changes) are kept in that order: the cells of one row of a neighbourhood are then one
+/// contiguous run of memory, walked without indirection, and the 5 x 5 cells searched cover 6.25 r^2
+/// instead of the 9 r^2 of radius-sized cells, for the pi r^2 inside the radius.
 #[derive(Debug)]
 struct FitNodes {
+    /// Points in bucket order.
     points: Vec<[f64; 2]>,
+    /// The caller's index of each point in `points`.
+    order: Vec<usize>,
     radius_mm: f64,
     cell: f64,
     grid_origin: f64,
     grid_n: usize,
-    buckets: Vec<Vec<usize>>,
+    /// Bucket b holds `points[starts[b]..starts[b + 1]]`.
+    starts: Vec<usize>,
 }
 
 const ZERO_SAG: Sag = Sag { s: 0.0, sx: 0.0, sy: 0.0, sxx: 0.0, sxy: 0.0, syy: 0.0 };
@@ -39,16 +48,26 @@ const ZERO_SAG: Sag = Sag { s: 0.0, sx: 0.0, sy: 0.0, sxx: 0.0, sxy: 0.0, syy: 0
 impl<S: Surface> DeformedSurface<S> {
     /// `points` are anterior reference positions (x, y), `u` their displacements.
     pub fn new(base: S, points: Vec<[f64; 2]>, u: &[[f64; 3]], radius_mm: f64, extent_mm: f64) -> Self {
-        let cell = radius_mm.max(1e-3);
-        let grid_origin = -extent_mm - cell;
-        let grid_n = ((2.0 * (extent_mm + cell)) / cell).ceil() as usize + 1;
-        let mut buckets = vec![Vec::new(); grid_n * grid_n];
-        for (k, p) in points.iter().enumerate() {
-            let (i, j) = bucket_of(grid_origin, cell, grid_n, *p);
-            buckets[j * grid_n + i].push(k);
+        let cell = 0.5 * radius_mm.max(1e-3);
+        let grid_origin = -extent_mm - 2.0 * cell;
+        let grid_n = ((2.0 * (extent_mm + 2.0 * cell)) / cell).ceil() as usize + 1;
+        let bucket = |p: [f64; 2]| {
+            let (i, j) = bucket_of(grid_origin, cell, grid_n, p);
+            j * grid_n + i
+        };
+        let mut order: Vec<usize> = (0..points.len()).collect();
+        // Stable, so points of one bucket keep the caller's order.
+        order.sort_by_key(|&k| bucket(points[k]));
+        let mut starts = vec![0; grid_n * grid_n + 1];
+        for p in &points {
+            starts[bucket(*p) + 1] += 1;
         }
-        let nodes = Arc::new(FitNodes { points, radius_mm, cell, grid_origin, grid_n, buckets });
-        let delta = sag_change(&base, &nodes.points, u);
+        for b in 0..grid_n * grid_n {
+            starts[b + 1] += starts[b];
+        }
+        let points = order.iter().map(|&k| points[k]).collect();
+        let nodes = Arc::new(FitNodes { points, order, radius_mm, cell, grid_origin, grid_n, starts });
+        let delta = sag_change(&base, &nodes, u);
         Self { base, nodes, delta, extent_mm }
     }
 
@@ -58,7 +77,7 @@ impl<S: Surface> DeformedSurface<S> {
     where
         S: Clone,
     {
-        let delta = sag_change(&self.base, &self.nodes.points, u);
+        let delta = sag_change(&self.base, &self.nodes, u);
         Self { base: self.base.clone(), nodes: Arc::clone(&self.nodes), delta, extent_mm: self.extent_mm }
     }
 
@@ -106,12 +125,15 @@ fn reference_slopes<S: Surface>(a: &DeformedSurface<S>, b: &DeformedSurface<S>) 
     }
 }
 
-/// Sag change of the displaced surface over each reference point (first order in u).
-fn sag_change<S: Surface>(base: &S, points: &[[f64; 2]], u: &[[f64; 3]]) -> Vec<f64> {
-    points
+/// Sag change of the displaced surface over each reference point (first order in u), in bucket order; `u`
+/// is in the caller's order.
+fn sag_change<S: Surface>(base: &S, nodes: &FitNodes, u: &[[f64; 3]]) -> Vec<f64> {
+    nodes
+        .points
         .iter()
-        .zip(u)
-        .map(|(p, d)| {
+        .zip(&nodes.order)
+        .map(|(p, &k)| {
+            let d = u[k];
             let s = base.sag(p[0], p[1]);
             -(d[2] + d[0] * s.sx + d[1] * s.sy)
         })
@@ -139,59 +161,63 @@ impl FitNodes {
 
     /// The local cubic fit of each of `deltas` (values at the points) around (x, y): one set of normal
     /// equations, one factorisation, K right-hand sides.
+    ///
+    /// The normal matrix of the cubic basis dx^p dy^q (p + q <= 3) holds only the 28 weighted moments
+    /// sum w dx^p dy^q with p + q <= 6, so those are summed instead of its 55 distinct products.
     fn fit<const K: usize>(&self, deltas: [&[f64]; K], x: f64, y: f64, radius: f64) -> Option<[Sag; K]> {
         const N: usize = 10;
-        let mut ata = [[0.0f64; N]; N];
+        // The basis, as (power of dx, power of dy).
+        const BASIS: [(usize, usize); N] =
+            [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3)];
+        // moments[p][q] = sum of w dx^p dy^q, for p + q <= 6.
+        let mut moments = [[0.0f64; 7]; 7];
         let mut atb = [[0.0f64; N]; K];
         let reach = (radius / self.cell).ceil() as isize;
         let (ci, cj) = bucket_of(self.grid_origin, self.cell, self.grid_n, [x, y]);
+        let n = self.grid_n as isize;
+        let (i0, i1) = ((ci as isize - reach).max(0), (ci as isize + reach).min(n - 1));
         let mut count = 0;
         // Scale coordinates by the radius so the normal equations stay well conditioned.
         let inv = 1.0 / radius;
-        for dj in -reach..=reach {
-            for di in -reach..=reach {
-                let (i, j) = (ci as isize + di, cj as isize + dj);
-                if i < 0 || j < 0 || i >= self.grid_n as isize || j >= self.grid_n as isize {
+        for j in (cj as isize - reach).max(0)..=(cj as isize + reach).min(n - 1) {
+            let row = j as usize * self.grid_n;
+            let run = self.starts[row + i0 as usize]..self.starts[row + i1 as usize + 1];
+            for (k, p) in run.clone().zip(&self.points[run]) {
+                let (dx, dy) = ((p[0] - x) * inv, (p[1] - y) * inv);
+                let r2 = dx * dx + dy * dy;
+                if r2 >= 1.0 {
                     continue;
                 }
-                for &k in &self.buckets[j as usize * self.grid_n + i as usize] {
-                    let (dx, dy) = ((self.points[k][0] - x) * inv, (self.points[k][1] - y) * inv);
-                    let r2 = dx * dx + dy * dy;
-                    if r2 >= 1.0 {
-                        continue;
-                    }
-                    let w = (1.0 - r2) * (1.0 - r2);
-                    let basis = [
-                        1.0,
-                        dx,
-                        dy,
-                        dx * dx,
-                        dx * dy,
-                        dy * dy,
-                        dx * dx * dx,
-                        dx * dx * dy,
-                        dx * dy * dy,
-                        dy * dy * dy,
-                    ];
-                    for a in 0..N {
-                        let wb = w * basis[a];
-                        for (rhs, delta) in atb.iter_mut().zip(&deltas) {
-                            rhs[a] += wb * delta[k];
-                        }
-                        for b in a..N {
-                            ata[a][b] += wb * basis[b];
-                        }
-                    }
-                    count += 1;
+                let w = (1.0 - r2) * (1.0 - r2);
+                let mut px = [0.0f64; 7];
+                let mut py = [0.0f64; 7];
+                px[0] = w;
+                py[0] = 1.0;
+                for e in 1..7 {
+                    px[e] = px[e - 1] * dx;
+                    py[e] = py[e - 1] * dy;
                 }
+                for (p, row) in moments.iter_mut().enumerate() {
+                    for (q, m) in row.iter_mut().enumerate().take(7 - p) {
+                        *m += px[p] * py[q];
+                    }
+                }
+                for (rhs, delta) in atb.iter_mut().zip(&deltas) {
+                    let v = delta[k];
+                    for (r, &(p, q)) in rhs.iter_mut().zip(&BASIS) {
+                        *r += px[p] * py[q] * v;
+                    }
+                }
+                count += 1;
             }
         }
         if count < 2 * N {
             return None;
         }
-        for a in 0..N {
-            for b in 0..a {
-                ata[a][b] = ata[b][a];
+        let mut ata = [[0.0f64; N]; N];
+        for (a, &(pa, qa)) in BASIS.iter().enumerate() {
+            for (b, &(pb, qb)) in BASIS.iter().enumerate() {
+                ata[a][b] = moments[pa + pb][qa + qb];
             }
         }
         let l = cholesky(ata)?;
@@ -309,6 +335,104 @@ mod tests {
         );
         // The fit does see the displacements: the two surfaces differ.
         assert!(ma.values.iter().zip(&mb.values).any(|(a, b)| (a - b).abs() > 1e-3));
+    }
+
+    /// The bucketed moment fit is the plain weighted least-squares fit over every point within the radius:
+    /// the same neighbours (none missed at bucket edges, the grid's border or a widened radius) and the
+    /// same normal equations, to rounding.
+    #[test]
+    fn the_fit_is_the_plain_least_squares_fit_over_all_points_in_reach() {
+        let base = Conic::new(7.8, -0.2);
+        let mut pts = Vec::new();
+        for i in 0..2000 {
+            // A scattered, uneven cloud: denser near the apex, none beyond 4.2 mm.
+            let (t, r) = (i as f64 * 2.399_963, 4.2 * ((i as f64 + 0.5) / 2000.0).powf(0.7));
+            pts.push([r * t.cos(), r * t.sin()]);
+        }
+        let u: Vec<[f64; 3]> =
+            pts.iter().map(|p| [1e-3 * p[1], -2e-3 * p[0] * p[1], 1e-3 * (p[0] * p[0] - 0.5 * p[1].powi(3))]).collect();
+        let radius = 0.45;
+        let surface = DeformedSurface::new(base, pts.clone(), &u, radius, 4.2);
+        let delta: Vec<f64> = pts
+            .iter()
+            .zip(&u)
+            .map(|(p, d)| {
+                let s = base.sag(p[0], p[1]);
+                -(d[2] + d[0] * s.sx + d[1] * s.sy)
+            })
+            .collect();
+        // The textbook fit: every point tested, the basis products summed one by one, widened as `fit_widening`.
+        let plain = |x: f64, y: f64| -> Sag {
+            let mut radius = radius;
+            loop {
+                let inv = 1.0 / radius;
+                let mut ata = [[0.0; 10]; 10];
+                let mut atb = [0.0; 10];
+                let mut count = 0;
+                for (p, d) in pts.iter().zip(&delta) {
+                    let (dx, dy) = ((p[0] - x) * inv, (p[1] - y) * inv);
+                    let r2 = dx * dx + dy * dy;
+                    if r2 >= 1.0 {
+                        continue;
+                    }
+                    let w = (1.0 - r2) * (1.0 - r2);
+                    let b = [
+                        1.0,
+                        dx,
+                        dy,
+                        dx * dx,
+                        dx * dy,
+                        dy * dy,
+                        dx * dx * dx,
+                        dx * dx * dy,
+                        dx * dy * dy,
+                        dy * dy * dy,
+                    ];
+                    for i in 0..10 {
+                        atb[i] += w * b[i] * d;
+                        for j in 0..10 {
+                            ata[i][j] += w * b[i] * b[j];
+                        }
+                    }
+                    count += 1;
+                }
+                if count >= 20 {
+                    let c = cholesky_solve(&cholesky(ata).expect("solvable"), atb);
+                    let inv2 = inv * inv;
+                    return Sag {
+                        s: c[0],
+                        sx: c[1] * inv,
+                        sy: c[2] * inv,
+                        sxx: 2.0 * c[3] * inv2,
+                        sxy: c[4] * inv2,
+                        syy: 2.0 * c[5] * inv2,
+                    };
+                }
+                radius *= 1.5;
+            }
+        };
+        let mut widened = 0;
+        for k in 0..400 {
+            // Queries on and between points, at cell edges, out to and past the cloud's rim.
+            let (t, r) = (k as f64 * 0.731, 4.6 * (k as f64 / 399.0).sqrt());
+            let (x, y) = if k % 7 == 0 { (pts[k][0], pts[k][1]) } else { (r * t.cos(), r * t.sin()) };
+            if r > 4.3 {
+                widened += 1;
+            }
+            let (got, want) = (surface.delta_sag(x, y), plain(x, y));
+            for (name, g, w, scale) in [
+                ("s", got.s, want.s, 1e-3),
+                ("sx", got.sx, want.sx, 1e-3),
+                ("sy", got.sy, want.sy, 1e-3),
+                ("sxx", got.sxx, want.sxx, 1e-2),
+                ("sxy", got.sxy, want.sxy, 1e-2),
+                ("syy", got.syy, want.syy, 1e-2),
+            ] {
+                // Rounding only: the widened fits at the rim are the worst conditioned.
+                assert!((g - w).abs() <= 1e-8 * w.abs().max(scale), "{name} at ({x:.3}, {y:.3}): {g} against {w}");
+            }
+        }
+        assert!(widened > 10, "only {widened} queries beyond the rim");
     }
 
     /// A displacement field that turns a 7.8 mm sphere into (to first order) a flatter one is read back as

@@ -258,14 +258,16 @@ fn exaggerated(anterior: &Anterior, scale: f64, x: f64, y: f64, delta_mm: f64) -
     [x, y, -(anterior.sag(x, y).s + scale * delta_mm)]
 }
 
-fn overlay_lines(outcome: &Outcome, point: impl Fn(f64, f64) -> [f64; 3]) -> Vec<LineVertex> {
+fn overlay_lines(outcome: &Outcome, point: impl Fn(f64, f64) -> [f64; 3] + Sync) -> Vec<LineVertex> {
     let mesh = &outcome.fields.mesh;
-    let on_surface = |x: f64, y: f64| point(x, y).map(|c| c as f32);
     let mut out = Vec::new();
+    // Each sample is a local fit of the deformed surface (several hundred per scene, on the drag
+    // preview's path): taken once per point, not once per segment end, and in parallel.
     let polyline = |pts: &[[f64; 2]], colour: [f32; 3], out: &mut Vec<LineVertex>| {
-        for w in pts.windows(2) {
-            out.push(LineVertex { position: on_surface(w[0][0], w[0][1]), colour });
-            out.push(LineVertex { position: on_surface(w[1][0], w[1][1]), colour });
+        let on_surface: Vec<[f32; 3]> = pts.par_iter().map(|p| point(p[0], p[1]).map(|c| c as f32)).collect();
+        for w in on_surface.windows(2) {
+            out.push(LineVertex { position: w[0], colour });
+            out.push(LineVertex { position: w[1], colour });
         }
     };
     for cut in &mesh.cuts {
