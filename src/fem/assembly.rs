@@ -203,6 +203,10 @@ pub struct ElementMatrices {
     order: ElementOrder,
     d: [[f64; 6]; 6],
     reused: usize,
+    /// The matrices and stress maps of the store before this one (`recycle`), overwritten by the next
+    /// store instead of fresh memory: on the preview mesh those are 28 MB, whose zeroing and first-touch
+    /// page faults took 3-11 ms of each drag step, on one core.
+    spare: (Vec<f64>, Vec<f64>),
 }
 
 /// Hashes element keys (coordinate bits) by multiply-and-rotate: they are not chosen by an adversary, and
@@ -249,12 +253,23 @@ impl ElementMatrices {
         Self::new_reusing(mesh, d, None)
     }
 
+    /// Keep the buffers of `older` (a store this one replaces) for the next `new_reusing` to overwrite.
+    pub fn recycle(&mut self, older: ElementMatrices) {
+        self.spare = (older.values, older.stress);
+    }
+
     /// As `new`, copying from `previous` (a store of an earlier mesh, such as the last preview of a drag)
     /// the matrices of every element whose nodes sit at exactly the same coordinates, in the same order,
     /// with the same material: the matrices are a function of those alone, so the copy is what integrating
     /// would give, bit for bit. Moving one cut leaves most of the preview mesh where it was (62-69 % of
     /// the elements when a radial cut's end moves by 0.05-0.55 mm).
-    pub fn new_reusing(mesh: &Mesh, d: &[[f64; 6]; 6], previous: Option<&ElementMatrices>) -> Self {
+    ///
+    /// The buffers `previous` was given by `recycle` are taken over and overwritten: every element's matrix
+    /// (and stress map) is written whole, copied or integrated.
+    pub fn new_reusing(mesh: &Mesh, d: &[[f64; 6]; 6], mut previous: Option<&mut ElementMatrices>) -> Self {
+        let (spare_values, spare_stress) =
+            previous.as_deref_mut().map(|p| std::mem::take(&mut p.spare)).unwrap_or_default();
+        let previous = previous.map(|p| &*p);
         let ne = mesh.element_count();
         let ndof = 3 * mesh.order.nodes_per_element();
         let linear = mesh.order == ElementOrder::Linear;
@@ -289,9 +304,9 @@ impl ElementMatrices {
                 true
             }
         };
-        let mut values = written_zeros(ne * ndof * ndof);
+        let mut values = overwritable(spare_values, ne * ndof * ndof);
         if linear {
-            let mut stress = written_zeros(ne * op);
+            let mut stress = overwritable(spare_stress, ne * op);
             let all = values
                 .par_chunks_mut(ndof * ndof)
                 .zip(stress.par_chunks_mut(op))
@@ -300,19 +315,22 @@ impl ElementMatrices {
                 .map(|(e, ((ke, se), key))| element(e, key, ke, se))
                 .all(|written| written);
             if all {
-                return Self { values, stress, keys, order: mesh.order, d: *d, reused: reused.into_inner() };
+                let reused = reused.into_inner();
+                return Self { values, stress, keys, order: mesh.order, d: *d, reused, spare: Default::default() };
             }
             // Not all 6-node wedges (never, for a linear mesh): no stress maps, every element integrated.
             values.par_chunks_mut(ndof * ndof).enumerate().for_each(|(e, ke)| {
                 let (coords, n) = mesh.element_coords(e);
                 stiffness_into(mesh.order, &coords[..n], d, ke);
             });
-            return Self { values, stress: Vec::new(), keys: Vec::new(), order: mesh.order, d: *d, reused: 0 };
+            let (order, spare) = (mesh.order, Default::default());
+            return Self { values, stress: Vec::new(), keys: Vec::new(), order, d: *d, reused: 0, spare };
         }
         values.par_chunks_mut(ndof * ndof).zip(keys.par_chunks(ndof)).enumerate().for_each(|(e, (ke, key))| {
             element(e, key, ke, &mut []);
         });
-        Self { values, stress: Vec::new(), keys, order: mesh.order, d: *d, reused: reused.into_inner() }
+        let reused = reused.into_inner();
+        Self { values, stress: Vec::new(), keys, order: mesh.order, d: *d, reused, spare: Default::default() }
     }
 
     /// How many elements `new_reusing` copied from the earlier store.
@@ -370,6 +388,16 @@ pub fn assemble_many(
         });
     }
     Ok(values)
+}
+
+/// `n` values for a store to overwrite: `spare` cut or grown to length `n` where it has the room (its old
+/// values stand until overwritten), fresh zeros otherwise.
+fn overwritable(mut spare: Vec<f64>, n: usize) -> Vec<f64> {
+    if spare.capacity() < n {
+        return written_zeros(n);
+    }
+    spare.resize(n, 0.0);
+    spare
 }
 
 /// A vector of zeros that are really written. `vec![0.0; n]` maps the kernel's shared zero page, so the
@@ -601,16 +629,29 @@ mod tests {
         };
         let (before, after) = (mesh_for(6.0), mesh_for(6.3));
         let d = crate::fem::material::isotropic_d(3.0, 0.45);
-        let earlier = ElementMatrices::new(&before, &d);
+        let mut earlier = ElementMatrices::new(&before, &d);
         assert_eq!(earlier.reused(), 0);
-        let reused = ElementMatrices::new_reusing(&after, &d, Some(&earlier));
+        let mut reused = ElementMatrices::new_reusing(&after, &d, Some(&mut earlier));
         let fresh = ElementMatrices::new(&after, &d);
         assert!(reused.values == fresh.values && reused.stress == fresh.stress && reused.keys == fresh.keys);
         assert!(!fresh.stress.is_empty());
         let n = after.element_count();
         assert!(2 * reused.reused() > n && reused.reused() < n, "{} of {n} elements reused", reused.reused());
         let other = crate::fem::material::isotropic_d(2.0, 0.45);
-        assert_eq!(ElementMatrices::new_reusing(&after, &other, Some(&earlier)).reused(), 0);
+        assert_eq!(ElementMatrices::new_reusing(&after, &other, Some(&mut earlier)).reused(), 0);
+
+        // Buffers recycled from a replaced store are overwritten whole: filled with NaN, taken over by
+        // the next store (the same memory), they leave nothing of theirs in it.
+        let mut junk = ElementMatrices::new(&after, &d);
+        junk.values.fill(f64::NAN);
+        junk.stress.fill(f64::NAN);
+        let at = (junk.values.as_ptr(), junk.stress.as_ptr());
+        reused.recycle(junk);
+        let next = ElementMatrices::new_reusing(&before, &d, Some(&mut reused));
+        assert_eq!((next.values.as_ptr(), next.stress.as_ptr()), at, "the recycled buffers were not taken over");
+        let fresh = ElementMatrices::new(&before, &d);
+        assert!(next.reused() > 0 && next.values == fresh.values && next.stress == fresh.stress);
+        assert!(reused.spare.0.is_empty(), "a recycled buffer is handed on once");
     }
 
     #[test]

@@ -247,7 +247,7 @@ pub fn simulate_reusing(
         let t = Instant::now();
         let integrated = if ElementMatrices::bytes(&mesh) <= SHARED_ELEMENT_MATRICES_MAX_BYTES {
             let (e, nu) = fem::elastic_constants(eye).map_err(fem_err(State::Intact))?;
-            Some(ElementMatrices::new_reusing(&mesh, &fem::material::isotropic_d(e, nu), reuse.as_ref()))
+            Some(ElementMatrices::new_reusing(&mesh, &fem::material::isotropic_d(e, nu), reuse.as_mut()))
         } else {
             None
         };
@@ -334,8 +334,11 @@ pub fn simulate_reusing(
     let ((before, after, tilt), stress) =
         rayon::join(measure, || fem::max_principal_stress(&mesh, eye, &incised.displacements, integrated.as_ref()));
     let stress = stress.map_err(fem_err(State::Incised))?;
-    if integrated.is_some() {
-        *reuse = integrated;
+    if let Some(mut integrated) = integrated {
+        if let Some(older) = reuse.take() {
+            integrated.recycle(older);
+        }
+        *reuse = Some(integrated);
     }
     let (k_before, k_after) = (before.sim_k, after.sim_k);
     let (kt_before, kt_after) = (before.keratometry, after.keratometry);
