@@ -27,19 +27,25 @@ fn key_of(corners: impl Iterator<Item = usize>) -> FaceKey {
 }
 
 fn face_map(mesh: &Mesh) -> HashMap<FaceKey, Vec<FaceRef>> {
-    face_map_where(mesh, |_| true)
+    face_map_where(mesh, 0..mesh.element_count(), |_| true)
 }
 
-/// The faces whose key passes `keep`, by key.
-fn face_map_where(mesh: &Mesh, keep: impl Fn(&FaceKey) -> bool) -> HashMap<FaceKey, Vec<FaceRef>> {
+/// The faces of `elements` (in increasing order) that have a corner passing `keep`, by key.
+fn face_map_where(
+    mesh: &Mesh,
+    elements: impl Iterator<Item = usize>,
+    keep: impl Fn(usize) -> bool,
+) -> HashMap<FaceKey, Vec<FaceRef>> {
     let mut map: HashMap<FaceKey, Vec<FaceRef>> = HashMap::new();
-    for element in 0..mesh.element_count() {
-        for face in 0..5 {
-            let f = FaceRef { element, face };
-            let key = face_key(mesh, f);
-            if keep(&key) {
-                map.entry(key).or_default().push(f);
+    let local = faces(mesh.order);
+    for element in elements {
+        let el = mesh.element(element);
+        for (face, nodes) in local.iter().enumerate() {
+            let corners = &nodes[..face_corners(face)];
+            if !corners.iter().any(|&k| keep(el[k])) {
+                continue;
             }
+            map.entry(key_of(corners.iter().map(|&k| el[k]))).or_default().push(FaceRef { element, face });
         }
     }
     map
@@ -67,18 +73,25 @@ pub(super) fn open_cuts(mesh: &mut Mesh) -> usize {
     for &n in &on_cut {
         is_on_cut[n] = true;
     }
-    // Only faces touching a cut node are ever looked up (the faces around a cut node, and each cut face's
-    // partner): a map of those alone is a small fraction of all faces.
-    let faces_of = face_map_where(mesh, |key| key.iter().any(|&v| v != usize::MAX && is_on_cut[v]));
     let npe = mesh.order.nodes_per_element();
     let mut elements_of: HashMap<usize, Vec<usize>> = HashMap::new();
+    let mut touching = Vec::new();
     for e in 0..mesh.element_count() {
+        let mut touches = false;
         for &n in mesh.element(e) {
             if is_on_cut[n] {
                 elements_of.entry(n).or_default().push(e);
+                touches = true;
             }
         }
+        if touches {
+            touching.push(e);
+        }
     }
+    // Only faces touching a cut node are ever looked up (the faces around a cut node, and each cut face's
+    // partner): a map of those alone, from the elements touching a cut node, is a small fraction of all
+    // faces.
+    let faces_of = face_map_where(mesh, touching.into_iter(), |v| is_on_cut[v]);
     let local_faces = faces(mesh.order);
     // (element, local node slot, new node id) replacements, applied after all components are known.
     let mut replacements: Vec<(usize, usize, usize)> = Vec::new();

@@ -27,11 +27,28 @@ impl PlanarMesh {
 }
 
 impl SizeField {
-    fn at(&self, p: [f64; 2], cuts: &[Vec<[f64; 2]>], tips: &[[f64; 2]]) -> f64 {
+    /// The target edge length at `p`, for the cut polylines `cuts` (with their bounding boxes) and tips.
+    fn at(&self, p: [f64; 2], cuts: &[(Vec<[f64; 2]>, [f64; 4])], tips: &[[f64; 2]]) -> f64 {
         // Sizes grow with distance (growth >= 0), so the nearest cut and tip decide: compare squared
-        // distances and take one root each (the size field is evaluated for every refined triangle).
-        let mut cut_d2 = f64::INFINITY;
-        for pts in cuts {
+        // distances and take one root each (the size field is evaluated for every refined triangle, in
+        // every refinement pass). Only the nearest segment counts, and only within `reach` (farther, the
+        // size is `far_mm` anyway): a cut whose bounding box lies beyond the nearest segment so far, or
+        // beyond the reach, cannot change the minimum, so its segments are not visited. The result is
+        // the same to the bit as visiting them all.
+        let reach = (self.far_mm - self.cut_mm) / self.growth;
+        let mut cut_d2 = if reach <= 0.0 {
+            0.0
+        } else if reach.is_finite() {
+            (reach * (1.0 + 1e-6)).powi(2)
+        } else {
+            f64::INFINITY
+        };
+        for (pts, [x0, y0, x1, y1]) in cuts {
+            let (dx, dy) = ((x0 - p[0]).max(p[0] - x1).max(0.0), (y0 - p[1]).max(p[1] - y1).max(0.0));
+            // (With room for the rounding of the segment distances, which the box's does not share.)
+            if dx * dx + dy * dy > cut_d2 + 1e-12 {
+                continue;
+            }
             for w in pts.windows(2) {
                 cut_d2 = cut_d2.min(point_segment_distance_squared(p, w[0], w[1]));
             }
@@ -46,6 +63,14 @@ impl SizeField {
         }
         h
     }
+}
+
+/// A polyline with its bounding box (x0, y0, x1, y1).
+fn with_bounds(pts: &[[f64; 2]]) -> (Vec<[f64; 2]>, [f64; 4]) {
+    let b = pts.iter().fold([f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY], |b, p| {
+        [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])]
+    });
+    (pts.to_vec(), b)
 }
 
 /// A constraint edge of the final triangulation, and the cut it belongs to.
@@ -320,12 +345,13 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
             .with_max_additional_vertices(400_000)
     };
     let mut result = cdt.refine(params());
+    let bounded: Vec<_> = paths.iter().map(|p| with_bounds(p)).collect();
     for _pass in 0..30 {
         let mut add = Vec::new();
         for f in cdt.inner_faces() {
             let p = f.positions();
             let c = [(p[0].x + p[1].x + p[2].x) / 3.0, (p[0].y + p[1].y + p[2].y) / 3.0];
-            let h = size.at(c, &paths, &tips);
+            let h = size.at(c, &bounded, &tips);
             let area = 0.5 * ((p[1].x - p[0].x) * (p[2].y - p[0].y) - (p[2].x - p[0].x) * (p[1].y - p[0].y)).abs();
             if area > 1.5 * 0.433 * h * h {
                 add.push(c);
@@ -432,4 +458,43 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
         }
     }
     Ok(PlanarMesh { points, triangles, cut_edges, on_boundary, boundary_edges, radius_mm })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Skipping the cuts whose bounding box cannot hold the nearest segment gives the size of visiting
+    /// every segment, to the bit, near cuts, between them, beyond the reach and with no cut at all.
+    #[test]
+    fn the_culled_size_field_is_the_full_one() {
+        let size = SizeField { far_mm: 0.35, cut_mm: 0.06, tip_mm: 0.03, growth: 0.3 };
+        let radial = |deg: f64| -> Vec<[f64; 2]> {
+            let a = deg.to_radians();
+            (0..=20).map(|k| 1.5 + 0.15 * k as f64).map(|r| [r * a.cos(), r * a.sin()]).collect()
+        };
+        let arc: Vec<[f64; 2]> =
+            (0..=30).map(|k| (0.4 + 0.03 * k as f64, 3.5)).map(|(a, r)| [r * f64::cos(a), r * f64::sin(a)]).collect();
+        let cuts = vec![radial(0.0), radial(90.0), radial(200.0), arc];
+        let tips: Vec<[f64; 2]> = cuts.iter().flat_map(|c| [c[0], c[c.len() - 1]]).collect();
+        let full = |p: [f64; 2]| -> f64 {
+            let d2 = cuts
+                .iter()
+                .flat_map(|c| c.windows(2).map(move |w| point_segment_distance_squared(p, w[0], w[1])))
+                .fold(f64::INFINITY, f64::min);
+            let t2 = tips.iter().map(|t| (p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).fold(f64::INFINITY, f64::min);
+            size.far_mm.min(size.cut_mm + size.growth * d2.sqrt()).min(size.tip_mm + size.growth * t2.sqrt())
+        };
+        let bounded: Vec<_> = cuts.iter().map(|c| with_bounds(c)).collect();
+        let mut near = 0;
+        for k in 0..4000 {
+            let (t, r) = (k as f64 * 0.618_034 * std::f64::consts::TAU, 5.8 * (k as f64 / 3999.0).sqrt());
+            let p = [r * t.cos(), r * t.sin()];
+            let (got, want) = (size.at(p, &bounded, &tips), full(p));
+            assert_eq!(got.to_bits(), want.to_bits(), "at ({:.4}, {:.4}): {got} against {want}", p[0], p[1]);
+            near += usize::from(want < size.far_mm);
+        }
+        assert!(near > 400 && near < 3600, "{near} of 4000 points near a cut");
+        assert_eq!(size.at([1.0, 1.0], &[], &[]), size.far_mm);
+    }
 }
