@@ -321,6 +321,45 @@ fn compare_view_shows_both_plans_with_one_scale_and_their_difference() {
     h.get_by_label_contains("Picture written to");
 }
 
+/// In the window's own size (1280 x 800) the compare table is whole beside the A minus B thumbnail: its B
+/// and A - B columns are left of the results panel, not beyond the edge of a sideways scroll.
+#[test]
+fn the_compare_table_is_in_sight_in_the_default_window_size() {
+    let mut h =
+        Harness::builder().with_size(Vec2::new(1280.0, 800.0)).with_max_steps(10_000).wgpu().build_eframe(|cc| {
+            let mut options = PlannerOptions::new(Preset::Rk4.plan());
+            options.resolution = Resolution::Preview;
+            options.autosave = None;
+            PlannerApp::new(cc, options, Default::default()).expect("worker threads start")
+        });
+    settle(&mut h, "start-up");
+    h.get_by_label("Compare A | B").click();
+    h.step();
+    settle(&mut h, "compare");
+    let results = h.get_by_label("Results A").rect();
+    let thumb = h.get_by_label("Open A - B larger").rect();
+    let heading = h.get_by_label("Compare A and B").rect();
+    for column in ["A", "B", "A - B"] {
+        // The table's header, not the plan buttons A and B of the editor (left, further down).
+        let header: Vec<_> = h
+            .query_all_by_label(column)
+            .map(|n| n.rect())
+            .filter(|r| r.min.x >= heading.min.x - 1.0 && r.min.y >= heading.max.y && r.min.y < heading.max.y + 40.0)
+            .collect();
+        assert_eq!(header.len(), 1, "the table's {column} header under the heading at {heading:?}: {header:?}");
+        let r = header[0];
+        assert!(
+            r.min.x >= thumb.max.x && r.max.x <= results.min.x,
+            "{column} at {r:?}: the thumbnail ends at x = {}, the results panel starts at x = {}",
+            thumb.max.x,
+            results.min.x
+        );
+    }
+    let (a, b) = (central(&h, 0), central(&h, 1));
+    let diff = h.get_by_label(&format!("{:+.2}", a - b)).rect();
+    assert!(diff.max.x <= results.min.x, "the central difference at {diff:?}");
+}
+
 #[test]
 fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     let mut h = harness();

@@ -117,6 +117,8 @@ pub struct PlannerApp {
     difference: Option<((usize, usize), egui::TextureHandle)>,
     /// Whether the A minus B map is also shown at full size, in a window of its own.
     pub difference_open: bool,
+    /// The compare table's own width when last drawn: the A minus B thumbnail beside it gets what is left.
+    compare_table_w: f32,
     /// The loaded eye's axial map and Sim-K, for the eye revision they were made for.
     intact_map: Option<(u64, egui::TextureHandle, crate::optics::keratometry::SimK)>,
     pub frames: FrameStats,
@@ -160,6 +162,7 @@ impl PlannerApp {
             panel_rects: [None, None],
             difference: None,
             difference_open: false,
+            compare_table_w: 0.0,
             intact_map: None,
             frames: FrameStats::default(),
             options,

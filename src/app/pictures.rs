@@ -12,6 +12,9 @@ use crate::optics::map_image::render_map;
 use crate::optics::{ColourScale, Map};
 use crate::render::{Scene, View};
 
+/// The narrowest the A minus B thumbnail beside the compare table gets (px).
+const MIN_DIFFERENCE_THUMB_W: f32 = 120.0;
+
 /// The colour legend beside the viewport: one box per bin, ticks where the scale puts them (as on the PNG).
 /// The colour scale beside panels `panel_h` high (no taller, so the row leaves the rest of the height alone).
 fn legend(ui: &mut egui::Ui, scale: &ColourScale, view: View, panel_h: f32) {
@@ -176,11 +179,23 @@ impl PlannerApp {
         if compare {
             ui.horizontal_top(|ui| {
                 let h = ui.available_height();
-                self.difference_view(ui, Vec2::new(h * 1.3, h));
+                // The table keeps its whole width (as drawn last frame, with room for a scroll bar), so B and
+                // A - B are in sight without scrolling sideways; the thumbnail, which opens at full size on
+                // request, takes what is left, down to a size that still shows the map's pattern.
+                let spacing = ui.spacing().item_spacing.x;
+                let table_w = self.compare_table_w + ui.spacing().scroll.bar_width + 2.0 * spacing;
+                let thumb_w = (ui.available_width() - table_w).clamp(MIN_DIFFERENCE_THUMB_W, h * 1.3);
+                self.difference_view(ui, Vec2::new(thumb_w, h));
                 ui.vertical(|ui| {
-                    // Both ways: in a small window the rows are wider and taller than the space left to them.
+                    // Both ways still: in a window too small even for that, rows are wider and taller than the
+                    // space left to them.
                     egui::ScrollArea::both().id_salt("compare-table").show(ui, |ui| {
-                        results::compare_table(ui, &self.planner);
+                        if let Some(w) = results::compare_table(ui, &self.planner) {
+                            if (w - self.compare_table_w).abs() > 0.5 {
+                                self.compare_table_w = w;
+                                ui.ctx().request_repaint();
+                            }
+                        }
                     });
                 });
             });

@@ -163,13 +163,14 @@ pub fn meridian_plot(ui: &mut egui::Ui, planner: &Planner, k: usize) {
         });
 }
 
-/// Both plans' numbers side by side, with their difference where it is a number.
-pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) {
+/// Both plans' numbers side by side, with their difference where it is a number. Returns the width of the
+/// table itself (the plan names under it wrap to whatever width it is given).
+pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) -> Option<f32> {
     ui.heading("Compare A and B");
     let (a, b) = (planner.slots[0].outcome(), planner.slots[1].outcome());
     let (Some(a), Some(b)) = (a, b) else {
         ui.label("waiting for both results...");
-        return;
+        return None;
     };
     let diff = |x: f64, y: f64| format!("{:+.2}", x - y);
     let extra: Vec<(&str, String)> = vec![
@@ -181,7 +182,7 @@ pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) {
     // The columns are headed A and B only, and the plans are named under the table, wrapped: a plan's
     // description in the header made its column wider than the space beside the difference map, so B and
     // A - B were out of sight until scrolled to.
-    egui::Grid::new("compare").num_columns(4).striped(true).show(ui, |ui| {
+    let grid = egui::Grid::new("compare").num_columns(4).striped(true).show(ui, |ui| {
         ui.label("");
         ui.label(RichText::new("A").strong()).on_hover_text(&a.computed_from.plan);
         ui.label(RichText::new("B").strong()).on_hover_text(&b.computed_from.plan);
@@ -195,10 +196,13 @@ pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) {
             ui.end_row();
         }
     });
+    let width = grid.response.rect.width();
+    ui.set_max_width(width);
     for (name, o) in [("A", a), ("B", b)] {
         ui.add(egui::Label::new(RichText::new(format!("{name}: {}", o.computed_from.plan)).strong()).wrap());
         ui.add(egui::Label::new(RichText::new(format!("computed from: {}", o.computed_from.label())).small()).wrap());
     }
+    Some(width)
 }
 
 #[cfg(test)]
