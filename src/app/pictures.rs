@@ -190,11 +190,11 @@ impl PlannerApp {
                     // Both ways still: in a window too small even for that, rows are wider and taller than the
                     // space left to them.
                     egui::ScrollArea::both().id_salt("compare-table").show(ui, |ui| {
-                        if let Some(w) = results::compare_table(ui, &self.planner) {
-                            if (w - self.compare_table_w).abs() > 0.5 {
-                                self.compare_table_w = w;
-                                ui.ctx().request_repaint();
-                            }
+                        if let Some(w) = results::compare_table(ui, &self.planner)
+                            && (w - self.compare_table_w).abs() > 0.5
+                        {
+                            self.compare_table_w = w;
+                            ui.ctx().request_repaint();
                         }
                     });
                 });
