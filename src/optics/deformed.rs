@@ -397,7 +397,8 @@ mod tests {
                     count += 1;
                 }
                 if count >= 20 {
-                    let c = cholesky_solve(&cholesky(ata).expect("solvable"), atb);
+                    let Some(l) = cholesky(ata) else { panic!("the textbook fit at ({x}, {y}) is singular") };
+                    let c = cholesky_solve(&l, atb);
                     let inv2 = inv * inv;
                     return Sag {
                         s: c[0],
