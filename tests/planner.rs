@@ -23,7 +23,11 @@ fn harness_in(screenshot_dir: std::path::PathBuf) -> Harness<'static, PlannerApp
 }
 
 fn harness_with(adjust: impl FnOnce(&mut PlannerOptions) + 'static) -> Harness<'static, PlannerApp> {
-    Harness::builder().with_size(Vec2::new(1500.0, 920.0)).with_max_steps(10_000).wgpu().build_eframe(|cc| {
+    harness_sized(Vec2::new(1500.0, 920.0), adjust)
+}
+
+fn harness_sized(size: Vec2, adjust: impl FnOnce(&mut PlannerOptions) + 'static) -> Harness<'static, PlannerApp> {
+    Harness::builder().with_size(size).with_max_steps(10_000).wgpu().build_eframe(|cc| {
         let mut options = PlannerOptions::new(Preset::Rk4.plan());
         options.resolution = Resolution::Preview;
         options.autosave = None;
@@ -325,13 +329,7 @@ fn compare_view_shows_both_plans_with_one_scale_and_their_difference() {
 /// and A - B columns are left of the results panel, not beyond the edge of a sideways scroll.
 #[test]
 fn the_compare_table_is_in_sight_in_the_default_window_size() {
-    let mut h =
-        Harness::builder().with_size(Vec2::new(1280.0, 800.0)).with_max_steps(10_000).wgpu().build_eframe(|cc| {
-            let mut options = PlannerOptions::new(Preset::Rk4.plan());
-            options.resolution = Resolution::Preview;
-            options.autosave = None;
-            PlannerApp::new(cc, options, Default::default()).expect("worker threads start")
-        });
+    let mut h = harness_sized(Vec2::new(1280.0, 800.0), |options| options.screenshot_dir = std::env::temp_dir());
     settle(&mut h, "start-up");
     h.get_by_label("Compare A | B").click();
     h.step();
