@@ -391,10 +391,15 @@ pub fn assemble_many(
 }
 
 /// `n` values for a store to overwrite: `spare` cut or grown to length `n` where it has the room (its old
-/// values stand until overwritten), fresh zeros otherwise.
+/// values stand until overwritten), fresh zeros otherwise. A fresh buffer has room for a quarter more: a
+/// cut dragged longer adds elements at every step, and a buffer sized exactly would be too small for the
+/// next step each time (a serial 28 MB memset on the preview mesh instead of a reuse). The room is never
+/// touched until used, so it costs address space, not memory.
 fn overwritable(mut spare: Vec<f64>, n: usize) -> Vec<f64> {
     if spare.capacity() < n {
-        return written_zeros(n);
+        let mut fresh = Vec::with_capacity(n + n / 4);
+        fresh.resize(n, 0.0);
+        return fresh;
     }
     spare.resize(n, 0.0);
     spare
@@ -652,6 +657,20 @@ mod tests {
         let fresh = ElementMatrices::new(&before, &d);
         assert!(next.reused() > 0 && next.values == fresh.values && next.stress == fresh.stress);
         assert!(reused.spare.0.is_empty(), "a recycled buffer is handed on once");
+
+        // A cut dragged longer adds elements at each step: the buffers of the shorter cut's store still
+        // take the longer cut's matrices (the memory of an exactly sized buffer could not).
+        assert!(after.element_count() > before.element_count());
+        let mut shorter = ElementMatrices::new(&before, &d);
+        shorter.values.fill(f64::NAN);
+        shorter.stress.fill(f64::NAN);
+        let at = (shorter.values.as_ptr(), shorter.stress.as_ptr());
+        let mut replacing = ElementMatrices::new(&before, &d);
+        replacing.recycle(shorter);
+        let longer = ElementMatrices::new_reusing(&after, &d, Some(&mut replacing));
+        assert_eq!((longer.values.as_ptr(), longer.stress.as_ptr()), at, "a longer cut's store allocated afresh");
+        let fresh = ElementMatrices::new(&after, &d);
+        assert!(longer.values == fresh.values && longer.stress == fresh.stress);
     }
 
     #[test]
