@@ -188,6 +188,24 @@ impl<T> Shared<T> {
     }
 }
 
+impl<T: Real> Shared<T> {
+    /// The values of one supernode, set to zero: the factorisation's first write to them, to memory that
+    /// may not have been initialised.
+    ///
+    /// # Safety
+    /// As `block`; the block has not been written before (whatever was there is lost).
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn zeroed_block(&self, range: std::ops::Range<usize>) -> &mut [T] {
+        debug_assert!(range.start <= range.end && range.end <= self.len);
+        // SAFETY: in bounds, exclusive (the caller's contract); all-zero bits are 0.0 in f32 and f64, the two
+        // `Real` types, so the block holds valid values before `block` makes a slice of it.
+        unsafe {
+            self.ptr.add(range.start).write_bytes(0, range.end - range.start);
+            self.block(range)
+        }
+    }
+}
+
 impl<T: Copy> Shared<T> {
     /// Entry i.
     ///
@@ -240,11 +258,14 @@ pub fn factor<T: Real>(
     cancel: Option<&AtomicBool>,
 ) -> Result<Vec<T>, FactorError> {
     let cancelled = || cancel.is_some_and(|c| c.load(AtomicOrdering::Relaxed));
-    // Zero pages from the allocator, each block zeroed again by the core that factors it just before use:
-    // the first touch of every page is then that core's write (no copy-on-write fault of the shared zero
-    // page, whose TLB flush stops every core), and there is no serial memset of the whole factor.
-    let mut values: Vec<T> = vec![T::ZERO; symbolic.len_val()];
-    let shared = Shared { ptr: values.as_mut_ptr(), len: values.len() };
+    // Memory left as the allocator gives it, each block zeroed by the core that factors it just before use
+    // (`Shared::zeroed_block`): the first touch of every page is that core's write, and there is no serial
+    // memset of the whole factor. Zeroed memory from the allocator was no cheaper: a drag's previews free
+    // and take back factors of the same size, and reused heap memory is zeroed by calloc, 14 MB per model
+    // on the preview mesh, on one core, before the factorisation could start.
+    let len = symbolic.len_val();
+    let mut values: Vec<T> = Vec::with_capacity(len);
+    let shared = Shared { ptr: values.as_mut_ptr(), len };
     let widest = |list: &[usize]| {
         list.iter().map(|&s| symbolic.supernode_end()[s] - symbolic.supernode_begin()[s]).max().unwrap_or(0)
     };
@@ -280,6 +301,10 @@ pub fn factor<T: Real>(
         // SAFETY: the bins are finished; the top is factored by this thread alone, in increasing order.
         unsafe { supernode(symbolic, schedule, &shared, a, s, &mut work, par) }.map_err(pivot)?;
     }
+    // SAFETY: every supernode has been factored (each is in one bin or in the top), so every block, and the
+    // blocks tile the values (`col_ptr_for_val` runs from 0 to `len_val`), has been zeroed and written.
+    debug_assert_eq!(symbolic.col_ptr_for_val().last().copied(), Some(len));
+    unsafe { values.set_len(len) };
     Ok(values)
 }
 
@@ -302,9 +327,8 @@ unsafe fn supernode<T: Real>(
     let pattern = symbolic.supernode(s).pattern();
     let height = width + pattern.len();
     let vals = symbolic.col_ptr_for_val();
-    // SAFETY: by this function's contract.
-    let block = unsafe { shared.block(vals[s]..vals[s + 1]) };
-    block.fill(T::ZERO);
+    // SAFETY: by this function's contract; nothing has written the block before.
+    let block = unsafe { shared.zeroed_block(vals[s]..vals[s + 1]) };
     for (i, &row) in pattern.iter().enumerate() {
         work.local[row] = width + i;
     }
