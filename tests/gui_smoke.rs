@@ -23,6 +23,8 @@ fn planner_window_starts_renders_screenshots_and_exits() {
     let log = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "the planner did not exit cleanly ({}):\n{log}", out.status);
     assert!(log.contains("screenshot written"), "{log}");
+    // Under X11 a file dialog is the window's child.
+    assert!(log.contains("file dialogs open as children of X11 window 0x"), "{log}");
     let img = image::open(&shot).expect("the screenshot is a PNG").to_rgb8();
     assert!(img.width() >= 1000 && img.height() >= 700, "window size {}x{}", img.width(), img.height());
     // The refractive-change map of RK 4 is on screen: many clearly blue pixels (flattening) in the middle.

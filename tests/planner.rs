@@ -863,7 +863,7 @@ fn the_window_goes_on_while_a_file_dialog_is_open_and_then_takes_its_answer() {
     let asked = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let log = std::sync::Arc::clone(&asked);
     let mut h = harness_with(move |o| {
-        o.file_dialog = std::sync::Arc::new(move |title: &str, extensions: &[&str], save: bool| {
+        o.file_dialog = std::sync::Arc::new(move |title: &str, extensions: &[&str], save: bool, _| {
             log.lock().expect("log").push(format!("{title} {extensions:?} save {save}"));
             // A user who takes a while; never longer than the test waits, should the window be the one waiting.
             answers.lock().expect("answers").recv_timeout(Duration::from_secs(20)).ok().flatten()
@@ -903,7 +903,8 @@ fn a_plan_the_window_was_opened_with_is_saved_back_to_its_file() {
         o.plan = Preset::Arcs45.plan();
         o.plan_file = Some(path);
         // Any dialog is a failure here: the plan has its file.
-        o.file_dialog = std::sync::Arc::new(|title: &str, _: &[&str], _: bool| panic!("a file dialog opened: {title}"));
+        o.file_dialog =
+            std::sync::Arc::new(|title: &str, _: &[&str], _: bool, _| panic!("a file dialog opened: {title}"));
     });
     settle(&mut h, "start-up");
     assert!(!h.state().planner.slots[0].doc.is_dirty());

@@ -6,6 +6,9 @@ use std::sync::Arc;
 use std::sync::mpsc::{Receiver, TryRecvError};
 
 use eframe::egui::{self, Color32, RichText};
+use raw_window_handle::{
+    DisplayHandle, HandleError, HasDisplayHandle, HasWindowHandle, RawWindowHandle, WindowHandle, XlibWindowHandle,
+};
 
 use super::panels::Request;
 use super::{PlannerApp, document};
@@ -53,9 +56,63 @@ impl Chooser {
     }
 }
 
-/// A native file dialog (xdg-desktop-portal); None if cancelled or no portal is running.
-pub(super) fn native_dialog(title: &str, extensions: &[&str], save: bool) -> Option<PathBuf> {
-    let dialog = rfd::FileDialog::new().set_title(title).add_filter(extensions.join(", "), extensions);
+/// The window a file dialog belongs to, by its X11 window id: the desktop portal then opens the dialog
+/// as the window's child (above it, and modal where the desktop makes portal dialogs modal). The id is a
+/// number, so it crosses to the dialog's thread, where the window's own handle (borrowed from the UI
+/// thread's frame) cannot go. A Wayland window is named to the portal only through a handle exported
+/// on the window's own connection; there the dialog opens on its own, as before.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ParentWindow {
+    xid: std::os::raw::c_ulong,
+}
+
+impl ParentWindow {
+    /// The X11 window behind `window`, if it is one (Xlib or XCB).
+    pub fn of(window: &impl HasWindowHandle) -> Option<Self> {
+        match window.window_handle().ok()?.as_raw() {
+            RawWindowHandle::Xlib(h) => Some(Self { xid: h.window }),
+            RawWindowHandle::Xcb(h) => Some(Self { xid: h.window.get().into() }),
+            _ => None,
+        }
+    }
+}
+
+impl std::fmt::Display for ParentWindow {
+    /// The id as X11 tools print it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:#x}", self.xid)
+    }
+}
+
+impl HasWindowHandle for ParentWindow {
+    fn window_handle(&self) -> Result<WindowHandle<'_>, HandleError> {
+        let raw = RawWindowHandle::Xlib(XlibWindowHandle::new(self.xid));
+        // SAFETY: an Xlib handle is the window's id and nothing else: no pointer that could dangle. Should
+        // the window close while its dialog is open, the portal is given an id that names no window and
+        // opens the dialog on its own.
+        Ok(unsafe { WindowHandle::borrow_raw(raw) })
+    }
+}
+
+impl HasDisplayHandle for ParentWindow {
+    /// None: the portal names an X11 parent by its id alone.
+    fn display_handle(&self) -> Result<DisplayHandle<'_>, HandleError> {
+        Err(HandleError::Unavailable)
+    }
+}
+
+/// A native file dialog (xdg-desktop-portal), the child of `parent`; None if cancelled or no portal is
+/// running.
+pub(super) fn native_dialog(
+    title: &str,
+    extensions: &[&str],
+    save: bool,
+    parent: Option<ParentWindow>,
+) -> Option<PathBuf> {
+    let mut dialog = rfd::FileDialog::new().set_title(title).add_filter(extensions.join(", "), extensions);
+    if let Some(parent) = &parent {
+        dialog = dialog.set_parent(parent);
+    }
     if save { dialog.save_file() } else { dialog.pick_file() }
 }
 
@@ -91,8 +148,10 @@ impl PlannerApp {
         }
     }
 
-    /// Open a file dialog for `choice` on a thread of its own; `take_choice` acts on its answer. One at a
-    /// time: the dialog is not tied to the window, which could otherwise open a second.
+    /// Open a file dialog for `choice` on a thread of its own, the window's child where the window is an
+    /// X11 one; `take_choice` acts on its answer. One at a time: the window goes on taking clicks while
+    /// the dialog is open (a child dialog is modal only where the desktop makes it so), and a second
+    /// dialog could otherwise open.
     pub(super) fn choose(&mut self, choice: Choice, title: &str) {
         if let Some(open) = &self.chooser {
             let open = open.title.clone();
@@ -105,11 +164,11 @@ impl PlannerApp {
             Choice::LoadTopography => (&["csv"], false),
         };
         let (send, answer) = std::sync::mpsc::channel();
-        let (thread_title, ctx, dialog) =
-            (title.to_string(), self.repaint.clone(), Arc::clone(&self.options.file_dialog));
+        let (thread_title, ctx, dialog, parent) =
+            (title.to_string(), self.repaint.clone(), Arc::clone(&self.options.file_dialog), self.parent_window);
         let spawned = std::thread::Builder::new().name("file dialog".into()).spawn(move || {
             // Nobody is waiting if the window closed meanwhile: then there is nothing to do.
-            let _ = send.send(dialog(&thread_title, extensions, save));
+            let _ = send.send(dialog(&thread_title, extensions, save, parent));
             ctx.request_repaint();
         });
         match spawned {
@@ -267,5 +326,47 @@ impl PlannerApp {
                 self.planner.discard_recovered();
             }
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::num::NonZeroU32;
+    use std::ptr::NonNull;
+
+    use raw_window_handle::{WaylandWindowHandle, XcbWindowHandle};
+
+    use super::*;
+
+    /// A window that is nothing but its handle.
+    struct Window(RawWindowHandle);
+
+    impl HasWindowHandle for Window {
+        fn window_handle(&self) -> Result<WindowHandle<'_>, HandleError> {
+            // SAFETY: the handles below are never dereferenced (the Wayland one is only matched on).
+            Ok(unsafe { WindowHandle::borrow_raw(self.0) })
+        }
+    }
+
+    #[test]
+    fn a_file_dialog_is_given_the_x11_window_by_its_id_and_no_wayland_window() {
+        let id: u32 = 0x3a0_0007;
+        let xlib = Window(RawWindowHandle::Xlib(XlibWindowHandle::new(id.into())));
+        let parent = ParentWindow::of(&xlib);
+        assert_eq!(parent, Some(ParentWindow { xid: id.into() }));
+        assert_eq!(parent.map(|p| p.to_string()).as_deref(), Some("0x3a00007"));
+        // What rfd hands the portal ("x11:3a00007") is read from this handle.
+        let handed = parent.map(|p| p.window_handle().map(|h| h.as_raw()));
+        assert!(
+            matches!(handed, Some(Ok(RawWindowHandle::Xlib(h))) if h.window == std::os::raw::c_ulong::from(id)),
+            "{handed:?}"
+        );
+        assert!(parent.is_some_and(|p| p.display_handle().is_err()), "no display is claimed");
+
+        let xcb = NonZeroU32::new(id).map(|w| Window(RawWindowHandle::Xcb(XcbWindowHandle::new(w))));
+        assert_eq!(xcb.and_then(|w| ParentWindow::of(&w)), parent, "XCB names the same window");
+
+        let wayland = Window(RawWindowHandle::Wayland(WaylandWindowHandle::new(NonNull::dangling())));
+        assert_eq!(ParentWindow::of(&wayland), None);
     }
 }

@@ -18,6 +18,7 @@ pub mod ui_paint;
 pub mod viewport;
 pub mod worker;
 
+pub use files::ParentWindow;
 pub use smoke::{FrameStats, SmokeResult};
 
 use std::path::PathBuf;
@@ -37,9 +38,9 @@ use self::state::{Freshness, Planner};
 use self::ui_paint::UiPainter;
 use self::viewport::{Drag, GpuView, VIEWS, ViewSettings};
 
-/// A file dialog: (title, extensions, save) to the chosen path, None if cancelled. It runs on a thread of
-/// its own.
-pub type FileDialog = Arc<dyn Fn(&str, &[&str], bool) -> Option<PathBuf> + Send + Sync>;
+/// A file dialog: (title, extensions, save, the window it belongs to) to the chosen path, None if
+/// cancelled. It runs on a thread of its own.
+pub type FileDialog = Arc<dyn Fn(&str, &[&str], bool, Option<ParentWindow>) -> Option<PathBuf> + Send + Sync>;
 
 /// How the planner starts.
 #[derive(Clone)]
@@ -110,6 +111,8 @@ pub struct PlannerApp {
     pending: Option<Pending>,
     /// The file dialog open, if one is.
     chooser: Option<files::Chooser>,
+    /// The window's X11 id, which a file dialog is made a child of (None on Wayland or without a window).
+    parent_window: Option<ParentWindow>,
     /// Asks for a repaint from other threads (a file dialog's answer).
     repaint: egui::Context,
     /// Where each panel was drawn in the last frame (tests move the mouse with it).
@@ -158,6 +161,7 @@ impl PlannerApp {
             typed_path: String::new(),
             pending: None,
             chooser: None,
+            parent_window: None,
             repaint,
             panel_rects: [None, None],
             difference: None,
@@ -397,6 +401,7 @@ impl eframe::App for PlannerApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.frames.begin();
+        self.parent_window = ParentWindow::of(frame);
         if let Some((frame_began, taken_ms, solve_ms)) = self.drag_shown.take() {
             // This frame began after the previous one was painted and presented: that one showed the map.
             let shown_ms = taken_ms + frame_began.elapsed().as_secs_f64() * 1e3;

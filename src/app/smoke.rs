@@ -122,6 +122,12 @@ impl PlannerApp {
                     );
                 }
             }
+            // Whether a file dialog would be this window's child (`files::ParentWindow`): the unit tests
+            // cover the handles, only a real window shows there is one.
+            match self.parent_window {
+                Some(parent) => eprintln!("file dialogs open as children of X11 window {parent}"),
+                None => eprintln!("file dialogs open on their own (the window is not an X11 window)"),
+            }
             self.close_confirmed = true;
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         } else if failed {
