@@ -161,7 +161,8 @@ impl PlannerApp {
             typed_path: String::new(),
             pending: None,
             chooser: None,
-            parent_window: None,
+            // The window stays the same for the app's life.
+            parent_window: ParentWindow::of(cc),
             repaint,
             panel_rects: [None, None],
             difference: None,
@@ -401,7 +402,6 @@ impl eframe::App for PlannerApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.frames.begin();
-        self.parent_window = ParentWindow::of(frame);
         if let Some((frame_began, taken_ms, solve_ms)) = self.drag_shown.take() {
             // This frame began after the previous one was painted and presented: that one showed the map.
             let shown_ms = taken_ms + frame_began.elapsed().as_secs_f64() * 1e3;
