@@ -9,7 +9,6 @@
 //! that frame's painting and presenting are included.
 
 use std::io::{BufRead, BufReader};
-use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::sync::OnceLock;
 use std::sync::mpsc::{Receiver, channel};
@@ -64,30 +63,47 @@ fn wait_for(lines: &Receiver<String>, what: &str, limit: Duration) -> String {
     }
 }
 
-/// Start Xvfb on the first free display from :90; returns it and the display name.
-fn start_xvfb() -> (Killed, String) {
-    for n in 90..160 {
-        if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() || Path::new(&format!("/tmp/.X{n}-lock")).exists() {
-            continue;
-        }
-        let display = format!(":{n}");
-        let child = Command::new("Xvfb")
-            .args([display.as_str(), "-screen", "0", "1400x900x24", "-nolisten", "tcp"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("Xvfb starts");
-        let xvfb = Killed(child);
-        let started = Instant::now();
-        while started.elapsed() < Duration::from_secs(10) {
-            if Path::new(&format!("/tmp/.X11-unix/X{n}")).exists() {
-                return (xvfb, display);
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        panic!("Xvfb {display} did not start within 10 s");
+/// Xvfb, stopped with SIGTERM so that it removes its lock file and socket: a killed one leaves both
+/// behind, and a display number then looks taken to whoever looks for a free one.
+struct Xvfb(Child);
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let pid = libc::pid_t::try_from(self.0.id()).expect("a process id");
+        // SAFETY: kill only sends a signal to the Xvfb this bench started and has not yet waited for.
+        unsafe { libc::kill(pid, libc::SIGTERM) };
+        let _ = self.0.wait();
     }
-    panic!("no free X display between :90 and :159");
+}
+
+/// Start Xvfb on a display it picks itself (`-displayfd`: it skips the displays in use and clears the
+/// stale locks of dead servers); returns it and the display name.
+fn start_xvfb() -> (Xvfb, String) {
+    let mut child = Command::new("Xvfb")
+        .args(["-displayfd", "1", "-screen", "0", "1400x900x24", "-nolisten", "tcp"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("Xvfb starts");
+    let lines = lines_of(child.stdout.take().expect("piped stdout"), |_| true);
+    let xvfb = Xvfb(child);
+    // Xvfb writes the number once it listens on the display.
+    let line = lines.recv_timeout(Duration::from_secs(10)).expect("Xvfb names its display within 10 s");
+    let n: u32 = line.trim().parse().unwrap_or_else(|_| panic!("Xvfb named no display: {line:?}"));
+    (xvfb, format!(":{n}"))
+}
+
+/// The lines of a child's output that `keep` accepts, read on their own thread as they come.
+fn lines_of(output: impl std::io::Read + Send + 'static, keep: fn(&str) -> bool) -> Receiver<String> {
+    let (tx, lines) = channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(output).lines().map_while(Result::ok) {
+            if keep(&line) && tx.send(line).is_err() {
+                return;
+            }
+        }
+    });
+    lines
 }
 
 fn stats(v: &[f64]) -> (f64, f64, f64) {
@@ -111,16 +127,8 @@ fn main() {
         .stderr(Stdio::piped())
         .spawn()
         .expect("the planner starts");
-    let stderr = app.stderr.take().expect("piped stderr");
+    let lines = lines_of(app.stderr.take().expect("piped stderr"), |line| line.starts_with("drag report"));
     let _app = Killed(app);
-    let (tx, lines) = channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.starts_with("drag report") && tx.send(line).is_err() {
-                return;
-            }
-        }
-    });
 
     let startup = Instant::now();
     let settled = wait_for(&lines, "plans settled", Duration::from_secs(300));
