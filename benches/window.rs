@@ -1,12 +1,14 @@
 //! The drag target in the real window (`cargo bench --bench window`): the planner binary under Xvfb on the
 //! software adapter, driven through the X server by xdotool as a user would drive it. A radial cut is
-//! dragged out with 41 pointer moves 33 ms apart (30 Hz, as `benches/planner.rs` does in egui_kittest), the
-//! button is held until the map shows the last move's draft, then released; the standard solve is awaited,
-//! the cut undone, and the next drag begins at another meridian.
+//! dragged out over 1.32 s, the button is held until the map shows the last move's draft, then released;
+//! the standard solve is awaited, the cut undone, and the next drag begins at another meridian. The drags
+//! are made twice: with a pointer move every 33 ms (30 Hz, as `benches/planner.rs` does in egui_kittest)
+//! and every 8 ms (125 Hz, what a USB mouse reports).
 //!
 //! The latency is the one the app measures itself with `gui --drag-report`: from the UI thread's handling
 //! of the last pointer move to the start of the frame after the one that painted the draft's result, so
-//! that frame's painting and presenting are included.
+//! that frame's painting and presenting are included. How live the map stayed while the pointer moved
+//! (the previews shown during each drag, and the oldest the map was at a pointer move) is reported too.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -14,11 +16,24 @@ use std::sync::OnceLock;
 use std::sync::mpsc::{Receiver, channel};
 use std::time::{Duration, Instant};
 
-/// Drags measured.
+/// Drags measured at each pointer rate.
 const DRAGS: usize = 8;
-/// Pointer moves after the press, and the time between them.
-const MOVES: usize = 40;
-const MOVE_EVERY: Duration = Duration::from_millis(33);
+/// How long the pointer moves in each drag, and the times between its moves.
+const DRAG_TIME: Duration = Duration::from_millis(1320);
+const MOVE_EVERY: [Duration; 2] = [Duration::from_millis(33), Duration::from_millis(8)];
+
+/// What the drags at one pointer rate measured, one entry per drag.
+#[derive(Default)]
+struct Drags {
+    /// After the last pointer move: the map shown, its result taken in, and that preview's simulate (ms).
+    shown: Vec<f64>,
+    taken: Vec<f64>,
+    simulate: Vec<f64>,
+    /// Previews shown during the drag, and the oldest the map was at a pointer move (ms).
+    live: Vec<(f64, f64)>,
+    /// From the release until both plans settled on the standard mesh (s).
+    standard: Vec<f64>,
+}
 
 /// A child process killed when the bench ends, however it ends.
 struct Killed(Child);
@@ -145,46 +160,72 @@ fn main() {
     };
     let move_to = |p: [String; 2]| xdotool(&["mousemove", "--window", &window, &p[0], &p[1]]);
 
-    let (mut shown, mut taken, mut simulate, mut standard) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for k in 0..DRAGS {
-        // Meridians clear of RK 4's cuts at 0, 90, 180 and 270 degrees.
-        let axis = 20.0 + 30.0 * (k % 3) as f64 + 90.0 * (k / 3 % 4) as f64;
-        move_to(point(1.5, axis));
-        std::thread::sleep(Duration::from_millis(100));
-        xdotool(&["mousedown", "1"]);
-        std::thread::sleep(Duration::from_millis(50));
-        for i in 0..=MOVES {
-            let t = i as f64 / MOVES as f64;
-            let began = Instant::now();
-            move_to(point(3.0 + 2.0 * t, axis + 10.0 * t));
-            std::thread::sleep(MOVE_EVERY.saturating_sub(began.elapsed()));
+    let mut measured = Vec::new();
+    for every in MOVE_EVERY {
+        let mut m = Drags::default();
+        for k in 0..DRAGS {
+            // Meridians clear of RK 4's cuts at 0, 90, 180 and 270 degrees.
+            let axis = 20.0 + 30.0 * (k % 3) as f64 + 90.0 * (k / 3 % 4) as f64;
+            move_to(point(1.5, axis));
+            std::thread::sleep(Duration::from_millis(100));
+            xdotool(&["mousedown", "1"]);
+            std::thread::sleep(Duration::from_millis(50));
+            let moves = (DRAG_TIME.as_millis() / every.as_millis()) as usize;
+            for i in 0..=moves {
+                let t = i as f64 / moves as f64;
+                let began = Instant::now();
+                move_to(point(3.0 + 2.0 * t, axis + 10.0 * t));
+                std::thread::sleep(every.saturating_sub(began.elapsed()));
+            }
+            let line = wait_for(&lines, "map showed", Duration::from_secs(60));
+            let [shown_ms, taken_ms, solve_ms, previews, oldest_ms] = numbers(&line)[..] else {
+                panic!("unexpected report: {line}")
+            };
+            m.shown.push(shown_ms);
+            m.taken.push(taken_ms);
+            m.simulate.push(solve_ms);
+            m.live.push((previews, oldest_ms));
+            let released = Instant::now();
+            xdotool(&["mouseup", "1"]);
+            wait_for(&lines, "plans settled", Duration::from_secs(120));
+            m.standard.push(released.elapsed().as_secs_f64());
+            xdotool(&["key", "ctrl+z"]);
+            wait_for(&lines, "plans settled", Duration::from_secs(120));
         }
-        let line = wait_for(&lines, "map showed", Duration::from_secs(60));
-        let [shown_ms, taken_ms, solve_ms] = numbers(&line)[..] else { panic!("unexpected report: {line}") };
-        shown.push(shown_ms);
-        taken.push(taken_ms);
-        simulate.push(solve_ms);
-        let released = Instant::now();
-        xdotool(&["mouseup", "1"]);
-        wait_for(&lines, "plans settled", Duration::from_secs(120));
-        standard.push(released.elapsed().as_secs_f64());
-        xdotool(&["key", "ctrl+z"]);
-        wait_for(&lines, "plans settled", Duration::from_secs(120));
+        measured.push((every, m));
     }
 
-    println!("the planner window under Xvfb (1400x900 screen, 1280x800 window), software adapter, xdotool at 30 Hz");
-    println!("{:<58} {:>6} {:>7} {:>7} {:>7}", "after the last pointer move (ms)", "drags", "median", "p95", "max");
-    for (name, v) in [
-        ("map shows the dragged cut (frame presented)", &shown),
-        ("  its result taken in by the UI", &taken),
-        ("  the shown preview's simulate", &simulate),
-    ] {
-        let (m, p95, max) = stats(v);
-        println!("{name:<58} {:>6} {m:>7.0} {p95:>7.0} {max:>7.0}", v.len());
+    println!("the planner window under Xvfb (1400x900 screen, 1280x800 window), software adapter, xdotool");
+    for (every, m) in &measured {
+        let hz = 1000.0 / every.as_millis() as f64;
+        println!();
+        println!(
+            "{:<58} {:>6} {:>7} {:>7} {:>7}",
+            format!("pointer moves {hz:.0} Hz; after the last (ms)"),
+            "drags",
+            "median",
+            "p95",
+            "max"
+        );
+        for (name, v) in [
+            ("map shows the dragged cut (frame presented)", &m.shown),
+            ("  its result taken in by the UI", &m.taken),
+            ("  the shown preview's simulate", &m.simulate),
+        ] {
+            let (med, p95, max) = stats(v);
+            println!("{name:<58} {:>6} {med:>7.0} {p95:>7.0} {max:>7.0}", v.len());
+        }
+        let each: Vec<String> = m.shown.iter().zip(&m.simulate).map(|(ms, s)| format!("{ms:.0} ({s:.0})")).collect();
+        println!("{:<58} {}", "  each drag in order: shown (simulate), ms", each.join(" "));
+        let oldest: Vec<f64> = m.live.iter().map(|l| l.1).collect();
+        let (med, p95, max) = stats(&oldest);
+        let name = "while the pointer moved, the map at most this old (ms)";
+        println!("{name:<58} {:>6} {med:>7.0} {p95:>7.0} {max:>7.0}", oldest.len());
+        let each: Vec<String> = m.live.iter().map(|(n, ms)| format!("{n:.0} ({ms:.0})")).collect();
+        println!("{:<58} {}", "  each drag: previews shown (oldest map, ms)", each.join(" "));
+        let (med, _, max) = stats(&m.standard);
+        println!("{:<58} {med:>9.1} s (max {max:.1} s)", "release to both plans settled (standard mesh)");
     }
-    let each: Vec<String> = shown.iter().zip(&simulate).map(|(ms, s)| format!("{ms:.0} ({s:.0})")).collect();
-    println!("{:<58} {}", "  each drag in order: shown (simulate), ms", each.join(" "));
-    let (m, _, max) = stats(&standard);
-    println!("{:<58} {m:>9.1} s (max {max:.1} s)", "release to both plans settled (standard mesh)");
+    println!();
     println!("{:<58} {startup_s:>9.1} s", "start-up to both plans settled");
 }

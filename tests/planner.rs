@@ -231,6 +231,12 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     h.step();
     let reports = &h.state().drag_reports;
     assert!(reports.iter().any(|l| l.contains("the map showed the last pointer move's draft")), "{reports:?}");
+    // How live the map stayed: the draft's own preview counts, and the pointer moved on while the map
+    // still showed the plan from before the drag.
+    let live = h.state().planner.slots[0].drag_live;
+    assert!(live.previews >= 1 && live.longest_wait_ms > 0.0, "{live:?}");
+    let said = format!("it showed {} previews in all", live.previews);
+    assert!(reports.iter().any(|l| l.contains(&said)), "{said} in {reports:?}");
     // The draft's preview is on screen, but the release still has to be solved: not settled.
     assert_eq!(settled_reports(&h).len(), 1);
     drop_at(&mut h, polar(5.0, 45.0));

@@ -405,8 +405,10 @@ impl eframe::App for PlannerApp {
         if let Some((frame_began, taken_ms, solve_ms)) = self.drag_shown.take() {
             // This frame began after the previous one was painted and presented: that one showed the map.
             let shown_ms = taken_ms + frame_began.elapsed().as_secs_f64() * 1e3;
+            let live = self.planner.active_slot().drag_live;
             self.drag_report(format!(
-                "drag report: the map showed the last pointer move's draft {shown_ms:.0} ms after it (result taken in after {taken_ms:.0} ms; its simulate took {solve_ms:.0} ms)"
+                "drag report: the map showed the last pointer move's draft {shown_ms:.0} ms after it (result taken in after {taken_ms:.0} ms; its simulate took {solve_ms:.0} ms); during the drag it showed {} previews in all and was at most {:.0} ms old when the pointer moved",
+                live.previews, live.longest_wait_ms
             ));
         }
         self.planner.scene_hint = Some((self.view.view, self.view.displacement_scale));

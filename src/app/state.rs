@@ -72,6 +72,19 @@ pub struct Slot {
     /// How long the map took to show the draft of the last pointer move that it showed (ms): the
     /// drag latency, shown in the status bar.
     pub follow_ms: Option<f64>,
+    /// How live the map stayed during the current or last drag.
+    pub drag_live: DragLive,
+}
+
+/// How live the map stayed while a draft was drawn: how often a moving pointer saw a newer result.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DragLive {
+    /// When the map last showed a newer result (or the drag began).
+    updated: Option<Instant>,
+    /// Preview results shown since the drag began.
+    pub previews: usize,
+    /// The oldest the map was (since the drag began or it last changed) at a pointer move (ms).
+    pub longest_wait_ms: f64,
 }
 
 impl Slot {
@@ -91,6 +104,7 @@ impl Slot {
             last_resolution: Resolution::Standard,
             draft_at: None,
             follow_ms: None,
+            drag_live: DragLive::default(),
         })
     }
 
@@ -337,8 +351,17 @@ impl Planner {
         if self.slots[k].draft.as_ref() == Some(&plan) {
             return check;
         }
-        self.slots[k].draft = Some(plan.clone());
-        self.slots[k].draft_at = Some(Instant::now());
+        let now = Instant::now();
+        let slot = &mut self.slots[k];
+        match (&slot.draft, slot.drag_live.updated) {
+            (Some(_), Some(updated)) => {
+                let wait_ms = (now - updated).as_secs_f64() * 1e3;
+                slot.drag_live.longest_wait_ms = slot.drag_live.longest_wait_ms.max(wait_ms);
+            }
+            _ => slot.drag_live = DragLive { updated: Some(now), ..DragLive::default() },
+        }
+        slot.draft = Some(plan.clone());
+        slot.draft_at = Some(now);
         if check.is_ok() {
             self.submit(k, plan, Resolution::Preview, true);
         }
@@ -481,6 +504,10 @@ impl Planner {
                     slot.shown = Some(Arc::clone(&p));
                     if current {
                         slot.failure = None;
+                    }
+                    if slot.draft.is_some() && p.options.mesh.resolution == Resolution::Preview {
+                        slot.drag_live.previews += 1;
+                        slot.drag_live.updated = Some(Instant::now());
                     }
                     if slot.draft.as_ref() == Some(&p.plan) {
                         slot.follow_ms = slot.draft_at.map(|t| t.elapsed().as_secs_f64() * 1e3);
