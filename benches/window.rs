@@ -33,6 +33,8 @@ struct Drags {
     live: Vec<(f64, f64)>,
     /// From the release until both plans settled on the standard mesh (s).
     standard: Vec<f64>,
+    /// The time between pointer moves that the driver achieved (ms).
+    interval_ms: Vec<f64>,
 }
 
 /// A child process killed when the bench ends, however it ends.
@@ -170,13 +172,23 @@ fn main() {
             std::thread::sleep(Duration::from_millis(100));
             xdotool(&["mousedown", "1"]);
             std::thread::sleep(Duration::from_millis(50));
+            // One xdotool for the whole drag, its moves chained with its own sleeps: a process per move
+            // takes 20 ms or more to start on this machine while the planner solves, so it could not move
+            // the pointer more often than about 50 Hz.
             let moves = (DRAG_TIME.as_millis() / every.as_millis()) as usize;
+            let pause = format!("{:.3}", every.as_secs_f64());
+            let mut chain: Vec<String> = Vec::new();
             for i in 0..=moves {
                 let t = i as f64 / moves as f64;
-                let began = Instant::now();
-                move_to(point(3.0 + 2.0 * t, axis + 10.0 * t));
-                std::thread::sleep(every.saturating_sub(began.elapsed()));
+                if i > 0 {
+                    chain.extend(["sleep".to_string(), pause.clone()]);
+                }
+                let [x, y] = point(3.0 + 2.0 * t, axis + 10.0 * t);
+                chain.extend(["mousemove".to_string(), "--window".to_string(), window.clone(), x, y]);
             }
+            let began = Instant::now();
+            xdotool(&chain.iter().map(String::as_str).collect::<Vec<_>>());
+            m.interval_ms.push(began.elapsed().as_secs_f64() * 1e3 / moves as f64);
             let line = wait_for(&lines, "map showed", Duration::from_secs(60));
             let [shown_ms, taken_ms, solve_ms, previews, oldest_ms] = numbers(&line)[..] else {
                 panic!("unexpected report: {line}")
@@ -198,15 +210,10 @@ fn main() {
     println!("the planner window under Xvfb (1400x900 screen, 1280x800 window), software adapter, xdotool");
     for (every, m) in &measured {
         let hz = 1000.0 / every.as_millis() as f64;
+        let (achieved, _, slowest) = stats(&m.interval_ms);
         println!();
-        println!(
-            "{:<58} {:>6} {:>7} {:>7} {:>7}",
-            format!("pointer moves {hz:.0} Hz; after the last (ms)"),
-            "drags",
-            "median",
-            "p95",
-            "max"
-        );
+        println!("pointer moves at {hz:.0} Hz: every {achieved:.1} ms (median of the drags; slowest {slowest:.1} ms)");
+        println!("{:<58} {:>6} {:>7} {:>7} {:>7}", "after the last pointer move (ms)", "drags", "median", "p95", "max");
         for (name, v) in [
             ("map shows the dragged cut (frame presented)", &m.shown),
             ("  its result taken in by the UI", &m.taken),
