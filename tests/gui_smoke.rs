@@ -23,8 +23,10 @@ fn planner_window_starts_renders_screenshots_and_exits() {
     let log = format!("{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "the planner did not exit cleanly ({}):\n{log}", out.status);
     assert!(log.contains("screenshot written"), "{log}");
-    // Under X11 a file dialog is the window's child.
+    // Under X11 a file dialog is the window's child, and the workers can ask the X server where the
+    // pointer is (`app::pointer`).
     assert!(log.contains("file dialogs open as children of X11 window 0x"), "{log}");
+    assert!(log.contains("a drag's rest is checked against where the X server has the pointer"), "{log}");
     let img = image::open(&shot).expect("the screenshot is a PNG").to_rgb8();
     assert!(img.width() >= 1000 && img.height() >= 700, "window size {}x{}", img.width(), img.height());
     // The refractive-change map of RK 4 is on screen: many clearly blue pixels (flattening) in the middle.

@@ -221,3 +221,50 @@ fn a_standard_solve_waits_for_the_other_plans_and_says_so() {
     }
     assert!(a.solving_since().is_none() && b.solving_since().is_none());
 }
+
+/// With a probe of the pointer (`Worker::watch_pointer`), a job with a `rest` is not cancelled while the
+/// pointer has moved since the newest submission, its move still on its way to the window: the wait goes
+/// on, up to twice the rest. Without a probe the same quiet spell would cancel it at the rest.
+#[test]
+fn a_pointer_that_has_moved_since_the_newest_submission_is_not_at_rest() {
+    let (worker, _) = counting_worker();
+    let pointer = Arc::new(std::sync::atomic::AtomicI32::new(0));
+    let probe = Arc::clone(&pointer);
+    worker.watch_pointer(Box::new(move || Some([probe.load(Ordering::SeqCst), 0])));
+    let rest = Duration::from_millis(150);
+    let drag = |revision: u64, resolution: Resolution| {
+        let mut j = job(revision, Preset::Rk4.plan(), resolution);
+        j.preemptible = false;
+        j.rest = Some(rest);
+        j
+    };
+    // A standard solve takes seconds here, so it is surely still running throughout.
+    worker.submit(drag(1, Resolution::Standard));
+    let start = Instant::now();
+    while worker.running() != Some(1) {
+        assert!(start.elapsed() < Duration::from_secs(30), "job 1 never started");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // Past its mesh and ordering, where a cancel is seen within milliseconds.
+    std::thread::sleep(Duration::from_millis(700));
+    assert_eq!(worker.running(), Some(1), "the standard solve is over already");
+    worker.submit(drag(2, Resolution::Preview));
+    let submitted = Instant::now();
+    // Give the watch thread time to note where the pointer was, then move it on without a submission
+    // for a while past the rest: job 1 keeps running.
+    std::thread::sleep(Duration::from_millis(30));
+    while submitted.elapsed() < rest + Duration::from_millis(100) {
+        pointer.fetch_add(1, Ordering::SeqCst);
+        std::thread::sleep(Duration::from_millis(10));
+        if submitted.elapsed() < rest + Duration::from_millis(90) {
+            assert_eq!(worker.running(), Some(1), "cancelled {:?} after the submission", submitted.elapsed());
+        }
+    }
+    // The wait has a bound: twice the rest after the submission, job 1 is cancelled and job 2 runs.
+    while worker.running() == Some(1) {
+        assert!(submitted.elapsed() < Duration::from_secs(3), "job 1 still runs {:?} on", submitted.elapsed());
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(submitted.elapsed() >= rest + Duration::from_millis(90), "cancelled at {:?}", submitted.elapsed());
+    assert_eq!(wait_for(&worker, 2, Duration::from_secs(60)).revision, 2);
+}

@@ -10,6 +10,8 @@ mod files;
 pub mod panels;
 pub mod pick;
 mod pictures;
+#[cfg(target_os = "linux")]
+mod pointer;
 pub mod results;
 mod smoke;
 pub mod state;
@@ -113,6 +115,8 @@ pub struct PlannerApp {
     chooser: Option<files::Chooser>,
     /// The window's X11 id, which a file dialog is made a child of (None on Wayland or without a window).
     parent_window: Option<ParentWindow>,
+    /// Whether the workers ask the X server where the pointer is before they take a drag as resting.
+    pointer_watched: bool,
     /// Asks for a repaint from other threads (a file dialog's answer).
     repaint: egui::Context,
     /// Where each panel was drawn in the last frame (tests move the mouse with it).
@@ -163,6 +167,7 @@ impl PlannerApp {
             chooser: None,
             // The window stays the same for the app's life.
             parent_window: ParentWindow::of(cc),
+            pointer_watched: false,
             repaint,
             panel_rects: [None, None],
             difference: None,
@@ -181,6 +186,11 @@ impl PlannerApp {
             drag_reports: Vec::new(),
             last_screenshot: None,
         };
+        // Only where the window is an X11 window is the X server's pointer the one that drags in it.
+        #[cfg(target_os = "linux")]
+        if app.parent_window.is_some() {
+            app.pointer_watched = app.planner.watch_pointer(pointer::x11_probe);
+        }
         if app.gpu.is_none() {
             app.planner.error("No wgpu device: the 3D view is unavailable (run with the wgpu renderer; install mesa-vulkan-drivers and libvulkan1 for a software adapter).");
         }

@@ -128,6 +128,11 @@ impl PlannerApp {
                 Some(parent) => eprintln!("file dialogs open as children of X11 window {parent}"),
                 None => eprintln!("file dialogs open on their own (the window is not an X11 window)"),
             }
+            if self.pointer_watched {
+                eprintln!("a drag's rest is checked against where the X server has the pointer");
+            } else {
+                eprintln!("a drag's rest is told by the clock alone");
+            }
             self.close_confirmed = true;
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         } else if failed {

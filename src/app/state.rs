@@ -16,7 +16,7 @@ use crate::study::{Outcome, SimulationOptions};
 
 use super::document::{Autosave, EyeSettings, PlanDocument, Session, SessionPlan};
 use super::tools::{Snap, Tool};
-use super::worker::{Job, Published, Worker};
+use super::worker::{Job, PointerProbe, Published, Worker};
 
 /// Results kept per plan, so undo and switching back show a solved plan at once.
 const CACHE_LIMIT: usize = 8;
@@ -456,6 +456,12 @@ impl Planner {
             .rev()
             .find(|(eye, p)| *eye == self.eye_revision && p.plan == *plan && p.options.mesh.resolution == resolution)
             .map(|(_, p)| Arc::clone(p))
+    }
+
+    /// Give each plan's worker a probe of the pointer from `probe` (`Worker::watch_pointer`); whether
+    /// both got one.
+    pub fn watch_pointer(&self, probe: impl Fn() -> Option<PointerProbe>) -> bool {
+        self.slots.iter().all(|slot| probe().map(|p| slot.worker.watch_pointer(p)).is_some())
     }
 
     /// Queue a job for slot k. A `drag` job (a draft's preview) is not cancelled by the next position, so

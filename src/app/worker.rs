@@ -63,6 +63,13 @@ pub struct Published {
 /// Held by the worker running a solve on the standard or fine mesh.
 static LARGE_SOLVE: Mutex<()> = Mutex::new(());
 
+/// Where the pointer is now, straight from the window system (`pointer::x11_probe`), or None when that
+/// cannot be told: see `Worker::watch_pointer`.
+pub type PointerProbe = Box<dyn FnMut() -> Option<[i32; 2]> + Send>;
+
+/// How often the watch thread looks again at a pointer that has moved since the newest submission.
+const POINTER_RECHECK: Duration = Duration::from_millis(4);
+
 struct Shared {
     latest: Mutex<Option<Arc<Published>>>,
     /// Revision now running (0: idle).
@@ -84,6 +91,8 @@ struct Shared {
     /// Wakes the watch thread: a submission, or the worker going away.
     wake: Condvar,
     stop: AtomicBool,
+    /// For the watch thread: where the pointer is (`Worker::watch_pointer`).
+    pointer: Mutex<Option<PointerProbe>>,
 }
 
 /// Handle owned by the UI; dropping it stops the thread after its current stage.
@@ -111,6 +120,7 @@ impl Worker {
             submitted_at: Mutex::new(None),
             wake: Condvar::new(),
             stop: AtomicBool::new(false),
+            pointer: Mutex::new(None),
         });
         let s = Arc::clone(&shared);
         // The solver's own thread pool, at a lower scheduling priority than the UI: a solve takes every core
@@ -150,6 +160,16 @@ impl Worker {
                 self.shared.pending.fetch_sub(1, Ordering::SeqCst);
             }
         }
+    }
+
+    /// Let the watch thread ask where the pointer is before it takes a job's `rest` as over. The window
+    /// handles pointer moves only between its frames, and three frames of a software rasterizer can take
+    /// longer than the time between two moves of a pointer that moves 30 times a second: by the clock
+    /// alone such a pointer rests between almost every two moves, and the preview that was to keep the
+    /// map live is cancelled. A pointer that has moved since the newest submission has a move on its way,
+    /// so the watch thread waits for it, at most another `rest`; one that has not moved rests.
+    pub fn watch_pointer(&self, probe: PointerProbe) {
+        *self.shared.pointer.lock().unwrap_or_else(PoisonError::into_inner) = Some(probe);
     }
 
     /// The newest published result, if any.
@@ -296,9 +316,14 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
 }
 
 /// The watch thread: once the newest submission is `rest` old and the running job (which has a `rest`) is
-/// older than it, cancel that job.
+/// older than it, cancel that job; but while the pointer has moved since that submission (when a probe
+/// says where it is: `Worker::watch_pointer`), wait for the move, up to twice `rest` in all.
 fn watch(shared: &Shared) {
-    let mut at = shared.submitted_at.lock().unwrap_or_else(PoisonError::into_inner);
+    let lock = || shared.submitted_at.lock().unwrap_or_else(PoisonError::into_inner);
+    let pointer = || shared.pointer.lock().unwrap_or_else(PoisonError::into_inner).as_mut().and_then(|probe| probe());
+    let mut at = lock();
+    // The newest submission looked at, and where the pointer was then.
+    let mut seen: Option<(Instant, Option<[i32; 2]>)> = None;
     while !shared.stop.load(Ordering::SeqCst) {
         let Some(submitted) = *at else {
             at = shared.wake.wait(at).unwrap_or_else(PoisonError::into_inner);
@@ -310,10 +335,30 @@ fn watch(shared: &Shared) {
             *at = None;
             continue;
         }
+        // The probe asks the window system, so it runs without the lock the UI's submissions take.
+        if seen.is_none_or(|(s, _)| s != submitted) {
+            drop(at);
+            seen = Some((submitted, pointer()));
+            at = lock();
+            continue;
+        }
         let waited = submitted.elapsed();
         if waited < rest {
             at = shared.wake.wait_timeout(at, rest - waited).unwrap_or_else(PoisonError::into_inner).0;
             continue;
+        }
+        let then = seen.and_then(|(_, p)| p);
+        if then.is_some() && waited < 2 * rest {
+            drop(at);
+            let moved = pointer().is_some_and(|now| Some(now) != then);
+            at = lock();
+            if *at != Some(submitted) {
+                continue;
+            }
+            if moved {
+                at = shared.wake.wait_timeout(at, POINTER_RECHECK).unwrap_or_else(PoisonError::into_inner).0;
+                continue;
+            }
         }
         *at = None;
         cancel_stale(shared);
