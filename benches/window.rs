@@ -7,7 +7,9 @@
 //!
 //! The latency is the one the app measures itself with `gui --drag-report`: from the UI thread's handling
 //! of the last pointer move to the start of the frame after the one that painted the draft's result, so
-//! that frame's painting and presenting are included. How live the map stayed while the pointer moved
+//! that frame's painting and presenting are included. The window handles a move only at its next frame,
+//! so the latency from the move itself is reported too: from xdotool's exit right after its last move to
+//! the same frame's start, both on the system's monotonic clock. How live the map stayed while the pointer moved
 //! (the previews shown during each drag, and the oldest the map was at a pointer move) is reported too.
 
 use std::io::{BufRead, BufReader};
@@ -25,7 +27,10 @@ const MOVE_EVERY: [Duration; 2] = [Duration::from_millis(33), Duration::from_mil
 /// What the drags at one pointer rate measured, one entry per drag.
 #[derive(Default)]
 struct Drags {
-    /// After the last pointer move: the map shown, its result taken in, and that preview's simulate (ms).
+    /// After xdotool made the last pointer move: the map shown (ms).
+    from_move: Vec<f64>,
+    /// After the window handled the last pointer move: the map shown, its result taken in, and that
+    /// preview's simulate (ms).
     shown: Vec<f64>,
     taken: Vec<f64>,
     simulate: Vec<f64>,
@@ -123,6 +128,14 @@ fn lines_of(output: impl std::io::Read + Send + 'static, keep: fn(&str) -> bool)
     lines
 }
 
+/// The system's monotonic clock (ms), as the planner's drag report gives it.
+fn monotonic_ms() -> f64 {
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime only writes the timespec it is given.
+    assert_eq!(unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut t) }, 0, "the monotonic clock");
+    t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6
+}
+
 fn stats(v: &[f64]) -> (f64, f64, f64) {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
@@ -188,11 +201,13 @@ fn main() {
             }
             let began = Instant::now();
             xdotool(&chain.iter().map(String::as_str).collect::<Vec<_>>());
+            let last_move = monotonic_ms();
             m.interval_ms.push(began.elapsed().as_secs_f64() * 1e3 / moves as f64);
             let line = wait_for(&lines, "map showed", Duration::from_secs(60));
-            let [shown_ms, taken_ms, solve_ms, previews, oldest_ms] = numbers(&line)[..] else {
+            let [shown_ms, taken_ms, solve_ms, previews, oldest_ms, shown_at] = numbers(&line)[..] else {
                 panic!("unexpected report: {line}")
             };
+            m.from_move.push(shown_at - last_move);
             m.shown.push(shown_ms);
             m.taken.push(taken_ms);
             m.simulate.push(solve_ms);
@@ -215,15 +230,18 @@ fn main() {
         println!("pointer moves at {hz:.0} Hz: every {achieved:.1} ms (median of the drags; slowest {slowest:.1} ms)");
         println!("{:<58} {:>6} {:>7} {:>7} {:>7}", "after the last pointer move (ms)", "drags", "median", "p95", "max");
         for (name, v) in [
-            ("map shows the dragged cut (frame presented)", &m.shown),
+            ("map shows the dragged cut, from xdotool's move", &m.from_move),
+            ("  from the window's handling of the move", &m.shown),
             ("  its result taken in by the UI", &m.taken),
             ("  the shown preview's simulate", &m.simulate),
         ] {
             let (med, p95, max) = stats(v);
             println!("{name:<58} {:>6} {med:>7.0} {p95:>7.0} {max:>7.0}", v.len());
         }
-        let each: Vec<String> = m.shown.iter().zip(&m.simulate).map(|(ms, s)| format!("{ms:.0} ({s:.0})")).collect();
-        println!("{:<58} {}", "  each drag in order: shown (simulate), ms", each.join(" "));
+        let each: Vec<String> = (0..m.shown.len())
+            .map(|i| format!("{:.0}/{:.0} ({:.0})", m.from_move[i], m.shown[i], m.simulate[i]))
+            .collect();
+        println!("{:<58} {}", "  each drag: from the move/handling (simulate), ms", each.join(" "));
         let oldest: Vec<f64> = m.live.iter().map(|l| l.1).collect();
         let (med, p95, max) = stats(&oldest);
         let name = "while the pointer moved, the map at most this old (ms)";

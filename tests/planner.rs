@@ -231,6 +231,12 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     h.step();
     let reports = &h.state().drag_reports;
     assert!(reports.iter().any(|l| l.contains("the map showed the last pointer move's draft")), "{reports:?}");
+    // When it was shown, on the clock the window bench reads too (to time it from xdotool's move).
+    let shown_at = reports
+        .iter()
+        .find_map(|l| l.strip_suffix(" ms on the monotonic clock")?.rsplit(' ').next()?.parse::<f64>().ok())
+        .unwrap_or_else(|| panic!("no monotonic time in {reports:?}"));
+    assert!(shown_at.is_finite() && shown_at > 0.0, "{shown_at}");
     // How live the map stayed: the draft's own preview counts, and the pointer moved on while the map
     // still showed the plan from before the drag.
     let live = h.state().planner.slots[0].drag_live;

@@ -417,8 +417,10 @@ impl eframe::App for PlannerApp {
             let shown_ms = taken_ms + frame_began.elapsed().as_secs_f64() * 1e3;
             let live = self.planner.active_slot().drag_live;
             self.drag_report(format!(
-                "drag report: the map showed the last pointer move's draft {shown_ms:.0} ms after it (result taken in after {taken_ms:.0} ms; its simulate took {solve_ms:.0} ms); during the drag it showed {} previews in all and was at most {:.0} ms old when the pointer moved",
-                live.previews, live.longest_wait_ms
+                "drag report: the map showed the last pointer move's draft {shown_ms:.0} ms after it (result taken in after {taken_ms:.0} ms; its simulate took {solve_ms:.0} ms); during the drag it showed {} previews in all and was at most {:.0} ms old when the pointer moved; shown at {:.1} ms on the monotonic clock",
+                live.previews,
+                live.longest_wait_ms,
+                monotonic_ms()
             ));
         }
         self.planner.scene_hint = Some((self.view.view, self.view.displacement_scale));
@@ -530,6 +532,21 @@ impl eframe::App for PlannerApp {
         // A clean exit: the user saved or chose to discard, so nothing is left to recover.
         self.planner.exit_cleanly();
     }
+}
+
+/// The system's monotonic clock (ms), which other processes read too: the window bench compares it with
+/// when its xdotool made the drag's last move, which the window handles only at its next frame. NaN where
+/// it cannot be read.
+fn monotonic_ms() -> f64 {
+    #[cfg(target_os = "linux")]
+    {
+        let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: clock_gettime only writes the timespec it is given.
+        if unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut t) } == 0 {
+            return t.tv_sec as f64 * 1e3 + t.tv_nsec as f64 * 1e-6;
+        }
+    }
+    f64::NAN
 }
 
 /// Open the planner window. `smoke` receives the smoke test's outcome when `screenshot_and_exit` is set.
