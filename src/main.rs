@@ -51,7 +51,8 @@ enum Command {
         /// and print the window's frame intervals.
         #[arg(long)]
         frame_report: Option<f64>,
-        /// Print, for every mouse drag, how long after the last pointer move the map showed its draft.
+        /// Print, for every mouse drag, how long after the last pointer move the map showed its draft,
+        /// and when on the system's monotonic clock (which `cargo bench --bench window` reads too).
         #[arg(long)]
         drag_report: bool,
     },
