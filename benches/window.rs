@@ -9,8 +9,9 @@
 //! of the last pointer move to the start of the frame after the one that painted the draft's result, so
 //! that frame's painting and presenting are included. The window handles a move only at its next frame,
 //! so the latency from the move itself is reported too: from xdotool's exit right after its last move to
-//! the same frame's start, both on the system's monotonic clock. How live the map stayed while the pointer moved
-//! (the previews shown during each drag, and the oldest the map was at a pointer move) is reported too.
+//! the same frame's start, both on the system's monotonic clock. How live the map stayed while the
+//! pointer moved (the previews shown during each drag, and the oldest the map was at a pointer move) is
+//! reported too.
 
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
