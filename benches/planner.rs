@@ -13,9 +13,9 @@ use egui_kittest::Harness;
 use keratoplan::app::tools::{Tool, polar};
 use keratoplan::app::viewport::panel_point;
 use keratoplan::app::{PlannerApp, PlannerOptions};
-use keratoplan::mesh::Resolution;
-use keratoplan::plan::Preset;
-use keratoplan::study::bench::peak_rss_mib;
+use keratoplan_core::mesh::Resolution;
+use keratoplan_core::plan::Preset;
+use keratoplan_core::study::bench::peak_rss_mib;
 
 /// Frame times (ms): the egui pass (panels, scene upload, our offscreen render), and the whole frame with
 /// egui's own wgpu render of the window and its read-back (a real window presents instead of reading back).

@@ -1,16 +1,4 @@
-//! keratoplan: planning corneal incisional refractive surgery.
-//!
-//! Data flows one way: `cornea` (the patient's geometry and material) -> mesh -> FE -> `optics` (maps,
-//! keratometry, astigmatism) -> pictures. Each stage is a pure function of the previous stage's output.
+//! The keratoplan application: the desktop planner (`app`) and the command line (`cli`) over the core
+//! library (`keratoplan_core`) and the renderer (`keratoplan_render`).
 
 pub mod app;
-pub mod cornea;
-pub mod error;
-pub mod optics;
-
-pub use error::{Error, InputError, Result};
-pub mod fem;
-pub mod mesh;
-pub mod plan;
-pub mod render;
-pub mod study;

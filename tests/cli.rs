@@ -2,8 +2,8 @@
 
 use std::process::Command;
 
-use keratoplan::optics::map_image::MapLayout;
-use keratoplan::optics::{ColourScale, DiopterStep};
+use keratoplan_core::optics::map_image::MapLayout;
+use keratoplan_core::optics::{ColourScale, DiopterStep};
 
 fn keratoplan(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_keratoplan")).args(args).output().expect("binary runs")

@@ -11,8 +11,8 @@ use keratoplan::app::pick::Projection;
 use keratoplan::app::tools::polar;
 use keratoplan::app::viewport::panel_point;
 use keratoplan::app::{PlannerApp, PlannerOptions};
-use keratoplan::mesh::Resolution;
-use keratoplan::plan::{Incision, Preset};
+use keratoplan_core::mesh::Resolution;
+use keratoplan_core::plan::{Incision, Preset};
 
 fn harness() -> Harness<'static, PlannerApp> {
     harness_in(std::env::temp_dir())
@@ -67,7 +67,7 @@ fn screen(h: &Harness<'static, PlannerApp>, k: usize, p: [f64; 2]) -> Pos2 {
 }
 
 /// Step the UI, the button still down, until plan A shows the draft's (preview) result.
-fn wait_for_draft(h: &mut Harness<'static, PlannerApp>, draft: &keratoplan::plan::Plan) {
+fn wait_for_draft(h: &mut Harness<'static, PlannerApp>, draft: &keratoplan_core::plan::Plan) {
     let start = Instant::now();
     while h.state().planner.slots[0].shown.as_ref().is_none_or(|p| p.plan != *draft) {
         h.step();
@@ -191,8 +191,10 @@ fn the_panels_are_drawn_by_the_ui_pipeline() {
 #[test]
 fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     // With `--drag-report` on, as `benches/window.rs` runs the window.
+    let started = Instant::now();
     let mut h = harness_with(|options| options.drag_report = true);
     settle(&mut h, "start-up");
+    let start_up_s = started.elapsed().as_secs_f64();
     // Settling is reported once, with where the apex is drawn and the scale, in pixels.
     let reports = settled_reports(&h);
     assert_eq!(reports.len(), 1, "{reports:?}");
@@ -206,7 +208,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     assert!(before < -0.5, "RK 4 flattens the centre: {before}");
     // The progress bar of the next solve is measured against this one.
     let took = h.state().planner.slots[0].outcome().map(|o| o.timings_s.total_s);
-    assert!(took.is_some_and(|t| t > 0.0));
+    assert!(took.is_some_and(|t| t > 0.0 && t < start_up_s), "{took:?} s against {start_up_s} s of start-up");
     assert_eq!(h.state().planner.expected_solve_s(0, Resolution::Preview), took);
     assert_eq!(h.state().planner.expected_solve_s(0, Resolution::Standard), None, "none solved on it");
     // The numbers panel shows the value.
@@ -218,6 +220,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     h.step();
     assert_eq!(h.state().planner.tool, keratoplan::app::tools::Tool::Radial);
     // A fifth cut on the 45 deg meridian from the 3 mm optical zone out to 10 mm.
+    let dragged = Instant::now();
     drag(&mut h, polar(1.52, 45.0), polar(5.0, 45.0));
     let draft = h.state().planner.slots[0].draft.clone().expect("a draft while dragging");
     let n0 = Preset::Rk4.plan().incisions.len();
@@ -225,8 +228,10 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     // While the button is still down the preview solve of the draft arrives and the map follows it.
     wait_for_draft(&mut h, &draft);
     h.step();
+    let since_drag_ms = dragged.elapsed().as_secs_f64() * 1e3;
     let follow = h.state().planner.slots[0].follow_ms.expect("the drag latency is measured");
-    assert!(follow > 0.0 && follow < 60_000.0, "{follow}");
+    // From the last pointer move, which came after the drag began, to the map: within the test's own wait.
+    assert!(follow > 0.0 && follow <= since_drag_ms, "{follow} ms, the drag began {since_drag_ms} ms ago");
     h.get_by_label(&format!("map followed the last drag in {follow:.0} ms"));
     h.step();
     let reports = &h.state().drag_reports;
@@ -236,7 +241,10 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
         .iter()
         .find_map(|l| l.strip_suffix(" ms on the monotonic clock")?.rsplit(' ').next()?.parse::<f64>().ok())
         .unwrap_or_else(|| panic!("no monotonic time in {reports:?}"));
-    assert!(shown_at.is_finite() && shown_at > 0.0, "{shown_at}");
+    // On the monotonic clock, after the drag began and not after now.
+    let now_ms = keratoplan::app::monotonic_ms();
+    let drag_began_ms = now_ms - dragged.elapsed().as_secs_f64() * 1e3;
+    assert!(shown_at > drag_began_ms && shown_at <= now_ms, "{shown_at} outside ({drag_began_ms}, {now_ms}]");
     // How live the map stayed: the draft's own preview counts, and the pointer moved on while the map
     // still showed the plan from before the drag.
     let live = h.state().planner.slots[0].drag_live;
@@ -397,7 +405,7 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     h.get_by_label("Save to File path").click();
     h.step();
     let text = std::fs::read_to_string(&saved).expect("the plan was written");
-    assert_eq!(keratoplan::plan::parse_plan("saved.json", &text).expect("valid plan file"), plan_before);
+    assert_eq!(keratoplan_core::plan::parse_plan("saved.json", &text).expect("valid plan file"), plan_before);
     assert!(!h.state().planner.slots[0].doc.is_dirty());
     let bad = dir.path().join("broken.json");
     std::fs::write(&bad, "{\"version\": 1, \"incisions\": [ {\"type\": \"radial\", \"count\": 4,, } ]}\n")
@@ -570,7 +578,7 @@ fn a_patient_file_s_material_and_iop_are_kept_as_the_file_gives_them() {
     assert_eq!((s.young_mpa, s.poisson, s.iop_mmhg), (80.0, 0.495, 70.0), "the panel kept the file's values");
     assert_eq!(
         app.planner.eye.material,
-        keratoplan::cornea::Material::Linear { young_mpa: 80.0, poisson: 0.495 },
+        keratoplan_core::cornea::Material::Linear { young_mpa: 80.0, poisson: 0.495 },
         "the eye solved is the file's"
     );
     assert_eq!(app.planner.eye.iop_mmhg, 70.0);
@@ -741,7 +749,7 @@ fn a_patient_file_is_read_once_so_moving_it_away_does_not_block_an_iop_change() 
     assert!(p.set_eye(s), "an E change with the file gone: {:?}", p.messages.last().map(|m| &m.text));
     assert_eq!(
         (p.eye.iop_mmhg, p.eye.material),
-        (20.0, keratoplan::cornea::Material::Linear { young_mpa: 2.0, poisson: 0.45 })
+        (20.0, keratoplan_core::cornea::Material::Linear { young_mpa: 2.0, poisson: 0.45 })
     );
     assert_eq!(format!("{:?}", p.eye.anterior), format!("{cornea:?}"), "the cornea is the one first read");
     assert!(p.messages.iter().all(|m| !m.error), "no errors: {:?}", p.messages);
@@ -750,7 +758,7 @@ fn a_patient_file_is_read_once_so_moving_it_away_does_not_block_an_iop_change() 
     assert!(p.reload_eye(p.settings.clone()), "reloads");
     read_eye(&mut p);
     assert_ne!(format!("{:?}", p.eye.anterior), format!("{cornea:?}"), "the edited file's cornea");
-    assert_eq!(p.eye.material, keratoplan::cornea::Material::Linear { young_mpa: 3.0, poisson: 0.45 });
+    assert_eq!(p.eye.material, keratoplan_core::cornea::Material::Linear { young_mpa: 3.0, poisson: 0.45 });
 }
 
 #[test]
@@ -925,7 +933,11 @@ fn a_plan_the_window_was_opened_with_is_saved_back_to_its_file() {
     h.get_by_label("Save").click();
     h.step();
     let text = std::fs::read_to_string(&file).expect("still there");
-    assert_eq!(keratoplan::plan::parse_plan("mine.json", &text).expect("a plan"), Preset::Rk8.plan(), "written back");
+    assert_eq!(
+        keratoplan_core::plan::parse_plan("mine.json", &text).expect("a plan"),
+        Preset::Rk8.plan(),
+        "written back"
+    );
     assert!(!h.state().planner.slots[0].doc.is_dirty());
     assert!(
         h.state().planner.messages.iter().any(|m| m.text.contains("mine.json")),

@@ -7,11 +7,11 @@ use std::path::PathBuf;
 use std::process::Command;
 
 use image::RgbImage;
-use keratoplan::cornea::Eye;
-use keratoplan::plan::Preset;
-use keratoplan::render::export::{PictureLayout, compose};
-use keratoplan::render::{Camera, Gpu, Renderer, Scene, View};
-use keratoplan::study::{SimulationOptions, simulate};
+use keratoplan_core::cornea::Eye;
+use keratoplan_core::plan::Preset;
+use keratoplan_core::study::{SimulationOptions, simulate};
+use keratoplan_render::export::{PictureLayout, compose};
+use keratoplan_render::{Camera, Gpu, Renderer, Scene, View};
 
 fn gpu() -> Gpu {
     Gpu::new().unwrap_or_else(|e| panic!("{e}"))
@@ -20,8 +20,8 @@ fn gpu() -> Gpu {
 fn rk4_picture(gpu: &Gpu, width: u32, height: u32) -> (RgbImage, Scene) {
     let eye = Eye::default_eye();
     let plan = Preset::Rk4.plan();
-    let outcome =
-        simulate(&eye, &plan, &SimulationOptions::new(keratoplan::mesh::Resolution::Preview), None).expect("simulates");
+    let outcome = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)
+        .expect("simulates");
     let scene = Scene::new(&outcome, &eye.anterior, &plan.name, View::Refraction, 15.0);
     let renderer = Renderer::new(gpu);
     let img = compose(gpu, &renderer, &[&scene], &Camera::top(6.2), width, height).expect("renders");
@@ -180,8 +180,8 @@ fn side_by_side_each_panel_names_what_it_was_computed_from() {
     let gpu = gpu();
     let eye = Eye::default_eye();
     let plan = Preset::Rk4.plan();
-    let preview =
-        simulate(&eye, &plan, &SimulationOptions::new(keratoplan::mesh::Resolution::Preview), None).expect("simulates");
+    let preview = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)
+        .expect("simulates");
     let a = Scene::new(&preview, &eye.anterior, "A", View::Refraction, 15.0);
     let mut b = a.clone();
     b.label = format!("{} (the second panel's own label)", b.label);

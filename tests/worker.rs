@@ -6,10 +6,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use keratoplan::app::worker::{Job, Worker};
-use keratoplan::cornea::Eye;
-use keratoplan::mesh::Resolution;
-use keratoplan::plan::{Depth, Incision, Plan, Preset};
-use keratoplan::study::SimulationOptions;
+use keratoplan_core::cornea::Eye;
+use keratoplan_core::mesh::Resolution;
+use keratoplan_core::plan::{Depth, Incision, Plan, Preset};
+use keratoplan_core::study::SimulationOptions;
 
 fn wait_for(worker: &Worker, revision: u64, limit: Duration) -> Arc<keratoplan::app::worker::Published> {
     let start = Instant::now();

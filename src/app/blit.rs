@@ -1,10 +1,8 @@
 //! The viewport's rendered frame drawn inside egui's render pass by a paint callback.
 //!
 //! egui draws an image with a sampler and alpha blending; on a software rasterizer that costs as much per
-//! pixel as any fill, and the viewport is the largest thing in the window. Measured in the real 1280x800
-//! window on lavapipe while a standard solve runs: the frame interval median is 36-39 ms with the viewport
-//! drawn as an egui image or as a plain white egui rectangle alike, and 27-31 ms without it. This copy reads
-//! one texel per pixel and writes it, with no blending.
+//! pixel as any fill, and the viewport is the largest thing in the window: on lavapipe it cost about a
+//! quarter of every frame. This copy reads one texel per pixel and writes it, with no blending.
 
 use std::sync::Arc;
 
@@ -122,8 +120,8 @@ impl CallbackTrait for BlitSource {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::render::renderer::COLOR_FORMAT;
-    use crate::render::{Frame, Gpu, Renderer};
+    use keratoplan_render::renderer::COLOR_FORMAT;
+    use keratoplan_render::{Frame, Gpu, Renderer};
 
     /// A w x h texture in the offscreen frame's format holding `texels` (RGBA bytes), for blits and images.
     pub(crate) fn source_texture(gpu: &Gpu, w: u32, h: u32, texels: &[u8]) -> wgpu::Texture {

@@ -6,10 +6,10 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use crate::cornea::{Boundary, SchematicEye};
-use crate::error::Error;
-use crate::mesh::Resolution;
-use crate::plan::{Plan, load_plan, parse_plan, plan_to_json};
+use keratoplan_core::cornea::{Boundary, SchematicEye};
+use keratoplan_core::error::Error;
+use keratoplan_core::mesh::Resolution;
+use keratoplan_core::plan::{Plan, load_plan, parse_plan, plan_to_json};
 
 /// Undo steps kept per plan.
 const HISTORY_LIMIT: usize = 200;
@@ -111,7 +111,10 @@ impl PlanDocument {
 fn read_session(path: &Path) -> Option<Result<Session, Error>> {
     let text = std::fs::read_to_string(path).ok()?;
     Some(serde_json::from_str(&text).map_err(|e| {
-        Error::Input(crate::error::InputError::new(&path.display().to_string(), format!("unreadable autosave: {e}")))
+        Error::Input(keratoplan_core::error::InputError::new(
+            &path.display().to_string(),
+            format!("unreadable autosave: {e}"),
+        ))
     }))
 }
 
@@ -139,7 +142,7 @@ impl Default for EyeSettings {
     /// The built-in default eye's values.
     fn default() -> Self {
         let eye = SchematicEye::Default.eye();
-        let crate::cornea::Material::Linear { young_mpa, poisson } = eye.material;
+        let keratoplan_core::cornea::Material::Linear { young_mpa, poisson } = eye.material;
         Self {
             schematic: SchematicEye::Default,
             patient_file: None,
@@ -248,7 +251,7 @@ impl Autosave {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::Preset;
+    use keratoplan_core::plan::Preset;
 
     #[test]
     fn undo_redo_and_coalescing() {

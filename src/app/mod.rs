@@ -29,9 +29,9 @@ use std::time::{Duration, Instant};
 
 use eframe::egui::{self, Color32, RichText};
 
-use crate::plan::Plan;
-use crate::render::export::{compose, write_png};
-use crate::render::{Camera, CameraKind, Scene};
+use keratoplan_core::plan::Plan;
+use keratoplan_render::export::{compose, write_png};
+use keratoplan_render::{Camera, CameraKind, Scene};
 
 use self::document::Autosave;
 use self::files::Pending;
@@ -50,7 +50,7 @@ pub struct PlannerOptions {
     pub plan: Plan,
     /// The file `plan` was read from, if any: plan A's Save writes it, as after Open.
     pub plan_file: Option<PathBuf>,
-    pub resolution: crate::mesh::Resolution,
+    pub resolution: keratoplan_core::mesh::Resolution,
     /// None: no autosave (tests).
     pub autosave: Option<Autosave>,
     /// Where screenshots go.
@@ -90,7 +90,7 @@ impl PlannerOptions {
         Self {
             plan,
             plan_file: None,
-            resolution: crate::mesh::Resolution::Standard,
+            resolution: keratoplan_core::mesh::Resolution::Standard,
             autosave: Some(Autosave::default_location()),
             screenshot_dir: PathBuf::from("."),
             screenshot_and_exit: None,
@@ -127,7 +127,7 @@ pub struct PlannerApp {
     /// The compare table's own width when last drawn: the A minus B thumbnail beside it gets what is left.
     compare_table_w: f32,
     /// The loaded eye's axial map and Sim-K, for the eye revision they were made for.
-    intact_map: Option<(u64, egui::TextureHandle, crate::optics::keratometry::SimK)>,
+    intact_map: Option<(u64, egui::TextureHandle, keratoplan_core::optics::keratometry::SimK)>,
     pub frames: FrameStats,
     options: PlannerOptions,
     smoke: SmokeResult,
@@ -537,7 +537,7 @@ impl eframe::App for PlannerApp {
 /// The system's monotonic clock (ms), which other processes read too: the window bench compares it with
 /// when its xdotool made the drag's last move, which the window handles only at its next frame. NaN where
 /// it cannot be read.
-fn monotonic_ms() -> f64 {
+pub fn monotonic_ms() -> f64 {
     #[cfg(target_os = "linux")]
     {
         let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };

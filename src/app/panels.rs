@@ -3,10 +3,10 @@
 
 use eframe::egui::{self, Color32, RichText};
 
-use crate::cornea::{Boundary, IOP_MMHG_RANGE, POISSON_RANGE, SchematicEye, YOUNG_MPA_RANGE};
-use crate::mesh::Resolution;
-use crate::optics::keratometry::at_axis;
-use crate::plan::{Depth, Incision, Preset};
+use keratoplan_core::cornea::{Boundary, IOP_MMHG_RANGE, POISSON_RANGE, SchematicEye, YOUNG_MPA_RANGE};
+use keratoplan_core::mesh::Resolution;
+use keratoplan_core::optics::keratometry::at_axis;
+use keratoplan_core::plan::{Depth, Incision, Preset};
 
 use super::state::Planner;
 use super::tools::Tool;
@@ -252,7 +252,10 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, re
     });
     ui.horizontal(|ui| {
         let label = ui.label("New cut depth");
-        let mut pct = planner.new_depth.depth_fraction.unwrap_or(0.9) * 100.0;
+        let mut pct = match planner.new_depth {
+            Depth::Fraction(f) => f * 100.0,
+            Depth::Micrometres(_) => 90.0,
+        };
         if ui
             .add(egui::DragValue::new(&mut pct).range(5.0..=99.0).speed(0.5).suffix(" %"))
             .labelled_by(label.id)
@@ -443,20 +446,23 @@ fn paired_row(ui: &mut egui::Ui, paired: &mut bool, changed: &mut Option<&'stati
 fn depth_editor(ui: &mut egui::Ui, depth: &mut Depth, changed: &mut Option<&'static str>) {
     let label = ui.label("depth");
     ui.horizontal(|ui| {
-        let mut um = depth.depth_um.is_some();
+        let mut um = matches!(depth, Depth::Micrometres(_));
         if ui.checkbox(&mut um, "in um").changed() {
-            *depth = if um { Depth { depth_fraction: None, depth_um: Some(500.0) } } else { Depth::fraction(0.9) };
+            *depth = if um { Depth::Micrometres(500.0) } else { Depth::fraction(0.9) };
             *changed = Some("depth unit");
         }
-        if let Some(f) = depth.depth_fraction.as_mut() {
-            let mut pct = *f * 100.0;
-            if number_field(ui, &mut pct, 5.0..=99.0, 0.5, 1, " %").labelled_by(label.id).changed() {
-                *f = pct / 100.0;
-                *changed = Some("depth");
+        match depth {
+            Depth::Fraction(f) => {
+                let mut pct = *f * 100.0;
+                if number_field(ui, &mut pct, 5.0..=99.0, 0.5, 1, " %").labelled_by(label.id).changed() {
+                    *f = pct / 100.0;
+                    *changed = Some("depth");
+                }
             }
-        } else if let Some(um) = depth.depth_um.as_mut() {
-            if number_field(ui, um, 20.0..=900.0, 2.0, 0, " um").labelled_by(label.id).changed() {
-                *changed = Some("depth");
+            Depth::Micrometres(um) => {
+                if number_field(ui, um, 20.0..=900.0, 2.0, 0, " um").labelled_by(label.id).changed() {
+                    *changed = Some("depth");
+                }
             }
         }
     });

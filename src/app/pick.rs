@@ -3,9 +3,9 @@
 
 use glam::{Mat4, Vec3, Vec4};
 
-use crate::cornea::Eye;
-use crate::cornea::surface::Surface;
-use crate::render::Camera;
+use keratoplan_core::cornea::Eye;
+use keratoplan_core::cornea::surface::Surface;
+use keratoplan_render::Camera;
 
 /// The camera of a viewport of `width` x `height` pixels.
 #[derive(Debug, Clone, Copy)]
@@ -119,7 +119,7 @@ pub fn surface_point(eye: &Eye, p: [f64; 2]) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::Camera;
+    use keratoplan_render::Camera;
 
     #[test]
     fn pick_inverts_projection_in_both_cameras() {

@@ -8,9 +8,9 @@ use eframe::egui::{self, Color32, Vec2};
 use super::PlannerApp;
 use super::results;
 use super::viewport::show_panel;
-use crate::optics::map_image::render_map;
-use crate::optics::{ColourScale, Map};
-use crate::render::{Scene, View};
+use keratoplan_core::optics::map_image::render_map;
+use keratoplan_core::optics::{ColourScale, Map};
+use keratoplan_render::{Scene, View};
 
 /// The narrowest the A minus B thumbnail beside the compare table gets (px).
 const MIN_DIFFERENCE_THUMB_W: f32 = 120.0;
@@ -53,18 +53,18 @@ impl PlannerApp {
         let rev = self.planner.eye_revision;
         if self.intact_map.as_ref().is_none_or(|(r, _, _)| *r != rev) {
             let eye = &self.planner.eye;
-            let grid = crate::optics::PolarGrid::new(eye.limbus_radius_mm() * 0.95, 40, 72);
-            let map = crate::optics::map::power_map(
+            let grid = keratoplan_core::optics::PolarGrid::new(eye.limbus_radius_mm() * 0.95, 40, 72);
+            let map = keratoplan_core::optics::map::power_map(
                 &eye.anterior,
-                crate::optics::MapQuantity::AxialPower,
+                keratoplan_core::optics::MapQuantity::AxialPower,
                 &grid,
-                crate::optics::CurvatureMethod::Analytic,
+                keratoplan_core::optics::CurvatureMethod::Analytic,
                 &eye.name,
             );
             let image = map.and_then(|m| {
                 render_map(
                     &m,
-                    &ColourScale::absolute_diopter(crate::optics::DiopterStep::Half),
+                    &ColourScale::absolute_diopter(keratoplan_core::optics::DiopterStep::Half),
                     "Axial power (no IOP)",
                     420,
                     320,
@@ -74,8 +74,11 @@ impl PlannerApp {
                 Ok(img) => {
                     let c = egui::ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw());
                     let tex = ui.ctx().load_texture("intact-map", c, egui::TextureOptions::LINEAR);
-                    let k =
-                        crate::optics::keratometry::sim_k(&eye.anterior, 3.0, crate::optics::CurvatureMethod::Analytic);
+                    let k = keratoplan_core::optics::keratometry::sim_k(
+                        &eye.anterior,
+                        3.0,
+                        keratoplan_core::optics::CurvatureMethod::Analytic,
+                    );
                     self.intact_map = Some((rev, tex, k));
                 }
                 Err(e) => {
@@ -92,7 +95,7 @@ impl PlannerApp {
                 "as loaded (no IOP): Sim-K {:.2} / {:.2} D{}",
                 k.k1_d,
                 k.k2_d,
-                crate::optics::keratometry::at_axis(k.cylinder_d, k.steep_axis_deg)
+                keratoplan_core::optics::keratometry::at_axis(k.cylinder_d, k.steep_axis_deg)
             ));
             ui.add(egui::Image::new(tex).max_width(ui.available_width().min(300.0)));
         }

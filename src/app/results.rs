@@ -4,19 +4,19 @@
 use eframe::egui::{self, Color32, RichText};
 use egui_plot::{AxisHints, Line, LineStyle, Plot, log_grid_spacer};
 
-use crate::optics::{Astigmatism, PowerVector};
-use crate::study::Outcome;
+use keratoplan_core::optics::{Astigmatism, PowerVector};
+use keratoplan_core::study::Outcome;
 
 use super::state::Planner;
 
-use crate::optics::keratometry::{AXIS_FROM_D, at_axis, axis_text};
+use keratoplan_core::optics::keratometry::{AXIS_FROM_D, at_axis, axis_text};
 
 /// The numbers of one result, in rows (label, value).
 pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
-    let k = |s: &crate::optics::keratometry::SimK| {
+    let k = |s: &keratoplan_core::optics::keratometry::SimK| {
         format!("{:.2} / {:.2} D{}", s.k1_d, s.k2_d, at_axis(s.cylinder_d, s.steep_axis_deg))
     };
-    let pv = |s: &crate::optics::keratometry::SimK| {
+    let pv = |s: &keratoplan_core::optics::keratometry::SimK| {
         let p = PowerVector::from_sim_k(s);
         format!("J0 {:+.2}, J45 {:+.2} D", p.j0_d, p.j45_d)
     };
@@ -58,8 +58,8 @@ pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
 }
 
 /// How the two models were solved, in a table cell's width.
-fn solver_label(s: &crate::study::Solvers) -> String {
-    use crate::fem::Method;
+fn solver_label(s: &keratoplan_core::study::Solvers) -> String {
+    use keratoplan_core::fem::Method;
     match (s.intact, s.incised) {
         (Method::PreconditionedCg { iterations: a }, Method::PreconditionedCg { iterations: b }) => {
             format!("f32 Cholesky + CG, {a}/{b} it.")
@@ -208,10 +208,10 @@ pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) -> Option<f32> {
 #[cfg(test)]
 mod tests {
     use super::{at_axis, axis_text, meridian_profiles};
-    use crate::cornea::eye::Eye;
-    use crate::mesh::Resolution;
-    use crate::plan::Preset;
-    use crate::study::{SimulationOptions, simulate};
+    use keratoplan_core::cornea::eye::Eye;
+    use keratoplan_core::mesh::Resolution;
+    use keratoplan_core::plan::Preset;
+    use keratoplan_core::study::{SimulationOptions, simulate};
 
     #[test]
     fn an_axis_is_shown_only_for_a_cylinder_over_the_mesh_noise() {
@@ -239,7 +239,7 @@ mod tests {
         // One arc at 50 deg: astigmatic, steep near 140 deg, and not symmetric under a half turn.
         let arc = r#"{"version": 1, "name": "one arc", "incisions": [{"type": "arcuate", "optical_zone_mm": 7.0,
             "arc_deg": 40, "axis_deg": 50, "paired": false, "depth_fraction": 0.9}]}"#;
-        let arc = crate::plan::parse_plan("one arc", arc).expect("a plan");
+        let arc = keratoplan_core::plan::parse_plan("one arc", arc).expect("a plan");
         let arcs = simulate(&eye, &arc, &options, None).expect("the arc solves");
         let k = arcs.sim_k_after;
         assert!(k.cylinder_d > 0.1 && k.steep_axis_deg > 90.0, "{k:?}");

@@ -82,7 +82,7 @@ impl PlannerApp {
         if done && !failed {
             if let Some(span) = self.options.frame_report {
                 if self.frame_report.is_none() {
-                    self.planner.apply_preset(crate::plan::Preset::Rk8);
+                    self.planner.apply_preset(keratoplan_core::plan::Preset::Rk8);
                     self.frame_report = Some((Instant::now(), None, vec![]));
                 }
                 if let Some((began, last, intervals)) = self.frame_report.as_mut() {

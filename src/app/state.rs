@@ -6,13 +6,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use crate::cornea::{
+use keratoplan_core::cornea::{
     Eye, IOP_MMHG_RANGE, Material, POISSON_RANGE, SchematicEye, YOUNG_MPA_RANGE, eye_with_topography, load_patient,
 };
-use crate::error::Error;
-use crate::mesh::Resolution;
-use crate::plan::{Depth, Incision, Plan, Preset, cuts_for};
-use crate::study::{Outcome, SimulationOptions};
+use keratoplan_core::error::Error;
+use keratoplan_core::mesh::Resolution;
+use keratoplan_core::plan::{Depth, Incision, Plan, Preset, cuts_for};
+use keratoplan_core::study::{Outcome, SimulationOptions};
 
 use super::document::{Autosave, EyeSettings, PlanDocument, Session, SessionPlan};
 use super::tools::{Snap, Tool};
@@ -165,7 +165,7 @@ pub struct Planner {
     /// An autosave left by a run that did not exit cleanly, offered back to the user.
     pub recovered: Option<Session>,
     /// View and displacement scale the workers build scenes for (the viewport's current ones).
-    pub scene_hint: Option<(crate::render::View, f64)>,
+    pub scene_hint: Option<(keratoplan_render::View, f64)>,
     /// The eye as read from its schematic, patient file and topography, before the panel's material, IOP
     /// and boundary: changing those does not read the files again (a file moved or deleted since it was
     /// loaded would otherwise refuse an IOP change, and one edited since would change the cornea unasked).
@@ -880,6 +880,9 @@ fn check_range(what: &str, v: f64, (lo, hi): (f64, f64), unit: &str) -> Result<(
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(Error::Invalid(format!("{what} = {} {unit} is outside {lo}..{hi} {unit}", crate::error::shown(v))))
+        Err(Error::Invalid(format!(
+            "{what} = {} {unit} is outside {lo}..{hi} {unit}",
+            keratoplan_core::error::shown(v)
+        )))
     }
 }

@@ -2,7 +2,7 @@
 //! incision (with snapping to 5 degree meridians and to the optical-zone circle), and a selected incision
 //! offers handles that move or resize it. No egui types here, so all of it is unit-tested.
 
-use crate::plan::{Depth, Incision};
+use keratoplan_core::plan::{Depth, Incision};
 
 /// What a drag in the viewport does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -319,7 +319,7 @@ pub fn incision_near(incisions: &[Incision], p: [f64; 2], tolerance_mm: f64) -> 
         for path in paths {
             let pts = path.sample(0.05);
             for w in pts.windows(2) {
-                let d = crate::plan::point_segment_distance(p, w[0], w[1]);
+                let d = keratoplan_core::plan::point_segment_distance(p, w[0], w[1]);
                 if d <= tolerance_mm && best.is_none_or(|(_, bd)| d < bd) {
                     best = Some((k, d));
                 }

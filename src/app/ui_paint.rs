@@ -4,10 +4,8 @@
 //! Why: egui-wgpu 0.37's fragment shader keeps a branch for reproducible test images (four texel loads
 //! with integer wrap arithmetic), chosen by a uniform. A GPU skips it; Mesa 22.3's lavapipe, the software
 //! rasterizer this program runs on without a GPU, runs both sides of a branch for every pixel, and the
-//! integer remainders are done lane by lane. Hovering over the 1280x800 window (per-thread CPU over 5 s,
-//! no solve running): llvmpipe spent 34.7 ms a frame with egui-wgpu's shader and 8.4 ms with this pipeline
-//! (`shaders/ui.wgsl`, one sample a pixel); the map follows a drag in 174-180 ms instead of 216-226 (medians
-//! of ten, real window, run interleaved, with the XTest script that `benches/window.rs` has replaced).
+//! integer remainders are done lane by lane. Hovering over the window, llvmpipe spent about four times as
+//! much CPU a frame with egui-wgpu's shader as with this pipeline (`shaders/ui.wgsl`, one sample a pixel).
 //!
 //! How: at the end of the frame's UI, the shapes of the layer the planner draws into are taken out of
 //! egui's paint list and tessellated here (the work eframe would do with them), and the list gets paint
@@ -381,8 +379,8 @@ mod tests {
     use super::*;
     use crate::app::blit::Blit;
     use crate::app::blit::tests::{clear_pass, source_texture, target_texture};
-    use crate::render::{Frame, Gpu, Renderer};
     use eframe::egui::{Color32, ColorImage, Pos2, TextureOptions, Vec2, pos2, vec2};
+    use keratoplan_render::{Frame, Gpu, Renderer};
 
     const W: u32 = 360;
     const H: u32 = 240;

@@ -6,10 +6,10 @@ use std::sync::Arc;
 use eframe::egui::{self, Color32, Pos2, Rect, Sense, Stroke, StrokeKind, Vec2};
 use eframe::egui_wgpu;
 
-use crate::mesh::Resolution;
-use crate::optics::ColourScale;
-use crate::plan::Incision;
-use crate::render::{Camera, CameraKind, Frame, Gpu, Renderer, Scene, View};
+use keratoplan_core::mesh::Resolution;
+use keratoplan_core::optics::ColourScale;
+use keratoplan_core::plan::Incision;
+use keratoplan_render::{Camera, CameraKind, Frame, Gpu, Renderer, Scene, View};
 
 use super::blit::{Blit, BlitSource};
 use super::pick::{Projection, surface_point};
@@ -106,7 +106,7 @@ const HEIGHT_LATTICE_MM: f64 = 0.01;
 impl Heights {
     /// The drawn point over planar `p`: on the scene's displaced, exaggerated surface where there is a
     /// scene, else on the eye's reference surface.
-    fn point(&mut self, scene: Option<&Arc<Scene>>, eye: &crate::cornea::Eye, p: [f64; 2]) -> [f64; 3] {
+    fn point(&mut self, scene: Option<&Arc<Scene>>, eye: &keratoplan_core::cornea::Eye, p: [f64; 2]) -> [f64; 3] {
         let Some(scene) = scene.filter(|s| s.displacement_scale != 0.0) else { return surface_point(eye, p) };
         if !self.scene.as_ref().is_some_and(|s| Arc::ptr_eq(s, scene)) || self.delta.len() > 200_000 {
             self.scene = Some(Arc::clone(scene));
@@ -459,12 +459,17 @@ fn select_at(planner: &mut Planner, k: usize, response: &egui::Response, pick: &
 /// Screen position of a planar point of the reference surface in the last drawn panel rect (tests drive
 /// the mouse with this). In the top view it is also the drawn surface's point (the view is along z); in
 /// the 3D view the drawn surface is displaced and exaggerated (`Scene::displaced_point`).
-pub fn panel_point(rect: Rect, settings: &ViewSettings, eye: &crate::cornea::Eye, p: [f64; 2]) -> Option<Pos2> {
+pub fn panel_point(
+    rect: Rect,
+    settings: &ViewSettings,
+    eye: &keratoplan_core::cornea::Eye,
+    p: [f64; 2],
+) -> Option<Pos2> {
     let proj = Projection::new(&settings.camera, rect.width(), rect.height());
     to_screen(rect, &proj, surface_point(eye, p))
 }
 
 /// Description of an incision for the editor list.
 pub fn incision_label(i: usize, inc: &Incision) -> String {
-    format!("{}. {}", i + 1, crate::plan::describe_incision(inc))
+    format!("{}. {}", i + 1, keratoplan_core::plan::describe_incision(inc))
 }

@@ -9,11 +9,11 @@ use std::sync::{Arc, Condvar, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use crate::cornea::Eye;
-use crate::mesh::Resolution;
-use crate::plan::Plan;
-use crate::render::{Scene, View};
-use crate::study::{Outcome, SimulationError, SimulationOptions, simulate_reusing};
+use keratoplan_core::cornea::Eye;
+use keratoplan_core::mesh::Resolution;
+use keratoplan_core::plan::Plan;
+use keratoplan_core::study::{Outcome, SimulationError, SimulationOptions, simulate_reusing};
+use keratoplan_render::{Scene, View};
 
 /// One simulation request; `revision` grows with every edit of the plan or the eye.
 #[derive(Debug, Clone)]

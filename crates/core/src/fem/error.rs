@@ -1,0 +1,31 @@
+//! What a finite-element solve can fail with.
+
+use std::sync::atomic::AtomicBool;
+
+use super::solve::MAX_RELATIVE_RESIDUAL;
+
+/// Why a model could not be solved.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FemError {
+    #[error("{0}")]
+    Singular(String),
+    #[error("the linear solve is inaccurate: relative residual {0:.2e} exceeds {MAX_RELATIVE_RESIDUAL:.0e}")]
+    Residual(f64),
+    #[error("ordering failed: {0}")]
+    Ordering(String),
+    #[error("factorisation failed: {0}")]
+    Factorisation(String),
+    #[error("invalid model: {0}")]
+    Invalid(String),
+    #[error("cancelled")]
+    Cancelled,
+}
+
+/// `FemError::Cancelled` once the flag is set: called between the stages of a solve, so a solve nobody waits
+/// for stops within one of them.
+pub fn check_cancel(cancel: Option<&AtomicBool>) -> Result<(), FemError> {
+    match cancel {
+        Some(c) if c.load(std::sync::atomic::Ordering::Relaxed) => Err(FemError::Cancelled),
+        _ => Ok(()),
+    }
+}

@@ -1,0 +1,222 @@
+//! One inflation from mesh to displacements: the unknowns ordered, the pattern and its symbolic analysis,
+//! the assembly and the load, then the factorisation and the solve, with the time of each stage.
+
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use faer::Par;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::assembly::assemble_many;
+use super::dofs::{DofMap, State};
+use super::error::{FemError, check_cancel};
+use super::loads::pressure_forces;
+use super::material::LinearElastic;
+use super::ordering::{self, FillOrdering};
+use super::pattern::{self, Pattern};
+use super::solve::{Method, SymbolicSystem};
+use super::store::ElementMatrices;
+use crate::cornea::{Eye, Material};
+use crate::mesh::Mesh;
+
+/// Seconds spent per stage of one solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct SolveTimings {
+    pub pattern_s: f64,
+    pub symbolic_s: f64,
+    /// The assembly pass, shared by the models prepared together (`prepare_many`).
+    pub assemble_s: f64,
+    pub factor_solve_s: f64,
+}
+
+/// Displacements of one inflation and what they were computed from.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    pub state: State,
+    pub displacements: Vec<[f64; 3]>,
+    pub unknowns: usize,
+    pub relative_residual: f64,
+    pub factor_nnz: usize,
+    /// The ordering actually used (`Auto` resolved).
+    pub ordering: FillOrdering,
+    /// How the system was solved.
+    pub method: Method,
+    pub timings: SolveTimings,
+}
+
+/// Validated elastic constants (E, nu) of the eye's material.
+pub fn elastic_constants(eye: &Eye) -> Result<(f64, f64), FemError> {
+    let Material::Linear { young_mpa, poisson } = eye.material;
+    if !(young_mpa.is_finite() && young_mpa > 0.0) {
+        return Err(FemError::Invalid(format!("Young's modulus {young_mpa} MPa must be positive")));
+    }
+    if !(poisson.is_finite() && (0.0..0.5).contains(&poisson)) {
+        return Err(FemError::Invalid(format!("Poisson's ratio {poisson} must lie in [0, 0.5)")));
+    }
+    if !(eye.iop_mmhg.is_finite() && eye.iop_mmhg > 0.0) {
+        return Err(FemError::Invalid(format!("IOP {} mmHg must be positive", eye.iop_mmhg)));
+    }
+    Ok((young_mpa, poisson))
+}
+
+/// Inflate the mesh (intact or incised) by the eye's IOP, on all cores: the factorisation's subtrees side by
+/// side, then its top with parallel dense kernels (`numeric`).
+pub fn inflate(mesh: &Mesh, eye: &Eye, state: State, ordering: FillOrdering) -> Result<Solution, FemError> {
+    let mut dofs = DofMap::new(mesh, eye, state);
+    inflate_with(mesh, eye, &mut dofs, ordering, Par::rayon(0))
+}
+
+/// Inflate with a given map of unknowns (boundary conditions and ties; renumbered in elimination order);
+/// `par` is the factorisation's parallelism (sequential when two inflations run side by side).
+pub fn inflate_with(
+    mesh: &Mesh,
+    eye: &Eye,
+    dofs: &mut DofMap,
+    ordering: FillOrdering,
+    par: Par,
+) -> Result<Solution, FemError> {
+    prepare(mesh, eye, dofs, ordering)?.factor_and_solve(dofs, par, None)
+}
+
+/// An assembled linear system waiting for its factorisation: pattern, symbolic analysis, stiffness values
+/// and load. Preparing is light on memory, factoring is not, so two models can be prepared side by side
+/// and factored one after the other.
+pub struct Prepared {
+    system: SymbolicSystem,
+    values: Vec<f64>,
+    rhs: Vec<f64>,
+    timings: SolveTimings,
+}
+
+/// Pattern, symbolic analysis, assembly and load of one inflation (`dofs` renumbered in elimination order).
+pub fn prepare(mesh: &Mesh, eye: &Eye, dofs: &mut DofMap, ordering: FillOrdering) -> Result<Prepared, FemError> {
+    prepare_one(mesh, eye, dofs, ordering, None, None)
+}
+
+/// `prepare_many` for one model.
+pub fn prepare_one(
+    mesh: &Mesh,
+    eye: &Eye,
+    dofs: &mut DofMap,
+    ordering: FillOrdering,
+    integrated: Option<&ElementMatrices>,
+    cancel: Option<&AtomicBool>,
+) -> Result<Prepared, FemError> {
+    let mut prepared = prepare_many(mesh, eye, &mut [dofs], ordering, integrated, cancel);
+    prepared.pop().unwrap_or_else(|| Err(FemError::Invalid("preparing lost the model".into())))
+}
+
+/// Order the unknowns of `dofs` for the factorisation (`ordering` resolved by size), renumber them in that
+/// order, and build the pattern and its symbolic factorisation, with the time of each part.
+///
+/// `cancel` is checked between these steps, so a model nobody waits for stops within one of them.
+pub fn analyse(
+    mesh: &Mesh,
+    dofs: &mut DofMap,
+    ordering: FillOrdering,
+    cancel: Option<&AtomicBool>,
+) -> Result<(SymbolicSystem, SolveTimings), FemError> {
+    let t0 = Instant::now();
+    let graph = pattern::group_adjacency(mesh, dofs);
+    check_cancel(cancel)?;
+    let t1 = Instant::now();
+    let ordering = ordering.resolve(dofs.unknowns);
+    // Only nested dissection reads the columns.
+    let columns = if ordering == FillOrdering::NestedDissection { dofs.group_columns(mesh) } else { Vec::new() };
+    let order = ordering::order_groups(&graph, &dofs.group_size, &columns, ordering)?;
+    dofs.renumber(&order);
+    check_cancel(cancel)?;
+    let t2 = Instant::now();
+    let pattern = Pattern::from_groups(pattern::relabel_groups(graph, &order), dofs);
+    check_cancel(cancel)?;
+    let t3 = Instant::now();
+    let system = SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, ordering)?;
+    let timings = SolveTimings {
+        pattern_s: (t1 - t0).as_secs_f64() + (t3 - t2).as_secs_f64(),
+        symbolic_s: (t2 - t1).as_secs_f64() + t3.elapsed().as_secs_f64(),
+        ..SolveTimings::default()
+    };
+    Ok((system, timings))
+}
+
+/// `prepare` for several models of one mesh (the intact and the incised cornea): orderings, patterns and
+/// symbolic analyses side by side, then one assembly pass that integrates each element once for all of
+/// them (or reads its matrix from `integrated`, made for this mesh and the eye's material). Each model's unknowns are renumbered in its elimination order, so the factorisation reads the
+/// matrix as assembled. One result per model, in order.
+///
+/// `cancel` is checked inside the analyses, between them and the assembly, and between assembly batches.
+pub fn prepare_many(
+    mesh: &Mesh,
+    eye: &Eye,
+    dofs: &mut [&mut DofMap],
+    ordering: FillOrdering,
+    integrated: Option<&ElementMatrices>,
+    cancel: Option<&AtomicBool>,
+) -> Vec<Result<Prepared, FemError>> {
+    let (e, nu) = match elastic_constants(eye) {
+        Ok(c) => c,
+        Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
+    };
+    let analysed: Vec<Result<(SymbolicSystem, SolveTimings), FemError>> =
+        dofs.par_iter_mut().map(|dofs| analyse(mesh, dofs, ordering, cancel)).collect();
+    if let Err(err) = check_cancel(cancel) {
+        return dofs.iter().map(|_| Err(err.clone())).collect();
+    }
+    let t2 = Instant::now();
+    let law = LinearElastic::new(e, nu);
+    let ready: Vec<(&DofMap, &SymbolicSystem)> =
+        dofs.iter().zip(&analysed).filter_map(|(d, a)| a.as_ref().ok().map(|(s, _)| (&**d, s))).collect();
+    let pairs: Vec<(&DofMap, &Pattern)> = ready.iter().map(|(d, s)| (*d, &s.pattern)).collect();
+    let mut values = match assemble_many(mesh, &pairs, &law, integrated, cancel) {
+        Ok(values) => values.into_iter(),
+        Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
+    };
+    let forces = pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa());
+    let assemble_s = t2.elapsed().as_secs_f64();
+    dofs.iter()
+        .zip(analysed)
+        .map(|(dofs, analysed)| {
+            let (mut system, mut timings) = analysed?;
+            system.pattern.release_assembly_index();
+            timings.assemble_s = assemble_s;
+            let values = values.next().ok_or_else(|| FemError::Invalid("assembly lost a model".into()))?;
+            Ok(Prepared { system, values, rhs: dofs.gather(&forces), timings })
+        })
+        .collect()
+}
+
+impl Prepared {
+    /// Non-zeros its Cholesky factor will have.
+    pub fn factor_nnz(&self) -> usize {
+        self.system.factor_nnz()
+    }
+
+    /// Floating-point operations of its numeric factorisation.
+    pub fn factor_flops(&self) -> f64 {
+        self.system.factor_flops()
+    }
+
+    /// Its single-precision factorisation and one triangular solve, timed alone (`keratoplan bench`).
+    pub fn time_single_factor_and_solve(&self, par: Par) -> Result<(f64, f64), FemError> {
+        self.system.time_single_factor_and_solve(&self.values, par)
+    }
+
+    /// Factor, solve, check the residual and expand to nodal displacements.
+    pub fn factor_and_solve(self, dofs: &DofMap, par: Par, cancel: Option<&AtomicBool>) -> Result<Solution, FemError> {
+        let t3 = Instant::now();
+        let (mut x, residual, method) = self.system.solve(&self.values, &[self.rhs], par, cancel)?;
+        let mut timings = self.timings;
+        timings.factor_solve_s = t3.elapsed().as_secs_f64();
+        Ok(Solution {
+            state: dofs.state,
+            displacements: dofs.expand(&x.remove(0)),
+            unknowns: dofs.unknowns,
+            relative_residual: residual,
+            factor_nnz: self.system.factor_nnz(),
+            ordering: self.system.ordering,
+            method,
+            timings,
+        })
+    }
+}

@@ -1,0 +1,130 @@
+//! The model as an Abaqus/CalculiX input deck that `ccx` runs as it is: nodes, C3D6/C3D15 elements (same
+//! node order as ours), the material, the limbal boundary (*BOUNDARY when clamped; the hinge as *EQUATION
+//! tying each limbal node to a rotation node per column), the IOP as *DLOAD on the posterior faces, node
+//! set APEX, and *NODE PRINT of U.
+//!
+//! ccx's C3D6 is the plain 6-node wedge: no B-bar and no incompatible modes (`element`), so for a preview
+//! (linear) model ccx answers stiffer than keratoplan; the two agree for quadratic wedges (C3D15).
+
+use std::fmt::Write as _;
+
+use super::dofs::{DofMap, State};
+use super::{FemError, elastic_constants};
+use crate::cornea::Eye;
+use crate::mesh::{ElementOrder, Mesh};
+
+/// The deck as text. Node i of the mesh is node i + 1 of the deck; hinge rotation nodes follow.
+pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<String, FemError> {
+    let (e, nu) = elastic_constants(eye)?;
+    let dofs = DofMap::new(mesh, eye, state);
+    let id = |v: usize| match state {
+        State::Intact => mesh.node_info[v].original + 1,
+        State::Incised => v + 1,
+    };
+    let used: Vec<bool> = {
+        let mut u = vec![false; mesh.nodes.len()];
+        for &v in &mesh.elements {
+            u[id(v) - 1] = true;
+        }
+        u
+    };
+    let mut s = String::with_capacity(mesh.nodes.len() * 60 + mesh.element_count() * 100);
+    let _ = writeln!(s, "** keratoplan {state:?} model");
+    let _ = writeln!(s, "** {}", label.replace('\n', " "));
+    let _ = writeln!(s, "** units: mm, N, MPa; IOP {} mmHg = {:.6e} MPa", eye.iop_mmhg, eye.iop_mpa());
+    s.push_str("*HEADING\nkeratoplan cornea under intraocular pressure\n*NODE, NSET=NALL\n");
+    for (v, x) in mesh.nodes.iter().enumerate() {
+        if used[v] {
+            let _ = writeln!(s, "{}, {:.12e}, {:.12e}, {:.12e}", v + 1, x[0], x[1], x[2]);
+        }
+    }
+    let first_rotation_node = mesh.nodes.len() + 1;
+    for (c, col) in dofs.columns.iter().enumerate() {
+        let p = col.pivot;
+        let _ = writeln!(s, "{}, {:.12e}, {:.12e}, {:.12e}", first_rotation_node + c, p[0], p[1], p[2]);
+    }
+    let ty = match mesh.order {
+        ElementOrder::Linear => "C3D6",
+        ElementOrder::Quadratic => "C3D15",
+    };
+    let _ = writeln!(s, "*ELEMENT, TYPE={ty}, ELSET=EALL");
+    for el in 0..mesh.element_count() {
+        let _ = write!(s, "{}", el + 1);
+        for &v in mesh.element(el) {
+            let _ = write!(s, ", {}", id(v));
+        }
+        s.push('\n');
+    }
+    let _ = writeln!(s, "*NSET, NSET=APEX\n{}", id(mesh.apex_node()));
+    let _ = writeln!(s, "*MATERIAL, NAME=STROMA\n*ELASTIC\n{e:.9e}, {nu:.9e}");
+    s.push_str("*SOLID SECTION, ELSET=EALL, MATERIAL=STROMA\n");
+    let limbal = mesh.limbal_nodes();
+    match eye.boundary {
+        crate::cornea::Boundary::Clamped => {
+            s.push_str("*BOUNDARY\n");
+            for v in limbal {
+                let _ = writeln!(s, "{}, 1, 3, 0.0", id(v));
+            }
+        }
+        crate::cornea::Boundary::Hinged => {
+            // Each column rotates rigidly about the ring tangent: u = theta * lever, theta the first degree
+            // of freedom of the column's rotation node (its other two are fixed).
+            let mut fixed = Vec::new();
+            s.push_str("*EQUATION\n");
+            for (c, col) in dofs.columns.iter().enumerate() {
+                let r = first_rotation_node + c;
+                for (v, lever) in &col.nodes {
+                    let scale = (lever[0] * lever[0] + lever[1] * lever[1] + lever[2] * lever[2]).sqrt();
+                    for (k, &l) in lever.iter().enumerate() {
+                        if l.abs() <= 1e-12 * scale.max(1e-12) {
+                            fixed.push((id(*v), k + 1));
+                        } else {
+                            let _ = writeln!(s, "2\n{}, {}, 1.0, {}, 1, {:.12e}", id(*v), k + 1, r, -l);
+                        }
+                    }
+                }
+            }
+            s.push_str("*BOUNDARY\n");
+            for c in 0..dofs.columns.len() {
+                let _ = writeln!(s, "{}, 2, 3, 0.0", first_rotation_node + c);
+            }
+            for (n, k) in fixed {
+                let _ = writeln!(s, "{n}, {k}, {k}, 0.0");
+            }
+        }
+    }
+    s.push_str("*STEP\n*STATIC\n*DLOAD\n");
+    for f in mesh.posterior_faces() {
+        // Face 1 of C3D6/C3D15 is the bottom triangle (nodes 1-2-3): the posterior surface.
+        let _ = writeln!(s, "{}, P1, {:.12e}", f.element + 1, eye.iop_mpa());
+    }
+    s.push_str("*NODE PRINT, NSET=APEX\nU\n*NODE PRINT, NSET=NALL\nU\n*END STEP\n");
+    Ok(s)
+}
+
+/// Parse the displacement table(s) of a ccx .dat file: node id -> (ux, uy, uz), last occurrence wins.
+pub fn parse_ccx_displacements(dat: &str) -> std::collections::HashMap<usize, [f64; 3]> {
+    let mut out = std::collections::HashMap::new();
+    let mut in_table = false;
+    for line in dat.lines() {
+        let t = line.trim();
+        if t.starts_with("displacements") {
+            in_table = true;
+            continue;
+        }
+        if !in_table || t.is_empty() {
+            continue;
+        }
+        let cols: Vec<&str> = t.split_whitespace().collect();
+        if cols.len() == 4 {
+            if let (Ok(n), Ok(a), Ok(b), Ok(c)) =
+                (cols[0].parse::<usize>(), cols[1].parse::<f64>(), cols[2].parse::<f64>(), cols[3].parse::<f64>())
+            {
+                out.insert(n, [a, b, c]);
+                continue;
+            }
+        }
+        in_table = false;
+    }
+    out
+}

@@ -1,0 +1,33 @@
+//! Linear finite elements: wedge elements, materials, the limbal boundary conditions, the intraocular
+//! pressure, and the sparse Cholesky solve with its residual checked.
+//!
+//! The arrows go one way: `pattern` -> `ordering` -> `numeric` (the supernodal Cholesky) -> `solve`;
+//! `element` and `material` -> `store` -> `assembly`; all of them -> `inflate`, which runs one model from mesh
+//! to displacements. `error` sits below everything.
+
+pub mod assembly;
+pub mod dofs;
+pub mod element;
+mod error;
+mod inflate;
+pub mod inp;
+pub mod loads;
+pub mod material;
+pub mod numeric;
+mod ordering;
+pub mod pattern;
+mod solve;
+mod store;
+mod stress;
+
+pub use dofs::{DofMap, State};
+pub use error::{FemError, check_cancel};
+pub use faer::Par;
+pub use inflate::{
+    Prepared, Solution, SolveTimings, analyse, elastic_constants, inflate, inflate_with, prepare, prepare_many,
+    prepare_one,
+};
+pub use ordering::{AUTO_ND_FROM_UNKNOWNS, FillOrdering, order_groups};
+pub use solve::{MAX_RELATIVE_RESIDUAL, Method, SymbolicSystem};
+pub use store::ElementMatrices;
+pub use stress::max_principal_stress;

@@ -1,0 +1,50 @@
+//! Stresses recovered from a solution.
+
+use rayon::prelude::*;
+
+use super::element;
+use super::error::FemError;
+use super::inflate::elastic_constants;
+use super::material::{self, LinearElastic};
+use super::store::ElementMatrices;
+use crate::cornea::Eye;
+use crate::mesh::Mesh;
+
+/// Maximum principal stress (MPa) at each element's centroid. With `integrated` (made for this mesh and
+/// material) holding stress maps, each element's stress is its map times its displacements, not a
+/// recovery from its kinematics.
+pub fn max_principal_stress(
+    mesh: &Mesh,
+    eye: &Eye,
+    u: &[[f64; 3]],
+    integrated: Option<&ElementMatrices>,
+) -> Result<Vec<f64>, FemError> {
+    let (e, nu) = elastic_constants(eye)?;
+    let law = LinearElastic::new(e, nu);
+    let maps = integrated.and_then(|m| m.stress_maps(mesh.element_count(), &law));
+    let stresses: Option<Vec<f64>> = (0..mesh.element_count())
+        .into_par_iter()
+        .map(|el| {
+            let nodes = mesh.element(el);
+            let mut ue = [[0.0; 3]; element::MAX_NODES];
+            for (x, &v) in ue.iter_mut().zip(nodes) {
+                *x = u[v];
+            }
+            let s = match maps {
+                Some(maps) => {
+                    let map = &maps[el * element::LINEAR_STRESS_OPERATOR..(el + 1) * element::LINEAR_STRESS_OPERATOR];
+                    let (flat, cols) = (ue[..6].iter().flatten(), element::LINEAR_STRESS_OPERATOR / 6);
+                    Some(std::array::from_fn(|r| {
+                        map[r * cols..(r + 1) * cols].iter().zip(flat.clone()).map(|(a, b)| a * b).sum()
+                    }))
+                }
+                None => {
+                    let (coords, n) = mesh.element_coords(el);
+                    element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords[..n], &ue[..n], &law)
+                }
+            };
+            Some(material::principal_values(s?)[0])
+        })
+        .collect();
+    stresses.ok_or_else(|| FemError::Invalid(format!("{law:?}: no stress recovery for this law")))
+}

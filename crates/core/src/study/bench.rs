@@ -1,0 +1,184 @@
+//! `keratoplan bench`: the speed and memory figures the issues ask for, as a table.
+
+use std::time::Instant;
+
+use crate::cornea::Eye;
+use crate::fem::{self, FillOrdering, State};
+use crate::mesh::{self, ElementOrder, MeshOptions, Resolution};
+use crate::plan::Preset;
+
+use super::{SimulationOptions, simulate};
+
+/// One row of the table.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct BenchRow {
+    pub case: String,
+    pub unknowns: usize,
+    pub runs: usize,
+    pub median_s: f64,
+    pub min_s: f64,
+    /// Peak resident memory of the process after this case (MiB); cases run smallest first, so this is
+    /// the peak of this case or an earlier, smaller one.
+    pub peak_rss_mib: Option<f64>,
+}
+
+/// Peak resident set size so far (Linux /proc), MiB.
+pub fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
+}
+
+/// Unknowns, median and minimum time (s) of one case.
+type Timed = (usize, f64, f64);
+
+fn time_runs(runs: usize, mut f: impl FnMut() -> Result<usize, String>) -> Result<Timed, String> {
+    let mut times = Vec::with_capacity(runs);
+    let mut unknowns = 0;
+    for _ in 0..runs.max(1) {
+        let t = Instant::now();
+        unknowns = f()?;
+        times.push(t.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    Ok((unknowns, times[times.len() / 2], times[0]))
+}
+
+/// Median and minimum of each stage of a simulate over runs; stages the two inflations run side by side
+/// report the slower of the two.
+fn stage_rows(runs: &[super::Timings]) -> Vec<(&'static str, (f64, f64))> {
+    let stat = |f: &dyn Fn(&super::Timings) -> f64| {
+        let mut v: Vec<f64> = runs.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        (v.get(v.len() / 2).copied().unwrap_or(0.0), v.first().copied().unwrap_or(0.0))
+    };
+    vec![
+        ("mesh", stat(&|t| t.mesh_s)),
+        ("pattern", stat(&|t| t.intact.pattern_s.max(t.incised.pattern_s))),
+        ("symbolic analysis", stat(&|t| t.intact.symbolic_s.max(t.incised.symbolic_s))),
+        ("assembly (both models)", stat(&|t| t.intact.assemble_s)),
+        ("factor + solve", stat(&|t| t.intact.factor_solve_s.max(t.incised.factor_solve_s))),
+        ("optics", stat(&|t| t.optics_s)),
+    ]
+}
+
+/// Median and minimum of `times`.
+fn median_min(mut times: Vec<f64>) -> (f64, f64) {
+    times.sort_by(f64::total_cmp);
+    (times.get(times.len() / 2).copied().unwrap_or(f64::NAN), times.first().copied().unwrap_or(f64::NAN))
+}
+
+/// What this machine's cores reach and what the standard factorisation asks of them: a dense f32 matrix
+/// product on one core (the fastest kernel the factorisation uses), the incised RK 4 model's f32
+/// factorisation alone on all cores with its operation count, and one triangular solve with it (it reads
+/// the whole factor twice, so its rate is the memory bandwidth it gets). Rows of (case, (unknowns, median,
+/// min)).
+fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String, Timed)>, String> {
+    use faer::linalg::matmul::matmul;
+    let size = 2048;
+    let a = faer::Mat::<f32>::from_fn(size, size, |i, j| ((i * 7 + j * 13) % 17) as f32 / 17.0);
+    let b = faer::Mat::<f32>::from_fn(size, size, |i, j| ((i * 5 + j * 3) % 11) as f32 / 11.0);
+    let mut c = faer::Mat::<f32>::zeros(size, size);
+    let mut times = Vec::new();
+    for _ in 0..runs.max(1) {
+        let t = Instant::now();
+        matmul(c.as_mut(), faer::Accum::Replace, a.as_ref(), b.as_ref(), 1.0, fem::Par::Seq);
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let dense = median_min(times);
+    let dense_flops = 2.0 * (size as f64).powi(3);
+    let mut dofs = fem::DofMap::new(mesh, eye, State::Incised);
+    let prepared = fem::prepare(mesh, eye, &mut dofs, FillOrdering::NestedDissection).map_err(|e| e.to_string())?;
+    let (mut factor, mut solve) = (Vec::new(), Vec::new());
+    for _ in 0..runs.max(1) {
+        let (f, s) = prepared.time_single_factor_and_solve(fem::Par::rayon(0)).map_err(|e| e.to_string())?;
+        factor.push(f);
+        solve.push(s);
+    }
+    let (factor, solve) = (median_min(factor), median_min(solve));
+    let (flops, entries) = (prepared.factor_flops(), prepared.factor_nnz());
+    Ok(vec![
+        (
+            format!(
+                "reference: dense f32 matrix product {size}^3, one core ({:.0} GFLOP/s)",
+                dense_flops / dense.0 * 1e-9
+            ),
+            (0, dense.0, dense.1),
+        ),
+        (
+            format!(
+                "factor f32 alone: RK4 incised, standard, {flops:.3e} flop ({:.0} GFLOP/s)",
+                flops / factor.0 * 1e-9
+            ),
+            (dofs.unknowns, factor.0, factor.1),
+        ),
+        (
+            format!(
+                "one f32 triangular solve: {:.1}M factor entries ({:.1} GB/s)",
+                entries as f64 * 1e-6,
+                2.0 * 4.0 * entries as f64 / solve.0 * 1e-9
+            ),
+            (dofs.unknowns, solve.0, solve.1),
+        ),
+    ])
+}
+
+/// Run the benchmark cases on the default eye; `standard` adds the standard-mesh cases (slow).
+pub fn run(runs: usize, standard: bool, mut report: impl FnMut(&BenchRow)) -> Result<Vec<BenchRow>, String> {
+    let eye = Eye::default_eye();
+    let mut rows = Vec::new();
+    let mut push = |case: &str, runs: usize, r: Timed| {
+        let row = BenchRow {
+            case: case.into(),
+            unknowns: r.0,
+            runs,
+            median_s: r.1,
+            min_s: r.2,
+            peak_rss_mib: peak_rss_mib(),
+        };
+        report(&row);
+        rows.push(row);
+    };
+    let rk8 = Preset::Rk8.plan();
+    let rk4 = Preset::Rk4.plan();
+    let opts = MeshOptions::new(Resolution::Standard, ElementOrder::Quadratic);
+    push(
+        "mesh: RK8, standard, quadratic",
+        runs,
+        time_runs(runs, || mesh::build(&eye, &rk8, &opts).map(|m| 3 * m.nodes.len()).map_err(|e| e.to_string()))?,
+    );
+    let preview = SimulationOptions::new(Resolution::Preview);
+    let mut stages = Vec::new();
+    let r = time_runs(runs, || {
+        let o = simulate(&eye, &rk4, &preview, None).map_err(|e| e.to_string())?;
+        stages.push(o.timings_s);
+        Ok(o.unknowns)
+    })?;
+    push("simulate: RK4, preview (linear), both inflations + map", runs, r);
+    for (name, rows) in stage_rows(&stages) {
+        push(&format!("  stage: {name}"), runs, (r.0, rows.0, rows.1));
+    }
+    if standard {
+        let m = mesh::build(&eye, &rk4, &opts).map_err(|e| e.to_string())?;
+        for ordering in [FillOrdering::NestedDissection, FillOrdering::Amd] {
+            push(
+                &format!("inflate: RK4 incised, standard (quadratic), {ordering:?}"),
+                1,
+                time_runs(1, || {
+                    fem::inflate(&m, &eye, State::Incised, ordering).map(|s| s.unknowns).map_err(|e| e.to_string())
+                })?,
+            );
+        }
+        for row in factor_rates(&eye, &m, runs)? {
+            push(&row.0, runs, row.1);
+        }
+        let standard = SimulationOptions::new(Resolution::Standard);
+        push(
+            "simulate: RK4, standard (quadratic), both inflations + map",
+            runs,
+            time_runs(runs, || simulate(&eye, &rk4, &standard, None).map(|o| o.unknowns).map_err(|e| e.to_string()))?,
+        );
+    }
+    Ok(rows)
+}

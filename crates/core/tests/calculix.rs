@@ -1,0 +1,79 @@
+//! Cross-check with an independent FE code: the same model exported as a CalculiX deck (C3D15 quadratic
+//! wedges, hinge as *EQUATION, IOP as *DLOAD) and solved by `ccx` agrees with our displacements.
+
+use std::process::Command;
+
+use keratoplan_core::cornea::{Boundary, Eye};
+use keratoplan_core::fem::inp::{parse_ccx_displacements, to_inp};
+use keratoplan_core::fem::{FillOrdering, State, inflate};
+use keratoplan_core::mesh::{ElementOrder, MeshOptions, Resolution, build};
+use keratoplan_core::plan::Preset;
+
+fn ccx_available() {
+    let found = Command::new("ccx").arg("-v").output();
+    assert!(
+        found.is_ok(),
+        "CalculiX is not installed: `ccx` was not found on PATH. Install the Debian package calculix-ccx \
+         (apt-get install calculix-ccx; .ci/run does this)."
+    );
+}
+
+fn compare(eye: &Eye, plan: &keratoplan_core::plan::Plan, state: State) -> f64 {
+    let mesh = build(eye, plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic)).expect("mesh");
+    let dir = tempfile::tempdir().expect("temp dir");
+    let deck = to_inp(&mesh, eye, state, &plan.name).expect("deck");
+    std::fs::write(dir.path().join("model.inp"), deck).expect("write deck");
+    let out = Command::new("ccx")
+        .arg("model")
+        .current_dir(dir.path())
+        .env("OMP_NUM_THREADS", "2")
+        .output()
+        .expect("ccx runs");
+    let log = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success() && !log.contains("*ERROR"), "ccx failed:\n{log}");
+    let dat = std::fs::read_to_string(dir.path().join("model.dat")).expect("ccx wrote model.dat");
+    let theirs = parse_ccx_displacements(&dat);
+    let ours = inflate(&mesh, eye, state, FillOrdering::NestedDissection).expect("our solve");
+    let (mut max_diff, mut max_u, mut compared) = (0.0f64, 0.0f64, 0);
+    for (v, u) in ours.displacements.iter().enumerate() {
+        let id = match state {
+            State::Intact => mesh.node_info[v].original + 1,
+            State::Incised => v + 1,
+        };
+        let c = theirs.get(&id).unwrap_or_else(|| panic!("ccx printed no displacement for node {id}"));
+        max_diff = max_diff.max(((u[0] - c[0]).powi(2) + (u[1] - c[1]).powi(2) + (u[2] - c[2]).powi(2)).sqrt());
+        max_u = max_u.max((u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt());
+        compared += 1;
+    }
+    assert!(compared == mesh.nodes.len() && max_u > 1e-3, "compared {compared} nodes, max |u| {max_u}");
+    let rel = max_diff / max_u;
+    println!(
+        "{state:?} {:?} {}: max |u| {:.3} um, max difference {:.2e} mm = {:.4} % of max",
+        eye.boundary,
+        plan.name,
+        max_u * 1e3,
+        max_diff,
+        rel * 100.0
+    );
+    rel
+}
+
+#[test]
+fn calculix_agrees_on_intact_and_incised_hinged_models() {
+    ccx_available();
+    let eye = Eye::default_eye();
+    let plan = Preset::Rk4.plan();
+    for state in [State::Intact, State::Incised] {
+        let rel = compare(&eye, &plan, state);
+        assert!(rel < 0.005, "{state:?}: displacements differ by {:.3} % of the maximum", rel * 100.0);
+    }
+}
+
+#[test]
+fn calculix_agrees_on_a_clamped_arcuate_model() {
+    ccx_available();
+    let mut eye = Eye::default_eye();
+    eye.boundary = Boundary::Clamped;
+    let rel = compare(&eye, &Preset::Arcs60.plan(), State::Incised);
+    assert!(rel < 0.005, "displacements differ by {:.3} % of the maximum", rel * 100.0);
+}

@@ -1,0 +1,303 @@
+//! What the GPU draws, built on the CPU from an outcome: the displaced anterior surface and cut walls with a
+//! scalar per vertex, and overlay lines. No GPU types here, so scenes are testable anywhere.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use keratoplan_core::cornea::Anterior;
+use keratoplan_core::cornea::surface::Surface;
+use keratoplan_core::optics::curvature::axial_curvature_of;
+use keratoplan_core::optics::deformed::DeformedSurface;
+use keratoplan_core::optics::{ColourScale, DiopterStep, axial_curvature, power_from_curvature, tangential_curvature};
+use keratoplan_core::plan::CutPath;
+use keratoplan_core::study::Outcome;
+
+/// Which field colours the surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum View {
+    /// Axial refractive change, incised minus intact (D).
+    Refraction,
+    /// Displacement magnitude of the incised cornea (um).
+    Displacement,
+    /// Axial power of the incised cornea at IOP (D).
+    Axial,
+    /// Tangential power of the incised cornea at IOP (D).
+    Tangential,
+    /// Elevation of the incised cornea at IOP above its best-fit sphere (um, fitted over 8 mm).
+    Elevation,
+}
+
+impl View {
+    pub fn title(self) -> &'static str {
+        match self {
+            View::Refraction => "Refractive change (axial)",
+            View::Displacement => "Displacement magnitude",
+            View::Axial => "Axial power after surgery",
+            View::Tangential => "Tangential power after surgery",
+            View::Elevation => "Elevation above best-fit sphere after surgery",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        match self {
+            View::Displacement | View::Elevation => "um",
+            _ => "D",
+        }
+    }
+}
+
+/// One vertex of the surface mesh.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct SurfaceVertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub value: f32,
+    /// 0 surface, 1 cut wall.
+    pub kind: f32,
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct LineVertex {
+    pub position: [f32; 3],
+    pub colour: [f32; 3],
+}
+
+/// A drawable scene in millimetres (displacements scaled), with the range of its values.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub vertices: Vec<SurfaceVertex>,
+    pub triangles: Vec<u32>,
+    pub lines: Vec<LineVertex>,
+    pub view: View,
+    pub displacement_scale: f64,
+    /// Finite values over the central 9 mm (for choosing a scale).
+    pub central_range: (f64, f64),
+    pub label: String,
+    pub plan_name: String,
+    /// The incised anterior surface as drawn (before `aligned_to`: the geometry, not the optics), for
+    /// overlays and picking that must lie on what the GPU shows (`displaced_point`).
+    pub surface: Arc<DeformedSurface<Anterior>>,
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+impl Scene {
+    pub fn new(outcome: &Outcome, anterior: &Anterior, plan_name: &str, view: View, displacement_scale: f64) -> Self {
+        let f = &outcome.fields;
+        let mesh = &f.mesh;
+        let u = &f.incised.displacements;
+        let fit = outcome.computed_from.surface_fit_radius_mm;
+        let extent = mesh.planar.radius_mm;
+        let points: Vec<[f64; 2]> = f.anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
+        let at_anterior = |s: &[[f64; 3]]| -> Vec<[f64; 3]> { f.anterior_nodes.iter().map(|&v| s[v]).collect() };
+        let intact = DeformedSurface::new(anterior.clone(), points, &at_anterior(&f.intact.displacements), fit, extent);
+        // Siblings, so the refractive change at a node is one fit for both surfaces; the incised one turned to
+        // meet the intact one square at the apex, as `study::simulate` measures it.
+        let drawn = intact.sibling(&at_anterior(u));
+        let (after, _) = drawn.clone().aligned_to(&intact);
+        let before = (view == View::Refraction).then_some(intact);
+        let sphere = (view == View::Elevation).then(|| keratoplan_core::optics::map::best_fit_sphere(&after, 4.0));
+        let value_at = |node: usize| -> f64 {
+            let p = mesh.node_info[node].planar;
+            let phi = p[1].atan2(p[0]);
+            match view {
+                View::Displacement => {
+                    let d = u[node];
+                    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * 1e3
+                }
+                View::Axial => power_from_curvature(axial_curvature(&after, p[0], p[1], phi)),
+                View::Tangential => power_from_curvature(tangential_curvature(&after, p[0], p[1], phi)),
+                View::Elevation => {
+                    let (radius, z0) = sphere.unwrap_or((7.8, 0.0));
+                    let r2 = p[0] * p[0] + p[1] * p[1];
+                    let s_sphere = z0 + radius - (radius * radius - r2).max(0.0).sqrt();
+                    (s_sphere - after.sag(p[0], p[1]).s) * 1e3
+                }
+                View::Refraction => match &before {
+                    Some(b) => {
+                        let [a, b] = after.sag_together(b, p[0], p[1]);
+                        power_from_curvature(
+                            axial_curvature_of(&a, p[0], p[1], phi) - axial_curvature_of(&b, p[0], p[1], phi),
+                        )
+                    }
+                    None => 0.0,
+                },
+            }
+        };
+        let position = |node: usize| {
+            let (x, d) = (mesh.nodes[node], u[node]);
+            [x[0] + displacement_scale * d[0], x[1] + displacement_scale * d[1], x[2] + displacement_scale * d[2]]
+        };
+        // Each (node, kind) becomes one vertex, in first-use order; kind 1 marks cut walls.
+        let mut keys: Vec<(usize, f32)> = Vec::new();
+        let mut triangles = Vec::new();
+        let mut index_of = std::collections::HashMap::new();
+        let mut index = |node: usize, kind: f32, keys: &mut Vec<(usize, f32)>| -> u32 {
+            *index_of.entry((node, kind.to_bits())).or_insert_with(|| {
+                keys.push((node, kind));
+                (keys.len() - 1) as u32
+            })
+        };
+        let quadratic = mesh.order == keratoplan_core::mesh::ElementOrder::Quadratic;
+        for face in mesh.anterior_faces() {
+            let n = mesh.face_nodes(face);
+            let tris: Vec<[usize; 3]> = if quadratic {
+                // 6-node triangle (corners 0-2, mids 3-5 on edges 0-1, 1-2, 2-0) as four triangles.
+                vec![[n[0], n[3], n[5]], [n[3], n[1], n[4]], [n[5], n[4], n[2]], [n[3], n[4], n[5]]]
+            } else {
+                vec![[n[0], n[1], n[2]]]
+            };
+            for t in tris {
+                for v in t {
+                    triangles.push(index(v, 0.0, &mut keys));
+                }
+            }
+        }
+        for &face in &mesh.cut_faces {
+            let n = mesh.face_nodes(face);
+            for t in [[n[0], n[1], n[2]], [n[0], n[2], n[3]]] {
+                for v in t {
+                    triangles.push(index(v, 1.0, &mut keys));
+                }
+            }
+        }
+        // Values in parallel: each is a local fit of the deformed surface (two for the refractive change),
+        // and a scene is built for every result the planner shows, drag previews included.
+        let values: Vec<f64> =
+            keys.par_iter().map(|&(node, kind)| if kind > 0.5 { 0.0 } else { value_at(node) }).collect();
+        let mut range = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut vertices = Vec::with_capacity(keys.len());
+        for (&(node, kind), &value) in keys.iter().zip(&values) {
+            let planar = mesh.node_info[node].planar;
+            if kind < 0.5 && value.is_finite() && planar[0].hypot(planar[1]) <= 4.5 {
+                range = (range.0.min(value), range.1.max(value));
+            }
+            let p = position(node);
+            vertices.push(SurfaceVertex {
+                position: [p[0] as f32, p[1] as f32, p[2] as f32],
+                normal: [0.0; 3],
+                value: value as f32,
+                kind,
+            });
+        }
+        // Vertex normals: area-weighted face normals, oriented out of the eye (+z side) for the surface.
+        let mut normals = vec![[0.0f64; 3]; vertices.len()];
+        for t in triangles.chunks(3) {
+            let p: Vec<[f64; 3]> = t.iter().map(|&i| vertices[i as usize].position.map(f64::from)).collect();
+            let n = cross(sub(p[1], p[0]), sub(p[2], p[0]));
+            for &i in t {
+                for k in 0..3 {
+                    normals[i as usize][k] += n[k];
+                }
+            }
+        }
+        for (v, n) in vertices.iter_mut().zip(&normals) {
+            let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-30);
+            v.normal = [(n[0] / len) as f32, (n[1] / len) as f32, (n[2] / len) as f32];
+        }
+        let surface = Arc::new(drawn);
+        let lines = overlay_lines(outcome, |x, y| displaced_point(anterior, &surface, displacement_scale, x, y));
+        if !range.0.is_finite() {
+            range = (0.0, 1.0);
+        }
+        Scene {
+            vertices,
+            triangles,
+            lines,
+            view,
+            displacement_scale,
+            central_range: range,
+            label: outcome.computed_from.label(),
+            plan_name: plan_name.to_string(),
+            surface,
+        }
+    }
+
+    /// The point of the drawn (displaced, exaggerated) anterior surface over planar (x, y), where the cut
+    /// outlines and meridians of `lines` lie: the reference sag plus `displacement_scale` times the
+    /// incised sag change (to first order the same surface as the displaced vertices).
+    pub fn displaced_point(&self, anterior: &Anterior, x: f64, y: f64) -> [f64; 3] {
+        displaced_point(anterior, &self.surface, self.displacement_scale, x, y)
+    }
+
+    /// `displaced_point` with the incised sag change `delta_mm` at (x, y) given (a cached value).
+    pub fn displaced_with(&self, anterior: &Anterior, x: f64, y: f64, delta_mm: f64) -> [f64; 3] {
+        exaggerated(anterior, self.displacement_scale, x, y, delta_mm)
+    }
+
+    /// The colour scale a view is read with, from the values of the scenes shown together.
+    pub fn scale_for(view: View, scenes: &[&Scene]) -> ColourScale {
+        let (lo, hi) = scenes.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| {
+            (lo.min(s.central_range.0), hi.max(s.central_range.1))
+        });
+        match view {
+            View::Refraction => ColourScale::diverging(lo.abs().max(hi.abs()).max(0.05), "D"),
+            View::Displacement => ColourScale::sequential(hi.max(1e-3), "um"),
+            View::Elevation => ColourScale::diverging(lo.abs().max(hi.abs()).max(1e-3), "um"),
+            View::Axial | View::Tangential => ColourScale::absolute_diopter(DiopterStep::Half),
+        }
+    }
+}
+
+/// Incision outlines, the optical-zone circle of the first incision that has one, and the 0-180 and 90-270
+/// meridians, lying on the displaced surface.
+/// See `Scene::displaced_point`.
+fn displaced_point(anterior: &Anterior, drawn: &DeformedSurface<Anterior>, scale: f64, x: f64, y: f64) -> [f64; 3] {
+    exaggerated(anterior, scale, x, y, drawn.delta_sag(x, y).s)
+}
+
+/// The displaced sag over (x, y), exaggerated like the surface: its change `delta_mm` times `scale`.
+fn exaggerated(anterior: &Anterior, scale: f64, x: f64, y: f64, delta_mm: f64) -> [f64; 3] {
+    [x, y, -(anterior.sag(x, y).s + scale * delta_mm)]
+}
+
+fn overlay_lines(outcome: &Outcome, point: impl Fn(f64, f64) -> [f64; 3] + Sync) -> Vec<LineVertex> {
+    let mesh = &outcome.fields.mesh;
+    let mut out = Vec::new();
+    // Each sample is a local fit of the deformed surface (several hundred per scene, on the drag
+    // preview's path): taken once per point, not once per segment end, and in parallel.
+    let polyline = |pts: &[[f64; 2]], colour: [f32; 3], out: &mut Vec<LineVertex>| {
+        let on_surface: Vec<[f32; 3]> = pts.par_iter().map(|p| point(p[0], p[1]).map(|c| c as f32)).collect();
+        for w in on_surface.windows(2) {
+            out.push(LineVertex { position: w[0], colour });
+            out.push(LineVertex { position: w[1], colour });
+        }
+    };
+    for cut in &mesh.cuts {
+        polyline(&cut.path.sample(0.1), [0.05, 0.05, 0.05], &mut out);
+    }
+    let r = mesh.planar.radius_mm * 0.98;
+    // Meridians sampled densely so they follow the dome instead of cutting under it.
+    let n = 120;
+    let axis = |dx: f64, dy: f64| -> Vec<[f64; 2]> {
+        (0..=n)
+            .map(|k| {
+                let t = -r + 2.0 * r * k as f64 / n as f64;
+                [t * dx, t * dy]
+            })
+            .collect()
+    };
+    polyline(&axis(1.0, 0.0), [0.35, 0.35, 0.35], &mut out);
+    polyline(&axis(0.0, 1.0), [0.35, 0.35, 0.35], &mut out);
+    let zone = mesh.cuts.iter().find_map(|c| match &c.path {
+        CutPath::Arc { radius, .. } => Some(*radius),
+        CutPath::Polyline(p) => Some(p.iter().map(|q| q[0].hypot(q[1])).fold(f64::INFINITY, f64::min)),
+    });
+    if let Some(rz) = zone {
+        let circle: Vec<[f64; 2]> = (0..=180)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 180.0;
+                [rz * a.cos(), rz * a.sin()]
+            })
+            .collect();
+        polyline(&circle, [1.0, 1.0, 1.0], &mut out);
+    }
+    out
+}

@@ -1,0 +1,83 @@
+//! `keratoplan gui` (and `keratoplan` alone): the desktop planner.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Result;
+use clap::Parser;
+
+use keratoplan::app::{PlannerOptions, SmokeResult};
+use keratoplan_core::cornea::Eye;
+use keratoplan_core::plan::Preset;
+
+use super::inputs::load_plan_for;
+use super::values::MeshArg;
+
+/// Open the desktop planner (what running keratoplan with no subcommand does).
+#[derive(Debug, Parser)]
+pub struct GuiArgs {
+    /// Plan A to open (a plan file, or a preset by name); default: RK 4.
+    #[arg(long)]
+    plan: Option<PathBuf>,
+    /// Mesh a settled plan is solved on (drags are always previewed on the preview mesh).
+    #[arg(long, value_enum, default_value_t = MeshArg::Standard)]
+    mesh: MeshArg,
+    /// Directory for screenshots (button or F12).
+    #[arg(long, default_value = ".")]
+    screenshot_dir: PathBuf,
+    /// Smoke test: once the first result is on screen, capture the window to this PNG and exit.
+    #[arg(long)]
+    screenshot_and_exit: Option<PathBuf>,
+    /// Do not read or write the autosave file.
+    #[arg(long)]
+    no_autosave: bool,
+    /// With --screenshot-and-exit: then re-solve plan A as RK 8 while repainting for this many seconds
+    /// and print the window's frame intervals.
+    #[arg(long)]
+    frame_report: Option<f64>,
+    /// Print, for every mouse drag, how long after the last pointer move the map showed its draft,
+    /// and when on the system's monotonic clock (which `cargo bench --bench window` reads too).
+    #[arg(long)]
+    drag_report: bool,
+}
+
+impl GuiArgs {
+    /// The planner as `keratoplan` alone opens it: every option at its default.
+    pub fn defaults() -> Result<Self> {
+        Ok(Self::try_parse_from(["keratoplan gui"])?)
+    }
+}
+
+pub fn run(args: GuiArgs) -> Result<()> {
+    // Checked here against the eye the planner opens on, as `simulate` checks its plan: an impossible plan
+    // is refused with its file, line and incision before any window opens.
+    let (plan, file) = match args.plan {
+        // A file (not a preset's name): Save then writes it back, as after Open.
+        Some(p) => (load_plan_for(&p.to_string_lossy(), &Eye::default_eye())?.0, Some(p).filter(|p| p.is_file())),
+        None => (Preset::Rk4.plan(), None),
+    };
+    let mut options = PlannerOptions::new(plan);
+    options.plan_file = file;
+    options.resolution = args.mesh.into();
+    options.screenshot_dir = args.screenshot_dir;
+    options.screenshot_and_exit = args.screenshot_and_exit.clone();
+    if args.no_autosave {
+        options.autosave = None;
+    }
+    if let Some(secs) = args.frame_report {
+        anyhow::ensure!(secs.is_finite() && secs > 0.0 && secs < 600.0, "--frame-report {secs}: give 0-600 seconds");
+        options.frame_report = Some(std::time::Duration::from_secs_f64(secs));
+    }
+    options.drag_report = args.drag_report;
+    let smoke = SmokeResult::default();
+    keratoplan::app::run(options, Arc::clone(&smoke)).map_err(|e| anyhow::anyhow!("the planner window failed: {e}"))?;
+    if args.screenshot_and_exit.is_some() {
+        let result = smoke.lock().map_err(|_| anyhow::anyhow!("smoke-test state poisoned"))?.take();
+        match result {
+            Some(Ok(path)) => println!("screenshot written to {}", path.display()),
+            Some(Err(e)) => anyhow::bail!("smoke test failed: {e}"),
+            None => anyhow::bail!("smoke test failed: the window closed before a screenshot was taken"),
+        }
+    }
+    Ok(())
+}
