@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use eframe::egui::Vec2;
 use egui_kittest::Harness;
 
+use keratoplan::app::state::PlanId;
 use keratoplan::app::tools::{Tool, polar};
 use keratoplan::app::viewport::panel_point;
 use keratoplan::app::{PlannerApp, PlannerOptions};
@@ -103,7 +104,7 @@ fn drag(
     render: bool,
     f: &mut Frames,
 ) -> (f64, f64) {
-    let rect = h.state().panel_rects[0].expect("viewport");
+    let rect = h.state().panel_rects[PlanId::A].expect("viewport");
     let at = |h: &Harness<'static, PlannerApp>, p: [f64; 2]| {
         let app = h.state();
         panel_point(rect, &app.view, &app.planner.eye, p).expect("on screen")
@@ -121,11 +122,11 @@ fn drag(
         frame_maybe_render(h, f, render);
         std::thread::sleep(Duration::from_millis(33).saturating_sub(last_move.elapsed()));
     }
-    let draft = h.state().planner.slots[0].draft.clone().expect("drafting");
+    let draft = h.state().planner.slots[PlanId::A].draft.clone().expect("drafting");
     // Once the pointer rests, a real window draws a frame only when something changes: when the worker
     // publishes (it requests a repaint) and at the 2 Hz tick while a solve runs. Render the same frames
     // here; drawing continuously would take the cores the solve needs.
-    let shown = |h: &Harness<'static, PlannerApp>| h.state().planner.slots[0].shown.as_ref().map(Arc::as_ptr);
+    let shown = |h: &Harness<'static, PlannerApp>| h.state().planner.slots[PlanId::A].shown.as_ref().map(Arc::as_ptr);
     // The frame whose egui pass takes up the result also paints it (`PlannerApp::ui` polls the workers
     // before it lays out the panels), so the map shows the draft once that frame is done: its pass, and
     // with `render` its wgpu render too.
@@ -134,7 +135,7 @@ fn drag(
         let t = Instant::now();
         h.step();
         f.pass.push(t.elapsed().as_secs_f64() * 1e3);
-        let showing = h.state().planner.slots[0].shown.as_ref().is_some_and(|p| p.plan == draft);
+        let showing = h.state().planner.slots[PlanId::A].shown.as_ref().is_some_and(|p| p.plan == draft);
         if render && (showing || shown(h) != last_shown || last_render.elapsed() >= Duration::from_millis(500)) {
             let _ = h.render();
             f.whole.push(t.elapsed().as_secs_f64() * 1e3);
@@ -146,7 +147,7 @@ fn drag(
         due.wait(Duration::from_millis(500));
         assert!(last_move.elapsed() < Duration::from_secs(60), "the draft was never shown");
     }
-    let solve_s = h.state().planner.slots[0].outcome().map_or(f64::NAN, |o| o.timings_s.total_s);
+    let solve_s = h.state().planner.slots[PlanId::A].outcome().map_or(f64::NAN, |o| o.timings_s.total_s);
     let follow_ms = last_move.elapsed().as_secs_f64() * 1e3;
     h.drop_at(at(h, polar(5.0, axis + 10.0)));
     frame_maybe_render(h, f, render);
@@ -206,7 +207,7 @@ fn main() {
         }
     }
 
-    let label = h.state().planner.slots[0].outcome().map(|o| o.computed_from.label()).unwrap_or_default();
+    let label = h.state().planner.slots[PlanId::A].outcome().map(|o| o.computed_from.label()).unwrap_or_default();
     println!("planner responsiveness, standard resolution, 1500x920 window, software adapter (lavapipe)");
     println!("last result: {label}");
     println!("{:<62} {:>7} {:>8} {:>8} {:>8}", "frame time (ms)", "frames", "median", "p95", "max");

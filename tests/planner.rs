@@ -8,6 +8,7 @@ use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
 use keratoplan::app::pick::Projection;
+use keratoplan::app::state::PlanId;
 use keratoplan::app::tools::polar;
 use keratoplan::app::viewport::panel_point;
 use keratoplan::app::{PlannerApp, PlannerOptions};
@@ -56,11 +57,11 @@ fn settle(h: &mut Harness<'static, PlannerApp>, what: &str) {
     }
 }
 
-fn central(h: &Harness<'static, PlannerApp>, k: usize) -> f64 {
+fn central(h: &Harness<'static, PlannerApp>, k: PlanId) -> f64 {
     h.state().planner.slots[k].outcome().expect("a result is shown").central_change_d
 }
 
-fn screen(h: &Harness<'static, PlannerApp>, k: usize, p: [f64; 2]) -> Pos2 {
+fn screen(h: &Harness<'static, PlannerApp>, k: PlanId, p: [f64; 2]) -> Pos2 {
     let app = h.state();
     let rect = app.panel_rects[k].expect("the panel was drawn");
     panel_point(rect, &app.view, &app.planner.eye, p).expect("point in front of the camera")
@@ -69,7 +70,7 @@ fn screen(h: &Harness<'static, PlannerApp>, k: usize, p: [f64; 2]) -> Pos2 {
 /// Step the UI, the button still down, until plan A shows the draft's (preview) result.
 fn wait_for_draft(h: &mut Harness<'static, PlannerApp>, draft: &keratoplan_core::plan::Plan) {
     let start = Instant::now();
-    while h.state().planner.slots[0].shown.as_ref().is_none_or(|p| p.plan != *draft) {
+    while h.state().planner.slots[PlanId::A].shown.as_ref().is_none_or(|p| p.plan != *draft) {
         h.step();
         assert!(start.elapsed() < Duration::from_secs(60), "the draft was never solved");
         std::thread::sleep(Duration::from_millis(10));
@@ -78,21 +79,21 @@ fn wait_for_draft(h: &mut Harness<'static, PlannerApp>, draft: &keratoplan_core:
 
 /// Press at `from`, move in steps to `to`, release.
 fn drag(h: &mut Harness<'static, PlannerApp>, from: [f64; 2], to: [f64; 2]) {
-    let p0 = screen(h, 0, from);
+    let p0 = screen(h, PlanId::A, from);
     h.hover_at(p0);
     h.step();
     h.drag_at(p0);
     h.step();
     for s in 1..=8 {
         let t = s as f64 / 8.0;
-        let p = screen(h, 0, [from[0] + t * (to[0] - from[0]), from[1] + t * (to[1] - from[1])]);
+        let p = screen(h, PlanId::A, [from[0] + t * (to[0] - from[0]), from[1] + t * (to[1] - from[1])]);
         h.hover_at(p);
         h.step();
     }
 }
 
 fn drop_at(h: &mut Harness<'static, PlannerApp>, to: [f64; 2]) {
-    let p1 = screen(h, 0, to);
+    let p1 = screen(h, PlanId::A, to);
     h.drop_at(p1);
     h.step();
 }
@@ -142,9 +143,9 @@ fn the_viewport_shows_the_rendered_frame_unchanged() {
     let window = h.render().expect("renders");
     let app = h.state();
     let gpu = app.gpu.as_ref().expect("the wgpu renderer is in use");
-    let frame = gpu.shown_frame(0).expect("the panel has a frame");
+    let frame = gpu.shown_frame(PlanId::A).expect("the panel has a frame");
     let frame = gpu.renderer.read_back(&gpu.gpu, frame).expect("reads back");
-    let rect = app.panel_rects[0].expect("viewport drawn");
+    let rect = app.panel_rects[PlanId::A].expect("viewport drawn");
     let ppp = h.ctx.pixels_per_point();
     let (x0, y0) = ((rect.min.x * ppp).round() as i64, (rect.min.y * ppp).round() as i64);
     // The best of the offsets within a pixel (egui rounds the callback's viewport to whole pixels).
@@ -182,7 +183,7 @@ fn the_panels_are_drawn_by_the_ui_pipeline() {
     assert_eq!(h.state().ui_painter.as_ref().map(|p| p.frames_here), Some(here + 1), "the next frame too");
     let window = h.render().expect("renders");
     // Bright text on the dark left panel (the patient and plan editors).
-    let rect = h.state().panel_rects[0].expect("viewport drawn");
+    let rect = h.state().panel_rects[PlanId::A].expect("viewport drawn");
     let left = (rect.min.x * h.ctx.pixels_per_point()) as u32;
     let bright = window.enumerate_pixels().filter(|(x, _, p)| *x < left && p.0[..3].iter().all(|&c| c > 150)).count();
     assert!(bright > 2_000, "only {bright} bright pixels in the left panel");
@@ -198,23 +199,23 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     // Settling is reported once, with where the apex is drawn and the scale, in pixels.
     let reports = settled_reports(&h);
     assert_eq!(reports.len(), 1, "{reports:?}");
-    let apex = screen(&h, 0, [0.0, 0.0]);
-    let per_mm = screen(&h, 0, [1.0, 0.0]).x - apex.x;
+    let apex = screen(&h, PlanId::A, [0.0, 0.0]);
+    let per_mm = screen(&h, PlanId::A, [1.0, 0.0]).x - apex.x;
     let ppp = h.ctx.pixels_per_point();
     let expected = format!("the apex at ({:.1}, {:.1}) px", apex.x * ppp, apex.y * ppp);
     assert!(reports[0].contains(&expected), "{} should say {expected}", reports[0]);
     assert!(reports[0].contains(&format!("{:.2} px per mm", per_mm * ppp)), "{}", reports[0]);
-    let before = central(&h, 0);
+    let before = central(&h, PlanId::A);
     assert!(before < -0.5, "RK 4 flattens the centre: {before}");
     // The progress bar of the next solve is measured against this one.
-    let took = h.state().planner.slots[0].outcome().map(|o| o.timings_s.total_s);
+    let took = h.state().planner.slots[PlanId::A].outcome().map(|o| o.timings_s.total_s);
     assert!(took.is_some_and(|t| t > 0.0 && t < start_up_s), "{took:?} s against {start_up_s} s of start-up");
-    assert_eq!(h.state().planner.expected_solve_s(0, Resolution::Preview), took);
-    assert_eq!(h.state().planner.expected_solve_s(0, Resolution::Standard), None, "none solved on it");
+    assert_eq!(h.state().planner.expected_solve_s(PlanId::A, Resolution::Preview), took);
+    assert_eq!(h.state().planner.expected_solve_s(PlanId::A, Resolution::Standard), None, "none solved on it");
     // The numbers panel shows the value.
     h.get_by_label(&format!("{before:+.2} D"));
     let image_before = h.render().expect("renders");
-    let rect = h.state().panel_rects[0].expect("viewport drawn");
+    let rect = h.state().panel_rects[PlanId::A].expect("viewport drawn");
 
     h.get_by_label("Radial").click();
     h.step();
@@ -222,14 +223,14 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     // A fifth cut on the 45 deg meridian from the 3 mm optical zone out to 10 mm.
     let dragged = Instant::now();
     drag(&mut h, polar(1.52, 45.0), polar(5.0, 45.0));
-    let draft = h.state().planner.slots[0].draft.clone().expect("a draft while dragging");
+    let draft = h.state().planner.slots[PlanId::A].draft.clone().expect("a draft while dragging");
     let n0 = Preset::Rk4.plan().incisions.len();
     assert_eq!(draft.incisions.len(), n0 + 1);
     // While the button is still down the preview solve of the draft arrives and the map follows it.
     wait_for_draft(&mut h, &draft);
     h.step();
     let since_drag_ms = dragged.elapsed().as_secs_f64() * 1e3;
-    let follow = h.state().planner.slots[0].follow_ms.expect("the drag latency is measured");
+    let follow = h.state().planner.slots[PlanId::A].follow_ms.expect("the drag latency is measured");
     // From the last pointer move, which came after the drag began, to the map: within the test's own wait.
     assert!(follow > 0.0 && follow <= since_drag_ms, "{follow} ms, the drag began {since_drag_ms} ms ago");
     h.get_by_label(&format!("map followed the last drag in {follow:.0} ms"));
@@ -247,7 +248,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     assert!(shown_at > drag_began_ms && shown_at <= now_ms, "{shown_at} outside ({drag_began_ms}, {now_ms}]");
     // How live the map stayed: the draft's own preview counts, and the pointer moved on while the map
     // still showed the plan from before the drag.
-    let live = h.state().planner.slots[0].drag_live;
+    let live = h.state().planner.slots[PlanId::A].drag_live;
     assert!(live.previews >= 1 && live.longest_wait_ms > 0.0, "{live:?}");
     let said = format!("it showed {} previews in all", live.previews);
     assert!(reports.iter().any(|l| l.contains(&said)), "{said} in {reports:?}");
@@ -256,7 +257,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     drop_at(&mut h, polar(5.0, 45.0));
     settle(&mut h, "after the drag");
     assert_eq!(settled_reports(&h).len(), 2, "the released plan's result settles once");
-    let plan = h.state().planner.slots[0].doc.plan.clone();
+    let plan = h.state().planner.slots[PlanId::A].doc.plan.clone();
     assert_eq!(plan.incisions.len(), n0 + 1, "the drawn cut is part of the plan");
     match &plan.incisions[n0] {
         Incision::Radial { count: 1, optical_zone_mm, outer_diameter_mm: Some(d), axis_deg, .. } => {
@@ -266,7 +267,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
         }
         other => panic!("expected a radial cut, got {other:?}"),
     }
-    let after = central(&h, 0);
+    let after = central(&h, PlanId::A);
     assert!(after < before - 0.1, "a fifth radial cut flattens more: {before} -> {after}");
     h.get_by_label(&format!("{after:+.2} D"));
     let image_after = h.render().expect("renders");
@@ -279,8 +280,8 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     settle(&mut h, "after undo");
     // The undone plan's result was cached: settled at once, and reported again.
     assert_eq!(settled_reports(&h).len(), 3);
-    assert_eq!(h.state().planner.slots[0].doc.plan, Preset::Rk4.plan());
-    assert_eq!(central(&h, 0), before);
+    assert_eq!(h.state().planner.slots[PlanId::A].doc.plan, Preset::Rk4.plan());
+    assert_eq!(central(&h, PlanId::A), before);
     h.get_by_label(&format!("{before:+.2} D"));
     let image_undone = h.render().expect("renders");
     let left = changed_pixels(&image_before, &image_undone, rect, ppp);
@@ -289,7 +290,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     h.key_press_modifiers(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z);
     h.step();
     settle(&mut h, "after redo");
-    assert_eq!(central(&h, 0), after);
+    assert_eq!(central(&h, PlanId::A), after);
 }
 
 #[test]
@@ -302,9 +303,9 @@ fn compare_view_shows_both_plans_with_one_scale_and_their_difference() {
     settle(&mut h, "compare");
     let app = h.state();
     assert!(app.planner.compare);
-    let (a, b) = (central(&h, 0), central(&h, 1));
+    let (a, b) = (central(&h, PlanId::A), central(&h, PlanId::B));
     assert!((a - b).abs() > 0.1, "RK 4 and paired arcs differ centrally: {a} vs {b}");
-    let (ra, rb) = (app.panel_rects[0].expect("A drawn"), app.panel_rects[1].expect("B drawn"));
+    let (ra, rb) = (app.panel_rects[PlanId::A].expect("A drawn"), app.panel_rects[PlanId::B].expect("B drawn"));
     assert!(ra.max.x <= rb.min.x + 1.0, "side by side: {ra:?} {rb:?}");
     h.get_by_label("Compare A and B");
     h.get_by_label(&format!("{:+.2}", a - b));
@@ -373,7 +374,7 @@ fn the_compare_table_is_in_sight_in_the_default_window_size() {
             results.min.x
         );
     }
-    let (a, b) = (central(&h, 0), central(&h, 1));
+    let (a, b) = (central(&h, PlanId::A), central(&h, PlanId::B));
     let diff = h.get_by_label(&format!("{:+.2}", a - b)).rect();
     assert!(diff.max.x <= results.min.x, "the central difference at {diff:?}");
 }
@@ -382,8 +383,8 @@ fn the_compare_table_is_in_sight_in_the_default_window_size() {
 fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     let mut h = harness();
     settle(&mut h, "start-up");
-    let before = central(&h, 0);
-    let plan_before = h.state().planner.slots[0].doc.plan.clone();
+    let before = central(&h, PlanId::A);
+    let plan_before = h.state().planner.slots[PlanId::A].doc.plan.clone();
 
     // A radial cut drawn into the optical axis: refused with a message naming the incision.
     h.get_by_label("Radial").click();
@@ -391,8 +392,8 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     drag(&mut h, polar(0.2, 30.0), polar(4.0, 30.0));
     drop_at(&mut h, polar(4.0, 30.0));
     settle(&mut h, "after the refused cut");
-    assert_eq!(h.state().planner.slots[0].doc.plan, plan_before);
-    assert_eq!(central(&h, 0), before);
+    assert_eq!(h.state().planner.slots[PlanId::A].doc.plan, plan_before);
+    assert_eq!(central(&h, PlanId::A), before);
     assert!(h.query_by_label_contains("optical axis").is_some(), "a visible message says why");
 
     // Saving to a typed path (no file dialog needed), then a broken plan file typed into the same field.
@@ -406,7 +407,7 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     h.step();
     let text = std::fs::read_to_string(&saved).expect("the plan was written");
     assert_eq!(keratoplan_core::plan::parse_plan("saved.json", &text).expect("valid plan file"), plan_before);
-    assert!(!h.state().planner.slots[0].doc.is_dirty());
+    assert!(!h.state().planner.slots[PlanId::A].doc.is_dirty());
     let bad = dir.path().join("broken.json");
     std::fs::write(&bad, "{\"version\": 1, \"incisions\": [ {\"type\": \"radial\", \"count\": 4,, } ]}\n")
         .expect("write");
@@ -421,8 +422,8 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     h.get_by_label("Load path").click();
     h.step();
     settle(&mut h, "after the broken file");
-    assert_eq!(h.state().planner.slots[0].doc.plan, plan_before);
-    assert_eq!(central(&h, 0), before);
+    assert_eq!(h.state().planner.slots[PlanId::A].doc.plan, plan_before);
+    assert_eq!(central(&h, PlanId::A), before);
     let messages: Vec<String> = h.state().planner.messages.iter().map(|m| m.text.clone()).collect();
     assert!(h.query_by_label_contains("broken.json").is_some(), "the message names the file: {messages:?}");
     assert!(h.query_by_label_contains("line 1").is_some(), "and the line");
@@ -430,21 +431,21 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     // Unsaved changes are not dropped without asking.
     h.get_by_label("RK 8").click();
     h.step();
-    assert!(h.state().planner.slots[0].doc.is_dirty());
-    let edited = h.state().planner.slots[0].doc.plan.clone();
+    assert!(h.state().planner.slots[PlanId::A].doc.is_dirty());
+    let edited = h.state().planner.slots[PlanId::A].doc.plan.clone();
     h.get_by_label("New").click();
     h.step();
     h.step();
     h.get_by_label("Unsaved changes");
     h.get_by_label("Cancel").click();
     h.step();
-    assert_eq!(h.state().planner.slots[0].doc.plan, edited, "cancel keeps the plan");
+    assert_eq!(h.state().planner.slots[PlanId::A].doc.plan, edited, "cancel keeps the plan");
     h.get_by_label("New").click();
     h.step();
     h.step();
     h.get_by_label("Discard").click();
     h.step();
-    assert!(h.state().planner.slots[0].doc.plan.incisions.is_empty(), "discard starts a new plan");
+    assert!(h.state().planner.slots[PlanId::A].doc.plan.incisions.is_empty(), "discard starts a new plan");
     settle(&mut h, "after New");
 
     // Save for plan B, which has no file yet, where no file dialog can open (no xdg-desktop-portal here): the
@@ -453,8 +454,8 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     h.step();
     h.get_by_label("RK 8").click();
     h.step();
-    let edited = h.state().planner.slots[1].doc.plan.clone();
-    assert!(h.state().planner.slots[1].doc.is_dirty() && h.state().planner.slots[1].doc.path.is_none());
+    let edited = h.state().planner.slots[PlanId::B].doc.plan.clone();
+    assert!(h.state().planner.slots[PlanId::B].doc.is_dirty() && h.state().planner.slots[PlanId::B].doc.path.is_none());
     h.get_by_label("New").click();
     h.step();
     h.step();
@@ -467,7 +468,7 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
         assert!(start.elapsed() < Duration::from_secs(30), "no answer from the file dialog's thread");
         std::thread::sleep(Duration::from_millis(5));
     }
-    assert_eq!(h.state().planner.slots[1].doc.plan, edited, "an unsaved plan is not replaced");
+    assert_eq!(h.state().planner.slots[PlanId::B].doc.plan, edited, "an unsaved plan is not replaced");
 }
 
 #[test]
@@ -483,8 +484,8 @@ fn in_the_3d_view_a_click_on_a_drawn_cut_selects_it() {
     let p = [3.0, 0.0];
     let (drawn, reference) = {
         let app = h.state_mut();
-        let rect = app.panel_rects[0].expect("panel drawn");
-        let scene = app.gpu.as_mut().expect("wgpu").scene(&app.planner, 0, &app.view).expect("a scene");
+        let rect = app.panel_rects[PlanId::A].expect("panel drawn");
+        let scene = app.gpu.as_mut().expect("wgpu").scene(&app.planner, PlanId::A, &app.view).expect("a scene");
         assert!(scene.displacement_scale > 1.0);
         let proj = Projection::new(&app.view.camera, rect.width(), rect.height());
         let q = proj.to_pixel(scene.displaced_point(&app.planner.eye.anterior, p[0], p[1])).expect("in front");
@@ -499,7 +500,7 @@ fn in_the_3d_view_a_click_on_a_drawn_cut_selects_it() {
     h.drop_at(drawn);
     h.step();
     h.step();
-    assert_eq!(h.state().planner.slots[0].selected, Some(0), "the click on the drawn cut selects RK 4");
+    assert_eq!(h.state().planner.slots[PlanId::A].selected, Some(0), "the click on the drawn cut selects RK 4");
     // Clicking where the reference surface would put that point selects nothing there.
     h.hover_at(reference);
     h.step();
@@ -508,7 +509,7 @@ fn in_the_3d_view_a_click_on_a_drawn_cut_selects_it() {
     h.drop_at(reference);
     h.step();
     h.step();
-    assert_eq!(h.state().planner.slots[0].selected, None, "the reference point's pixel is off the drawn cut");
+    assert_eq!(h.state().planner.slots[PlanId::A].selected, None, "the reference point's pixel is off the drawn cut");
 }
 
 /// While a cut is drawn, the result shown is the draft's preview-mesh solve: on a standard-mesh planner the
@@ -522,17 +523,20 @@ fn a_drawn_cut_s_preview_is_not_called_up_to_date() {
     h.get_by_label("Radial").click();
     h.step();
     drag(&mut h, polar(1.52, 45.0), polar(5.0, 45.0));
-    let draft = h.state().planner.slots[0].draft.clone().expect("a draft while dragging");
+    let draft = h.state().planner.slots[PlanId::A].draft.clone().expect("a draft while dragging");
     wait_for_draft(&mut h, &draft);
     h.step();
     h.step();
-    let shown = h.state().planner.slots[0].outcome().expect("shown").computed_from.resolution;
+    let shown = h.state().planner.slots[PlanId::A].outcome().expect("shown").computed_from.resolution;
     assert_eq!(shown, Resolution::Preview);
     assert!(h.query_by_label_contains("preview mesh of the cut being drawn").is_some(), "results panel");
     assert!(h.query_by_label("up to date").is_none(), "the preview is not called up to date");
     drop_at(&mut h, polar(5.0, 45.0));
     settle(&mut h, "after the drag");
-    assert_eq!(h.state().planner.slots[0].outcome().expect("shown").computed_from.resolution, Resolution::Standard);
+    assert_eq!(
+        h.state().planner.slots[PlanId::A].outcome().expect("shown").computed_from.resolution,
+        Resolution::Standard
+    );
     assert!(h.query_by_label_contains("preview mesh of the cut being drawn").is_none());
     assert!(h.query_by_label("up to date").is_some());
 }
@@ -599,16 +603,16 @@ fn selecting_an_incision_from_a_file_does_not_change_it() {
     std::fs::write(&path, text).expect("written");
     let mut h = harness();
     settle(&mut h, "start-up");
-    assert!(h.state_mut().planner.open_plan(0, &path), "the plan is valid");
+    assert!(h.state_mut().planner.open_plan(PlanId::A, &path), "the plan is valid");
     settle(&mut h, "the wide plan");
-    let opened = h.state().planner.slots[0].doc.plan.clone();
+    let opened = h.state().planner.slots[PlanId::A].doc.plan.clone();
     for i in 0..opened.incisions.len() {
-        h.state_mut().planner.slots[0].selected = Some(i);
+        h.state_mut().planner.slots[PlanId::A].selected = Some(i);
         for _ in 0..3 {
             h.step();
         }
         h.get_by_label("Delete incision");
-        let slot = &h.state().planner.slots[0];
+        let slot = &h.state().planner.slots[PlanId::A];
         assert_eq!(slot.doc.plan, opened, "showing incision {} in the editor changed the plan", i + 1);
         assert!(!slot.doc.is_dirty(), "showing incision {} made the plan unsaved", i + 1);
     }
@@ -637,13 +641,13 @@ fn a_long_message_wraps_inside_the_window_with_its_dismiss_button() {
 fn undo_and_redo_keys_in_a_text_field_leave_the_plan_alone() {
     let mut h = harness();
     settle(&mut h, "start-up");
-    let original = h.state().planner.slots[0].doc.plan.clone();
+    let original = h.state().planner.slots[PlanId::A].doc.plan.clone();
     let mut more = original.clone();
     more.incisions.push(Preset::Arcs60.plan().incisions[0].clone());
     assert!(h.state_mut().planner.edit(more, None));
     h.state_mut().planner.undo();
     h.step();
-    assert!(h.state().planner.slots[0].doc.can_redo());
+    assert!(h.state().planner.slots[PlanId::A].doc.can_redo());
     h.get_by_label("File path").focus();
     h.step();
     for (modifiers, key) in
@@ -652,12 +656,12 @@ fn undo_and_redo_keys_in_a_text_field_leave_the_plan_alone() {
         h.key_press_modifiers(modifiers, key);
         h.step();
         assert_eq!(
-            h.state().planner.slots[0].doc.plan,
+            h.state().planner.slots[PlanId::A].doc.plan,
             original,
             "{modifiers:?} {key:?} in a text field edited the plan"
         );
     }
-    assert!(h.state().planner.slots[0].doc.can_redo(), "the redo is still there for outside the field");
+    assert!(h.state().planner.slots[PlanId::A].doc.can_redo(), "the redo is still there for outside the field");
 }
 
 /// Type `text` into the number field labelled `label` and press Enter.
@@ -693,19 +697,19 @@ fn a_number_typed_out_of_range_is_refused_by_name_not_clamped() {
     assert_eq!(h.state().planner.eye_revision, submitted + 1, "one new eye, not one per digit");
     settle(&mut h, "IOP 30");
     // An incision field: a typed count beyond the dragging range (16) but valid is taken as typed.
-    h.state_mut().planner.slots[0].selected = Some(0);
+    h.state_mut().planner.slots[PlanId::A].selected = Some(0);
     h.step();
     type_into(&mut h, "count", "24");
     assert!(
-        matches!(h.state().planner.slots[0].doc.plan.incisions[0], Incision::Radial { count: 24, .. }),
+        matches!(h.state().planner.slots[PlanId::A].doc.plan.incisions[0], Incision::Radial { count: 24, .. }),
         "{:?}; messages {:?}",
-        h.state().planner.slots[0].doc.plan.incisions[0],
+        h.state().planner.slots[PlanId::A].doc.plan.incisions[0],
         h.state().planner.messages.iter().map(|m| m.text.clone()).collect::<Vec<_>>()
     );
     // One the plan check refuses is refused by name, and the plan kept.
-    let kept = h.state().planner.slots[0].doc.plan.clone();
+    let kept = h.state().planner.slots[PlanId::A].doc.plan.clone();
     type_into(&mut h, "optical zone (mm)", "14");
-    assert_eq!(h.state().planner.slots[0].doc.plan, kept);
+    assert_eq!(h.state().planner.slots[PlanId::A].doc.plan, kept);
     h.get_by_label_contains("incision 1 (radial): the cut would have zero or negative length");
     h.get_by_label_contains("The plan was left as it was");
 }
@@ -899,10 +903,10 @@ fn the_window_goes_on_while_a_file_dialog_is_open_and_then_takes_its_answer() {
     h.step();
     h.step();
     h.get_by_label_contains("the file dialog \"Open plan\" is still open");
-    assert_eq!(h.state().planner.slots[0].doc.plan, Preset::Rk4.plan(), "nothing changes before the answer");
+    assert_eq!(h.state().planner.slots[PlanId::A].doc.plan, Preset::Rk4.plan(), "nothing changes before the answer");
     answer.send(Some(file)).expect("the dialog is waiting");
     let start = Instant::now();
-    while h.state().planner.slots[0].doc.plan != Preset::Rk8.plan() {
+    while h.state().planner.slots[PlanId::A].doc.plan != Preset::Rk8.plan() {
         h.step();
         assert!(start.elapsed() < Duration::from_secs(30), "the chosen plan was not opened");
         std::thread::sleep(Duration::from_millis(5));
@@ -927,7 +931,7 @@ fn a_plan_the_window_was_opened_with_is_saved_back_to_its_file() {
             std::sync::Arc::new(|title: &str, _: &[&str], _: bool, _| panic!("a file dialog opened: {title}"));
     });
     settle(&mut h, "start-up");
-    assert!(!h.state().planner.slots[0].doc.is_dirty());
+    assert!(!h.state().planner.slots[PlanId::A].doc.is_dirty());
     h.get_by_label("RK 8").click();
     h.step();
     h.get_by_label("Save").click();
@@ -938,7 +942,7 @@ fn a_plan_the_window_was_opened_with_is_saved_back_to_its_file() {
         Preset::Rk8.plan(),
         "written back"
     );
-    assert!(!h.state().planner.slots[0].doc.is_dirty());
+    assert!(!h.state().planner.slots[PlanId::A].doc.is_dirty());
     assert!(
         h.state().planner.messages.iter().any(|m| m.text.contains("mine.json")),
         "{:?}",

@@ -11,14 +11,15 @@ use raw_window_handle::{
 };
 
 use super::panels::Request;
+use super::state::PlanId;
 use super::{PlannerApp, document};
 
 /// An action waiting for the user's answer to "discard unsaved changes?".
 #[derive(Debug, Clone)]
 pub(super) enum Pending {
     Close,
-    NewPlan(usize),
-    OpenPlan(usize, Box<document::PlanDocument>),
+    NewPlan(PlanId),
+    OpenPlan(PlanId, Box<document::PlanDocument>),
 }
 
 fn is_plan_file(p: &Path) -> bool {
@@ -28,14 +29,14 @@ fn is_plan_file(p: &Path) -> bool {
 /// What a file dialog's answer is for.
 #[derive(Debug, Clone)]
 pub(super) enum Choice {
-    OpenPlan(usize),
-    SavePlan(usize),
+    OpenPlan(PlanId),
+    SavePlan(PlanId),
     LoadPatient,
     LoadTopography,
     /// The unsaved-changes prompt's Save: plan k, then the plans in `rest`, then `then`.
     SaveBefore {
-        k: usize,
-        rest: Vec<usize>,
+        k: PlanId,
+        rest: Vec<PlanId>,
         then: Pending,
     },
 }
@@ -217,7 +218,7 @@ impl PlannerApp {
 
     /// Save the plans `ks` (asking for a file where one has none), then do `then`; stop at the first that
     /// is not saved, so nothing unsaved is dropped.
-    fn save_then(&mut self, ks: Vec<usize>, then: Pending) {
+    fn save_then(&mut self, ks: Vec<PlanId>, then: Pending) {
         let mut ks = ks.into_iter();
         while let Some(k) = ks.next() {
             if self.planner.slots[k].doc.path.is_none() {
@@ -234,7 +235,7 @@ impl PlannerApp {
 
     /// Read the file first (a broken one is reported and changes nothing), then ask before replacing
     /// unsaved work.
-    pub(super) fn open_plan(&mut self, k: usize, p: &Path) {
+    pub(super) fn open_plan(&mut self, k: PlanId, p: &Path) {
         if let Some(doc) = self.planner.read_plan(p) {
             self.guard(Pending::OpenPlan(k, Box::new(doc)));
         }
@@ -294,8 +295,10 @@ impl PlannerApp {
         });
         match answer {
             Some("save") => {
-                let ks: Vec<usize> = match &action {
-                    Pending::Close => (0..2).filter(|&k| self.planner.slots[k].doc.is_dirty()).collect(),
+                let ks: Vec<PlanId> = match &action {
+                    Pending::Close => {
+                        PlanId::BOTH.into_iter().filter(|&k| self.planner.slots[k].doc.is_dirty()).collect()
+                    }
                     Pending::NewPlan(k) | Pending::OpenPlan(k, _) => vec![*k],
                 };
                 self.pending = None;

@@ -36,7 +36,7 @@ use keratoplan_render::{Camera, CameraKind, Scene};
 use self::document::Autosave;
 use self::files::Pending;
 use self::panels::Request;
-use self::state::{Freshness, Planner};
+use self::state::{Freshness, PerPlan, PlanId, Planner};
 use self::ui_paint::UiPainter;
 use self::viewport::{Drag, GpuView, VIEWS, ViewSettings};
 
@@ -120,7 +120,7 @@ pub struct PlannerApp {
     /// Asks for a repaint from other threads (a file dialog's answer).
     repaint: egui::Context,
     /// Where each panel was drawn in the last frame (tests move the mouse with it).
-    pub panel_rects: [Option<egui::Rect>; 2],
+    pub panel_rects: PerPlan<Option<egui::Rect>>,
     difference: Option<((usize, usize), egui::TextureHandle)>,
     /// Whether the A minus B map is also shown at full size, in a window of its own.
     pub difference_open: bool,
@@ -153,7 +153,7 @@ impl PlannerApp {
         let repaint = ctx.clone();
         let notify = move || ctx.request_repaint();
         let mut planner = Planner::new(options.plan.clone(), options.resolution, options.autosave.clone(), notify)?;
-        planner.slots[0].doc.path = options.plan_file.clone();
+        planner.slots[PlanId::A].doc.path = options.plan_file.clone();
         let gpu = cc.wgpu_render_state.as_ref().map(GpuView::new);
         let ui_painter = cc.wgpu_render_state.as_ref().map(|rs| UiPainter::new(rs.target_format));
         let mut app = Self {
@@ -169,7 +169,7 @@ impl PlannerApp {
             parent_window: ParentWindow::of(cc),
             pointer_watched: false,
             repaint,
-            panel_rects: [None, None],
+            panel_rects: PerPlan::default(),
             difference: None,
             difference_open: false,
             compare_table_w: 0.0,
@@ -208,7 +208,7 @@ impl PlannerApp {
             return;
         }
         // Once for every state settled: an undo to a plan whose result is cached settles at once.
-        let state = (self.planner.eye_revision, [0, 1].map(|k| self.planner.slots[k].plan().clone()));
+        let state = (self.planner.eye_revision, PlanId::BOTH.map(|k| self.planner.slots[k].plan().clone()));
         if self.settled_reported.as_ref() == Some(&state) {
             return;
         }
@@ -236,7 +236,7 @@ impl PlannerApp {
             self.planner.error("No GPU device: cannot export a picture.");
             return None;
         };
-        let slots: Vec<usize> = if self.planner.compare { vec![0, 1] } else { vec![self.planner.active] };
+        let slots: Vec<PlanId> = if self.planner.compare { PlanId::BOTH.to_vec() } else { vec![self.planner.active] };
         let scenes: Vec<Arc<Scene>> = slots.iter().filter_map(|&k| gpu.scene(&self.planner, k, &self.view)).collect();
         if scenes.len() != slots.len() {
             self.planner.error("Nothing solved yet to export.");
@@ -348,7 +348,7 @@ impl PlannerApp {
                 self.screenshot();
             }
             ui.separator();
-            for k in 0..2 {
+            for k in PlanId::BOTH {
                 let slot = &self.planner.slots[k];
                 if let Some(res) = slot.solving() {
                     // No spinner: its animation repaints every frame, and on a software rasterizer those
@@ -359,7 +359,7 @@ impl PlannerApp {
                     match self.planner.expected_solve_s(k, res) {
                         // One standard or fine solve runs at a time: the other plan's goes first.
                         _ if since.is_none() => {
-                            let other = self.planner.slots[1 - k].name;
+                            let other = self.planner.slots[k.other()].name;
                             ui.label(format!("{} waits for {other}'s {res:?} solve", slot.name).to_lowercase());
                         }
                         // Measured against the last solve at this resolution; not animated, for the same reason.
@@ -491,7 +491,8 @@ impl eframe::App for PlannerApp {
         });
         egui::Panel::right("results").frame(panel_frame.clone()).default_size(330.0).show(ui, |ui| {
             egui::ScrollArea::vertical().id_salt("right").show(ui, |ui| {
-                let slots: Vec<usize> = if self.planner.compare { vec![0, 1] } else { vec![self.planner.active] };
+                let slots: Vec<PlanId> =
+                    if self.planner.compare { PlanId::BOTH.to_vec() } else { vec![self.planner.active] };
                 for k in slots {
                     results::results_panel(ui, &self.planner, k);
                     results::meridian_plot(ui, &self.planner, k);

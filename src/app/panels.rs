@@ -8,7 +8,7 @@ use keratoplan_core::mesh::Resolution;
 use keratoplan_core::optics::keratometry::at_axis;
 use keratoplan_core::plan::{Depth, Incision, Preset};
 
-use super::state::Planner;
+use super::state::{PlanId, Planner};
 use super::tools::Tool;
 use super::viewport::incision_label;
 
@@ -168,7 +168,7 @@ pub fn intact_summary(ui: &mut egui::Ui, planner: &Planner) {
 pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, requests: &mut Vec<Request>) {
     ui.horizontal(|ui| {
         ui.heading("Plan");
-        for k in 0..2 {
+        for k in PlanId::BOTH {
             let dirty = if planner.slots[k].doc.is_dirty() { " *" } else { "" };
             let name = format!("{}{dirty}", planner.slots[k].name);
             if ui.selectable_label(planner.active == k, name).clicked() {

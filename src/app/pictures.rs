@@ -7,6 +7,7 @@ use eframe::egui::{self, Color32, Vec2};
 
 use super::PlannerApp;
 use super::results;
+use super::state::PlanId;
 use super::viewport::show_panel;
 use keratoplan_core::optics::map_image::render_map;
 use keratoplan_core::optics::{ColourScale, Map};
@@ -102,7 +103,9 @@ impl PlannerApp {
     }
 
     pub(super) fn difference_view(&mut self, ui: &mut egui::Ui, size: Vec2) {
-        let (Some(a), Some(b)) = (self.planner.slots[0].shown.clone(), self.planner.slots[1].shown.clone()) else {
+        let (Some(a), Some(b)) =
+            (self.planner.slots[PlanId::A].shown.clone(), self.planner.slots[PlanId::B].shown.clone())
+        else {
             ui.label("difference: waiting for both results");
             return;
         };
@@ -156,7 +159,7 @@ impl PlannerApp {
         };
         let avail = ui.available_size();
         let compare = self.planner.compare;
-        let slots: Vec<usize> = if compare { vec![0, 1] } else { vec![self.planner.active] };
+        let slots: Vec<PlanId> = if compare { PlanId::BOTH.to_vec() } else { vec![self.planner.active] };
         // One colour scale for everything shown together.
         let scenes: Vec<Arc<Scene>> = slots.iter().filter_map(|&k| gpu.scene(&self.planner, k, &self.view)).collect();
         let refs: Vec<&Scene> = scenes.iter().map(|s| s.as_ref()).collect();

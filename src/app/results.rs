@@ -7,7 +7,7 @@ use egui_plot::{AxisHints, Line, LineStyle, Plot, log_grid_spacer};
 use keratoplan_core::optics::{Astigmatism, PowerVector};
 use keratoplan_core::study::Outcome;
 
-use super::state::Planner;
+use super::state::{PlanId, Planner};
 
 use keratoplan_core::optics::keratometry::{AXIS_FROM_D, at_axis, axis_text};
 
@@ -69,7 +69,7 @@ fn solver_label(s: &keratoplan_core::study::Solvers) -> String {
     }
 }
 
-pub fn results_panel(ui: &mut egui::Ui, planner: &Planner, k: usize) {
+pub fn results_panel(ui: &mut egui::Ui, planner: &Planner, k: PlanId) {
     let slot = &planner.slots[k];
     ui.heading(format!("Results {}", slot.name));
     let Some(o) = slot.outcome() else {
@@ -138,7 +138,7 @@ pub fn meridian_profiles(o: &Outcome) -> [MeridianProfile; 2] {
     [profile("steep ", k.steep_axis_deg), profile("flat ", k.steep_axis_deg + 90.0)]
 }
 
-pub fn meridian_plot(ui: &mut egui::Ui, planner: &Planner, k: usize) {
+pub fn meridian_plot(ui: &mut egui::Ui, planner: &Planner, k: PlanId) {
     let Some(o) = planner.slots[k].outcome() else { return };
     ui.label(RichText::new("Refractive change along the meridians").strong());
     // Steep and flat, or 0 and 90 degrees where there is no axis.
@@ -167,7 +167,7 @@ pub fn meridian_plot(ui: &mut egui::Ui, planner: &Planner, k: usize) {
 /// table itself (the plan names under it wrap to whatever width it is given).
 pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) -> Option<f32> {
     ui.heading("Compare A and B");
-    let (a, b) = (planner.slots[0].outcome(), planner.slots[1].outcome());
+    let (a, b) = (planner.slots[PlanId::A].outcome(), planner.slots[PlanId::B].outcome());
     let (Some(a), Some(b)) = (a, b) else {
         ui.label("waiting for both results...");
         return None;

@@ -13,7 +13,7 @@ use keratoplan_render::{Camera, CameraKind, Frame, Gpu, Renderer, Scene, View};
 
 use super::blit::{Blit, BlitSource};
 use super::pick::{Projection, surface_point};
-use super::state::{Freshness, Planner};
+use super::state::{Freshness, PerPlan, PlanId, Planner};
 use super::tools::{HandleKind, Tool, drag_handle, handle_near, handles, incision_from_drag, incision_near};
 use super::worker::Published;
 
@@ -60,7 +60,7 @@ struct PanelTexture {
 /// A mouse drag in progress.
 #[derive(Debug, Clone)]
 pub struct Drag {
-    pub slot: usize,
+    pub slot: PlanId,
     pub start: [f64; 2],
     pub trail: Vec<[f64; 2]>,
     pub mode: DragMode,
@@ -80,14 +80,14 @@ pub struct GpuView {
     pub gpu: Gpu,
     pub renderer: Renderer,
     blit: Arc<Blit>,
-    scenes: [Option<CachedScene>; 2],
-    panels: [PanelTexture; 2],
+    scenes: PerPlan<Option<CachedScene>>,
+    panels: PerPlan<PanelTexture>,
     /// Time of the last frame render (ms), for the status line.
     pub last_render_ms: f64,
     /// Offscreen renders so far (a panel is re-rendered only when its result, view, camera or size changes).
     pub renders: u64,
     /// Per panel: the drawn surface's sag changes at overlay points, memoised for its scene.
-    heights: [Heights; 2],
+    heights: PerPlan<Heights>,
 }
 
 /// Sag changes of a scene's drawn surface (`Scene::surface`) on a 0.01 mm lattice of planar points. The
@@ -134,16 +134,16 @@ impl GpuView {
             gpu,
             renderer,
             blit: Arc::new(Blit::new(&rs.device, rs.target_format)),
-            scenes: [None, None],
-            panels: [PanelTexture::default(), PanelTexture::default()],
+            scenes: PerPlan([None, None]),
+            panels: PerPlan([PanelTexture::default(), PanelTexture::default()]),
             last_render_ms: 0.0,
             renders: 0,
-            heights: [Heights::default(), Heights::default()],
+            heights: PerPlan([Heights::default(), Heights::default()]),
         }
     }
 
     /// The scene of the result shown for slot k (rebuilt only when the result or the view changes).
-    pub fn scene(&mut self, planner: &Planner, k: usize, settings: &ViewSettings) -> Option<Arc<Scene>> {
+    pub fn scene(&mut self, planner: &Planner, k: PlanId, settings: &ViewSettings) -> Option<Arc<Scene>> {
         let published = planner.slots[k].shown.as_ref()?;
         let outcome = published.result.as_ref().ok()?;
         let fresh = self.scenes[k].as_ref().is_some_and(|c| {
@@ -172,14 +172,14 @@ impl GpuView {
     }
 
     /// The frame last rendered for slot k's panel (what its paint callback copies into the window).
-    pub fn shown_frame(&self, k: usize) -> Option<&Frame> {
-        self.panels.get(k)?.frame.as_ref()
+    pub fn shown_frame(&self, k: PlanId) -> Option<&Frame> {
+        self.panels[k].frame.as_ref()
     }
 
     /// The frame of slot k's scene at the given size, re-rendered only when something changed.
     fn texture(
         &mut self,
-        k: usize,
+        k: PlanId,
         scene: &Arc<Scene>,
         camera: &Camera,
         scale: &ColourScale,
@@ -227,7 +227,7 @@ pub fn show_panel(
     planner: &mut Planner,
     gpu: &mut GpuView,
     settings: &mut ViewSettings,
-    k: usize,
+    k: PlanId,
     scale: &ColourScale,
     drag: &mut Option<Drag>,
     size: Vec2,
@@ -361,7 +361,7 @@ fn orbit(settings: &mut ViewSettings, delta: Vec2) {
 fn handle_primary(
     planner: &mut Planner,
     settings: &mut ViewSettings,
-    k: usize,
+    k: PlanId,
     response: &egui::Response,
     press_origin: Option<Pos2>,
     drag: &mut Option<Drag>,
@@ -447,7 +447,7 @@ fn handle_primary(
     }
 }
 
-fn select_at(planner: &mut Planner, k: usize, response: &egui::Response, pick: &dyn Fn(Pos2) -> Option<[f64; 2]>) {
+fn select_at(planner: &mut Planner, k: PlanId, response: &egui::Response, pick: &dyn Fn(Pos2) -> Option<[f64; 2]>) {
     planner.active = k;
     let hit = response
         .interact_pointer_pos()
