@@ -39,7 +39,7 @@ fn harness_sized(size: Vec2, adjust: impl FnOnce(&mut PlannerOptions) + 'static)
 
 /// The `--drag-report` lines saying both plans settled, so far.
 fn settled_reports(h: &Harness<'static, PlannerApp>) -> Vec<String> {
-    h.state().drag_reports.iter().filter(|l| l.contains("plans settled")).cloned().collect()
+    h.state().diagnostics.drag_report_lines().iter().filter(|l| l.contains("plans settled")).cloned().collect()
 }
 
 /// Step the UI until both plans show results for what is being edited.
@@ -235,7 +235,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     assert!(follow > 0.0 && follow <= since_drag_ms, "{follow} ms, the drag began {since_drag_ms} ms ago");
     h.get_by_label(&format!("map followed the last drag in {follow:.0} ms"));
     h.step();
-    let reports = &h.state().drag_reports;
+    let reports = h.state().diagnostics.drag_report_lines();
     assert!(reports.iter().any(|l| l.contains("the map showed the last pointer move's draft")), "{reports:?}");
     // When it was shown, on the clock the window bench reads too (to time it from xdotool's move).
     let shown_at = reports
@@ -248,7 +248,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     assert!(shown_at > drag_began_ms && shown_at <= now_ms, "{shown_at} outside ({drag_began_ms}, {now_ms}]");
     // How live the map stayed: the draft's own preview counts, and the pointer moved on while the map
     // still showed the plan from before the drag.
-    let live = h.state().planner.slots[PlanId::A].drag_live;
+    let live = h.state().planner.slots[PlanId::A].drag_live.expect("measured with --drag-report");
     assert!(live.previews >= 1 && live.longest_wait_ms > 0.0, "{live:?}");
     let said = format!("it showed {} previews in all", live.previews);
     assert!(reports.iter().any(|l| l.contains(&said)), "{said} in {reports:?}");
@@ -539,6 +539,9 @@ fn a_drawn_cut_s_preview_is_not_called_up_to_date() {
     );
     assert!(h.query_by_label_contains("preview mesh of the cut being drawn").is_none());
     assert!(h.query_by_label("up to date").is_some());
+    // Without --drag-report the drag left no diagnostics behind: no liveness measured, nothing reported.
+    assert!(h.state().planner.slots[PlanId::A].drag_live.is_none());
+    assert!(h.state().diagnostics.drag_report_lines().is_empty());
 }
 
 #[test]

@@ -5,27 +5,29 @@
 //! on it. The worker thread owns each solve; the UI only ever reads published, immutable results.
 
 mod blit;
+mod diagnostics;
 pub mod document;
 mod files;
+mod frame_stats;
 pub mod panels;
 pub mod pick;
 mod pictures;
 #[cfg(target_os = "linux")]
 mod pointer;
 pub mod results;
-mod smoke;
 pub mod state;
 pub mod tools;
 pub mod ui_paint;
 pub mod viewport;
 pub mod worker;
 
+pub use diagnostics::{Diagnostics, SmokeResult};
 pub use files::ParentWindow;
-pub use smoke::{FrameStats, SmokeResult};
+pub use frame_stats::FrameStats;
 
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use eframe::egui::{self, Color32, RichText};
 
@@ -105,7 +107,8 @@ impl PlannerOptions {
 pub struct PlannerApp {
     pub planner: Planner,
     pub gpu: Option<GpuView>,
-    /// Draws the window's own egui layer with a cheaper shader (None without the wgpu renderer).
+    /// Draws the window's own egui layer with a cheaper shader: on a software adapter only (None on a GPU
+    /// or without the wgpu renderer).
     pub ui_painter: Option<UiPainter>,
     pub view: ViewSettings,
     drag: Option<Drag>,
@@ -130,21 +133,11 @@ pub struct PlannerApp {
     intact_map: Option<(u64, egui::TextureHandle, keratoplan_core::optics::keratometry::SimK)>,
     pub frames: FrameStats,
     options: PlannerOptions,
-    smoke: SmokeResult,
-    smoke_started: Instant,
-    smoke_requested: bool,
     close_confirmed: bool,
-    /// Frame intervals measured for `frame_report` (ms), with the time the measurement began.
-    frame_report: Option<(Instant, Option<Instant>, Vec<f64>)>,
-    /// For `drag_report`: when the frame that shows a drag's result began, and how long after the last
-    /// pointer move its result was taken in and how long its simulate took (ms).
-    drag_shown: Option<(Instant, f64, f64)>,
-    /// For `drag_report`: the eye revision and plans last reported settled.
-    settled_reported: Option<(u64, [Plan; 2])>,
+    /// The smoke test and the drag report, where switched on.
+    pub diagnostics: Diagnostics,
     /// The last screenshot written.
     pub last_screenshot: Option<PathBuf>,
-    /// With `drag_report`: every line reported, in order (also printed to stderr).
-    pub drag_reports: Vec<String>,
 }
 
 impl PlannerApp {
@@ -153,9 +146,13 @@ impl PlannerApp {
         let repaint = ctx.clone();
         let notify = move || ctx.request_repaint();
         let mut planner = Planner::new(options.plan.clone(), options.resolution, options.autosave.clone(), notify)?;
+        planner.measure_drag_liveness = options.drag_report;
         planner.slots[PlanId::A].doc.path = options.plan_file.clone();
         let gpu = cc.wgpu_render_state.as_ref().map(GpuView::new);
-        let ui_painter = cc.wgpu_render_state.as_ref().map(|rs| UiPainter::new(rs.target_format));
+        // The cheaper UI pipeline pays off on a software rasterizer alone (`ui_paint`); a GPU keeps egui-wgpu's.
+        let software =
+            |rs: &&eframe::egui_wgpu::RenderState| rs.adapter.get_info().device_type == wgpu::DeviceType::Cpu;
+        let ui_painter = cc.wgpu_render_state.as_ref().filter(software).map(|rs| UiPainter::new(rs.target_format));
         let mut app = Self {
             planner,
             gpu,
@@ -175,15 +172,9 @@ impl PlannerApp {
             compare_table_w: 0.0,
             intact_map: None,
             frames: FrameStats::default(),
+            diagnostics: Diagnostics::new(&options, smoke),
             options,
-            smoke,
-            smoke_started: Instant::now(),
-            smoke_requested: false,
             close_confirmed: false,
-            frame_report: None,
-            drag_shown: None,
-            settled_reported: None,
-            drag_reports: Vec::new(),
             last_screenshot: None,
         };
         // Only where the window is an X11 window is the X server's pointer the one that drags in it.
@@ -196,38 +187,6 @@ impl PlannerApp {
         }
         app.planner.write_autosave();
         Ok(app)
-    }
-
-    /// For `drag_report`: once every plan's result is current, say so, with where the active panel shows
-    /// the apex and how many pixels a millimetre takes, so a driver of the real window (`benches/window.rs`)
-    /// knows when to drag next and where to put the pointer.
-    fn report_settled(&mut self, pixels_per_point: f32) {
-        let Some(rect) = self.panel_rects[self.planner.active] else { return };
-        // A draft being drawn is not settled: its release starts the chosen resolution's solve.
-        if !self.planner.settled() || self.planner.slots.iter().any(|s| s.draft.is_some()) {
-            return;
-        }
-        // Once for every state settled: an undo to a plan whose result is cached settles at once.
-        let state = (self.planner.eye_revision, PlanId::BOTH.map(|k| self.planner.slots[k].plan().clone()));
-        if self.settled_reported.as_ref() == Some(&state) {
-            return;
-        }
-        let at = |p| viewport::panel_point(rect, &self.view, &self.planner.eye, p).map(|q| q * pixels_per_point);
-        if let (Some(o), Some(x), Some(y)) = (at([0.0, 0.0]), at([1.0, 0.0]), at([0.0, 1.0])) {
-            self.settled_reported = Some(state);
-            self.drag_report(format!(
-                "drag report: plans settled; the apex at ({:.1}, {:.1}) px in the window, {:.2} px per mm along x, {:.2} along y",
-                o.x,
-                o.y,
-                x.x - o.x,
-                o.y - y.y
-            ));
-        }
-    }
-
-    fn drag_report(&mut self, line: String) {
-        eprintln!("{line}");
-        self.drag_reports.push(line);
     }
 
     /// Write a PNG of what the viewport shows through the same offscreen path as `keratoplan render`.
@@ -412,28 +371,11 @@ impl eframe::App for PlannerApp {
     fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
         let ctx = ui.ctx().clone();
         self.frames.begin();
-        if let Some((frame_began, taken_ms, solve_ms)) = self.drag_shown.take() {
-            // This frame began after the previous one was painted and presented: that one showed the map.
-            let shown_ms = taken_ms + frame_began.elapsed().as_secs_f64() * 1e3;
-            let live = self.planner.active_slot().drag_live;
-            self.drag_report(format!(
-                "drag report: the map showed the last pointer move's draft {shown_ms:.0} ms after it (result taken in after {taken_ms:.0} ms; its simulate took {solve_ms:.0} ms); during the drag it showed {} previews in all and was at most {:.0} ms old when the pointer moved; shown at {:.1} ms on the monotonic clock",
-                live.previews,
-                live.longest_wait_ms,
-                monotonic_ms()
-            ));
-        }
+        self.report_drag_shown();
         self.planner.scene_hint = Some((self.view.view, self.view.displacement_scale));
         let follow_before = self.planner.active_slot().follow_ms;
         self.planner.poll();
-        let follow = self.planner.active_slot().follow_ms;
-        if self.options.drag_report && follow != follow_before {
-            if let Some(ms) = follow {
-                let solve_ms = self.planner.active_slot().outcome().map_or(f64::NAN, |o| o.timings_s.total_s * 1e3);
-                self.drag_shown = Some((Instant::now(), ms, solve_ms));
-                ctx.request_repaint();
-            }
-        }
+        self.note_drag_followed(&ctx, follow_before);
         self.shortcuts(&ctx);
         if ctx.input(|i| i.viewport().close_requested()) && !self.close_confirmed {
             if self.planner.any_dirty() {
@@ -443,7 +385,7 @@ impl eframe::App for PlannerApp {
                 self.close_confirmed = true;
             }
         }
-        if self.close_confirmed && self.pending.is_none() && self.options.screenshot_and_exit.is_none() {
+        if self.close_confirmed && self.pending.is_none() && !self.diagnostics.smoke_test_running() {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
 
@@ -510,9 +452,7 @@ impl eframe::App for PlannerApp {
         self.take_choice();
         self.prompt(&ctx);
         self.smoke_test(&ctx);
-        if self.options.drag_report {
-            self.report_settled(ctx.pixels_per_point());
-        }
+        self.report_settled(ctx.pixels_per_point());
         let busy = self.planner.slots.iter().any(|s| !s.idle());
         if busy {
             // Keep the elapsed time moving; results themselves arrive with a repaint request.

@@ -65,12 +65,11 @@ impl Planner {
         }
         let now = Instant::now();
         let slot = &mut self.slots[k];
-        match (&slot.draft, slot.drag_live.updated) {
-            (Some(_), Some(updated)) => {
-                let wait_ms = (now - updated).as_secs_f64() * 1e3;
-                slot.drag_live.longest_wait_ms = slot.drag_live.longest_wait_ms.max(wait_ms);
+        if self.measure_drag_liveness {
+            match (&slot.draft, slot.drag_live.as_mut()) {
+                (Some(_), Some(live)) => live.moved(now),
+                _ => slot.drag_live = Some(DragLive::began(now)),
             }
-            _ => slot.drag_live = DragLive { updated: Some(now), ..DragLive::default() },
         }
         slot.draft = Some(plan.clone());
         slot.draft_at = Some(now);

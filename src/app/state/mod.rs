@@ -131,8 +131,8 @@ pub struct Slot {
     /// How long the map took to show the draft of the last pointer move that it showed (ms): the
     /// drag latency, shown in the status bar.
     pub follow_ms: Option<f64>,
-    /// How live the map stayed during the current or last drag.
-    pub drag_live: DragLive,
+    /// How live the map stayed during the current or last drag, where measured (`--drag-report`).
+    pub drag_live: Option<DragLive>,
 }
 
 /// How live the map stayed while a draft was drawn: how often a moving pointer saw a newer result.
@@ -144,6 +144,25 @@ pub struct DragLive {
     pub previews: usize,
     /// The oldest the map was (since the drag began or it last changed) at a pointer move (ms).
     pub longest_wait_ms: f64,
+}
+
+impl DragLive {
+    fn began(now: Instant) -> Self {
+        Self { updated: Some(now), ..Self::default() }
+    }
+
+    /// The pointer moved: how old the map is now counts.
+    fn moved(&mut self, now: Instant) {
+        if let Some(updated) = self.updated {
+            self.longest_wait_ms = self.longest_wait_ms.max((now - updated).as_secs_f64() * 1e3);
+        }
+    }
+
+    /// The map showed a newer preview.
+    fn shown_newer(&mut self, now: Instant) {
+        self.previews += 1;
+        self.updated = Some(now);
+    }
 }
 
 impl Slot {
@@ -163,7 +182,7 @@ impl Slot {
             last_resolution: Resolution::Standard,
             draft_at: None,
             follow_ms: None,
-            drag_live: DragLive::default(),
+            drag_live: None,
         })
     }
 
@@ -223,6 +242,8 @@ pub struct Planner {
     pub autosave: Option<Autosave>,
     /// An autosave left by a run that did not exit cleanly, offered back to the user.
     pub recovered: Option<Session>,
+    /// Whether drags measure how live the map stays (`Slot::drag_live`), for the drag report.
+    pub measure_drag_liveness: bool,
     /// View and displacement scale the workers build scenes for (the viewport's current ones).
     pub scene_hint: Option<(keratoplan_render::View, f64)>,
     /// The eye as read from its schematic, patient file and topography, before the panel's material, IOP
@@ -268,6 +289,7 @@ impl Planner {
             autosave,
             recovered,
             scene_hint: None,
+            measure_drag_liveness: false,
             loaded: Some((EyeSource::of(&EyeSettings::default()), Arc::new(SchematicEye::Default.eye()))),
             reading: None,
             notify: Arc::new(notify),

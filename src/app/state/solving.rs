@@ -109,8 +109,9 @@ impl Planner {
                         slot.failure = None;
                     }
                     if slot.draft.is_some() && p.options.mesh.resolution == Resolution::Preview {
-                        slot.drag_live.previews += 1;
-                        slot.drag_live.updated = Some(Instant::now());
+                        if let Some(live) = slot.drag_live.as_mut() {
+                            live.shown_newer(Instant::now());
+                        }
                     }
                     if slot.draft.as_ref() == Some(&p.plan) {
                         slot.follow_ms = slot.draft_at.map(|t| t.elapsed().as_secs_f64() * 1e3);
