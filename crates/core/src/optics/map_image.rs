@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use ab_glyph::{Font, FontRef, PxScale, ScaleFont, point};
+use ab_glyph::{Font, FontRef, GlyphId, PxScale, ScaleFont, point};
 use image::{Rgb, RgbImage};
 
 use super::colour::ColourScale;
@@ -27,11 +27,10 @@ impl TextPainter {
         })
     }
 
-    /// Width in pixels of `text` at `size`.
+    /// Width in pixels of `text` at `size`: where `draw` leaves its caret, kerning included.
     pub fn width(&self, text: &str, size: f32, mono: bool) -> f32 {
         let font = if mono { &self.mono } else { &self.sans };
-        let scaled = font.as_scaled(PxScale::from(size));
-        text.chars().map(|c| scaled.h_advance(scaled.glyph_id(c))).sum()
+        layout(&font.as_scaled(PxScale::from(size)), text, |_, _| {})
     }
 
     /// Split `text` at spaces into at most `max_lines` lines no wider than `width` (the last takes the rest).
@@ -78,17 +77,9 @@ impl TextPainter {
         let font = if mono { &self.mono } else { &self.sans };
         let scaled = font.as_scaled(PxScale::from(size));
         let baseline = y + scaled.ascent();
-        let mut caret = x;
-        let mut prev = None;
-        for ch in text.chars() {
-            let id = scaled.glyph_id(ch);
-            if let Some(p) = prev {
-                caret += scaled.kern(p, id);
-            }
-            prev = Some(id);
-            let glyph = id.with_scale_and_position(PxScale::from(size), point(caret, baseline));
-            caret += scaled.h_advance(id);
-            let Some(outline) = font.outline_glyph(glyph) else { continue };
+        layout(&scaled, text, |id, caret| {
+            let glyph = id.with_scale_and_position(PxScale::from(size), point(x + caret, baseline));
+            let Some(outline) = font.outline_glyph(glyph) else { return };
             let bounds = outline.px_bounds();
             outline.draw(|gx, gy, coverage| {
                 let px = bounds.min.x as i64 + gx as i64;
@@ -101,8 +92,26 @@ impl TextPainter {
                     p.0[k] = (p.0[k] as f32 * (1.0 - coverage) + colour[k] as f32 * coverage).round() as u8;
                 }
             });
-        }
+        });
     }
+}
+
+/// Lays `text` out on one line: calls `glyph` with each glyph and its caret (from 0, kerned against the
+/// glyph before) and returns where the caret ends. `width` and `draw` both go through here, so a measured
+/// line is as wide as the drawn one.
+fn layout<F: Font, S: ScaleFont<F>>(scaled: &S, text: &str, mut glyph: impl FnMut(GlyphId, f32)) -> f32 {
+    let mut caret = 0.0;
+    let mut prev = None;
+    for ch in text.chars() {
+        let id = scaled.glyph_id(ch);
+        if let Some(p) = prev {
+            caret += scaled.kern(p, id);
+        }
+        prev = Some(id);
+        glyph(id, caret);
+        caret += scaled.h_advance(id);
+    }
+    caret
 }
 
 /// Where the parts of a map picture are, so tests can look at them.
@@ -257,6 +266,24 @@ pub fn write_map_png(map: &Map, scale: &ColourScale, title: &str, size: (u32, u3
 #[cfg(test)]
 mod tests {
     use super::{TextPainter, check_image_size};
+
+    /// A measured line ends where the drawn one does: the last inked column lies within a pixel or two of
+    /// the measured width (a glyph's ink can overhang its advance by a little, never by a glyph).
+    #[test]
+    fn measured_width_is_the_drawn_width() {
+        let painter = TextPainter::new().expect("fonts");
+        for (text, mono) in [("AVAWAY To Ta", false), ("Sim-K 43.25 / 43.75 D", false), ("xx 0.5 D", true)] {
+            let width = painter.width(text, 18.0, mono);
+            let mut img = image::RgbImage::from_pixel(600, 40, image::Rgb([255, 255, 255]));
+            painter.draw(&mut img, text, 10.0, 5.0, 18.0, [0, 0, 0], mono);
+            let last_inked = (0..img.width())
+                .rev()
+                .find(|&x| (0..img.height()).any(|y| img.get_pixel(x, y).0[0] < 200))
+                .expect("something drawn");
+            let ends = 10.0 + width;
+            assert!((last_inked as f32 - ends).abs() < 3.0, "{text}: ink ends at {last_inked}, measured {ends}");
+        }
+    }
 
     #[test]
     fn maps_and_renders_share_one_size_range() {
