@@ -41,6 +41,7 @@ use self::panels::Request;
 use self::state::{Freshness, PerPlan, PlanId, Planner};
 use self::ui_paint::UiPainter;
 use self::viewport::{Drag, GpuView, VIEWS, ViewSettings};
+use self::worker::SceneSpec;
 
 /// A file dialog: (title, extensions, save, the window it belongs to) to the chosen path, None if
 /// cancelled. It runs on a thread of its own.
@@ -372,7 +373,8 @@ impl eframe::App for PlannerApp {
         let ctx = ui.ctx().clone();
         self.frames.begin();
         self.report_drag_shown();
-        self.planner.scene_hint = Some((self.view.view, self.view.displacement_scale));
+        self.planner.scene_hint =
+            Some(SceneSpec { view: self.view.view, displacement_scale: self.view.displacement_scale });
         let follow_before = self.planner.active_slot().follow_ms;
         self.planner.poll();
         self.note_drag_followed(&ctx, follow_before);

@@ -15,7 +15,7 @@ use super::blit::{Blit, BlitSource};
 use super::pick::{Projection, surface_point};
 use super::state::{Freshness, PerPlan, PlanId, Planner};
 use super::tools::{HandleKind, Tool, drag_handle, handle_near, handles, incision_from_drag, incision_near};
-use super::worker::Published;
+use super::worker::{Published, SceneSpec};
 
 /// How results are drawn (shared by both panels in compare mode: linked cameras, one scale).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -154,9 +154,9 @@ impl GpuView {
         if !fresh {
             // The worker built it already if it knew the view; else build it here (after a view change), from
             // the eye the result was computed for.
-            let prebuilt = published.scene.as_ref().and_then(|(view, scale, scene)| {
-                (*view == settings.view && *scale == settings.displacement_scale).then(|| Arc::clone(scene))
-            });
+            let wanted = SceneSpec { view: settings.view, displacement_scale: settings.displacement_scale };
+            let prebuilt =
+                published.scene.as_ref().and_then(|built| (built.spec == wanted).then(|| Arc::clone(&built.scene)));
             let scene = prebuilt.unwrap_or_else(|| {
                 let (view, scale) = (settings.view, settings.displacement_scale);
                 Arc::new(Scene::new(outcome, &published.eye.anterior, &published.plan.name, view, scale))

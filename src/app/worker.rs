@@ -36,7 +36,21 @@ pub struct Job {
     pub rest: Option<Duration>,
     /// Build the picture's scene for this view and displacement scale on the worker too, so the UI thread
     /// does not spend a frame on it (tens of milliseconds on the standard mesh).
-    pub scene: Option<(View, f64)>,
+    pub scene: Option<SceneSpec>,
+}
+
+/// What a scene is built for: the view and the displacement scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SceneSpec {
+    pub view: View,
+    pub displacement_scale: f64,
+}
+
+/// A scene the worker built, with what it was built for.
+#[derive(Debug)]
+pub struct BuiltScene {
+    pub spec: SceneSpec,
+    pub scene: Arc<Scene>,
 }
 
 impl Job {
@@ -56,8 +70,8 @@ pub struct Published {
     pub plan: Plan,
     pub options: SimulationOptions,
     pub result: Result<Outcome, SimulationError>,
-    /// The scene asked for in the job: (view, displacement scale, scene).
-    pub scene: Option<(View, f64, Arc<Scene>)>,
+    /// The scene asked for in the job.
+    pub scene: Option<BuiltScene>,
 }
 
 /// Held by the worker running a solve on the standard or fine mesh.
@@ -286,9 +300,9 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             continue;
         }
         let scene = match (&result, job.scene) {
-            (Ok(outcome), Some((view, scale))) => {
-                let name = job.plan.name.clone();
-                Some((view, scale, Arc::new(Scene::new(outcome, &job.eye.anterior, &name, view, scale))))
+            (Ok(outcome), Some(spec)) => {
+                let (name, view, scale) = (&job.plan.name, spec.view, spec.displacement_scale);
+                Some(BuiltScene { spec, scene: Arc::new(Scene::new(outcome, &job.eye.anterior, name, view, scale)) })
             }
             _ => None,
         };

@@ -10,7 +10,7 @@ use keratoplan_core::cornea::{
 use keratoplan_core::error::Error;
 
 use super::super::document::EyeSettings;
-use super::{PlanId, Planner};
+use super::{LoadedEye, PlanId, Planner};
 
 impl Planner {
     /// Install the eye `base` (read from `source`) with `settings`' material, IOP and boundary.
@@ -22,7 +22,7 @@ impl Planner {
         eye.material = Material::Linear { young_mpa: settings.young_mpa, poisson: settings.poisson };
         eye.iop_mmhg = settings.iop_mmhg;
         eye.boundary = settings.boundary;
-        self.loaded = Some((source, base));
+        self.loaded = Some(LoadedEye { source, eye: base });
         self.eye = Arc::new(eye);
         self.settings = settings;
         self.eye_revision += 1;
@@ -64,7 +64,7 @@ impl Planner {
     pub(super) fn apply_eye(&mut self, settings: EyeSettings, values: FileValues) -> bool {
         let source = EyeSource::of(&settings);
         let base = match &self.loaded {
-            Some((s, base)) if *s == source => Arc::clone(base),
+            Some(loaded) if loaded.source == source => Arc::clone(&loaded.eye),
             // A schematic eye is a formula: nothing to wait for. Chosen while files are read, it is the
             // later choice.
             _ if !source.has_files() => {

@@ -18,7 +18,7 @@ mod solving;
 use self::eye::{EyeSource, Reading};
 use super::document::{Autosave, EyeSettings, PlanDocument, Session};
 use super::tools::{Snap, Tool};
-use super::worker::{Published, Worker};
+use super::worker::{Published, SceneSpec, Worker};
 
 /// Results kept per plan, so undo and switching back show a solved plan at once.
 const CACHE_LIMIT: usize = 8;
@@ -117,9 +117,10 @@ pub struct Slot {
     pub shown: Option<Arc<Published>>,
     /// The newest publication looked at.
     seen_job: u64,
-    /// (eye revision, plan, resolution) of a job whose preview must be followed by the chosen resolution.
-    refine: Option<(u64, Plan)>,
-    cache: Vec<(u64, Arc<Published>)>,
+    /// A plan whose preview must be followed by the chosen resolution.
+    refine: Option<Refinement>,
+    /// The last results, newest last; each knows the eye revision it was computed for (its tag).
+    cache: Vec<Arc<Published>>,
     /// Index of the selected incision.
     pub selected: Option<usize>,
     /// The last solve failure for the current plan.
@@ -133,6 +134,20 @@ pub struct Slot {
     pub follow_ms: Option<f64>,
     /// How live the map stayed during the current or last drag, where measured (`--drag-report`).
     pub drag_live: Option<DragLive>,
+}
+
+/// A plan (for the eye of `eye_revision`) whose preview, once published, is to be refined on the chosen
+/// mesh.
+#[derive(Debug, Clone, PartialEq)]
+struct Refinement {
+    eye_revision: u64,
+    plan: Plan,
+}
+
+/// The eye as read from its files, with where it was read from.
+struct LoadedEye {
+    source: EyeSource,
+    eye: Arc<Eye>,
 }
 
 /// How live the map stayed while a draft was drawn: how often a moving pointer saw a newer result.
@@ -245,11 +260,11 @@ pub struct Planner {
     /// Whether drags measure how live the map stays (`Slot::drag_live`), for the drag report.
     pub measure_drag_liveness: bool,
     /// View and displacement scale the workers build scenes for (the viewport's current ones).
-    pub scene_hint: Option<(keratoplan_render::View, f64)>,
+    pub scene_hint: Option<SceneSpec>,
     /// The eye as read from its schematic, patient file and topography, before the panel's material, IOP
     /// and boundary: changing those does not read the files again (a file moved or deleted since it was
     /// loaded would otherwise refuse an IOP change, and one edited since would change the cornea unasked).
-    loaded: Option<(EyeSource, Arc<Eye>)>,
+    loaded: Option<LoadedEye>,
     /// Files being read for the next eye (a 1440-meridian topography takes most of a second).
     reading: Option<Reading>,
     /// Asks the UI to repaint (a reader thread finished).
@@ -290,7 +305,10 @@ impl Planner {
             recovered,
             scene_hint: None,
             measure_drag_liveness: false,
-            loaded: Some((EyeSource::of(&EyeSettings::default()), Arc::new(SchematicEye::Default.eye()))),
+            loaded: Some(LoadedEye {
+                source: EyeSource::of(&EyeSettings::default()),
+                eye: Arc::new(SchematicEye::Default.eye()),
+            }),
             reading: None,
             notify: Arc::new(notify),
         };

@@ -8,7 +8,7 @@ use keratoplan_core::mesh::Resolution;
 use keratoplan_core::plan::Plan;
 
 use super::super::worker::{Job, PointerProbe, Published};
-use super::{CACHE_LIMIT, DRAG_REST, Freshness, PlanId, Planner};
+use super::{CACHE_LIMIT, DRAG_REST, Freshness, PlanId, Planner, Refinement};
 
 impl Planner {
     /// Ask for a result of slot k's current plan: from the cache if there is one, else a preview solve
@@ -34,7 +34,7 @@ impl Planner {
             self.slots[k].shown = Some(preview);
             self.submit(k, plan, self.resolution, false);
         } else {
-            self.slots[k].refine = Some((self.eye_revision, plan.clone()));
+            self.slots[k].refine = Some(Refinement { eye_revision: self.eye_revision, plan: plan.clone() });
             self.submit(k, plan, Resolution::Preview, false);
         }
     }
@@ -51,8 +51,8 @@ impl Planner {
             .cache
             .iter()
             .rev()
-            .find(|(eye, p)| *eye == self.eye_revision && p.plan == *plan && p.options.mesh.resolution == resolution)
-            .map(|(_, p)| Arc::clone(p))
+            .find(|p| p.tag == self.eye_revision && p.plan == *plan && p.options.mesh.resolution == resolution)
+            .map(Arc::clone)
     }
 
     /// Give each plan's worker a probe of the pointer from `probe` (`Worker::watch_pointer`); whether
@@ -100,7 +100,7 @@ impl Planner {
             match &p.result {
                 Ok(_) => {
                     let slot = &mut self.slots[k];
-                    slot.cache.push((p.tag, Arc::clone(&p)));
+                    slot.cache.push(Arc::clone(&p));
                     if slot.cache.len() > CACHE_LIMIT {
                         slot.cache.remove(0);
                     }
@@ -116,8 +116,8 @@ impl Planner {
                     if slot.draft.as_ref() == Some(&p.plan) {
                         slot.follow_ms = slot.draft_at.map(|t| t.elapsed().as_secs_f64() * 1e3);
                     }
-                    let refine = slot.refine.as_ref().is_some_and(|(eye, plan)| {
-                        *eye == p.tag && *plan == p.plan && p.options.mesh.resolution == Resolution::Preview
+                    let refine = slot.refine.as_ref().is_some_and(|r| {
+                        r.eye_revision == p.tag && r.plan == p.plan && p.options.mesh.resolution == Resolution::Preview
                     });
                     if refine && current && slot.draft.is_none() {
                         slot.refine = None;
@@ -146,7 +146,7 @@ impl Planner {
     /// measures a running solve against.
     pub fn expected_solve_s(&self, k: PlanId, resolution: Resolution) -> Option<f64> {
         [k, k.other()].into_iter().find_map(|j| {
-            self.slots[j].cache.iter().rev().find_map(|(_, p)| {
+            self.slots[j].cache.iter().rev().find_map(|p| {
                 let ok = p.options.mesh.resolution == resolution;
                 ok.then(|| p.result.as_ref().ok().map(|o| o.timings_s.total_s)).flatten()
             })

@@ -10,7 +10,9 @@
 
 use std::sync::OnceLock;
 
-use super::material::{Lame, MaterialLaw, Voigt};
+use nalgebra::SMatrix;
+
+use super::material::{Lame, MaterialLaw, Tangent, Voigt};
 use crate::mesh::wedge::{ElementOrder, jacobian, shape};
 
 /// Quadrature for stiffness: 3 x 2 points for linear wedges, 3 x 3 for quadratic.
@@ -54,8 +56,17 @@ pub fn gradients(order: ElementOrder, p: [f64; 3], coords: &[[f64; 3]]) -> (Vec<
 }
 
 /// Strain-displacement rows for one node's gradient g: 6 x 3 block.
-fn b_block(g: [f64; 3]) -> [[f64; 3]; 6] {
-    [[g[0], 0.0, 0.0], [0.0, g[1], 0.0], [0.0, 0.0, g[2]], [g[1], g[0], 0.0], [0.0, g[2], g[1]], [g[2], 0.0, g[0]]]
+fn b_block(g: [f64; 3]) -> SMatrix<f64, 6, 3> {
+    #[rustfmt::skip]
+    let b = SMatrix::<f64, 6, 3>::new(
+        g[0], 0.0, 0.0,
+        0.0, g[1], 0.0,
+        0.0, 0.0, g[2],
+        g[1], g[0], 0.0,
+        0.0, g[2], g[1],
+        g[2], 0.0, g[0],
+    );
+    b
 }
 
 /// Element stiffness (dense, 3n x 3n, row-major) of a linear isotropic material with Lame constants
@@ -584,24 +595,20 @@ fn inverse(j: &[[f64; 3]; 3], det: f64) -> [[f64; 3]; 3] {
 }
 
 /// The textbook B^T D B element stiffness (no B-bar), kept to check the closed form against.
-pub fn stiffness_btdb(order: ElementOrder, coords: &[[f64; 3]], d: &[[f64; 6]; 6]) -> Vec<f64> {
+pub fn stiffness_btdb(order: ElementOrder, coords: &[[f64; 3]], d: &Tangent) -> Vec<f64> {
     let n = coords.len();
     let ndof = 3 * n;
     let mut k = vec![0.0; ndof * ndof];
     for (p, w) in stiffness_quadrature(order) {
         let (g, det) = gradients(order, p, coords);
-        let blocks: Vec<[[f64; 3]; 6]> = g.iter().map(|ga| b_block(*ga)).collect();
+        let blocks: Vec<SMatrix<f64, 6, 3>> = g.iter().map(|ga| b_block(*ga)).collect();
         for a in 0..n {
+            let btd = blocks[a].transpose() * d;
             for b in 0..n {
+                let kab = btd * blocks[b] * (det * w);
                 for i in 0..3 {
                     for j in 0..3 {
-                        let mut s = 0.0;
-                        for r in 0..6 {
-                            for c in 0..6 {
-                                s += blocks[a][r][i] * d[r][c] * blocks[b][c][j];
-                            }
-                        }
-                        k[(3 * a + i) * ndof + 3 * b + j] += s * det * w;
+                        k[(3 * a + i) * ndof + 3 * b + j] += kab[(i, j)];
                     }
                 }
             }
@@ -623,14 +630,14 @@ pub fn stress_at(
 ) -> Option<Voigt> {
     if order == ElementOrder::Linear {
         let Lame { lambda, mu } = law.isotropic_lame()?;
-        return Some(pulp::Arch::new().dispatch(LinearStress { p, coords, u, lambda, mu }));
+        return Some(Voigt::from(pulp::Arch::new().dispatch(LinearStress { p, coords, u, lambda, mu })));
     }
     let (g, _) = gradients(order, p, coords);
     let mut h = [[0.0f64; 3]; 3];
     for (ga, ua) in g.iter().zip(u) {
         add_outer(&mut h, *ua, *ga);
     }
-    Some(law.stress(&voigt(&h)))
+    Some(law.stress(&Voigt::from(voigt(&h))))
 }
 
 struct LinearStress<'a> {
@@ -747,7 +754,7 @@ mod tests {
     use super::*;
     use crate::fem::material::{LinearElastic, NO_STRAIN};
 
-    fn law(e: f64, nu: f64) -> (LinearElastic, Lame, [[f64; 6]; 6]) {
+    fn law(e: f64, nu: f64) -> (LinearElastic, Lame, Tangent) {
         let law = LinearElastic::new(e, nu);
         (law, law.isotropic_lame().expect("isotropic"), law.tangent(&NO_STRAIN))
     }
@@ -862,7 +869,7 @@ mod tests {
         let s = stress_at(ElementOrder::Linear, [0.2, 0.3, -0.4], &c, &ue, &law).expect("isotropic");
         let eps = [a[0][0], a[1][1], a[2][2], a[0][1] + a[1][0], a[1][2] + a[2][1], a[0][2] + a[2][0]];
         for r in 0..6 {
-            let exact: f64 = (0..6).map(|cc| d[r][cc] * eps[cc]).sum();
+            let exact: f64 = (0..6).map(|cc| d[(r, cc)] * eps[cc]).sum();
             assert!((s[r] - exact).abs() < 1e-9, "stress {r}: {} vs {exact}", s[r]);
         }
     }

@@ -2,7 +2,8 @@
 
 use std::sync::atomic::AtomicBool;
 
-use super::solve::MAX_RELATIVE_RESIDUAL;
+/// Largest relative residual ||K u - f|| / ||f|| a solve may leave: above it the solve is an error.
+pub const MAX_RELATIVE_RESIDUAL: f64 = 1e-8;
 
 /// Why a model could not be solved.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -21,13 +21,13 @@ mod store;
 mod stress;
 
 pub use dofs::{DofMap, State};
-pub use error::{FemError, check_cancel};
+pub use error::{FemError, MAX_RELATIVE_RESIDUAL, check_cancel};
 pub use faer::Par;
 pub use inflate::{
     Prepared, Solution, SolveTimings, analyse, elastic_constants, inflate, inflate_with, prepare, prepare_many,
     prepare_one,
 };
 pub use ordering::{AUTO_ND_FROM_UNKNOWNS, FillOrdering, order_groups};
-pub use solve::{MAX_RELATIVE_RESIDUAL, Method, SymbolicSystem};
+pub use solve::{Method, SymbolicSystem};
 pub use store::ElementMatrices;
 pub use stress::max_principal_stress;

@@ -13,13 +13,10 @@ use faer::sparse::linalg::cholesky::supernodal::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 
-use super::error::{FemError, check_cancel};
+use super::error::{FemError, MAX_RELATIVE_RESIDUAL, check_cancel};
 use super::numeric::{self, FactorError, Real, Schedule};
 use super::ordering::FillOrdering;
 use super::pattern::{Pattern, symmetric_mul};
-
-/// Largest relative residual ||K u - f|| / ||f|| accepted.
-pub const MAX_RELATIVE_RESIDUAL: f64 = 1e-8;
 
 /// Relative residual at which the preconditioned conjugate gradients stop.
 const CG_TOLERANCE: f64 = 1e-11;

@@ -5,7 +5,7 @@ use rayon::prelude::*;
 use super::element;
 use super::error::FemError;
 use super::inflate::elastic_constants;
-use super::material::{self, LinearElastic};
+use super::material::{self, LinearElastic, Voigt};
 use super::store::ElementMatrices;
 use crate::cornea::Eye;
 use crate::mesh::Mesh;
@@ -34,7 +34,7 @@ pub fn max_principal_stress(
                 Some(maps) => {
                     let map = &maps[el * element::LINEAR_STRESS_OPERATOR..(el + 1) * element::LINEAR_STRESS_OPERATOR];
                     let (flat, cols) = (ue[..6].iter().flatten(), element::LINEAR_STRESS_OPERATOR / 6);
-                    Some(std::array::from_fn(|r| {
+                    Some(Voigt::from_fn(|r, _| {
                         map[r * cols..(r + 1) * cols].iter().zip(flat.clone()).map(|(a, b)| a * b).sum()
                     }))
                 }
@@ -43,7 +43,7 @@ pub fn max_principal_stress(
                     element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords[..n], &ue[..n], &law)
                 }
             };
-            Some(material::principal_values(s?)[0])
+            Some(material::principal_values(&s?)[0])
         })
         .collect();
     stresses.ok_or_else(|| FemError::Invalid(format!("{law:?}: no stress recovery for this law")))

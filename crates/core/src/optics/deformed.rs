@@ -10,6 +10,8 @@
 
 use std::sync::Arc;
 
+use nalgebra::{Cholesky, Const, SMatrix, SVector};
+
 use crate::cornea::surface::{Sag, Surface};
 
 /// Anterior sag changes at scattered reference points, bucketed for neighbour search.
@@ -235,47 +237,18 @@ impl FitNodes {
     }
 }
 
-/// Lower Cholesky factor of a small SPD matrix; None when it is singular (too few or collinear points).
-fn cholesky<const N: usize>(mut a: [[f64; N]; N]) -> Option<[[f64; N]; N]> {
+/// The Cholesky factorisation of a small normal matrix; None when it is singular (too few or collinear
+/// points): a pivot below 1e-12 of the largest diagonal entry, not only a non-positive one.
+fn cholesky<const N: usize>(a: [[f64; N]; N]) -> Option<Cholesky<f64, Const<N>>> {
     let scale = (0..N).map(|i| a[i][i]).fold(0.0f64, f64::max);
-    for j in 0..N {
-        let mut d = a[j][j];
-        for k in 0..j {
-            d -= a[j][k] * a[j][k];
-        }
-        if d <= 1e-12 * scale {
-            return None;
-        }
-        let d = d.sqrt();
-        a[j][j] = d;
-        for i in j + 1..N {
-            let mut s = a[i][j];
-            for k in 0..j {
-                s -= a[i][k] * a[j][k];
-            }
-            a[i][j] = s / d;
-        }
-    }
-    Some(a)
+    let chol = SMatrix::<f64, N, N>::from_fn(|i, j| a[i][j]).cholesky()?;
+    let l = chol.l_dirty();
+    (0..N).all(|j| l[(j, j)] * l[(j, j)] > 1e-12 * scale).then_some(chol)
 }
 
-/// Solve L L^T x = b with the factor from `cholesky`.
-fn cholesky_solve<const N: usize>(a: &[[f64; N]; N], mut b: [f64; N]) -> [f64; N] {
-    for i in 0..N {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[i][k] * b[k];
-        }
-        b[i] = s / a[i][i];
-    }
-    for i in (0..N).rev() {
-        let mut s = b[i];
-        for k in i + 1..N {
-            s -= a[k][i] * b[k];
-        }
-        b[i] = s / a[i][i];
-    }
-    b
+/// Solve the factored normal equations for one right-hand side.
+fn cholesky_solve<const N: usize>(chol: &Cholesky<f64, Const<N>>, b: [f64; N]) -> [f64; N] {
+    chol.solve(&SVector::<f64, N>::from(b)).into()
 }
 
 impl<S: Surface> Surface for DeformedSurface<S> {
