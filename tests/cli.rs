@@ -2,7 +2,7 @@
 
 use std::process::Command;
 
-use keratoplan_core::optics::map_image::MapLayout;
+use keratoplan_core::optics::MapLayout;
 use keratoplan_core::optics::{ColourScale, DiopterStep};
 
 fn keratoplan(args: &[&str]) -> std::process::Output {

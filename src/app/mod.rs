@@ -131,7 +131,7 @@ pub struct PlannerApp {
     /// The compare table's own width when last drawn: the A minus B thumbnail beside it gets what is left.
     compare_table_w: f32,
     /// The loaded eye's axial map and Sim-K, for the eye revision they were made for.
-    intact_map: Option<(u64, egui::TextureHandle, keratoplan_core::optics::keratometry::SimK)>,
+    intact_map: Option<(u64, egui::TextureHandle, keratoplan_core::optics::SimK)>,
     pub frames: FrameStats,
     options: PlannerOptions,
     close_confirmed: bool,

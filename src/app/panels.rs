@@ -5,7 +5,7 @@ use eframe::egui::{self, Color32, RichText};
 
 use keratoplan_core::cornea::{Boundary, IOP_MMHG_RANGE, POISSON_RANGE, SchematicEye, YOUNG_MPA_RANGE};
 use keratoplan_core::mesh::Resolution;
-use keratoplan_core::optics::keratometry::at_axis;
+use keratoplan_core::optics::at_axis;
 use keratoplan_core::plan::{Depth, Incision, Preset};
 
 use super::state::{PlanId, Planner};

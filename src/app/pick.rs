@@ -4,7 +4,7 @@
 use glam::{Mat4, Vec3, Vec4};
 
 use keratoplan_core::cornea::Eye;
-use keratoplan_core::cornea::surface::Surface;
+use keratoplan_core::cornea::Surface;
 use keratoplan_render::Camera;
 
 /// The camera of a viewport of `width` x `height` pixels.

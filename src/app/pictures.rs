@@ -9,7 +9,7 @@ use super::PlannerApp;
 use super::results;
 use super::state::PlanId;
 use super::viewport::show_panel;
-use keratoplan_core::optics::map_image::render_map;
+use keratoplan_core::optics::render_map;
 use keratoplan_core::optics::{ColourScale, Map};
 use keratoplan_render::{Scene, View};
 
@@ -55,7 +55,7 @@ impl PlannerApp {
         if self.intact_map.as_ref().is_none_or(|(r, _, _)| *r != rev) {
             let eye = &self.planner.eye;
             let grid = keratoplan_core::optics::PolarGrid::new(eye.limbus_radius_mm() * 0.95, 40, 72);
-            let map = keratoplan_core::optics::map::power_map(
+            let map = keratoplan_core::optics::power_map(
                 &eye.anterior,
                 keratoplan_core::optics::MapQuantity::AxialPower,
                 &grid,
@@ -75,7 +75,7 @@ impl PlannerApp {
                 Ok(img) => {
                     let c = egui::ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw());
                     let tex = ui.ctx().load_texture("intact-map", c, egui::TextureOptions::LINEAR);
-                    let k = keratoplan_core::optics::keratometry::sim_k(
+                    let k = keratoplan_core::optics::sim_k(
                         &eye.anterior,
                         3.0,
                         keratoplan_core::optics::CurvatureMethod::Analytic,
@@ -96,7 +96,7 @@ impl PlannerApp {
                 "as loaded (no IOP): Sim-K {:.2} / {:.2} D{}",
                 k.k1_d,
                 k.k2_d,
-                keratoplan_core::optics::keratometry::at_axis(k.cylinder_d, k.steep_axis_deg)
+                keratoplan_core::optics::at_axis(k.cylinder_d, k.steep_axis_deg)
             ));
             ui.add(egui::Image::new(tex).max_width(ui.available_width().min(300.0)));
         }

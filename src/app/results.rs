@@ -9,14 +9,14 @@ use keratoplan_core::study::Outcome;
 
 use super::state::{PlanId, Planner};
 
-use keratoplan_core::optics::keratometry::{AXIS_FROM_D, at_axis, axis_text};
+use keratoplan_core::optics::{AXIS_FROM_D, at_axis, axis_text};
 
 /// The numbers of one result, in rows (label, value).
 pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
-    let k = |s: &keratoplan_core::optics::keratometry::SimK| {
+    let k = |s: &keratoplan_core::optics::SimK| {
         format!("{:.2} / {:.2} D{}", s.k1_d, s.k2_d, at_axis(s.cylinder_d, s.steep_axis_deg))
     };
-    let pv = |s: &keratoplan_core::optics::keratometry::SimK| {
+    let pv = |s: &keratoplan_core::optics::SimK| {
         let p = PowerVector::from_sim_k(s);
         format!("J0 {:+.2}, J45 {:+.2} D", p.j0_d, p.j45_d)
     };
@@ -208,7 +208,7 @@ pub fn compare_table(ui: &mut egui::Ui, planner: &Planner) -> Option<f32> {
 #[cfg(test)]
 mod tests {
     use super::{at_axis, axis_text, meridian_profiles};
-    use keratoplan_core::cornea::eye::Eye;
+    use keratoplan_core::cornea::Eye;
     use keratoplan_core::mesh::Resolution;
     use keratoplan_core::plan::Preset;
     use keratoplan_core::study::{SimulationOptions, simulate};

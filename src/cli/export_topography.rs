@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 
-use keratoplan_core::cornea::surface::Surface;
+use keratoplan_core::cornea::Surface;
 use keratoplan_core::cornea::{CurvatureKind, CurvatureUnit, ElevationGrid};
 use keratoplan_core::error::shown;
 use keratoplan_core::optics::sample_meridian_curvature;

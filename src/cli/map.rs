@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 
-use keratoplan_core::optics::map::{elevation_map, power_map};
-use keratoplan_core::optics::map_image::write_map_png;
+use keratoplan_core::optics::write_map_png;
 use keratoplan_core::optics::{ColourScale, MapQuantity, PolarGrid};
+use keratoplan_core::optics::{elevation_map, power_map};
 
 use super::inputs::{PATIENT_HELP, load_eye, parse_size};
 use super::values::{MethodArg, StepArg};

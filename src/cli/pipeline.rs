@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use keratoplan_core::cornea::Eye;
 use keratoplan_core::mesh::Resolution;
 use keratoplan_core::optics::CurvatureMethod;
-use keratoplan_core::optics::report::TopographyReport;
+use keratoplan_core::optics::TopographyReport;
 use keratoplan_core::plan::Preset;
 use keratoplan_core::study::{SimulationOptions, simulate};
 

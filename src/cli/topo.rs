@@ -3,7 +3,7 @@
 use anyhow::Result;
 use clap::Args;
 
-use keratoplan_core::optics::report::TopographyReport;
+use keratoplan_core::optics::TopographyReport;
 
 use super::inputs::{PATIENT_HELP, load_eye};
 use super::values::MethodArg;

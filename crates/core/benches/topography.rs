@@ -5,8 +5,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 
 use keratoplan_core::cornea::{CurvatureKind, Eye, ReconstructedSurface, load_patient};
-use keratoplan_core::optics::map::power_map;
-use keratoplan_core::optics::map_image::render_map;
+use keratoplan_core::optics::power_map;
+use keratoplan_core::optics::render_map;
 use keratoplan_core::optics::{
     ColourScale, CurvatureMethod, DiopterStep, MapQuantity, PolarGrid, sample_meridian_curvature,
 };

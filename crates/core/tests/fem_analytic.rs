@@ -1,6 +1,6 @@
 //! The FE core against exact solutions: the patch test and the thick-walled sphere (Lame).
 
-use keratoplan_core::cornea::eye::{Anterior, AnteriorShape, Posterior};
+use keratoplan_core::cornea::{Anterior, AnteriorShape, Posterior};
 use keratoplan_core::cornea::{Conic, Eye, Material};
 use keratoplan_core::fem::assembly::assemble;
 use keratoplan_core::fem::loads::pressure_forces;

@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use keratoplan_core::cornea::eye::{Anterior, AnteriorShape, Posterior};
+use keratoplan_core::cornea::{Anterior, AnteriorShape, Posterior};
 use keratoplan_core::cornea::{Conic, Eye};
 use keratoplan_core::mesh::{ElementOrder, FaceRef, Mesh, MeshOptions, Resolution, build};
 use keratoplan_core::plan::{CutPath, Depth, Incision, Plan, Preset, load_plan};
@@ -46,7 +46,7 @@ fn volume_of_the_default_cornea_matches_direct_quadrature() {
     let eye = Eye::default_eye();
     let x = |px: f64, py: f64, f: f64| {
         let (p, _) = eye.posterior_below(px, py);
-        let a = keratoplan_core::cornea::surface::Surface::point(&eye.anterior, px, py);
+        let a = keratoplan_core::cornea::Surface::point(&eye.anterior, px, py);
         [a[0] + f * (p[0] - a[0]), a[1] + f * (p[1] - a[1]), a[2] + f * (p[2] - a[2])]
     };
     let (nr, np, nf, h) = (120, 120, 4, 1e-5);

@@ -2,14 +2,14 @@
 
 mod common;
 
-use keratoplan_core::cornea::eye::{Anterior, AnteriorShape};
-use keratoplan_core::cornea::surface::Surface;
+use keratoplan_core::cornea::Surface;
+use keratoplan_core::cornea::{Anterior, AnteriorShape};
 use keratoplan_core::cornea::{Conic, CurvatureKind, ElevationGrid, Eye, ReconstructedSurface, ToricConic};
-use keratoplan_core::optics::map::{elevation_map, power_map};
 use keratoplan_core::optics::{
     CurvatureMethod, Map, MapQuantity, PolarGrid, axial_curvature, power_from_curvature, sample_meridian_curvature,
     sim_k,
 };
+use keratoplan_core::optics::{elevation_map, power_map};
 
 #[test]
 fn sim_k_of_a_sphere_is_exact_also_after_reconstruction() {

@@ -3,8 +3,8 @@
 
 mod common;
 
-use keratoplan_core::cornea::eye::{Anterior, AnteriorShape, ZernikeSet};
-use keratoplan_core::cornea::surface::Surface;
+use keratoplan_core::cornea::Surface;
+use keratoplan_core::cornea::{Anterior, AnteriorShape, ZernikeSet};
 use keratoplan_core::cornea::{CurvatureKind, ReconstructedSurface, ToricConic, ZernikeTerm};
 use keratoplan_core::optics::{ColourScale, axial_curvature, power_from_curvature, sample_meridian_curvature};
 use proptest::prelude::*;

@@ -3,7 +3,7 @@
 
 mod common;
 
-use keratoplan_core::cornea::surface::Surface;
+use keratoplan_core::cornea::Surface;
 use keratoplan_core::cornea::{CurvatureKind, CurvatureUnit, MeridianCurvature, ReconstructedSurface};
 use keratoplan_core::optics::{axial_curvature, power_from_curvature, sample_meridian_curvature, tangential_curvature};
 

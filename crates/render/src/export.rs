@@ -10,7 +10,7 @@ use super::gpu::{Gpu, GpuError};
 use super::renderer::Renderer;
 use super::scene::Scene;
 use keratoplan_core::error::Error;
-use keratoplan_core::optics::map_image::{TextPainter, draw_legend};
+use keratoplan_core::optics::{TextPainter, draw_legend};
 
 /// Where the parts of an exported picture lie.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,7 +45,7 @@ pub fn compose(
     width: u32,
     height: u32,
 ) -> Result<RgbImage, Error> {
-    keratoplan_core::optics::map_image::check_image_size(width, height)?;
+    keratoplan_core::optics::check_image_size(width, height)?;
     if scenes.is_empty() {
         return Err(Error::Invalid("no scene to draw".into()));
     }

@@ -6,9 +6,9 @@ use std::sync::Arc;
 use rayon::prelude::*;
 
 use keratoplan_core::cornea::Anterior;
-use keratoplan_core::cornea::surface::Surface;
-use keratoplan_core::optics::curvature::axial_curvature_of;
-use keratoplan_core::optics::deformed::DeformedSurface;
+use keratoplan_core::cornea::Surface;
+use keratoplan_core::optics::DeformedSurface;
+use keratoplan_core::optics::axial_curvature_of;
 use keratoplan_core::optics::{ColourScale, DiopterStep, axial_curvature, power_from_curvature, tangential_curvature};
 use keratoplan_core::plan::CutPath;
 use keratoplan_core::study::Outcome;
@@ -103,7 +103,7 @@ impl Scene {
         let drawn = intact.sibling(&at_anterior(u));
         let (after, _) = drawn.clone().aligned_to(&intact);
         let before = (view == View::Refraction).then_some(intact);
-        let sphere = (view == View::Elevation).then(|| keratoplan_core::optics::map::best_fit_sphere(&after, 4.0));
+        let sphere = (view == View::Elevation).then(|| keratoplan_core::optics::best_fit_sphere(&after, 4.0));
         let value_at = |node: usize| -> f64 {
             let p = mesh.node_info[node].planar;
             let phi = p[1].atan2(p[0]);

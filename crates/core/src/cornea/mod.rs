@@ -1,15 +1,15 @@
 //! Corneal geometry: analytic surfaces, topography import and reconstruction, thickness, the patient's eye.
 
-pub mod conic;
+mod conic;
 mod csv_lines;
-pub mod elevation_grid;
-pub mod eye;
-pub mod jet;
-pub mod patient;
-pub mod spline;
-pub mod surface;
-pub mod topography;
-pub mod zernike;
+mod elevation_grid;
+mod eye;
+mod jet;
+mod patient;
+mod spline;
+mod surface;
+mod topography;
+mod zernike;
 
 pub use conic::{Conic, ToricConic};
 pub use elevation_grid::ElevationGrid;
@@ -18,6 +18,6 @@ pub use eye::{
     SchematicEye, YOUNG_MPA_RANGE, ZernikeSet,
 };
 pub use patient::{eye_with_topography, load_patient, parse_patient};
-pub use surface::{PrincipalCurvatures, Sag, Surface};
+pub use surface::{MeridianSlope, PrincipalCurvatures, Sag, Surface, meridian_slope_of};
 pub use topography::{CurvatureKind, CurvatureUnit, MeridianCurvature, MeridianSamples, ReconstructedSurface};
 pub use zernike::ZernikeTerm;

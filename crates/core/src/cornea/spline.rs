@@ -89,15 +89,6 @@ impl CubicSpline {
         Some(Self { x: x.to_vec(), y: y.to_vec(), m, cumulative })
     }
 
-    pub fn x_min(&self) -> f64 {
-        self.x[0]
-    }
-    pub fn x_max(&self) -> f64 {
-        self.x[self.x.len() - 1]
-    }
-    pub fn knots(&self) -> &[f64] {
-        &self.x
-    }
     /// Second derivatives at the knots (for tensor-product evaluation).
     pub fn second_derivatives(&self) -> &[f64] {
         &self.m

@@ -24,11 +24,6 @@ pub fn osa_index_to_nm(j: u32) -> (u32, i32) {
     (n, m)
 }
 
-/// (n, m) -> OSA/ANSI single index j = (n (n + 2) + m) / 2.
-pub fn nm_to_osa_index(n: u32, m: i32) -> u32 {
-    ((n as i32 * (n as i32 + 2) + m) / 2) as u32
-}
-
 /// Whether (n, m) names a Zernike polynomial: |m| <= n and n - |m| even.
 pub fn is_valid_nm(n: u32, m: i32) -> bool {
     m.unsigned_abs() <= n && (n - m.unsigned_abs()).is_multiple_of(2)
@@ -76,6 +71,11 @@ pub fn zernike_elevation(radius_mm: f64, terms: &[ZernikeTerm], x: f64, y: f64) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// (n, m) -> OSA/ANSI single index j = (n (n + 2) + m) / 2, the inverse checked against.
+    fn nm_to_osa_index(n: u32, m: i32) -> u32 {
+        ((n as i32 * (n as i32 + 2) + m) / 2) as u32
+    }
 
     #[test]
     fn osa_index_round_trips() {

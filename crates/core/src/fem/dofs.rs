@@ -3,9 +3,9 @@
 //! rigidly about the tangent of the mid-thickness ring, one rotation unknown per column. For the intact
 //! cornea, the copies made when the cuts were opened are tied back to their originals.
 
+use crate::cornea::Boundary;
 use crate::cornea::Eye;
-use crate::cornea::eye::Boundary;
-use crate::cornea::surface::Surface;
+use crate::cornea::Surface;
 use crate::mesh::Mesh;
 
 /// Which model of the same mesh is solved.

@@ -13,7 +13,7 @@ mod inflate;
 pub mod inp;
 pub mod loads;
 pub mod material;
-pub mod numeric;
+mod numeric;
 mod ordering;
 pub mod pattern;
 mod solve;

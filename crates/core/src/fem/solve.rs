@@ -376,8 +376,8 @@ fn relative_residual(pattern: &Pattern, values: &[f64], u: &[f64], f: &[f64]) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::cornea::Boundary;
     use crate::cornea::Eye;
-    use crate::cornea::eye::Boundary;
     use crate::fem::order_groups;
     use crate::fem::pattern::{group_adjacency, relabel_groups};
     use crate::fem::{DofMap, State};

@@ -5,7 +5,7 @@ use std::collections::HashMap;
 use super::wedge::ElementOrder;
 use super::{FaceRef, Mesh, MeshOptions, NodeInfo, PlanarMesh};
 use crate::cornea::Eye;
-use crate::cornea::surface::Surface;
+use crate::cornea::Surface;
 use crate::plan::Cut;
 
 /// Thinnest layer a second incision depth may add next to another's (fraction of the thickness, about

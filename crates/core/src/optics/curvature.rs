@@ -1,8 +1,8 @@
 //! Axial and tangential curvature per ANSI Z80.23 / ISO 19980, analytically or by the seed's three-point
 //! circle, and a "virtual topographer" that samples a surface's curvature per meridian.
 
-use crate::cornea::surface::{MeridianSlope, Sag, Surface, meridian_slope_of};
 use crate::cornea::{CurvatureKind, MeridianCurvature, MeridianSamples};
+use crate::cornea::{MeridianSlope, Sag, Surface, meridian_slope_of};
 
 /// How curvature along a meridian is measured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]

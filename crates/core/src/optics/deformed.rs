@@ -12,7 +12,7 @@ use std::sync::Arc;
 
 use nalgebra::{Cholesky, Const, SMatrix, SVector};
 
-use crate::cornea::surface::{Sag, Surface};
+use crate::cornea::{Sag, Surface};
 
 /// Anterior sag changes at scattered reference points, bucketed for neighbour search.
 #[derive(Debug, Clone)]

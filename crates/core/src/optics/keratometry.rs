@@ -5,7 +5,7 @@ use serde::Serialize;
 use super::curvature::{CurvatureMethod, axial_curvature, axial_curvature_of, three_point_meridian};
 use super::deformed::DeformedSurface;
 use super::{power_from_curvature, power_from_radius};
-use crate::cornea::surface::Surface;
+use crate::cornea::Surface;
 
 /// Simulated keratometry: flat K1, steep K2, the steep meridian and the cylinder.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -8,7 +8,7 @@ use super::curvature::{
 };
 use super::deformed::DeformedSurface;
 use super::power_from_curvature;
-use crate::cornea::surface::Surface;
+use crate::cornea::Surface;
 use crate::error::Error;
 
 /// Rings at equally spaced radii from the apex (ring 0 at r = 0) and equally spaced meridians over 360 deg.

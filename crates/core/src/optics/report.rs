@@ -6,7 +6,7 @@ use super::astigmatism::{Astigmatism, PowerVector};
 use super::curvature::CurvatureMethod;
 use super::keratometry::{Keratometry, SimK, central_power_d, keratometry, sim_k};
 use crate::cornea::Eye;
-use crate::cornea::surface::Surface;
+use crate::cornea::Surface;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct TopographyReport {

@@ -11,15 +11,15 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::cornea::surface::Surface;
+use crate::cornea::Surface;
 use crate::cornea::{Anterior, Eye};
 use crate::fem::material::LinearElastic;
 use crate::fem::{self, DofMap, ElementMatrices, FemError, FillOrdering, Par, Solution, State};
 use crate::mesh::{self, ElementOrder, Mesh, MeshError, MeshOptions, QualityReport, Resolution};
-use crate::optics::deformed::DeformedSurface;
-use crate::optics::keratometry::{Keratometry, SimK, keratometry, sim_k_together};
-use crate::optics::map::axial_power_maps_together;
+use crate::optics::DeformedSurface;
+use crate::optics::axial_power_maps_together;
 use crate::optics::{Astigmatism, Map, PolarGrid, alpins, power_from_curvature};
+use crate::optics::{Keratometry, SimK, keratometry, sim_k_together};
 use crate::plan::Plan;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -421,7 +421,7 @@ impl Outcome {
             b.text(),
             a.text(),
             self.induced_cylinder_d,
-            crate::optics::keratometry::at_axis(self.induced_cylinder_d, self.induced_axis_deg),
+            crate::optics::at_axis(self.induced_cylinder_d, self.induced_axis_deg),
             self.coupling_ratio.map(|c| format!("; coupling ratio {c:.2}")).unwrap_or_default(),
             self.apex_displacement_mm[0] * 1e3,
             self.apex_displacement_mm[1] * 1e3,

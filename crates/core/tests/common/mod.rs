@@ -1,7 +1,7 @@
 //! Surfaces and helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use keratoplan_core::cornea::eye::{Anterior, AnteriorShape, ZernikeSet};
+use keratoplan_core::cornea::{Anterior, AnteriorShape, ZernikeSet};
 use keratoplan_core::cornea::{Conic, ToricConic, ZernikeTerm};
 
 /// The four analytic test corneas of the reconstruction criterion, with names.
