@@ -1,31 +1,13 @@
 //! Loads: the intraocular pressure as consistent nodal forces on the posterior faces.
 
-use crate::mesh::wedge::{ElementOrder, FACE_BOTTOM, shape};
+use crate::mesh::wedge::{FACE_BOTTOM, shape, triangle_quadrature};
 use crate::mesh::{FaceRef, Mesh};
 
 /// Consistent nodal forces of a pressure `p_mpa` on the posterior faces, pushing into the cornea.
 pub fn pressure_forces(mesh: &Mesh, faces: &[FaceRef], p_mpa: f64) -> Vec<[f64; 3]> {
     let mut f = vec![[0.0; 3]; mesh.nodes.len()];
     // Triangle rule on the face (xi, eta) at zeta = -1 (the bottom face).
-    let rule: Vec<([f64; 2], f64)> = match mesh.order {
-        ElementOrder::Linear => vec![
-            ([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0),
-            ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0),
-            ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0),
-        ],
-        ElementOrder::Quadratic => {
-            let (a, wa) = (0.445_948_490_915_965, 0.223_381_589_678_011 / 2.0);
-            let (b, wb) = (0.091_576_213_509_771, 0.109_951_743_655_322 / 2.0);
-            vec![
-                ([a, a], wa),
-                ([1.0 - 2.0 * a, a], wa),
-                ([a, 1.0 - 2.0 * a], wa),
-                ([b, b], wb),
-                ([1.0 - 2.0 * b, b], wb),
-                ([b, 1.0 - 2.0 * b], wb),
-            ]
-        }
-    };
+    let rule = triangle_quadrature(mesh.order);
     for face in faces {
         debug_assert_eq!(face.face, FACE_BOTTOM);
         let el = mesh.element(face.element);

@@ -122,32 +122,39 @@ pub fn shape(order: ElementOrder, p: [f64; 3]) -> (Vec<f64>, Vec<[f64; 3]>) {
     }
 }
 
-/// Quadrature points (xi, eta, zeta) and weights over the wedge (weights sum to 1, its parametric volume).
-pub fn quadrature(order: ElementOrder) -> Vec<([f64; 3], f64)> {
-    let (tri, line): (Vec<([f64; 2], f64)>, Vec<(f64, f64)>) = match order {
-        ElementOrder::Linear => (
-            vec![
-                ([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0),
-                ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0),
-                ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0),
-            ],
-            vec![(-1.0 / 3f64.sqrt(), 1.0), (1.0 / 3f64.sqrt(), 1.0)],
-        ),
+/// Quadrature points (xi, eta) and weights over the reference triangle (weights sum to 1/2, its area):
+/// 3 points for linear wedges, 6 (degree 4) for quadratic ones.
+pub fn triangle_quadrature(order: ElementOrder) -> Vec<([f64; 2], f64)> {
+    match order {
+        ElementOrder::Linear => vec![
+            ([1.0 / 6.0, 1.0 / 6.0], 1.0 / 6.0),
+            ([2.0 / 3.0, 1.0 / 6.0], 1.0 / 6.0),
+            ([1.0 / 6.0, 2.0 / 3.0], 1.0 / 6.0),
+        ],
         ElementOrder::Quadratic => {
             let (a, wa) = (0.445_948_490_915_965, 0.223_381_589_678_011 / 2.0);
             let (b, wb) = (0.091_576_213_509_771, 0.109_951_743_655_322 / 2.0);
+            vec![
+                ([a, a], wa),
+                ([1.0 - 2.0 * a, a], wa),
+                ([a, 1.0 - 2.0 * a], wa),
+                ([b, b], wb),
+                ([1.0 - 2.0 * b, b], wb),
+                ([b, 1.0 - 2.0 * b], wb),
+            ]
+        }
+    }
+}
+
+/// Quadrature points (xi, eta, zeta) and weights over the wedge (weights sum to 1, its parametric volume):
+/// the triangle rule times 2 Gauss points through the thickness (linear) or 3 (quadratic).
+pub fn quadrature(order: ElementOrder) -> Vec<([f64; 3], f64)> {
+    let tri = triangle_quadrature(order);
+    let line: Vec<(f64, f64)> = match order {
+        ElementOrder::Linear => vec![(-1.0 / 3f64.sqrt(), 1.0), (1.0 / 3f64.sqrt(), 1.0)],
+        ElementOrder::Quadratic => {
             let g = (0.6f64).sqrt();
-            (
-                vec![
-                    ([a, a], wa),
-                    ([1.0 - 2.0 * a, a], wa),
-                    ([a, 1.0 - 2.0 * a], wa),
-                    ([b, b], wb),
-                    ([1.0 - 2.0 * b, b], wb),
-                    ([b, 1.0 - 2.0 * b], wb),
-                ],
-                vec![(-g, 5.0 / 9.0), (0.0, 8.0 / 9.0), (g, 5.0 / 9.0)],
-            )
+            vec![(-g, 5.0 / 9.0), (0.0, 8.0 / 9.0), (g, 5.0 / 9.0)]
         }
     };
     let mut out = Vec::new();
