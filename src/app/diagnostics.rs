@@ -142,47 +142,45 @@ impl PlannerApp {
             if let Some(report) = smoke.frame_report.as_mut() {
                 let span = report.span;
                 if report.measuring.is_none() {
-                    report.measuring = Some(FrameIntervals { began: Instant::now(), last: None, intervals_ms: vec![] });
                     self.planner.apply_preset(keratoplan_core::plan::Preset::Rk8);
                 }
-                if let Some(FrameIntervals { began, last, intervals_ms }) =
-                    self.diagnostics.smoke.as_mut().and_then(|s| s.frame_report.as_mut()?.measuring.as_mut())
-                {
-                    let now = Instant::now();
-                    if let Some(l) = last {
-                        intervals_ms.push(now.duration_since(*l).as_secs_f64() * 1e3);
-                    }
-                    *last = Some(now);
-                    if began.elapsed() < span {
-                        ctx.request_repaint();
-                        return;
-                    }
-                    if self.close_confirmed {
-                        return;
-                    }
-                    let mut v = intervals_ms.clone();
-                    v.sort_by(f64::total_cmp);
-                    let q = |f: f64| v.get(((v.len() as f64 * f) as usize).min(v.len().saturating_sub(1))).copied();
-                    let solving: Vec<String> = self
-                        .planner
-                        .slots
-                        .iter()
-                        .filter_map(|s| s.solving().map(|r| format!("{} {r:?}", s.name)))
-                        .collect();
-                    eprintln!(
-                        "frame report over {:.1} s while plan A was re-solved (still solving: {}): {} frames, interval median {:.1} ms, p95 {:.1} ms, max {:.1} ms, {} over 50 ms; egui pass median {:.1} ms, worst while solving {:.1} ms; {} offscreen renders",
-                        span.as_secs_f64(),
-                        if solving.is_empty() { "nothing".into() } else { solving.join(", ") },
-                        v.len(),
-                        q(0.5).unwrap_or(f64::NAN),
-                        q(0.95).unwrap_or(f64::NAN),
-                        v.last().copied().unwrap_or(f64::NAN),
-                        v.iter().filter(|&&ms| ms > 50.0).count(),
-                        self.frames.median_ms(),
-                        self.frames.worst_during_solve_ms,
-                        self.gpu.as_ref().map_or(0, |g| g.renders)
-                    );
+                let FrameIntervals { began, last, intervals_ms } = report
+                    .measuring
+                    .get_or_insert_with(|| FrameIntervals { began: Instant::now(), last: None, intervals_ms: vec![] });
+                let now = Instant::now();
+                if let Some(l) = last {
+                    intervals_ms.push(now.duration_since(*l).as_secs_f64() * 1e3);
                 }
+                *last = Some(now);
+                if began.elapsed() < span {
+                    ctx.request_repaint();
+                    return;
+                }
+                if self.close_confirmed {
+                    return;
+                }
+                let mut v = intervals_ms.clone();
+                v.sort_by(f64::total_cmp);
+                let q = |f: f64| v.get(((v.len() as f64 * f) as usize).min(v.len().saturating_sub(1))).copied();
+                let solving: Vec<String> = self
+                    .planner
+                    .slots
+                    .iter()
+                    .filter_map(|s| s.solving().map(|r| format!("{} {r:?}", s.name)))
+                    .collect();
+                eprintln!(
+                    "frame report over {:.1} s while plan A was re-solved (still solving: {}): {} frames, interval median {:.1} ms, p95 {:.1} ms, max {:.1} ms, {} over 50 ms; egui pass median {:.1} ms, worst while solving {:.1} ms; {} offscreen renders",
+                    span.as_secs_f64(),
+                    if solving.is_empty() { "nothing".into() } else { solving.join(", ") },
+                    v.len(),
+                    q(0.5).unwrap_or(f64::NAN),
+                    q(0.95).unwrap_or(f64::NAN),
+                    v.last().copied().unwrap_or(f64::NAN),
+                    v.iter().filter(|&&ms| ms > 50.0).count(),
+                    self.frames.median_ms(),
+                    self.frames.worst_during_solve_ms,
+                    self.gpu.as_ref().map_or(0, |g| g.renders)
+                );
             }
             // Whether a file dialog would be this window's child (`files::ParentWindow`): the unit tests
             // cover the handles, only a real window shows there is one.

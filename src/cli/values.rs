@@ -78,27 +78,17 @@ mirror!(
     }
 );
 
-/// The step of an absolute diopter scale.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum StepArg {
-    #[value(name = "0.5")]
-    Half,
-    #[value(name = "1.0")]
-    One,
-    #[value(name = "1.5")]
-    OneAndHalf,
-}
-
-impl From<StepArg> for keratoplan_core::optics::DiopterStep {
-    fn from(v: StepArg) -> Self {
-        use keratoplan_core::optics::DiopterStep;
-        match v {
-            StepArg::Half => DiopterStep::Half,
-            StepArg::One => DiopterStep::One,
-            StepArg::OneAndHalf => DiopterStep::OneAndHalf,
-        }
+mirror!(
+    /// The step of an absolute diopter scale.
+    StepArg => keratoplan_core::optics::DiopterStep {
+        #[value(name = "0.5")]
+        Half,
+        #[value(name = "1.0")]
+        One,
+        #[value(name = "1.5")]
+        OneAndHalf,
     }
-}
+);
 
 /// How the curvature of a surface is taken.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
