@@ -28,7 +28,19 @@ fn planner_window_starts_renders_screenshots_and_exits() {
     assert!(log.contains("file dialogs open as children of X11 window 0x"), "{log}");
     assert!(log.contains("a drag's rest is checked against where the X server has the pointer"), "{log}");
     let img = image::open(&shot).expect("the screenshot is a PNG").to_rgb8();
-    assert!(img.width() >= 1000 && img.height() >= 700, "window size {}x{}", img.width(), img.height());
+    assert_eq!((img.width(), img.height()), (1280, 800), "the default window size");
+    // The tool palette is on screen, inside the window, with the tool in hand's button drawn selected.
+    let line = log.lines().find(|l| l.starts_with("tool palette at")).unwrap_or_else(|| panic!("{log}"));
+    let n: Vec<f64> = line.split(|c: char| !(c.is_ascii_digit() || c == '.')).filter_map(|t| t.parse().ok()).collect();
+    let (x0, y0, x1, y1) = (n[0] as u32, n[1] as u32, n[2] as u32, n[3] as u32);
+    assert!(x0 < x1 && y0 < y1 && x1 <= img.width() && y1 <= img.height(), "{line}");
+    let hex = line.rsplit('#').next().expect("a colour");
+    let fill: Vec<i32> = (0..3).map(|i| i32::from_str_radix(&hex[2 * i..2 * i + 2], 16).expect("hex")).collect();
+    let selected = (x0..x1)
+        .flat_map(|x| (y0..y1).map(move |y| (x, y)))
+        .filter(|&(x, y)| (0..3).all(|c| (img.get_pixel(x, y).0[c] as i32 - fill[c]).abs() <= 6))
+        .count();
+    assert!(selected > 300, "the selected tool's button should show in the palette: {selected} pixels of #{hex}");
     // The refractive-change map of RK 4 is on screen: many clearly blue pixels (flattening) in the middle.
     let (w, h) = (img.width(), img.height());
     let mut blue = 0;

@@ -195,3 +195,38 @@ fn side_by_side_each_panel_names_what_it_was_computed_from() {
         assert!(band > 150, "panel {k}: {band} label pixels under its plan name");
     }
 }
+
+/// The value under a point is the scene's own field: at a surface vertex its value, between vertices the
+/// interpolation the GPU colours, and it agrees with the outcome's refractive-change map within the colour
+/// scale's step (both are the same axial-power difference, sampled on different points).
+#[test]
+fn the_value_under_a_point_is_the_scene_s_field_there() {
+    let eye = Eye::default_eye();
+    let plan = Preset::Rk4.plan();
+    let outcome = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)
+        .expect("simulates");
+    let scene = Scene::new(&outcome, &eye.anterior, &plan.name, View::Refraction, 15.0);
+    for (v, p) in scene.vertices.iter().zip(&scene.planar).filter(|(v, _)| v.kind < 0.5).step_by(37) {
+        let got = scene.value_at(f64::from(p[0]), f64::from(p[1])).expect("a vertex lies on the surface");
+        assert!((got - f64::from(v.value)).abs() < 1e-4, "at {p:?}: {got} against the vertex's {}", v.value);
+    }
+    let step = {
+        let s = Scene::scale_for(View::Refraction, &[&scene]);
+        s.edges[1] - s.edges[0]
+    };
+    let map = &outcome.refractive_change_map;
+    let mut compared = 0;
+    for r in [0.0, 0.6, 1.1, 2.5, 3.6] {
+        for deg in [20.0f64, 45.0, 100.0, 200.0, 300.0] {
+            let (x, y) = (r * deg.to_radians().cos(), r * deg.to_radians().sin());
+            let (Some(shown), Some(mapped)) = (scene.value_at(x, y), map.value_at(x, y)) else { continue };
+            assert!(
+                (shown - mapped).abs() <= step,
+                "at ({x:.2}, {y:.2}): scene {shown} D, map {mapped} D, step {step}"
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared >= 20, "only {compared} points compared");
+    assert_eq!(scene.value_at(20.0, 0.0), None, "off the cornea");
+}

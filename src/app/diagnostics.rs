@@ -28,7 +28,9 @@ impl Diagnostics {
             started: Instant::now(),
             timeout: options.smoke_timeout,
             requested: false,
-            frame_report: options.frame_report.map(|span| FrameReport { span, measuring: None }),
+            pointer_at_mm: options.pointer_at_mm,
+            hovered_frames: 0,
+            frame_report: options.frame_report.map(|span| FrameReport { span, phase: Phase::Waiting }),
         });
         let drag = options.drag_report.then(DragReport::default);
         Self { smoke, drag }
@@ -53,19 +55,61 @@ struct SmokeTest {
     started: Instant,
     timeout: Duration,
     requested: bool,
+    /// Where the pointer is put before the screenshot (planar mm), so it shows the value under it.
+    pointer_at_mm: Option<[f64; 2]>,
+    /// Frames that began with a value under the pointer (the status bar shows the one before's).
+    hovered_frames: u32,
     frame_report: Option<FrameReport>,
 }
 
-/// Frame intervals measured for `span` after the screenshot, while plan A is re-solved as RK 8.
+/// Frame intervals measured after the screenshot: for `span` while the pointer moves over the settled map,
+/// then for `span` while plan A is re-solved as RK 8.
 struct FrameReport {
     span: Duration,
-    measuring: Option<FrameIntervals>,
+    phase: Phase,
+}
+
+enum Phase {
+    Waiting,
+    Hovering(FrameIntervals),
+    Solving(FrameIntervals),
 }
 
 struct FrameIntervals {
     began: Instant,
     last: Option<Instant>,
     intervals_ms: Vec<f64>,
+}
+
+impl FrameIntervals {
+    fn new() -> Self {
+        Self { began: Instant::now(), last: None, intervals_ms: vec![] }
+    }
+
+    /// Count this frame; whether `span` is over.
+    fn tick(&mut self, span: Duration) -> bool {
+        let now = Instant::now();
+        if let Some(l) = self.last {
+            self.intervals_ms.push(now.duration_since(l).as_secs_f64() * 1e3);
+        }
+        self.last = Some(now);
+        self.began.elapsed() >= span
+    }
+
+    /// "N frames, interval median M ms, p95 P ms, max X ms, K over 50 ms".
+    fn summary(&self) -> String {
+        let mut v = self.intervals_ms.clone();
+        v.sort_by(f64::total_cmp);
+        let q = |f: f64| v.get(((v.len() as f64 * f) as usize).min(v.len().saturating_sub(1))).copied();
+        format!(
+            "{} frames, interval median {:.1} ms, p95 {:.1} ms, max {:.1} ms, {} over 50 ms",
+            v.len(),
+            q(0.5).unwrap_or(f64::NAN),
+            q(0.95).unwrap_or(f64::NAN),
+            v.last().copied().unwrap_or(f64::NAN),
+            v.iter().filter(|&&ms| ms > 50.0).count()
+        )
+    }
 }
 
 /// The drag report: for every drag, how long after the last pointer move the map showed its draft; and
@@ -119,8 +163,14 @@ impl PlannerApp {
             self.finish_smoke(ctx, Err(message));
             return;
         }
+        if self.hover.is_some() {
+            smoke.hovered_frames += 1;
+        }
+        // With `--pointer-at`, the value under the pointer must be in the status bar too.
+        let pointed = smoke.pointer_at_mm.is_none() || smoke.hovered_frames >= 2;
         let shown = self.planner.freshness(self.planner.active) == Freshness::Current
-            && self.panel_rects[self.planner.active].is_some();
+            && self.panel_rects[self.planner.active].is_some()
+            && pointed;
         if shown && !smoke.requested {
             smoke.requested = true;
             let (out, smoke) = (smoke.out.clone(), Arc::clone(&smoke.result));
@@ -138,48 +188,70 @@ impl PlannerApp {
             Some(ok) => (ok, !ok),
             None => (false, false),
         };
-        if done {
+        if done && !self.close_confirmed {
             if let Some(report) = smoke.frame_report.as_mut() {
                 let span = report.span;
-                if report.measuring.is_none() {
-                    self.planner.apply_preset(keratoplan_core::plan::Preset::Rk8);
+                match &mut report.phase {
+                    Phase::Waiting => {
+                        report.phase = Phase::Hovering(FrameIntervals::new());
+                        smoke.hovered_frames = 0;
+                        ctx.request_repaint();
+                        return;
+                    }
+                    Phase::Hovering(frames) => {
+                        if !frames.tick(span) {
+                            ctx.request_repaint();
+                            return;
+                        }
+                        eprintln!(
+                            "frame report over {:.1} s with the pointer moving over the map: {}; the value under it shown in {} of them",
+                            span.as_secs_f64(),
+                            frames.summary(),
+                            smoke.hovered_frames
+                        );
+                        report.phase = Phase::Solving(FrameIntervals::new());
+                        self.planner.apply_preset(keratoplan_core::plan::Preset::Rk8);
+                        ctx.request_repaint();
+                        return;
+                    }
+                    Phase::Solving(frames) => {
+                        if !frames.tick(span) {
+                            ctx.request_repaint();
+                            return;
+                        }
+                        let solving: Vec<String> = self
+                            .planner
+                            .slots
+                            .iter()
+                            .filter_map(|s| s.solving().map(|r| format!("{} {r:?}", s.name)))
+                            .collect();
+                        eprintln!(
+                            "frame report over {:.1} s while plan A was re-solved (still solving: {}): {}; egui pass median {:.1} ms, worst while solving {:.1} ms; {} offscreen renders",
+                            span.as_secs_f64(),
+                            if solving.is_empty() { "nothing".into() } else { solving.join(", ") },
+                            frames.summary(),
+                            self.frames.median_ms(),
+                            self.frames.worst_during_solve_ms,
+                            self.gpu.as_ref().map_or(0, |g| g.renders)
+                        );
+                    }
                 }
-                let FrameIntervals { began, last, intervals_ms } = report
-                    .measuring
-                    .get_or_insert_with(|| FrameIntervals { began: Instant::now(), last: None, intervals_ms: vec![] });
-                let now = Instant::now();
-                if let Some(l) = last {
-                    intervals_ms.push(now.duration_since(*l).as_secs_f64() * 1e3);
-                }
-                *last = Some(now);
-                if began.elapsed() < span {
-                    ctx.request_repaint();
-                    return;
-                }
-                if self.close_confirmed {
-                    return;
-                }
-                let mut v = intervals_ms.clone();
-                v.sort_by(f64::total_cmp);
-                let q = |f: f64| v.get(((v.len() as f64 * f) as usize).min(v.len().saturating_sub(1))).copied();
-                let solving: Vec<String> = self
-                    .planner
-                    .slots
-                    .iter()
-                    .filter_map(|s| s.solving().map(|r| format!("{} {r:?}", s.name)))
-                    .collect();
+            }
+            if let Some(rect) = self.palette_rect {
+                let ppp = ctx.pixels_per_point();
+                let window = ctx.content_rect();
+                let fill = ctx.global_style().visuals.selection.bg_fill;
                 eprintln!(
-                    "frame report over {:.1} s while plan A was re-solved (still solving: {}): {} frames, interval median {:.1} ms, p95 {:.1} ms, max {:.1} ms, {} over 50 ms; egui pass median {:.1} ms, worst while solving {:.1} ms; {} offscreen renders",
-                    span.as_secs_f64(),
-                    if solving.is_empty() { "nothing".into() } else { solving.join(", ") },
-                    v.len(),
-                    q(0.5).unwrap_or(f64::NAN),
-                    q(0.95).unwrap_or(f64::NAN),
-                    v.last().copied().unwrap_or(f64::NAN),
-                    v.iter().filter(|&&ms| ms > 50.0).count(),
-                    self.frames.median_ms(),
-                    self.frames.worst_during_solve_ms,
-                    self.gpu.as_ref().map_or(0, |g| g.renders)
+                    "tool palette at ({:.0}, {:.0})-({:.0}, {:.0}) px in a {:.0} x {:.0} px window; the tool in hand's button is filled with #{:02x}{:02x}{:02x}",
+                    rect.min.x * ppp,
+                    rect.min.y * ppp,
+                    rect.max.x * ppp,
+                    rect.max.y * ppp,
+                    window.width() * ppp,
+                    window.height() * ppp,
+                    fill.r(),
+                    fill.g(),
+                    fill.b()
                 );
             }
             // Whether a file dialog would be this window's child (`files::ParentWindow`): the unit tests
@@ -200,6 +272,21 @@ impl PlannerApp {
             ctx.send_viewport_cmd(egui::ViewportCommand::Close);
         }
         ctx.request_repaint_after(Duration::from_millis(250));
+    }
+
+    /// Where the smoke test puts the pointer this frame: circling over the map while the frame report
+    /// measures hovering, else at `--pointer-at`; None when it leaves the pointer alone.
+    pub(super) fn diagnostics_pointer(&self) -> Option<egui::Pos2> {
+        let smoke = self.diagnostics.smoke.as_ref()?;
+        let rect = self.panel_rects[self.planner.active]?;
+        if let Some(FrameReport { phase: Phase::Hovering(frames), .. }) = &smoke.frame_report {
+            // A new point every frame, 5 deg on around a circle over the map, so every frame looks one up.
+            let angle = 5f32.to_radians() * frames.intervals_ms.len() as f32;
+            let r = 0.3 * rect.width().min(rect.height());
+            return Some(rect.center() + r * egui::vec2(angle.cos(), angle.sin()));
+        }
+        let p = smoke.pointer_at_mm?;
+        viewport::panel_point(rect, &self.view, &self.planner.eye, p)
     }
 
     pub(super) fn finish_smoke(&mut self, ctx: &egui::Context, result: Result<PathBuf, String>) {

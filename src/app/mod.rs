@@ -9,6 +9,9 @@ mod diagnostics;
 pub mod document;
 mod files;
 mod frame_stats;
+pub mod hover;
+pub mod keys;
+mod palette;
 pub mod panels;
 pub mod pick;
 mod pictures;
@@ -67,6 +70,13 @@ pub struct PlannerOptions {
     pub frame_report: Option<Duration>,
     /// Print to stderr, for every drag, when the map showed the draft of the last pointer move.
     pub drag_report: bool,
+    /// Smoke test: put the pointer over this planar point (mm) before the screenshot, so the picture
+    /// shows the value under it.
+    pub pointer_at_mm: Option<[f64; 2]>,
+    /// Start in the compare view (A | B).
+    pub compare: bool,
+    /// The window's inner size (points).
+    pub window_size: [f32; 2],
     /// The desktop's file dialog (xdg-desktop-portal through rfd); tests give one that answers as a user
     /// would.
     pub file_dialog: FileDialog,
@@ -84,6 +94,9 @@ impl std::fmt::Debug for PlannerOptions {
             .field("smoke_timeout", &self.smoke_timeout)
             .field("frame_report", &self.frame_report)
             .field("drag_report", &self.drag_report)
+            .field("pointer_at_mm", &self.pointer_at_mm)
+            .field("compare", &self.compare)
+            .field("window_size", &self.window_size)
             .finish_non_exhaustive()
     }
 }
@@ -100,6 +113,9 @@ impl PlannerOptions {
             smoke_timeout: Duration::from_secs(300),
             frame_report: None,
             drag_report: false,
+            pointer_at_mm: None,
+            compare: false,
+            window_size: [1280.0, 800.0],
             file_dialog: Arc::new(files::native_dialog),
         }
     }
@@ -139,6 +155,24 @@ pub struct PlannerApp {
     pub diagnostics: Diagnostics,
     /// The last screenshot written.
     pub last_screenshot: Option<PathBuf>,
+    /// The left panel's page.
+    pub side_page: SidePage,
+    /// Where the tool palette was drawn in the last frame.
+    pub palette_rect: Option<egui::Rect>,
+    /// The shown field under the pointer, as the last frame found it.
+    pub hover: Option<hover::Hover>,
+    /// Whether Help > Shortcuts is open.
+    pub shortcuts_open: bool,
+    /// The hint the viewport showed in the last frame (an empty plan's), if any.
+    pub viewport_hint: Option<&'static str>,
+}
+
+/// The left panel's two pages: the plan being edited (first: it is what the window is for) and the eye it is
+/// planned on. One page at a time keeps the incision list and the selected incision's fields in sight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SidePage {
+    Plan,
+    Patient,
 }
 
 impl PlannerApp {
@@ -148,6 +182,7 @@ impl PlannerApp {
         let notify = move || ctx.request_repaint();
         let mut planner = Planner::new(options.plan.clone(), options.resolution, options.autosave.clone(), notify)?;
         planner.measure_drag_liveness = options.drag_report;
+        planner.compare = options.compare;
         planner.slots[PlanId::A].doc.path = options.plan_file.clone();
         let gpu = cc.wgpu_render_state.as_ref().map(GpuView::new);
         // The cheaper UI pipeline pays off on a software rasterizer alone (`ui_paint`); a GPU keeps egui-wgpu's.
@@ -177,6 +212,11 @@ impl PlannerApp {
             options,
             close_confirmed: false,
             last_screenshot: None,
+            side_page: SidePage::Plan,
+            palette_rect: None,
+            hover: None,
+            shortcuts_open: false,
+            viewport_hint: None,
         };
         // Only where the window is an X11 window is the X server's pointer the one that drags in it.
         #[cfg(target_os = "linux")]
@@ -233,51 +273,47 @@ impl PlannerApp {
     }
 
     fn shortcuts(&mut self, ctx: &egui::Context) {
-        use egui::{Key, KeyboardShortcut, Modifiers};
-        let sc = |m, k| KeyboardShortcut::new(m, k);
-        let typing = ctx.egui_wants_keyboard_input();
-        // Ctrl+Shift+Z is consumed before Ctrl+Z, which would otherwise match it too.
-        // Undo and redo while typing in a field are the field's own (its text), so they are left to it.
-        let (redo, undo, redo2, save, open, shot, shot2, del, esc) = ctx.input_mut(|i| {
-            (
-                !typing && i.consume_shortcut(&sc(Modifiers::COMMAND | Modifiers::SHIFT, Key::Z)),
-                !typing && i.consume_shortcut(&sc(Modifiers::COMMAND, Key::Z)),
-                !typing && i.consume_shortcut(&sc(Modifiers::COMMAND, Key::Y)),
-                i.consume_shortcut(&sc(Modifiers::COMMAND, Key::S)),
-                i.consume_shortcut(&sc(Modifiers::COMMAND, Key::O)),
-                i.consume_shortcut(&sc(Modifiers::NONE, Key::F12)),
-                i.consume_shortcut(&sc(Modifiers::COMMAND, Key::P)),
-                !typing && i.key_pressed(Key::Delete),
-                i.key_pressed(Key::Escape),
-            )
-        });
-        if redo || redo2 {
-            self.planner.redo();
-        } else if undo {
-            self.planner.undo();
-        }
-        if save {
-            self.handle_request(Request::SavePlan);
-        }
-        if open {
-            self.handle_request(Request::OpenPlan);
-        }
-        if shot || shot2 {
-            self.screenshot();
-        }
-        if del {
-            self.planner.delete_selected();
-        }
-        if esc && self.drag.take().is_some() {
-            self.planner.discard_draft();
-        }
-        // Tool keys, outside text fields and not in the middle of a drag (the drag keeps its tool).
-        if !typing && self.drag.is_none() {
-            let picked = ctx.input(|i| tools::Tool::ALL.into_iter().find(|t| i.key_pressed(t.key())));
-            if let Some(t) = picked {
-                self.planner.tool = t;
+        use keys::Action;
+        for action in keys::pressed(ctx, ctx.egui_wants_keyboard_input()) {
+            match action {
+                Action::Undo => self.planner.undo(),
+                Action::Redo => self.planner.redo(),
+                Action::SavePlan => self.handle_request(Request::SavePlan),
+                Action::OpenPlan => self.handle_request(Request::OpenPlan),
+                Action::Screenshot => {
+                    self.screenshot();
+                }
+                Action::DeleteSelected => self.planner.delete_selected(),
+                Action::CancelDrag => {
+                    if self.drag.take().is_some() {
+                        self.planner.discard_draft();
+                    }
+                }
+                // Not in the middle of a drag: the drag keeps its tool.
+                Action::PickTool(t) if self.drag.is_none() => self.planner.tool = t,
+                Action::PickTool(_) => {}
             }
         }
+    }
+
+    /// Help > Shortcuts: every key (from the table the handler reads) and the mouse's gestures.
+    fn shortcuts_window(&mut self, ctx: &egui::Context) {
+        let mut open = self.shortcuts_open;
+        egui::Window::new("Shortcuts").open(&mut open).resizable(false).collapsible(false).show(ctx, |ui| {
+            egui::Grid::new("shortcut-list").num_columns(2).striped(true).show(ui, |ui| {
+                for b in &keys::BINDINGS {
+                    ui.label(RichText::new(keys::key_text(ctx, b)).monospace());
+                    ui.label(b.action.describe());
+                    ui.end_row();
+                }
+                for (gesture, what) in keys::MOUSE {
+                    ui.label(gesture);
+                    ui.label(what);
+                    ui.end_row();
+                }
+            });
+        });
+        self.shortcuts_open = open;
     }
 
     fn toolbar(&mut self, ui: &mut egui::Ui) {
@@ -307,6 +343,11 @@ impl PlannerApp {
             if ui.button("Screenshot (F12)").clicked() {
                 self.screenshot();
             }
+            ui.menu_button("Help", |ui| {
+                if ui.button("Shortcuts").clicked() {
+                    self.shortcuts_open = true;
+                }
+            });
             ui.separator();
             for k in PlanId::BOTH {
                 let slot = &self.planner.slots[k];
@@ -405,15 +446,9 @@ impl eframe::App for PlannerApp {
                 if let Some(c) = self.chooser() {
                     ui.label(RichText::new(format!("file dialog open: {}", c.title())).strong());
                 }
-                let hover: Option<[f64; 2]> = ctx.data(|d| d.get_temp(egui::Id::unique("hover-mm")));
-                if let Some(p) = hover {
-                    ui.label(format!(
-                        "pointer ({:.2}, {:.2}) mm, r {:.2} mm, {:.0} deg",
-                        p[0],
-                        p[1],
-                        p[0].hypot(p[1]),
-                        tools::angle_deg(p)
-                    ));
+                // First: what a reader of the map looks for.
+                if let Some(h) = &self.hover {
+                    ui.label(h.status_text());
                 }
                 ui.label(format!("UI frame {:.1} ms", self.frames.median_ms()));
                 if let Some(ms) = self.planner.active_slot().follow_ms {
@@ -424,17 +459,33 @@ impl eframe::App for PlannerApp {
                 }
             });
         });
-        egui::Panel::left("editor").frame(panel_frame.clone()).default_size(330.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().id_salt("left").show(ui, |ui| {
-                panels::patient_panel(ui, &mut self.planner, &mut self.typed_path, &mut requests);
-                panels::intact_summary(ui, &self.planner);
-                self.intact_map(ui);
-                ui.separator();
-                panels::plan_panel(ui, &mut self.planner, &self.typed_path, &mut requests);
+        // Side panels about a quarter of the window each (the results' table needs 300 px), so the viewport
+        // keeps half of a 1024 px window. Their content scrolls both ways rather than widening them: a longer
+        // name or label would otherwise move the viewport.
+        let window_w = ctx.content_rect().width();
+        let (left_w, right_w) = ((window_w * 0.23).clamp(240.0, 340.0), (window_w * 0.25).clamp(300.0, 360.0));
+        egui::Panel::left("editor").frame(panel_frame.clone()).default_size(left_w).show(ui, |ui| {
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.side_page, SidePage::Plan, RichText::new("Plan").heading());
+                ui.selectable_value(&mut self.side_page, SidePage::Patient, RichText::new("Patient").heading());
+            });
+            ui.separator();
+            egui::ScrollArea::both().id_salt("left").auto_shrink([false, false]).show(ui, |ui| match self.side_page {
+                SidePage::Plan => {
+                    panels::eye_line(ui, &self.planner);
+                    panels::plan_panel(ui, &mut self.planner, &mut requests);
+                    panels::file_path_row(ui, &mut self.typed_path, &mut requests);
+                }
+                SidePage::Patient => {
+                    panels::patient_panel(ui, &mut self.planner, &mut requests);
+                    panels::intact_summary(ui, &self.planner);
+                    self.intact_map(ui);
+                    panels::file_path_row(ui, &mut self.typed_path, &mut requests);
+                }
             });
         });
-        egui::Panel::right("results").frame(panel_frame.clone()).default_size(330.0).show(ui, |ui| {
-            egui::ScrollArea::vertical().id_salt("right").show(ui, |ui| {
+        egui::Panel::right("results").frame(panel_frame.clone()).default_size(right_w).show(ui, |ui| {
+            egui::ScrollArea::both().id_salt("right").auto_shrink([false, false]).show(ui, |ui| {
                 let slots: Vec<PlanId> =
                     if self.planner.compare { PlanId::BOTH.to_vec() } else { vec![self.planner.active] };
                 for k in slots {
@@ -453,6 +504,7 @@ impl eframe::App for PlannerApp {
         }
         self.take_choice();
         self.prompt(&ctx);
+        self.shortcuts_window(&ctx);
         self.smoke_test(&ctx);
         self.report_settled(ctx.pixels_per_point());
         let busy = self.planner.slots.iter().any(|s| !s.idle());
@@ -465,6 +517,13 @@ impl eframe::App for PlannerApp {
             painter.take_layer(&ctx, ui.layer_id(), render_state);
         }
         self.frames.end(busy);
+    }
+
+    fn raw_input_hook(&mut self, _ctx: &egui::Context, raw_input: &mut egui::RawInput) {
+        // The frame report's hovering and `--pointer-at` move a pointer of their own over the map.
+        if let Some(pos) = self.diagnostics_pointer() {
+            raw_input.events.push(egui::Event::PointerMoved(pos));
+        }
     }
 
     fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
@@ -495,7 +554,7 @@ pub fn monotonic_ms() -> f64 {
 /// Open the planner window. `smoke` receives the smoke test's outcome when `screenshot_and_exit` is set.
 pub fn run(options: PlannerOptions, smoke: SmokeResult) -> Result<(), eframe::Error> {
     let native = eframe::NativeOptions {
-        viewport: egui::ViewportBuilder::default().with_title("keratoplan").with_inner_size([1280.0, 800.0]),
+        viewport: egui::ViewportBuilder::default().with_title("keratoplan").with_inner_size(options.window_size),
         renderer: eframe::Renderer::Wgpu,
         // The maps are binned colours (nothing to band); dithering only costs per-pixel work, which a
         // software rasterizer has little of.

@@ -9,7 +9,6 @@ use keratoplan_core::optics::at_axis;
 use keratoplan_core::plan::{Depth, Incision, Preset};
 
 use super::state::{PlanId, Planner};
-use super::tools::Tool;
 use super::viewport::incision_label;
 
 /// What a panel asks the app to do that needs the window (file dialogs, prompts).
@@ -25,15 +24,14 @@ pub enum Request {
     SaveTypedPath(String),
 }
 
-pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &mut String, requests: &mut Vec<Request>) {
-    ui.heading("Patient");
+pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Vec<Request>) {
     let mut s = planner.settings.clone();
-    ui.label(RichText::new(&planner.eye.name).strong());
+    ui.add(egui::Label::new(RichText::new(&planner.eye.name).strong()).truncate());
     if let Some(p) = &s.patient_file {
-        ui.label(format!("patient file: {}", p.display()));
+        ui.add(egui::Label::new(format!("patient file: {}", p.display())).truncate());
     }
     if let Some(p) = &s.topography_file {
-        ui.label(format!("topography: {}", p.display()));
+        ui.add(egui::Label::new(format!("topography: {}", p.display())).truncate());
     }
     if let Some(what) = planner.reading() {
         ui.horizontal_wrapped(|ui| {
@@ -60,20 +58,12 @@ pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &mut 
             .response
             .labelled_by(label.id);
     });
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         if ui.button("Load patient...").clicked() {
             requests.push(Request::LoadPatient);
         }
         if ui.button("Load topography...").clicked() {
             requests.push(Request::LoadTopography);
-        }
-    });
-    ui.horizontal(|ui| {
-        let label = ui.label("File path");
-        ui.add(egui::TextEdit::singleline(typed_path).hint_text(".json plan/patient or .csv").desired_width(140.0))
-            .labelled_by(label.id);
-        if ui.button("Load path").clicked() && !typed_path.trim().is_empty() {
-            requests.push(Request::LoadTypedPath(typed_path.trim().to_string()));
         }
     });
     ui.separator();
@@ -122,6 +112,45 @@ fn short_eye(e: SchematicEye) -> &'static str {
     }
 }
 
+/// The eye being planned on, in one line above the plan (its page is a tab away).
+pub fn eye_line(ui: &mut egui::Ui, planner: &Planner) {
+    let s = &planner.settings;
+    let boundary = match s.boundary {
+        Boundary::Hinged => "hinged",
+        Boundary::Clamped => "clamped",
+    };
+    let text = format!(
+        // The values as given (a patient file's 0.495 is not rounded to 0.50).
+        "Eye: {}, E {} MPa, nu {}, IOP {} mmHg, limbus {boundary}",
+        planner.eye.name, s.young_mpa, s.poisson, s.iop_mmhg
+    );
+    ui.add(egui::Label::new(RichText::new(text).small()).truncate());
+}
+
+/// The typed path: read a plan, patient or topography file, or save the plan to it (on either page).
+pub fn file_path_row(ui: &mut egui::Ui, typed_path: &mut String, requests: &mut Vec<Request>) {
+    ui.separator();
+    ui.horizontal(|ui| {
+        let label = ui.label("File path");
+        // Its own id: where it sits changes with the page and with what the page shows above it, and the
+        // field must keep its focus and text through that.
+        let field = egui::TextEdit::singleline(typed_path)
+            .id_salt("typed-path")
+            .hint_text(".json plan/patient or .csv")
+            .desired_width(150.0);
+        ui.add(field).labelled_by(label.id);
+    });
+    ui.horizontal(|ui| {
+        let path = typed_path.trim();
+        if ui.add_enabled(!path.is_empty(), egui::Button::new("Load path")).clicked() {
+            requests.push(Request::LoadTypedPath(path.to_string()));
+        }
+        if ui.add_enabled(!path.is_empty(), egui::Button::new("Save to File path")).clicked() {
+            requests.push(Request::SaveTypedPath(path.to_string()));
+        }
+    });
+}
+
 /// Sim-K of the intact cornea at IOP, from the result shown; marked as updating while that result was
 /// computed for other patient settings (the IOP, material or eye just changed), so an old number is never
 /// shown as the current eye's.
@@ -150,14 +179,8 @@ pub fn intact_summary(ui: &mut egui::Ui, planner: &Planner) {
                 o.intact.apex_displacement_mm[2] * 1e3
             ));
             let from = &o.computed_from;
-            ui.label(
-                RichText::new(format!(
-                    "computed from: {}; {} mesh",
-                    from.eye,
-                    format!("{:?}", from.resolution).to_lowercase()
-                ))
-                .small(),
-            );
+            let text = format!("computed from: {}; {} mesh", from.eye, format!("{:?}", from.resolution).to_lowercase());
+            ui.add(egui::Label::new(RichText::new(text).small()).wrap());
         }
         None => {
             ui.label("solving...");
@@ -165,9 +188,9 @@ pub fn intact_summary(ui: &mut egui::Ui, planner: &Planner) {
     }
 }
 
-pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, requests: &mut Vec<Request>) {
+pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Vec<Request>) {
     ui.horizontal(|ui| {
-        ui.heading("Plan");
+        ui.label("Editing");
         for k in PlanId::BOTH {
             let dirty = if planner.slots[k].doc.is_dirty() { " *" } else { "" };
             let name = format!("{}{dirty}", planner.slots[k].name);
@@ -180,16 +203,18 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, re
     let mut name = planner.slots[k].doc.plan.name.clone();
     ui.horizontal(|ui| {
         let label = ui.label("Name");
-        if ui.text_edit_singleline(&mut name).labelled_by(label.id).changed() {
+        // As wide as the panel allows and no wider: a long name scrolls inside the field.
+        let field = egui::TextEdit::singleline(&mut name).desired_width(ui.available_width());
+        if ui.add(field).labelled_by(label.id).changed() {
             let mut plan = planner.slots[k].doc.plan.clone();
             plan.name = name.clone();
             planner.edit(plan, Some("name"));
         }
     });
     if let Some(p) = &planner.slots[k].doc.path {
-        ui.label(RichText::new(p.display().to_string()).small());
+        ui.add(egui::Label::new(RichText::new(p.display().to_string()).small()).truncate());
     }
-    ui.horizontal(|ui| {
+    ui.horizontal_wrapped(|ui| {
         for (label, r) in [
             ("New", Request::NewPlan),
             ("Open...", Request::OpenPlan),
@@ -200,13 +225,6 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, re
                 requests.push(r);
             }
         }
-    });
-    let path = typed_path.trim();
-    let save_typed = ui.add_enabled(!path.is_empty(), egui::Button::new("Save to File path"));
-    if save_typed.clicked() {
-        requests.push(Request::SaveTypedPath(path.to_string()));
-    }
-    ui.horizontal(|ui| {
         let undo = ui.add_enabled(planner.slots[k].doc.can_undo(), egui::Button::new("Undo"));
         if undo.clicked() {
             planner.undo();
@@ -216,54 +234,40 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, re
             planner.redo();
         }
     });
-    ui.label("Presets");
-    ui.horizontal_wrapped(|ui| {
-        for (label, p) in [
-            ("RK 4", Preset::Rk4),
-            ("RK 8", Preset::Rk8),
-            ("Arcs 45", Preset::Arcs45),
-            ("Arcs 60", Preset::Arcs60),
-            ("Arcs 90", Preset::Arcs90),
-            ("T-cuts", Preset::TCuts),
-            ("Ruiz", Preset::RuizTrapezoid),
-            ("Hexagonal", Preset::Hexagonal),
-            ("Empty", Preset::Empty),
-        ] {
-            if ui.button(label).clicked() {
-                planner.apply_preset(p);
-            }
-        }
-    });
     ui.separator();
-    ui.label("Mouse tool");
-    ui.horizontal_wrapped(|ui| {
-        for t in Tool::ALL {
-            let button = ui.selectable_label(planner.tool == t, t.label());
-            if button.on_hover_text(format!("Key {}", t.key().symbol_or_name())).clicked() {
-                planner.tool = t;
+    ui.label(RichText::new(format!("Incisions ({})", planner.slots[k].doc.plan.incisions.len())).strong());
+    let labels: Vec<String> =
+        planner.slots[k].doc.plan.incisions.iter().enumerate().map(|(i, inc)| incision_label(i, inc)).collect();
+    if labels.is_empty() {
+        ui.label(RichText::new("none yet: draw one with a tool above the viewport, or add one below").weak());
+    }
+    // A long plan scrolls in its own list, so the selected incision's fields below stay in sight.
+    egui::ScrollArea::vertical().id_salt("incision-list").max_height(150.0).show(ui, |ui| {
+        for (i, label) in labels.iter().enumerate() {
+            let selected = planner.slots[k].selected == Some(i);
+            if ui.add(egui::Button::selectable(selected, label.as_str()).truncate()).clicked() {
+                planner.slots[k].selected = if selected { None } else { Some(i) };
             }
         }
     });
-    ui.horizontal(|ui| {
-        ui.checkbox(&mut planner.snap.enabled, "Snap (5 deg, OZ)");
-        let label = ui.label("OZ");
-        ui.add(egui::DragValue::new(&mut planner.snap.optical_zone_mm).range(1.0..=11.0).speed(0.05).suffix(" mm"))
-            .labelled_by(label.id);
-    });
-    ui.horizontal(|ui| {
-        let label = ui.label("New cut depth");
-        let mut pct = match planner.new_depth {
-            Depth::Fraction(f) => f * 100.0,
-            Depth::Micrometres(_) => 90.0,
-        };
-        if ui
-            .add(egui::DragValue::new(&mut pct).range(5.0..=99.0).speed(0.5).suffix(" %"))
-            .labelled_by(label.id)
-            .changed()
-        {
-            planner.new_depth = Depth::fraction(pct / 100.0);
+    if let Some(i) = planner.slots[k].selected {
+        if let Some(inc) = planner.slots[k].doc.plan.incisions.get(i).cloned() {
+            ui.separator();
+            ui.label(RichText::new(format!("Incision {} ({})", i + 1, inc.kind_name())).strong());
+            let mut edited = inc.clone();
+            let field = incision_editor(ui, &mut edited);
+            if edited != inc {
+                let mut plan = planner.slots[k].doc.plan.clone();
+                plan.incisions[i] = edited;
+                planner.edit(plan, Some(&format!("{i}.{}", field.unwrap_or("value"))));
+            }
+            if ui.button("Delete incision").clicked() {
+                planner.delete_selected();
+            }
         }
-    });
+    }
+    ui.separator();
+    ui.label("Add");
     ui.horizontal_wrapped(|ui| {
         let d = planner.new_depth;
         let oz = planner.snap.optical_zone_mm;
@@ -299,32 +303,24 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, typed_path: &str, re
             planner.add_incision(Incision::Polyline { points_mm: vec![[2.0, 2.0], [3.0, 2.5], [4.0, 2.5]], depth: d });
         }
     });
-    ui.separator();
-    ui.label(format!("Incisions ({})", planner.slots[k].doc.plan.incisions.len()));
-    let labels: Vec<String> =
-        planner.slots[k].doc.plan.incisions.iter().enumerate().map(|(i, inc)| incision_label(i, inc)).collect();
-    for (i, label) in labels.iter().enumerate() {
-        let selected = planner.slots[k].selected == Some(i);
-        if ui.selectable_label(selected, label).clicked() {
-            planner.slots[k].selected = if selected { None } else { Some(i) };
-        }
-    }
-    if let Some(i) = planner.slots[k].selected {
-        if let Some(inc) = planner.slots[k].doc.plan.incisions.get(i).cloned() {
-            ui.separator();
-            ui.label(RichText::new(format!("Incision {} ({})", i + 1, inc.kind_name())).strong());
-            let mut edited = inc.clone();
-            let field = incision_editor(ui, &mut edited);
-            if edited != inc {
-                let mut plan = planner.slots[k].doc.plan.clone();
-                plan.incisions[i] = edited;
-                planner.edit(plan, Some(&format!("{i}.{}", field.unwrap_or("value"))));
-            }
-            if ui.button("Delete incision").clicked() {
-                planner.delete_selected();
+    ui.label("Presets");
+    ui.horizontal_wrapped(|ui| {
+        for (label, p) in [
+            ("RK 4", Preset::Rk4),
+            ("RK 8", Preset::Rk8),
+            ("Arcs 45", Preset::Arcs45),
+            ("Arcs 60", Preset::Arcs60),
+            ("Arcs 90", Preset::Arcs90),
+            ("T-cuts", Preset::TCuts),
+            ("Ruiz", Preset::RuizTrapezoid),
+            ("Hexagonal", Preset::Hexagonal),
+            ("Empty", Preset::Empty),
+        ] {
+            if ui.button(label).clicked() {
+                planner.apply_preset(p);
             }
         }
-    }
+    });
 }
 
 /// A number field. Dragging keeps to `range`; a typed number is taken as typed, even outside it (egui's own

@@ -6,8 +6,10 @@ use std::sync::Arc;
 use eframe::egui::{self, Color32, Vec2};
 
 use super::PlannerApp;
+use super::hover::{Hover, Reading};
+use super::palette::palette;
 use super::results;
-use super::state::PlanId;
+use super::state::{Freshness, PlanId, Planner};
 use super::viewport::show_panel;
 use keratoplan_core::optics::render_map;
 use keratoplan_core::optics::{ColourScale, Map};
@@ -47,6 +49,30 @@ fn legend(ui: &mut egui::Ui, scale: &ColourScale, view: View, panel_h: f32) {
             text_colour,
         );
     }
+}
+
+/// The value(s) under the pointer beside it, on a backing that keeps them readable over any colour.
+fn hover_label(ui: &egui::Ui, pointer: egui::Pos2, text: &str) {
+    let painter = ui.painter();
+    let font = egui::FontId::proportional(13.0);
+    let galley = painter.layout_no_wrap(text.to_string(), font, Color32::WHITE);
+    let at = pointer + Vec2::new(14.0, 10.0);
+    let rect = egui::Rect::from_min_size(at, galley.size()).expand(3.0);
+    painter.rect_filled(rect, 3.0, Color32::from_black_alpha(190));
+    painter.galley(at, galley, Color32::WHITE);
+}
+
+/// The shown field of every panel on screen at planar `mm` (linked cameras: the same point in each).
+fn hover_at(planner: &Planner, view: View, scenes: &[(PlanId, Arc<Scene>)], mm: [f64; 2]) -> Hover {
+    let values = scenes
+        .iter()
+        .map(|(k, scene)| Reading {
+            plan: *k,
+            value: scene.value_at(mm[0], mm[1]),
+            stale: planner.freshness(*k) == Freshness::Stale,
+        })
+        .collect();
+    Hover { mm, view, values }
 }
 
 impl PlannerApp {
@@ -153,6 +179,7 @@ impl PlannerApp {
     }
 
     pub(super) fn viewports(&mut self, ui: &mut egui::Ui) {
+        self.palette_rect = Some(palette(ui, &mut self.planner));
         let Some(gpu) = self.gpu.as_mut() else {
             ui.label("No GPU device: the 3D view is unavailable.");
             return;
@@ -161,8 +188,9 @@ impl PlannerApp {
         let compare = self.planner.compare;
         let slots: Vec<PlanId> = if compare { PlanId::BOTH.to_vec() } else { vec![self.planner.active] };
         // One colour scale for everything shown together.
-        let scenes: Vec<Arc<Scene>> = slots.iter().filter_map(|&k| gpu.scene(&self.planner, k, &self.view)).collect();
-        let refs: Vec<&Scene> = scenes.iter().map(|s| s.as_ref()).collect();
+        let scenes: Vec<(PlanId, Arc<Scene>)> =
+            slots.iter().filter_map(|&k| gpu.scene(&self.planner, k, &self.view).map(|s| (k, s))).collect();
+        let refs: Vec<&Scene> = scenes.iter().map(|(_, s)| s.as_ref()).collect();
         let scale =
             if refs.is_empty() { ColourScale::diverging(1.0, "D") } else { Scene::scale_for(self.view.view, &refs) };
         let legend_w = 90.0;
@@ -172,16 +200,27 @@ impl PlannerApp {
             (avail.x - legend_w - 4.0, avail.y - 4.0)
         };
         let size = Vec2::new(panel_w.max(200.0), panel_h.max(150.0));
+        let mut hover = None;
+        self.viewport_hint = None;
         ui.horizontal_top(|ui| {
             for &k in &slots {
                 let r = show_panel(ui, &mut self.planner, gpu, &mut self.view, k, &scale, &mut self.drag, size);
                 self.panel_rects[k] = r.rect;
-                if let Some(p) = r.hovered_mm {
-                    ui.ctx().data_mut(|d| d.insert_temp(egui::Id::unique("hover-mm"), p));
+                self.viewport_hint = self.viewport_hint.or(r.hint);
+                if let Some(mm) = r.hovered_mm {
+                    hover = Some(hover_at(&self.planner, self.view.view, &scenes, mm));
                 }
             }
             legend(ui, &scale, self.view.view, size.y);
         });
+        if let (Some(h), Some(pos)) = (&hover, ui.ctx().pointer_hover_pos()) {
+            hover_label(ui, pos, &h.label_text());
+        }
+        if hover != self.hover {
+            // The status bar above was laid out with the last frame's reading: show this one next frame.
+            ui.ctx().request_repaint();
+            self.hover = hover;
+        }
         if compare {
             ui.horizontal_top(|ui| {
                 let h = ui.available_height();

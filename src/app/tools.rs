@@ -38,6 +38,19 @@ impl Tool {
             Tool::Polyline => Key::Num5,
         }
     }
+
+    /// What to do with this tool in hand on an empty plan (the viewport's one-line hint for a newcomer).
+    pub fn hint(self) -> &'static str {
+        match self {
+            Tool::Select => {
+                "Empty plan: press 2 (or pick Radial above) and drag outward from the optical zone to add a radial cut"
+            }
+            Tool::Radial => "Radial: drag outward from the optical-zone circle to add a radial cut",
+            Tool::Arcuate => "Arcuate: drag around the cornea at the arc's diameter to add an arcuate cut",
+            Tool::Straight => "Straight: drag from one end of the cut to the other to add a straight cut",
+            Tool::Polyline => "Polyline: drag along the path of the cut to add a free polyline cut",
+        }
+    }
 }
 
 /// Snapping settings.

@@ -47,6 +47,45 @@ struct RenderKey {
     camera: Camera,
     size: [u32; 2],
     scale: (f64, f64, usize),
+    background: [f64; 3],
+}
+
+/// The viewport's colours for the window's theme: a neutral dark grey behind the cornea under the dark
+/// theme (white glared beside its panels), white under the light one as in the exported pictures, and
+/// text that reads on each.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Backdrop {
+    /// The frame's clear colour, 0 to 1 per channel as the frame stores it.
+    pub clear: [f64; 3],
+    pub text: Color32,
+    pub warning: Color32,
+    pub problem: Color32,
+}
+
+impl Backdrop {
+    pub fn for_theme(visuals: &egui::Visuals) -> Self {
+        if visuals.dark_mode {
+            let grey = 48.0 / 255.0;
+            Self {
+                clear: [grey; 3],
+                text: Color32::from_gray(230),
+                warning: Color32::from_rgb(255, 165, 70),
+                problem: Color32::from_rgb(255, 120, 120),
+            }
+        } else {
+            Self {
+                clear: keratoplan_render::renderer::WHITE,
+                text: Color32::BLACK,
+                warning: Color32::from_rgb(200, 90, 0),
+                problem: Color32::from_rgb(200, 0, 0),
+            }
+        }
+    }
+
+    pub fn clear_colour(&self) -> Color32 {
+        let c = self.clear.map(|v| (v * 255.0).round() as u8);
+        Color32::from_rgb(c[0], c[1], c[2])
+    }
 }
 
 /// One panel's rendered frame and how to draw it.
@@ -184,12 +223,14 @@ impl GpuView {
         camera: &Camera,
         scale: &ColourScale,
         size: [u32; 2],
+        background: [f64; 3],
     ) -> Option<BlitSource> {
         let key = RenderKey {
             scene: Arc::as_ptr(scene) as usize,
             camera: *camera,
             size,
             scale: (scale.min(), scale.max(), scale.colours.len()),
+            background,
         };
         let panel = &mut self.panels[k];
         if panel.key.as_ref() == Some(&key) && panel.source.is_some() {
@@ -197,7 +238,7 @@ impl GpuView {
         }
         let t = std::time::Instant::now();
         // Rendered at the panel's size in physical pixels and copied texel for pixel (`blit`).
-        let frame = self.renderer.render(&self.gpu, scene, camera, scale, size[0], size[1]);
+        let frame = self.renderer.render_on(&self.gpu, scene, camera, scale, size, background);
         let source = self.blit.source(&self.gpu.device, &frame.texture);
         panel.source = Some(source.clone());
         panel.key = Some(key);
@@ -212,6 +253,8 @@ impl GpuView {
 #[derive(Debug, Default)]
 pub struct ViewportResponse {
     pub hovered_mm: Option<[f64; 2]>,
+    /// The one-line hint drawn across the viewport (an empty plan's), if any.
+    pub hint: Option<&'static str>,
     /// Where the panel was drawn.
     pub rect: Option<Rect>,
 }
@@ -236,15 +279,16 @@ pub fn show_panel(
     let painter = ui.painter_at(rect);
     let ppp = ui.ctx().pixels_per_point();
     let px = [(rect.width() * ppp).round().max(1.0) as u32, (rect.height() * ppp).round().max(1.0) as u32];
+    let backdrop = Backdrop::for_theme(ui.visuals());
     let scene = gpu.scene(planner, k, settings);
-    let texture = scene.as_ref().and_then(|scene| gpu.texture(k, scene, &settings.camera, scale, px));
+    let texture = scene.as_ref().and_then(|scene| gpu.texture(k, scene, &settings.camera, scale, px, backdrop.clear));
     // One layer of pixels only: on a software rasterizer every full-panel layer costs tens of milliseconds.
     match texture {
         Some(source) => {
             painter.add(egui_wgpu::Callback::new_paint_callback(rect, source));
         }
         None => {
-            painter.rect_filled(rect, 0.0, Color32::WHITE);
+            painter.rect_filled(rect, 0.0, backdrop.clear_colour());
         }
     }
     let proj = Projection::new(&settings.camera, rect.width(), rect.height());
@@ -306,7 +350,7 @@ pub fn show_panel(
         egui::Align2::LEFT_TOP,
         format!("{} - {}", slot.name, plan.name),
         egui::FontId::proportional(15.0),
-        Color32::BLACK,
+        backdrop.text,
     );
     if !label.is_empty() {
         painter.text(
@@ -314,8 +358,13 @@ pub fn show_panel(
             egui::Align2::LEFT_TOP,
             label,
             egui::FontId::proportional(14.0),
-            Color32::from_rgb(200, 90, 0),
+            backdrop.warning,
         );
+    }
+    // A newcomer's first question: what does a drag do here?
+    let shown_hint = (k == planner.active && plan.incisions.is_empty() && drag.is_none()).then(|| planner.tool.hint());
+    if let Some(text) = shown_hint {
+        hint(&painter, rect, text);
     }
     if let Some(problem) = drag.as_ref().filter(|d| d.slot == k).and_then(|d| d.problem.clone()) {
         painter.text(
@@ -323,11 +372,11 @@ pub fn show_panel(
             egui::Align2::LEFT_BOTTOM,
             problem,
             egui::FontId::proportional(14.0),
-            Color32::from_rgb(200, 0, 0),
+            backdrop.problem,
         );
     }
 
-    let mut out = ViewportResponse { rect: Some(rect), ..Default::default() };
+    let mut out = ViewportResponse { rect: Some(rect), hint: shown_hint, ..Default::default() };
     let pick = |pos: Pos2| proj.pick_on(&eye, [pos.x - rect.min.x, pos.y - rect.min.y], |x, y| point([x, y])[2]);
     if let Some(pos) = response.hover_pos() {
         out.hovered_mm = pick(pos);
@@ -347,6 +396,19 @@ pub fn show_panel(
     handle_primary(planner, settings, k, &response, press_origin, drag, &pick);
     gpu.heights[k] = heights.into_inner();
     out
+}
+
+/// A one-line hint across the viewport's top, on a backing that reads over the map and the background.
+fn hint(painter: &egui::Painter, rect: Rect, text: &str) {
+    let galley = painter.layout(
+        text.to_string(),
+        egui::FontId::proportional(14.0),
+        Color32::WHITE,
+        (rect.width() - 24.0).max(100.0),
+    );
+    let at = egui::pos2(rect.center().x - 0.5 * galley.size().x, rect.top() + 48.0);
+    painter.rect_filled(Rect::from_min_size(at, galley.size()).expand(4.0), 4.0, Color32::from_black_alpha(200));
+    painter.galley(at, galley, Color32::WHITE);
 }
 
 fn orbit(settings: &mut ViewSettings, delta: Vec2) {

@@ -39,6 +39,40 @@ pub struct GuiArgs {
     /// and when on the system's monotonic clock (which `cargo bench --bench window` reads too).
     #[arg(long)]
     drag_report: bool,
+    /// Open in the compare view, plan A beside plan B.
+    #[arg(long)]
+    compare: bool,
+    /// The window's size, WIDTHxHEIGHT in points.
+    #[arg(long, default_value = "1280x800", value_parser = parse_window_size)]
+    window_size: (u32, u32),
+    /// With --screenshot-and-exit: put the pointer over X,Y mm of the cornea first, so the picture shows
+    /// the value under it.
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+    pointer_at: Option<[f64; 2]>,
+}
+
+/// "WIDTHxHEIGHT", each within what a screen has and the planner's panels need.
+fn parse_window_size(text: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("{text}: give WIDTHxHEIGHT in points, for example 1280x800");
+    let (w, h) = text.split_once('x').ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    if !(800..=7680).contains(&w) || !(600..=4320).contains(&h) {
+        return Err(format!("{text}: the window must be 800-7680 wide and 600-4320 high"));
+    }
+    Ok((w, h))
+}
+
+/// "X,Y" in millimetres.
+fn parse_point(text: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    match parts.as_slice() {
+        [x, y] => match (x.parse::<f64>(), y.parse::<f64>()) {
+            (Ok(x), Ok(y)) if x.is_finite() && y.is_finite() && x.hypot(y) < 7.0 => Ok([x, y]),
+            (Ok(_), Ok(_)) => Err(format!("{text}: the point must lie within 7 mm of the apex")),
+            _ => Err(format!("{text}: give two numbers, X,Y in mm")),
+        },
+        _ => Err(format!("{text}: give X,Y in mm, for example 1.5,-0.5")),
+    }
 }
 
 impl GuiArgs {
@@ -69,6 +103,13 @@ pub fn run(args: GuiArgs) -> Result<()> {
         options.frame_report = Some(std::time::Duration::from_secs_f64(secs));
     }
     options.drag_report = args.drag_report;
+    options.compare = args.compare;
+    options.window_size = [args.window_size.0 as f32, args.window_size.1 as f32];
+    anyhow::ensure!(
+        args.pointer_at.is_none() || args.screenshot_and_exit.is_some(),
+        "--pointer-at places the pointer for --screenshot-and-exit's picture; give that too"
+    );
+    options.pointer_at_mm = args.pointer_at;
     let smoke = SmokeResult::default();
     keratoplan::app::run(options, Arc::clone(&smoke)).map_err(|e| anyhow::anyhow!("the planner window failed: {e}"))?;
     if args.screenshot_and_exit.is_some() {

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod camera;
 pub mod export;
 pub mod gpu;
+pub mod probe;
 pub mod renderer;
 pub mod scene;
 

@@ -22,6 +22,9 @@ struct Uniforms {
 }
 
 /// Pipelines built once per device.
+/// The exported pictures' background.
+pub const WHITE: [f64; 3] = [1.0, 1.0, 1.0];
+
 pub struct Renderer {
     surface_pipeline: wgpu::RenderPipeline,
     line_pipeline: wgpu::RenderPipeline,
@@ -181,7 +184,7 @@ impl Renderer {
         Renderer { surface_pipeline, line_pipeline, surface_layout, line_layout, sampler }
     }
 
-    /// Render `scene` with `scale` into a new texture of the given size.
+    /// Render `scene` with `scale` into a new texture of the given size, on white (the exported pictures').
     pub fn render(
         &self,
         gpu: &Gpu,
@@ -190,6 +193,20 @@ impl Renderer {
         scale: &ColourScale,
         width: u32,
         height: u32,
+    ) -> Frame {
+        self.render_on(gpu, scene, camera, scale, [width, height], WHITE)
+    }
+
+    /// `render` on a background colour, 0 to 1 per channel as the frame stores it (the window's viewport
+    /// follows its theme).
+    pub fn render_on(
+        &self,
+        gpu: &Gpu,
+        scene: &Scene,
+        camera: &Camera,
+        scale: &ColourScale,
+        [width, height]: [u32; 2],
+        background: [f64; 3],
     ) -> Frame {
         let device = &gpu.device;
         let extent = wgpu::Extent3d { width, height, depth_or_array_layers: 1 };
@@ -276,7 +293,12 @@ impl Renderer {
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::WHITE),
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: background[0],
+                            g: background[1],
+                            b: background[2],
+                            a: 1.0,
+                        }),
                         store: wgpu::StoreOp::Store,
                     },
                 })],

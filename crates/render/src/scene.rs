@@ -1,7 +1,7 @@
 //! What the GPU draws, built on the CPU from an outcome: the displaced anterior surface and cut walls with a
 //! scalar per vertex, and overlay lines. No GPU types here, so scenes are testable anywhere.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use rayon::prelude::*;
 
@@ -12,6 +12,8 @@ use keratoplan_core::optics::axial_curvature_of;
 use keratoplan_core::optics::{ColourScale, DiopterStep, axial_curvature, power_from_curvature, tangential_curvature};
 use keratoplan_core::plan::CutPath;
 use keratoplan_core::study::Outcome;
+
+use crate::probe::Probe;
 
 /// Which field colours the surface.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,6 +38,16 @@ impl View {
             View::Axial => "Axial power after surgery",
             View::Tangential => "Tangential power after surgery",
             View::Elevation => "Elevation above best-fit sphere after surgery",
+        }
+    }
+    /// The field's name in a sentence ("refractive change 0.25 D").
+    pub fn quantity(self) -> &'static str {
+        match self {
+            View::Refraction => "refractive change",
+            View::Displacement => "displacement",
+            View::Axial => "axial power",
+            View::Tangential => "tangential power",
+            View::Elevation => "elevation",
         }
     }
     pub fn unit(self) -> &'static str {
@@ -79,6 +91,12 @@ pub struct Scene {
     /// The incised anterior surface as drawn (before `aligned_to`: the geometry, not the optics), for
     /// overlays and picking that must lie on what the GPU shows (`displaced_point`).
     pub surface: Arc<DeformedSurface<Anterior>>,
+    /// Each vertex's planar point (the reference position, mm), for reading values under a point.
+    pub planar: Vec<[f32; 2]>,
+    /// How many of `triangles`' indices are the anterior surface's (the cut walls follow).
+    surface_indices: usize,
+    /// Built on the first `value_at`: most scenes (drag previews) are never probed.
+    probe: OnceLock<(Probe, Vec<[u32; 3]>)>,
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -160,6 +178,7 @@ impl Scene {
                 }
             }
         }
+        let surface_indices = triangles.len();
         for &face in &mesh.cut_faces {
             let n = mesh.face_nodes(face);
             for t in [[n[0], n[1], n[2]], [n[0], n[2], n[3]]] {
@@ -174,8 +193,10 @@ impl Scene {
             keys.par_iter().map(|&(node, kind)| if kind > 0.5 { 0.0 } else { value_at(node) }).collect();
         let mut range = (f64::INFINITY, f64::NEG_INFINITY);
         let mut vertices = Vec::with_capacity(keys.len());
+        let mut planar_points = Vec::with_capacity(keys.len());
         for (&(node, kind), &value) in keys.iter().zip(&values) {
             let planar = mesh.node_info[node].planar;
+            planar_points.push([planar[0] as f32, planar[1] as f32]);
             if kind < 0.5 && value.is_finite() && planar[0].hypot(planar[1]) <= 4.5 {
                 range = (range.0.min(value), range.1.max(value));
             }
@@ -217,7 +238,23 @@ impl Scene {
             label: outcome.computed_from.label(),
             plan_name: plan_name.to_string(),
             surface,
+            planar: planar_points,
+            surface_indices,
+            probe: OnceLock::new(),
         }
+    }
+
+    /// The value the scene shows over planar (x, y) mm: its surface triangle's vertex values interpolated
+    /// linearly, as the GPU colours it. None off the modelled surface or where the value is not finite.
+    pub fn value_at(&self, x: f64, y: f64) -> Option<f64> {
+        let (probe, tris) = self.probe.get_or_init(|| {
+            let tris: Vec<[u32; 3]> =
+                self.triangles[..self.surface_indices].chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
+            (Probe::new(&self.planar, &tris), tris)
+        });
+        let (t, w) = probe.locate(&self.planar, tris, [x, y])?;
+        let v: f64 = (0..3).map(|k| w[k] * f64::from(self.vertices[tris[t][k] as usize].value)).sum();
+        v.is_finite().then_some(v)
     }
 
     /// The point of the drawn (displaced, exaggerated) anterior surface over planar (x, y), where the cut

@@ -115,6 +115,11 @@ fn changed_pixels(a: &image::RgbaImage, b: &image::RgbaImage, rect: egui::Rect, 
     n
 }
 
+/// The label of the tool palette's button for `tool`: its name, then its key.
+fn tool_label(tool: keratoplan::app::tools::Tool) -> String {
+    format!("{} {}", tool.label(), tool.key().symbol_or_name())
+}
+
 /// Keys 1 to 5 pick the mouse tools, in the order of their buttons.
 #[test]
 fn number_keys_pick_the_mouse_tools() {
@@ -217,7 +222,7 @@ fn drawing_a_radial_cut_updates_the_map_and_undo_restores_it() {
     let image_before = h.render().expect("renders");
     let rect = h.state().panel_rects[PlanId::A].expect("viewport drawn");
 
-    h.get_by_label("Radial").click();
+    h.get_by_label(&tool_label(keratoplan::app::tools::Tool::Radial)).click();
     h.step();
     assert_eq!(h.state().planner.tool, keratoplan::app::tools::Tool::Radial);
     // A fifth cut on the 45 deg meridian from the 3 mm optical zone out to 10 mm.
@@ -387,7 +392,7 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
     let plan_before = h.state().planner.slots[PlanId::A].doc.plan.clone();
 
     // A radial cut drawn into the optical axis: refused with a message naming the incision.
-    h.get_by_label("Radial").click();
+    h.get_by_label(&tool_label(keratoplan::app::tools::Tool::Radial)).click();
     h.step();
     drag(&mut h, polar(0.2, 30.0), polar(4.0, 30.0));
     drop_at(&mut h, polar(4.0, 30.0));
@@ -520,7 +525,7 @@ fn a_drawn_cut_s_preview_is_not_called_up_to_date() {
     let mut h = harness_with(|options| options.resolution = Resolution::Standard);
     settle(&mut h, "start-up");
     assert!(h.query_by_label("up to date").is_some());
-    h.get_by_label("Radial").click();
+    h.get_by_label(&tool_label(keratoplan::app::tools::Tool::Radial)).click();
     h.step();
     drag(&mut h, polar(1.52, 45.0), polar(5.0, 45.0));
     let draft = h.state().planner.slots[PlanId::A].draft.clone().expect("a draft while dragging");
@@ -555,6 +560,7 @@ fn the_intact_cornea_s_numbers_say_when_they_are_for_the_previous_patient_settin
     settings.iop_mmhg = 30.0;
     assert!(h.state_mut().planner.set_eye(settings));
     // The first frame after the change still shows the 15 mmHg result (a preview takes 100 ms or more).
+    h.get_by_label("Patient").click();
     h.step();
     h.get_by_label_contains(stale);
     h.get_by_label_contains("updating: shows the previous patient settings");
@@ -690,6 +696,8 @@ fn a_number_typed_out_of_range_is_refused_by_name_not_clamped() {
     let mut h = harness();
     settle(&mut h, "start-up");
     // egui's field clamped a typed 150 mmHg to 80 and solved that without a word.
+    h.get_by_label("Patient").click();
+    h.step();
     type_into(&mut h, "IOP (mmHg)", "150");
     assert_eq!(h.state().planner.eye.iop_mmhg, 15.0, "the eye was kept");
     h.get_by_label_contains("IOP = 150 mmHg is outside 1..80 mmHg");
@@ -701,6 +709,7 @@ fn a_number_typed_out_of_range_is_refused_by_name_not_clamped() {
     settle(&mut h, "IOP 30");
     // An incision field: a typed count beyond the dragging range (16) but valid is taken as typed.
     h.state_mut().planner.slots[PlanId::A].selected = Some(0);
+    h.get_by_label("Plan").click();
     h.step();
     type_into(&mut h, "count", "24");
     assert!(
@@ -952,3 +961,5 @@ fn a_plan_the_window_was_opened_with_is_saved_back_to_its_file() {
         h.state().planner.messages
     );
 }
+
+mod newcomer;
