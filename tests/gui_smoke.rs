@@ -27,6 +27,8 @@ fn planner_window_starts_renders_screenshots_and_exits() {
     // pointer is (`app::pointer`).
     assert!(log.contains("file dialogs open as children of X11 window 0x"), "{log}");
     assert!(log.contains("a drag's rest is checked against where the X server has the pointer"), "{log}");
+    // Light or dark as the desktop prefers (Xvfb reports no preference).
+    assert!(log.contains("theme: the system's preference"), "{log}");
     let img = image::open(&shot).expect("the screenshot is a PNG").to_rgb8();
     assert_eq!((img.width(), img.height()), (1280, 800), "the default window size");
     // The tool palette is on screen, inside the window, with the tool in hand's button drawn selected.

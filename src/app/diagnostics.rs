@@ -79,16 +79,19 @@ struct FrameIntervals {
     began: Instant,
     last: Option<Instant>,
     intervals_ms: Vec<f64>,
+    /// Frames that had a value under the pointer.
+    hovered: usize,
 }
 
 impl FrameIntervals {
     fn new() -> Self {
-        Self { began: Instant::now(), last: None, intervals_ms: vec![] }
+        Self { began: Instant::now(), last: None, intervals_ms: vec![], hovered: 0 }
     }
 
-    /// Count this frame; whether `span` is over.
-    fn tick(&mut self, span: Duration) -> bool {
+    /// Count this frame (`hovered`: it had a value under the pointer); whether `span` is over.
+    fn tick(&mut self, span: Duration, hovered: bool) -> bool {
         let now = Instant::now();
+        self.hovered += usize::from(hovered);
         if let Some(l) = self.last {
             self.intervals_ms.push(now.duration_since(l).as_secs_f64() * 1e3);
         }
@@ -194,20 +197,20 @@ impl PlannerApp {
                 match &mut report.phase {
                     Phase::Waiting => {
                         report.phase = Phase::Hovering(FrameIntervals::new());
-                        smoke.hovered_frames = 0;
                         ctx.request_repaint();
                         return;
                     }
                     Phase::Hovering(frames) => {
-                        if !frames.tick(span) {
+                        if !frames.tick(span, self.hover.is_some()) {
                             ctx.request_repaint();
                             return;
                         }
                         eprintln!(
-                            "frame report over {:.1} s with the pointer moving over the map: {}; the value under it shown in {} of them",
+                            "frame report over {:.1} s with the pointer moving over the map: {}; the value under it shown in {} of {} frames",
                             span.as_secs_f64(),
                             frames.summary(),
-                            smoke.hovered_frames
+                            frames.hovered,
+                            frames.intervals_ms.len() + 1
                         );
                         report.phase = Phase::Solving(FrameIntervals::new());
                         self.planner.apply_preset(keratoplan_core::plan::Preset::Rk8);
@@ -215,7 +218,7 @@ impl PlannerApp {
                         return;
                     }
                     Phase::Solving(frames) => {
-                        if !frames.tick(span) {
+                        if !frames.tick(span, self.hover.is_some()) {
                             ctx.request_repaint();
                             return;
                         }
@@ -237,6 +240,14 @@ impl PlannerApp {
                     }
                 }
             }
+            let theme = match (ctx.options(|o| o.theme_preference), ctx.system_theme()) {
+                (egui::ThemePreference::System, Some(t)) => format!("the system's preference ({t:?})"),
+                (egui::ThemePreference::System, None) => {
+                    format!("the system's preference, which it does not report ({:?} meanwhile)", ctx.theme())
+                }
+                (fixed, _) => format!("{fixed:?}, fixed"),
+            };
+            eprintln!("theme: {theme}");
             if let Some(rect) = self.palette_rect {
                 let ppp = ctx.pixels_per_point();
                 let window = ctx.content_rect();

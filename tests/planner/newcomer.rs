@@ -209,6 +209,7 @@ fn the_viewport_background_follows_the_theme() {
         let (x, y) = (((rect.min.x + 6.0) * ppp) as u32, ((rect.max.y - 6.0) * ppp) as u32);
         img.get_pixel(x, y).0
     };
+    // (The harness fixes the dark theme; that the real window follows the system's is `gui_smoke`'s to show.)
     assert!(h.ctx.global_style().visuals.dark_mode, "the harness starts dark");
     let dark = corner(&mut h);
     assert!(dark[..3].iter().all(|&c| (40..=60).contains(&c)), "dark theme: a neutral dark grey, not {dark:?}");
