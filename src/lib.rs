@@ -2,3 +2,4 @@
 //! library (`keratoplan_core`) and the renderer (`keratoplan_render`).
 
 pub mod app;
+pub mod report;

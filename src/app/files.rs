@@ -33,6 +33,7 @@ pub(super) enum Choice {
     SavePlan(PlanId),
     LoadPatient,
     LoadTopography,
+    SaveReport,
     /// The unsaved-changes prompt's Save: plan k, then the plans in `rest`, then `then`.
     SaveBefore {
         k: PlanId,
@@ -133,6 +134,8 @@ impl PlannerApp {
             Request::SavePlanAs => self.choose(Choice::SavePlan(k), "Save plan as"),
             Request::LoadPatient => self.choose(Choice::LoadPatient, "Load patient"),
             Request::LoadTopography => self.choose(Choice::LoadTopography, "Load topography"),
+            Request::SolveFor(i) => self.solve_for.open_for(&self.planner, k, i),
+            Request::Report => self.choose(Choice::SaveReport, "Save report"),
             Request::SaveTypedPath(text) => {
                 self.planner.save_plan(k, Some(PathBuf::from(text)));
             }
@@ -163,6 +166,7 @@ impl PlannerApp {
             Choice::OpenPlan(_) | Choice::LoadPatient => (&["json"], false),
             Choice::SavePlan(_) | Choice::SaveBefore { .. } => (&["json"], true),
             Choice::LoadTopography => (&["csv"], false),
+            Choice::SaveReport => (&["html"], true),
         };
         let (send, answer) = std::sync::mpsc::channel();
         let (thread_title, ctx, dialog, parent) =
@@ -208,11 +212,46 @@ impl PlannerApp {
             }
             Choice::LoadPatient => self.load_patient(path),
             Choice::LoadTopography => self.load_topography(path),
+            Choice::SaveReport => self.write_report(&path),
             Choice::SaveBefore { k, rest, then } => {
                 if self.planner.save_plan(k, Some(path)) {
                     self.save_then(rest, then);
                 }
             }
+        }
+    }
+
+    /// The report of the plan shown (both in compare mode), from the results on screen: refused while one
+    /// is not up to date, so that the record never holds a result of another plan than the one named.
+    fn write_report(&mut self, path: &Path) {
+        let slots: Vec<PlanId> = if self.planner.compare { PlanId::BOTH.to_vec() } else { vec![self.planner.active] };
+        let mut shown = vec![];
+        for &k in &slots {
+            let slot = &self.planner.slots[k];
+            let current = self.planner.freshness(k) == super::state::Freshness::Current;
+            match slot.shown.as_ref().filter(|_| current) {
+                Some(p) if p.result.is_ok() => shown.push(Arc::clone(p)),
+                _ => {
+                    self.planner.error(format!(
+                        "Report: plan {}'s result is not up to date yet; write the report once its map is.",
+                        slot.name
+                    ));
+                    return;
+                }
+            }
+        }
+        let Some(gpu) = self.gpu.as_ref() else {
+            self.planner.error("Report: no GPU device for its pictures.");
+            return;
+        };
+        let plans: Vec<(&keratoplan_core::plan::Plan, &keratoplan_core::study::Outcome)> =
+            shown.iter().filter_map(|p| p.result.as_ref().ok().map(|o| (&p.plan, o))).collect();
+        let written = crate::report::report_html(&shown[0].eye, &plans, &gpu.gpu, &gpu.renderer)
+            .map_err(|e| e.to_string())
+            .and_then(|html| std::fs::write(path, html).map_err(|e| format!("writing {}: {e}", path.display())));
+        match written {
+            Ok(()) => self.planner.info(format!("Report written to {}", path.display())),
+            Err(e) => self.planner.error(format!("Report: {e}")),
         }
     }
 

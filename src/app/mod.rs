@@ -19,6 +19,7 @@ mod pictures;
 mod pointer;
 pub mod results;
 pub mod state;
+pub mod study;
 pub mod tools;
 pub mod ui_paint;
 pub mod viewport;
@@ -165,6 +166,10 @@ pub struct PlannerApp {
     pub shortcuts_open: bool,
     /// The hint the viewport showed in the last frame (an empty plan's), if any.
     pub viewport_hint: Option<&'static str>,
+    /// The Sweep window and its running sweep.
+    pub sweep: study::SweepPanel,
+    /// The Solve for window and its running fit.
+    pub solve_for: study::SolveFor,
 }
 
 /// The left panel's two pages: the plan being edited (first: it is what the window is for) and the eye it is
@@ -217,6 +222,8 @@ impl PlannerApp {
             hover: None,
             shortcuts_open: false,
             viewport_hint: None,
+            sweep: study::SweepPanel::default(),
+            solve_for: study::SolveFor::default(),
         };
         // Only where the window is an X11 window is the X server's pointer the one that drags in it.
         #[cfg(target_os = "linux")]
@@ -342,6 +349,12 @@ impl PlannerApp {
             ui.checkbox(&mut self.planner.compare, "Compare A | B");
             if ui.button("Screenshot (F12)").clicked() {
                 self.screenshot();
+            }
+            if ui.button("Sweep...").on_hover_text("Vary one parameter of the plan and plot an output").clicked() {
+                self.sweep.open_for(&self.planner);
+            }
+            if ui.button("Report...").on_hover_text("An HTML page of the plan(s) shown, for the record").clicked() {
+                self.handle_request(Request::Report);
             }
             ui.menu_button("Help", |ui| {
                 if ui.button("Shortcuts").clicked() {
@@ -505,9 +518,11 @@ impl eframe::App for PlannerApp {
         self.take_choice();
         self.prompt(&ctx);
         self.shortcuts_window(&ctx);
+        study::sweep_window(&ctx, &mut self.sweep, &self.planner);
+        study::solve_for_window(&ctx, &mut self.solve_for, &mut self.planner);
         self.smoke_test(&ctx);
         self.report_settled(ctx.pixels_per_point());
-        let busy = self.planner.slots.iter().any(|s| !s.idle());
+        let busy = self.planner.slots.iter().any(|s| !s.idle()) || self.sweep.running() || self.solve_for.running();
         if busy {
             // Keep the elapsed time moving; results themselves arrive with a repaint request.
             ctx.request_repaint_after(Duration::from_millis(500));

@@ -22,6 +22,10 @@ pub enum Request {
     LoadTopography,
     LoadTypedPath(String),
     SaveTypedPath(String),
+    /// Solve for a field of incision i of the active plan.
+    SolveFor(usize),
+    /// Write the report of the plan(s) shown.
+    Report,
 }
 
 pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Vec<Request>) {
@@ -261,9 +265,15 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Vec<R
                 plan.incisions[i] = edited;
                 planner.edit(plan, Some(&format!("{i}.{}", field.unwrap_or("value"))));
             }
-            if ui.button("Delete incision").clicked() {
-                planner.delete_selected();
-            }
+            ui.horizontal(|ui| {
+                if ui.button("Delete incision").clicked() {
+                    planner.delete_selected();
+                }
+                let solve = ui.button("Solve for...");
+                if solve.on_hover_text("Find the value of one of its fields that gives a target output").clicked() {
+                    requests.push(Request::SolveFor(i));
+                }
+            });
         }
     }
     ui.separator();

@@ -58,7 +58,7 @@ pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
 }
 
 /// How the two models were solved, in a table cell's width.
-fn solver_label(s: &keratoplan_core::study::Solvers) -> String {
+pub fn solver_label(s: &keratoplan_core::study::Solvers) -> String {
     use keratoplan_core::fem::Method;
     match (s.intact, s.incised) {
         (Method::PreconditionedCg { iterations: a }, Method::PreconditionedCg { iterations: b }) => {

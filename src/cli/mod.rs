@@ -4,19 +4,25 @@
 mod bench;
 mod export;
 mod export_topography;
+mod fit;
 mod gui;
 mod inputs;
 mod map;
+mod merge;
 mod mesh;
 mod pipeline;
 mod plan;
+mod plot;
 mod render;
+mod report;
 mod simulate;
+mod study;
+mod sweep;
 mod topo;
 mod values;
 
 use anyhow::Result;
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 #[derive(Parser)]
 #[command(name = "keratoplan", version, about = "Planner for corneal incisional refractive surgery")]
@@ -39,11 +45,19 @@ enum Command {
     Render(render::RenderArgs),
     Bench(bench::BenchArgs),
     Plan(plan::PlanArgs),
+    Sweep(sweep::SweepArgs),
+    Merge(merge::MergeArgs),
+    Fit(fit::FitArgs),
+    Study(study::StudyArgs),
+    Report(report::ReportArgs),
 }
 
 /// Parses the command line and runs what it asks for.
 pub fn run() -> Result<()> {
-    match Cli::parse().command {
+    // The matches are kept: `sweep` pairs each --param with the --values or --range after it by position.
+    let matches = Cli::command().get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    match cli.command {
         None => gui::run(gui::GuiArgs::defaults()?),
         Some(Command::Gui(args)) => gui::run(args),
         Some(Command::Pipeline) => pipeline::run(),
@@ -56,6 +70,11 @@ pub fn run() -> Result<()> {
         Some(Command::Render(args)) => render::run(args),
         Some(Command::Bench(args)) => bench::run(args),
         Some(Command::Plan(args)) => plan::run(args),
+        Some(Command::Sweep(args)) => sweep::run(args, matches.subcommand_matches("sweep")),
+        Some(Command::Merge(args)) => merge::run(args),
+        Some(Command::Fit(args)) => fit::run(args),
+        Some(Command::Study(args)) => study::run(args),
+        Some(Command::Report(args)) => report::run(args),
     }
 }
 

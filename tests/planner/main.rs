@@ -963,3 +963,4 @@ fn a_plan_the_window_was_opened_with_is_saved_back_to_its_file() {
 }
 
 mod newcomer;
+mod study;

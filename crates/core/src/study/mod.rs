@@ -4,6 +4,10 @@
 
 pub mod bench;
 pub mod export;
+pub mod fit;
+pub mod params;
+pub mod sweep;
+pub mod table;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};

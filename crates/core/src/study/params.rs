@@ -1,0 +1,345 @@
+//! The parameters a study can vary, by the names the plan and patient files give them: a field of every
+//! incision that has it (or of one, `incisions[i].NAME`, counted from 0 as in the file), or one of the eye's.
+
+use crate::cornea::{Eye, IOP_MMHG_RANGE, Material, POISSON_RANGE, Posterior, YOUNG_MPA_RANGE};
+use crate::plan::{Incision, Plan};
+
+/// A plan field a study can set, named as in the plan file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlanField {
+    OpticalZone,
+    OuterDiameter,
+    Length,
+    DepthFraction,
+    DepthUm,
+    Count,
+    Arc,
+    Axis,
+    Distance,
+}
+
+impl PlanField {
+    pub const ALL: [PlanField; 9] = [
+        PlanField::OpticalZone,
+        PlanField::OuterDiameter,
+        PlanField::Length,
+        PlanField::DepthFraction,
+        PlanField::DepthUm,
+        PlanField::Count,
+        PlanField::Arc,
+        PlanField::Axis,
+        PlanField::Distance,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            PlanField::OpticalZone => "optical_zone_mm",
+            PlanField::OuterDiameter => "outer_diameter_mm",
+            PlanField::Length => "length_mm",
+            PlanField::DepthFraction => "depth_fraction",
+            PlanField::DepthUm => "depth_um",
+            PlanField::Count => "count",
+            PlanField::Arc => "arc_deg",
+            PlanField::Axis => "axis_deg",
+            PlanField::Distance => "distance_mm",
+        }
+    }
+
+    /// The axis label of a plot against it.
+    pub fn label(self) -> &'static str {
+        match self {
+            PlanField::OpticalZone => "optical zone (mm)",
+            PlanField::OuterDiameter => "outer diameter (mm)",
+            PlanField::Length => "incision length (mm)",
+            PlanField::DepthFraction => "depth (fraction of thickness)",
+            PlanField::DepthUm => "depth (um)",
+            PlanField::Count => "number of incisions",
+            PlanField::Arc => "arc length (deg)",
+            PlanField::Axis => "axis (deg)",
+            PlanField::Distance => "distance from the apex (mm)",
+        }
+    }
+
+    /// Values no incision can have, refused before anything is solved; the plan check refuses the rest
+    /// case by case (a cut that reaches the limbus, say), naming the incision.
+    fn check(self, v: f64) -> Result<(), String> {
+        let ok = match self {
+            PlanField::DepthFraction => v > 0.0 && v < 1.0,
+            PlanField::Count => (1.0..=64.0).contains(&v) && v.fract() == 0.0,
+            PlanField::Axis => true,
+            _ => v > 0.0,
+        };
+        let why = match self {
+            PlanField::DepthFraction => "a fraction of the thickness, above 0 and below 1",
+            PlanField::Count => "a whole number from 1 to 64",
+            PlanField::Axis => "",
+            _ => "positive",
+        };
+        if v.is_finite() && ok { Ok(()) } else { Err(format!("{} = {v}: must be {why}", self.name())) }
+    }
+}
+
+/// An eye field a study can set, named as in the patient file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EyeField {
+    Young,
+    Poisson,
+    Iop,
+    CentralThickness,
+}
+
+impl EyeField {
+    pub const ALL: [EyeField; 4] = [EyeField::Young, EyeField::Poisson, EyeField::Iop, EyeField::CentralThickness];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            EyeField::Young => "young_mpa",
+            EyeField::Poisson => "poisson",
+            EyeField::Iop => "iop_mmhg",
+            EyeField::CentralThickness => "central_mm",
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            EyeField::Young => "Young's modulus E (MPa)",
+            EyeField::Poisson => "Poisson's ratio",
+            EyeField::Iop => "IOP (mmHg)",
+            EyeField::CentralThickness => "central thickness (mm)",
+        }
+    }
+
+    fn check(self, v: f64) -> Result<(), String> {
+        let (lo, hi) = match self {
+            EyeField::Young => YOUNG_MPA_RANGE,
+            EyeField::Poisson => POISSON_RANGE,
+            EyeField::Iop => IOP_MMHG_RANGE,
+            EyeField::CentralThickness => (0.2, 1.2),
+        };
+        if v.is_finite() && v >= lo && v <= hi {
+            Ok(())
+        } else {
+            Err(format!("{} = {v} is outside {lo}..{hi}", self.name()))
+        }
+    }
+}
+
+/// What a parameter name sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// A field of every incision that has it, or of the one at `incision` (0-based, as in the file).
+    Plan {
+        field: PlanField,
+        incision: Option<usize>,
+    },
+    Eye(EyeField),
+}
+
+/// Every name a study accepts, for the message that refuses another.
+pub fn valid_names() -> String {
+    let plan: Vec<&str> = PlanField::ALL.iter().map(|f| f.name()).collect();
+    let eye: Vec<&str> = EyeField::ALL.iter().map(|f| f.name()).collect();
+    format!(
+        "plan fields {} (every incision that has one, or one incision as incisions[i].NAME, i from 0); eye fields {}",
+        plan.join(", "),
+        eye.join(", ")
+    )
+}
+
+impl Target {
+    /// `optical_zone_mm`, `incisions[1].arc_deg`, `young_mpa`, ...
+    pub fn parse(name: &str) -> Result<Target, String> {
+        let unknown = || format!("unknown parameter `{name}`; valid: {}", valid_names());
+        let (incision, field) = match name.strip_prefix("incisions[") {
+            Some(rest) => {
+                let (index, field) = rest.split_once("].").ok_or_else(unknown)?;
+                let i: usize = index.trim().parse().map_err(|_| unknown())?;
+                (Some(i), field)
+            }
+            None => (None, name),
+        };
+        if let Some(f) = PlanField::ALL.into_iter().find(|f| f.name() == field) {
+            return Ok(Target::Plan { field: f, incision });
+        }
+        match (incision, EyeField::ALL.into_iter().find(|f| f.name() == field)) {
+            (None, Some(f)) => Ok(Target::Eye(f)),
+            _ => Err(unknown()),
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            Target::Plan { field, .. } => field.label(),
+            Target::Eye(f) => f.label(),
+        }
+    }
+
+    /// Refuse a value no case could have.
+    pub fn check(self, v: f64) -> Result<(), String> {
+        match self {
+            Target::Plan { field, .. } => field.check(v),
+            Target::Eye(f) => f.check(v),
+        }
+    }
+
+    /// Check that the plan has what this target sets (before any value is tried).
+    pub fn check_applies(self, plan: &Plan) -> Result<(), String> {
+        let Target::Plan { field, incision } = self else { return Ok(()) };
+        let has = |inc: &Incision| set_field(inc, field, 1.0).is_some();
+        match incision {
+            Some(i) => match plan.incisions.get(i) {
+                None => Err(format!("incisions[{i}]: plan `{}` has {} incisions", plan.name, plan.incisions.len())),
+                Some(inc) if !has(inc) => {
+                    Err(format!("incisions[{i}] ({}) has no `{}`", inc.kind_name(), field.name()))
+                }
+                Some(_) => Ok(()),
+            },
+            None if plan.incisions.iter().any(has) => Ok(()),
+            None => {
+                let kinds: Vec<&str> = plan.incisions.iter().map(|i| i.kind_name()).collect();
+                Err(format!(
+                    "no incision of plan `{}` has `{}` (it has: {})",
+                    plan.name,
+                    field.name(),
+                    if kinds.is_empty() { "none".to_string() } else { kinds.join(", ") }
+                ))
+            }
+        }
+    }
+
+    /// The value this target has in the eye and plan (the first incision that has the field).
+    pub fn current(self, eye: &Eye, plan: &Plan) -> Option<f64> {
+        match self {
+            Target::Plan { field, incision } => plan
+                .incisions
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| incision.is_none_or(|only| only == *i))
+                .find_map(|(_, inc)| serde_json::to_value(inc).ok()?.get(field.name())?.as_f64()),
+            Target::Eye(f) => {
+                let Material::Linear { young_mpa, poisson } = eye.material;
+                Some(match f {
+                    EyeField::Young => young_mpa,
+                    EyeField::Poisson => poisson,
+                    EyeField::Iop => eye.iop_mmhg,
+                    EyeField::CentralThickness => match eye.posterior {
+                        Posterior::ThicknessProfile { central_mm, .. } => central_mm,
+                        Posterior::Conic { central_thickness_mm, .. } => central_thickness_mm,
+                    },
+                })
+            }
+        }
+    }
+
+    /// Set this target to `v` in a copy of the eye and the plan.
+    pub fn apply(self, eye: &mut Eye, plan: &mut Plan, v: f64) -> Result<(), String> {
+        self.check(v)?;
+        match self {
+            Target::Plan { field, incision } => {
+                let mut any = false;
+                for (i, inc) in plan.incisions.iter_mut().enumerate() {
+                    if incision.is_some_and(|only| only != i) {
+                        continue;
+                    }
+                    if let Some(changed) = set_field(inc, field, v) {
+                        *inc = changed;
+                        any = true;
+                    }
+                }
+                if !any {
+                    return self.check_applies(plan);
+                }
+            }
+            Target::Eye(f) => match f {
+                EyeField::Young | EyeField::Poisson => {
+                    let Material::Linear { young_mpa, poisson } = &mut eye.material;
+                    *(if f == EyeField::Young { young_mpa } else { poisson }) = v;
+                }
+                EyeField::Iop => eye.iop_mmhg = v,
+                EyeField::CentralThickness => match &mut eye.posterior {
+                    Posterior::ThicknessProfile { central_mm, .. } => *central_mm = v,
+                    Posterior::Conic { central_thickness_mm, .. } => *central_thickness_mm = v,
+                },
+            },
+        }
+        Ok(())
+    }
+}
+
+/// The incision with `field` set to `v`, through the plan file's own form (so the names are the file's and
+/// a depth given the other way round is replaced); None if the incision has no such field.
+fn set_field(inc: &Incision, field: PlanField, v: f64) -> Option<Incision> {
+    let mut value = serde_json::to_value(inc).ok()?;
+    let object = value.as_object_mut()?;
+    let number = if field == PlanField::Count {
+        serde_json::Value::from(v as u64)
+    } else {
+        serde_json::Value::from(serde_json::Number::from_f64(v)?)
+    };
+    let radial = object.get("type").and_then(|t| t.as_str()) == Some("radial");
+    match field {
+        // Every incision has a depth, given one way or the other.
+        PlanField::DepthFraction | PlanField::DepthUm => {
+            object.remove("depth_fraction");
+            object.remove("depth_um");
+        }
+        // A radial cut ends at an outer diameter or after a length, whichever is given: setting one replaces
+        // the other.
+        PlanField::OuterDiameter | PlanField::Length if radial => {
+            object.remove("outer_diameter_mm");
+            object.remove("length_mm");
+        }
+        _ if !object.contains_key(field.name()) => return None,
+        _ => {}
+    }
+    object.insert(field.name().to_string(), number);
+    serde_json::from_value(value).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Depth, Preset};
+
+    #[test]
+    fn names_parse_to_their_targets_and_others_list_the_valid_ones() {
+        assert_eq!(
+            Target::parse("optical_zone_mm"),
+            Ok(Target::Plan { field: PlanField::OpticalZone, incision: None })
+        );
+        assert_eq!(
+            Target::parse("incisions[1].arc_deg"),
+            Ok(Target::Plan { field: PlanField::Arc, incision: Some(1) })
+        );
+        assert_eq!(Target::parse("iop_mmhg"), Ok(Target::Eye(EyeField::Iop)));
+        let e = Target::parse("zone").expect_err("unknown");
+        assert!(
+            e.contains("unknown parameter `zone`") && e.contains("optical_zone_mm") && e.contains("young_mpa"),
+            "{e}"
+        );
+        assert!(Target::parse("incisions[x].arc_deg").is_err());
+        assert!(Target::parse("incisions[0].young_mpa").is_err(), "an eye field is not an incision's");
+    }
+
+    #[test]
+    fn a_plan_field_is_set_in_every_incision_that_has_it() {
+        let (mut eye, mut plan) = (Eye::default_eye(), Preset::Arcs60.plan());
+        Target::parse("arc_deg").unwrap().apply(&mut eye, &mut plan, 75.0).unwrap();
+        assert!(plan.incisions.iter().all(|i| matches!(i, Incision::Arcuate { arc_deg, .. } if *arc_deg == 75.0)));
+        Target::parse("depth_um").unwrap().apply(&mut eye, &mut plan, 400.0).unwrap();
+        assert!(plan.incisions.iter().all(|i| i.depth() == Depth::Micrometres(400.0)));
+        let mut rk = Preset::Rk4.plan();
+        Target::parse("count").unwrap().apply(&mut eye, &mut rk, 8.0).unwrap();
+        assert!(matches!(rk.incisions[0], Incision::Radial { count: 8, .. }));
+        let e = Target::parse("arc_deg").unwrap().check_applies(&rk).expect_err("RK has no arcs");
+        assert!(e.contains("no incision of plan") && e.contains("radial"), "{e}");
+        assert!(Target::parse("count").unwrap().apply(&mut eye, &mut rk, 2.5).is_err(), "not a whole number");
+        assert_eq!(Target::parse("count").unwrap().current(&eye, &rk), Some(8.0));
+        assert_eq!(Target::parse("optical_zone_mm").unwrap().current(&eye, &rk), Some(3.0));
+        Target::parse("central_mm").unwrap().apply(&mut eye, &mut rk, 0.6).unwrap();
+        assert_eq!(Target::parse("central_mm").unwrap().current(&eye, &rk), Some(0.6));
+        assert!(matches!(eye.posterior, Posterior::ThicknessProfile { central_mm, .. } if central_mm == 0.6));
+        let e = Target::parse("poisson").unwrap().apply(&mut eye, &mut rk, 0.6).expect_err("out of range");
+        assert!(e.contains("poisson = 0.6 is outside"), "{e}");
+    }
+}

@@ -1,0 +1,247 @@
+//! A sweep's table: one CSV row per case (its number, the parameter values, every output, an `error`
+//! column); a shard's part, the same with the sweep's definition on a first `#` line; and the merge of
+//! parts, in any order, back into the table the whole sweep writes.
+
+use super::sweep::{CaseRow, Definition, Shard};
+
+/// Header and rows, every cell as it is written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    pub header: Vec<String>,
+    pub rows: Vec<Vec<String>>,
+}
+
+const PART_PREFIX: &str = "# keratoplan sweep part ";
+
+impl Table {
+    /// The table of `rows` (in case order) of a sweep over `params`.
+    pub fn new(params: &[String], rows: &[CaseRow]) -> Self {
+        let outputs: Vec<String> = rows
+            .iter()
+            .find_map(|r| r.outputs.as_ref().ok())
+            .map(|o| o.iter().map(|(k, _)| k.clone()).collect())
+            .unwrap_or_default();
+        let mut header = vec!["case".to_string()];
+        header.extend(params.iter().cloned());
+        header.extend(outputs.iter().cloned());
+        header.push("error".into());
+        let rows = rows
+            .iter()
+            .map(|r| {
+                let mut cells = vec![r.case.to_string()];
+                cells.extend(r.values.iter().map(|v| v.to_string()));
+                match &r.outputs {
+                    Ok(o) => {
+                        // By name: every outcome has the same fields, but a row is not trusted to be in order.
+                        let by_name: std::collections::HashMap<&str, &serde_json::Value> =
+                            o.iter().map(|(k, v)| (k.as_str(), v)).collect();
+                        cells
+                            .extend(outputs.iter().map(|k| by_name.get(k.as_str()).map_or(String::new(), |v| cell(v))));
+                        cells.push(String::new());
+                    }
+                    Err(e) => {
+                        cells.extend(outputs.iter().map(|_| String::new()));
+                        cells.push(e.clone());
+                    }
+                }
+                cells
+            })
+            .collect();
+        Table { header, rows }
+    }
+
+    /// The column named `name`, as numbers (None where empty or not a number).
+    pub fn column(&self, name: &str) -> Option<Vec<Option<f64>>> {
+        let i = self.header.iter().position(|h| h == name)?;
+        Some(self.rows.iter().map(|r| r.get(i).and_then(|c| c.parse().ok())).collect())
+    }
+
+    /// The output columns (neither the case, a parameter nor the error).
+    pub fn outputs(&self, params: usize) -> &[String] {
+        let end = self.header.len().saturating_sub(1);
+        &self.header[(1 + params).min(end)..end]
+    }
+
+    /// The CSV text; a shard's part starts with its definition.
+    pub fn to_csv(&self, part: Option<(Shard, &Definition)>) -> Result<String, String> {
+        let mut out = String::new();
+        if let Some((shard, definition)) = part {
+            let json = serde_json::to_string(definition).map_err(|e| e.to_string())?;
+            out.push_str(&format!("{PART_PREFIX}{}/{}: {json}\n", shard.k, shard.n));
+        }
+        let mut w = csv::Writer::from_writer(vec![]);
+        w.write_record(&self.header).map_err(|e| e.to_string())?;
+        for r in &self.rows {
+            w.write_record(r).map_err(|e| e.to_string())?;
+        }
+        let bytes = w.into_inner().map_err(|e| e.to_string())?;
+        out.push_str(&String::from_utf8(bytes).map_err(|e| e.to_string())?);
+        Ok(out)
+    }
+}
+
+fn cell(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Null => String::new(),
+        other => other.to_string(),
+    }
+}
+
+/// One shard's part as read back.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Part {
+    pub shard: Shard,
+    pub definition: Definition,
+    pub table: Table,
+}
+
+/// Read a part; `file` names it in errors.
+pub fn read_part(file: &str, text: &str) -> Result<Part, String> {
+    let (first, rest) = text.split_once('\n').unwrap_or((text, ""));
+    let Some(head) = first.strip_prefix(PART_PREFIX) else {
+        return Err(format!("{file}: not a sweep part (its first line should start with `{}`)", PART_PREFIX.trim()));
+    };
+    let (shard, json) =
+        head.split_once(": ").ok_or_else(|| format!("{file}: line 1: no definition after the shard"))?;
+    let shard = Shard::parse(shard).map_err(|e| format!("{file}: line 1: {e}"))?;
+    let definition: Definition =
+        serde_json::from_str(json).map_err(|e| format!("{file}: line 1: the sweep's definition: {e}"))?;
+    let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(rest.as_bytes());
+    let header: Vec<String> =
+        reader.headers().map_err(|e| format!("{file}: line 2: {e}"))?.iter().map(str::to_string).collect();
+    let mut rows = vec![];
+    for (i, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| format!("{file}: row {}: {e}", i + 1))?;
+        rows.push(record.iter().map(str::to_string).collect());
+    }
+    Ok(Part { shard, definition, table: Table { header, rows } })
+}
+
+/// Join the parts of one sweep (any order) into the table the unsharded sweep writes. Refuses parts of
+/// different sweeps, of different shard counts, a shard given twice or missing.
+pub fn merge(parts: &[(String, Part)]) -> Result<Table, String> {
+    let Some((first_file, first)) = parts.first() else { return Err("no parts to merge".into()) };
+    let n = first.shard.n;
+    let mut seen = vec![None::<&str>; n];
+    for (file, p) in parts {
+        if p.definition != first.definition {
+            return Err(format!(
+                "{file} is a part of another sweep than {first_file} (their definitions differ: {})",
+                differences(&first.definition, &p.definition)
+            ));
+        }
+        if p.shard.n != n {
+            return Err(format!("{file} is shard {}/{}, {first_file} one of {n}", p.shard.k, p.shard.n));
+        }
+        if let Some(other) = seen[p.shard.k - 1].replace(file) {
+            return Err(format!("shard {}/{n} is given twice: {other} and {file}", p.shard.k));
+        }
+    }
+    let missing: Vec<String> =
+        seen.iter().enumerate().filter(|(_, f)| f.is_none()).map(|(k, _)| format!("{}/{n}", k + 1)).collect();
+    if !missing.is_empty() {
+        return Err(format!("shards missing: {}", missing.join(", ")));
+    }
+    // The output columns: the same in every part that has any (a part whose cases all failed has none).
+    let params = first.definition.params.len();
+    let mut outputs: Option<&[String]> = None;
+    for (file, p) in parts {
+        let o = p.table.outputs(params);
+        match outputs {
+            Some(seen) if !o.is_empty() && o != seen => {
+                return Err(format!("{file}: its columns differ from the other parts'"));
+            }
+            None if !o.is_empty() => outputs = Some(o),
+            _ => {}
+        }
+    }
+    let mut header: Vec<String> = first.table.header[..1 + params].to_vec();
+    header.extend(outputs.unwrap_or_default().iter().cloned());
+    header.push("error".into());
+    let mut rows = vec![];
+    for (file, p) in parts {
+        let index: Vec<Option<usize>> = header.iter().map(|h| p.table.header.iter().position(|c| c == h)).collect();
+        for r in &p.table.rows {
+            let cells: Vec<String> =
+                index.iter().map(|i| i.and_then(|i| r.get(i).cloned()).unwrap_or_default()).collect();
+            let case: usize = cells[0].parse().map_err(|_| format!("{file}: `{}` is not a case number", cells[0]))?;
+            if !p.shard.holds(case) {
+                return Err(format!("{file}: case {case} does not belong to shard {}/{n}", p.shard.k));
+            }
+            rows.push((case, cells));
+        }
+    }
+    rows.sort_by_key(|(c, _)| *c);
+    if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
+        return Err(format!("case {} is in the parts twice", w[0].0));
+    }
+    Ok(Table { header, rows: rows.into_iter().map(|(_, r)| r).collect() })
+}
+
+fn differences(a: &Definition, b: &Definition) -> String {
+    let mut d = vec![];
+    if a.program != b.program {
+        d.push(format!("program {} / {}", a.program, b.program));
+    }
+    if a.patient != b.patient || a.eye != b.eye {
+        d.push(format!("patient {} / {}", a.patient, b.patient));
+    }
+    if a.plan != b.plan {
+        d.push("plan".to_string());
+    }
+    if a.mesh != b.mesh {
+        d.push(format!("mesh {} / {}", a.mesh, b.mesh));
+    }
+    if a.params != b.params {
+        d.push("parameters".to_string());
+    }
+    d.join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn definition(mesh: &str) -> Definition {
+        Definition {
+            program: "keratoplan test".into(),
+            patient: "default".into(),
+            eye: "default".into(),
+            plan: "{}".into(),
+            mesh: mesh.into(),
+            params: vec![super::super::sweep::ParamSpec { name: "iop_mmhg".into(), values: vec![10.0, 20.0, 30.0] }],
+        }
+    }
+
+    fn row(case: usize, ok: bool) -> CaseRow {
+        let v = serde_json::Value::from(case as f64 * 0.5);
+        CaseRow {
+            case,
+            values: vec![10.0 * (case + 1) as f64],
+            outputs: if ok {
+                Ok(vec![("a.b".into(), v), ("c".into(), serde_json::Value::Null)])
+            } else {
+                Err("bad, \"quoted\"\nline".into())
+            },
+        }
+    }
+
+    #[test]
+    fn parts_merge_in_any_order_into_the_whole_table_and_others_are_refused() {
+        let params = vec!["iop_mmhg".to_string()];
+        let whole = Table::new(&params, &[row(0, true), row(1, false), row(2, true)]);
+        let part = |k: usize, rows: Vec<CaseRow>, def: &Definition| {
+            let text = Table::new(&params, &rows).to_csv(Some((Shard { k, n: 2 }, def))).unwrap();
+            (format!("part{k}.csv"), read_part("p", &text).unwrap())
+        };
+        let d = definition("preview");
+        let (p1, p2) = (part(1, vec![row(0, true), row(2, true)], &d), part(2, vec![row(1, false)], &d));
+        assert_eq!(merge(&[p2.clone(), p1.clone()]).unwrap(), whole, "parts in reverse order");
+        assert_eq!(merge(&[p1.clone(), p2.clone()]).unwrap().to_csv(None).unwrap(), whole.to_csv(None).unwrap());
+        let other = part(2, vec![row(1, false)], &definition("standard"));
+        assert!(merge(&[p1.clone(), other]).unwrap_err().contains("another sweep"));
+        assert!(merge(std::slice::from_ref(&p1)).unwrap_err().contains("shards missing: 2/2"));
+        assert!(merge(&[p1.clone(), p1]).unwrap_err().contains("given twice"));
+        assert!(read_part("x.csv", "case,error\n").unwrap_err().contains("not a sweep part"));
+    }
+}
