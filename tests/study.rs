@@ -326,3 +326,27 @@ fn the_report_opens_in_a_browser_and_holds_the_numbers_simulate_gives() {
     }
     assert!(blue > 5_000 && red > 1_000, "the maps are on the page: {blue} blue, {red} red pixels");
 }
+
+#[test]
+fn an_interrupted_sweep_keeps_the_cases_it_finished() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let d = dir.path();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
+        .args(["sweep", "--plan", "rk4", "--mesh", "preview", "--param", "optical_zone_mm", "--range", "2:4.99:0.01"])
+        .args(["--csv", "long.csv"])
+        .current_dir(d)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("starts");
+    // The table so far is written every 5 s; 300 preview cases take far longer than the 9 s waited here.
+    std::thread::sleep(std::time::Duration::from_secs(9));
+    child.kill().expect("killed");
+    let _ = child.wait();
+    let (header, rows) = read_csv(&d.join("long.csv"));
+    assert!(!rows.is_empty() && rows.len() < 300, "{} of 300 cases kept", rows.len());
+    let central = header.iter().position(|h| h == "central_change_d").expect("column");
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r.len(), header.len(), "row {i} is whole");
+        assert!(r[central].parse::<f64>().is_ok(), "row {i} has its numbers");
+    }
+}

@@ -58,7 +58,7 @@ const FIGURES: [Figure; 6] = [
         param: "length_mm",
         range: "1:4:0.5",
         title: "Incision length",
-        seed_says: "longer incisions flatten more, with diminishing returns toward the limbus",
+        seed_says: "longer incisions flatten more, with diminishing returns",
     },
     Figure {
         stem: "optical-zone",
@@ -72,28 +72,28 @@ const FIGURES: [Figure; 6] = [
         param: "depth_fraction",
         range: "0.5:0.95:0.05",
         title: "Incision depth",
-        seed_says: "deeper incisions flatten more, steeply toward full depth",
+        seed_says: "depth acts almost linearly",
     },
     Figure {
         stem: "young",
         param: "young_mpa",
         range: "1:6:1",
         title: "Young's modulus",
-        seed_says: "the linear model's effect scales as 1 / E",
+        seed_says: "a softer cornea corrects more (a linear model: as 1 / E)",
     },
     Figure {
         stem: "poisson",
         param: "poisson",
-        range: "0.4:0.49:0.01",
+        range: "0.2:0.48:0.04",
         title: "Poisson's ratio",
-        seed_says: "a weak effect of the Poisson's ratio",
+        seed_says: "Poisson's ratio between 0.2 and 0.4 barely matters",
     },
     Figure {
         stem: "iop",
         param: "iop_mmhg",
         range: "10:40:5",
         title: "Intraocular pressure",
-        seed_says: "the linear model's effect scales with IOP",
+        seed_says: "higher IOP gives more effect (a linear model: in proportion)",
     },
 ];
 
@@ -163,13 +163,13 @@ fn seed(args: SeedArgs) -> Result<()> {
             says = f.seed_says,
             stem = f.stem
         )?;
-        writeln!(index).ok();
     }
+    writeln!(index)?;
     let mut listing = String::new();
     for f in &FIGURES {
         writeln!(listing, "## {}\n\n![{}]({}.png)\n", f.title, f.title, f.stem)?;
     }
-    let text = format!("{}\n{listing}", index.trim_end().replace("\n\n|", "\n|"));
+    let text = format!("{index}{listing}");
     let path = args.out.join("index.md");
     std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
     eprintln!("wrote {} and {} figures", path.display(), FIGURES.len());

@@ -15,6 +15,9 @@ use super::inputs::{PATIENT_HELP, PLAN_HELP, load_eye, load_plan_for};
 use super::plot::{PlotSpec, write_plot};
 use super::values::MeshArg;
 
+/// Seconds between writes of the table so far.
+const PARTIAL_WRITE_S: f64 = 5.0;
+
 /// Cases solved at once by default: measured faster than one at a time on two cores (docs/performance.md).
 pub const DEFAULT_JOBS: usize = 2;
 
@@ -151,12 +154,31 @@ pub fn run(args: SweepArgs, matches: Option<&ArgMatches>) -> Result<()> {
     let cases = sweep.cases(shard);
     let names = sweep.param_names();
     let progress = Progress::new(cases.len());
-    let rows = sweep.run(&cases, args.jobs, None, &|row, s| progress.case(row, &names, s));
+    let part = shard.map(|s| (s, &sweep.definition));
+    let write = |rows: &[CaseRow]| -> Result<()> {
+        let text = Table::new(&names, rows).to_csv(part).map_err(anyhow::Error::msg)?;
+        std::fs::write(&args.csv, text).with_context(|| format!("writing {}", args.csv.display()))
+    };
+    // The table so far is written every few seconds, so an interrupted sweep keeps the cases it finished.
+    let so_far = std::sync::Mutex::new((Vec::<CaseRow>::new(), std::time::Instant::now()));
+    let rows = sweep.run(&cases, args.jobs, None, &|row, s| {
+        progress.case(row, &names, s);
+        if let Ok(mut guard) = so_far.lock() {
+            let (rows, last) = &mut *guard;
+            rows.push(row.clone());
+            if last.elapsed().as_secs_f64() >= PARTIAL_WRITE_S {
+                rows.sort_by_key(|r| r.case);
+                if let Err(e) = write(rows) {
+                    eprintln!("the table so far could not be written: {e:#}");
+                }
+                *last = std::time::Instant::now();
+            }
+        }
+    });
     progress.finish();
     let table = Table::new(&names, &rows);
     let failed = rows.iter().filter(|r| r.outputs.is_err()).count();
-    let text = table.to_csv(shard.map(|s| (s, &sweep.definition))).map_err(anyhow::Error::msg)?;
-    std::fs::write(&args.csv, text).with_context(|| format!("writing {}", args.csv.display()))?;
+    write(&rows)?;
     eprintln!("wrote {} ({} cases, {failed} failed)", args.csv.display(), rows.len());
     let caption = format!(
         "{} | plan: {} | {} mesh | keratoplan {}",
