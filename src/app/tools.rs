@@ -2,7 +2,10 @@
 //! incision (with snapping to 5 degree meridians and to the optical-zone circle), and a selected incision
 //! offers handles that move or resize it. No egui types here, so all of it is unit-tested.
 
-use keratoplan_core::plan::{Depth, Incision};
+use keratoplan_core::plan::{CutPath, Depth, Incision};
+
+/// A polyline drawn back to within this of its start (mm) closes into a loop.
+pub const CLOSE_ON_START_MM: f64 = 0.3;
 
 /// What a drag in the viewport does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -48,7 +51,9 @@ impl Tool {
             Tool::Radial => "Radial: drag outward from the optical-zone circle to add a radial cut",
             Tool::Arcuate => "Arcuate: drag around the cornea at the arc's diameter to add an arcuate cut",
             Tool::Straight => "Straight: drag from one end of the cut to the other to add a straight cut",
-            Tool::Polyline => "Polyline: drag along the path of the cut to add a free polyline cut",
+            Tool::Polyline => {
+                "Polyline: drag along the path of the cut to add a free polyline cut; end on its start for a ring"
+            }
         }
     }
 }
@@ -198,8 +203,23 @@ pub fn incision_from_drag(
                     points.push(p);
                 }
             }
-            (points.len() >= 2)
-                .then(|| Incision::Polyline { points_mm: points.into_iter().map(round_point).collect(), depth })
+            let mut points: Vec<[f64; 2]> = points.into_iter().map(round_point).collect();
+            // Back on its start after going round: a closed loop (a ring cut), ended exactly on the start.
+            let back = (end[0] - start[0]).hypot(end[1] - start[1]) < CLOSE_ON_START_MM;
+            let round = CutPath::Polyline(points.clone()).length() > 4.0 * CLOSE_ON_START_MM;
+            if back && round && points.len() >= 4 {
+                let n = points.len();
+                points[n - 1] = points[0];
+                // A corner left within a sample's spacing of the start would make a segment too short to mesh.
+                while points.len() > 4 {
+                    let (p, q) = (points[points.len() - 2], points[0]);
+                    if (p[0] - q[0]).hypot(p[1] - q[1]) >= 0.2 {
+                        break;
+                    }
+                    points.remove(points.len() - 2);
+                }
+            }
+            (points.len() >= 2).then_some(Incision::Polyline { points_mm: points, depth })
         }
     }
 }
@@ -428,6 +448,41 @@ mod tests {
             Some(Incision::Polyline { .. })
         ));
         assert!(incision_from_drag(Tool::Straight, [1.0, 1.0], [1.01, 1.0], &[], &snap, depth()).is_none());
+    }
+
+    #[test]
+    fn a_polyline_drawn_back_onto_its_start_closes_into_a_ring() {
+        let square: Vec<[f64; 2]> = (0..=40)
+            .map(|k| {
+                let t = k as f64 / 10.0;
+                match k / 10 {
+                    0 => [2.0 + t, 2.0],
+                    1 => [3.0, 2.0 + (t - 1.0)],
+                    2 => [3.0 - (t - 2.0), 3.0],
+                    _ => [2.0, 3.0 - (t - 3.0)],
+                }
+            })
+            .collect();
+        let end = [2.05, 2.1];
+        let drawn =
+            incision_from_drag(Tool::Polyline, square[0], end, &square[1..], &Snap::default(), Depth::fraction(0.5));
+        let Some(Incision::Polyline { points_mm, .. }) = drawn else { panic!("a polyline: {drawn:?}") };
+        assert_eq!(points_mm.first(), points_mm.last(), "closed exactly on its start");
+        assert!(CutPath::Polyline(points_mm.clone()).is_closed());
+        let n = points_mm.len();
+        let gap = (points_mm[n - 2][0] - points_mm[0][0]).hypot(points_mm[n - 2][1] - points_mm[0][1]);
+        assert!(gap >= 0.2, "no segment shorter than the sampling: {gap}");
+        // Ended away from the start it stays open.
+        let open = incision_from_drag(
+            Tool::Polyline,
+            square[0],
+            [2.0, 2.5],
+            &square[1..35],
+            &Snap::default(),
+            Depth::fraction(0.5),
+        );
+        let Some(Incision::Polyline { points_mm, .. }) = open else { panic!("a polyline") };
+        assert_ne!(points_mm.first(), points_mm.last());
     }
 
     #[test]

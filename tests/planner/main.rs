@@ -962,5 +962,38 @@ fn a_plan_the_window_was_opened_with_is_saved_back_to_its_file() {
     );
 }
 
+/// The polyline tool drawn round and released on its start closes into a ring, which is solved.
+#[test]
+fn a_polyline_released_on_its_start_is_a_closed_ring() {
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    h.state_mut().planner.apply_preset(Preset::Empty);
+    settle(&mut h, "the empty plan");
+    h.get_by_label(&tool_label(keratoplan::app::tools::Tool::Polyline)).click();
+    h.step();
+    let corners = [[2.0, -1.5], [3.2, -1.5], [3.2, 1.5], [2.0, 1.5], [2.0, -1.5]];
+    let start = screen(&h, PlanId::A, corners[0]);
+    h.hover_at(start);
+    h.step();
+    h.drag_at(start);
+    h.step();
+    for w in corners.windows(2) {
+        for s in 1..=8 {
+            let t = s as f64 / 8.0;
+            let p = [w[0][0] + t * (w[1][0] - w[0][0]), w[0][1] + t * (w[1][1] - w[0][1])];
+            h.hover_at(screen(&h, PlanId::A, p));
+            h.step();
+        }
+    }
+    drop_at(&mut h, corners[0]);
+    settle(&mut h, "the ring");
+    let plan = h.state().planner.slots[PlanId::A].doc.plan.clone();
+    let Some(Incision::Polyline { points_mm, .. }) = plan.incisions.first() else { panic!("{plan:?}") };
+    assert_eq!(points_mm.first(), points_mm.last(), "closed on its start");
+    assert!(plan.incisions[0].paths().expect("valid")[0].is_closed());
+    let outcome = h.state().planner.slots[PlanId::A].outcome().expect("the ring is solved");
+    assert_eq!(outcome.computed_from.plan, plan.describe());
+}
+
 mod newcomer;
 mod study;

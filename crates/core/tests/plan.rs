@@ -416,3 +416,42 @@ proptest! {
         }
     }
 }
+
+/// A polyline ending on its start (within 1 um) or marked `"closed": true` is a ring; one that ends a few
+/// micrometres short is refused, with how near and why, and `closed` on another type is refused by name.
+#[test]
+fn closed_polylines_are_rings_and_nearly_closed_ones_are_refused() {
+    let square = |last: [f64; 2]| Incision::Polyline {
+        points_mm: vec![[2.0, -1.0], [3.0, -1.0], [3.0, 1.0], [2.0, 1.0], last],
+        depth: D,
+    };
+    let eye = Eye::default_eye();
+    for last in [[2.0, -1.0], [2.0005, -1.0]] {
+        let cuts = cuts_for(&plan(vec![square(last)]), &eye).expect("a ring is a valid cut");
+        assert!(cuts[0].path.is_closed(), "ends {last:?}");
+        assert!(
+            keratoplan_core::plan::describe_incision(&square(last)).contains("closed polyline (ring) of 4 corners")
+        );
+    }
+    let msg = error_of(square([2.0, -0.98]));
+    assert_names(&msg, &["incision 1", "ends 20 um from its start", "closed", "cannot be meshed apart"]);
+    // An open polyline that comes back near its start is an ordinary open cut where the ends are apart.
+    assert!(cuts_for(&plan(vec![square([2.0, -0.8])]), &eye).is_ok());
+    let text = r#"{"version": 1, "incisions": [
+        {"type": "polyline", "points_mm": [[2, -1], [3, -1], [3, 1], [2, 1]], "closed": true, "depth_fraction": 0.9}]}"#;
+    let p = parse_plan("ring.json", text).expect("parses");
+    let Incision::Polyline { points_mm, .. } = &p.incisions[0] else { panic!("{:?}", p.incisions[0]) };
+    assert_eq!(points_mm.first(), points_mm.last(), "closed: true repeats the start at the end");
+    assert_eq!(parse_plan("again.json", &plan_to_json(&p)).expect("round trip").incisions, p.incisions);
+    let bad = r#"{"version": 1, "incisions": [
+        {"type": "arcuate", "optical_zone_mm": 7, "arc_deg": 45, "axis_deg": 90, "depth_fraction": 0.9,
+         "closed": true}]}"#;
+    let e = parse_plan("arc.json", bad).expect_err("an arc cannot be closed").to_string();
+    assert_names(&e, &["arc.json:3", "incisions[0].closed", "only a polyline can be closed"]);
+    let e = parse_plan("x.json", &text.replace("true", "\"yes\"")).expect_err("not a bool").to_string();
+    assert_names(&e, &["incisions[0].closed", "must be true or false"]);
+    // And it meshes: the ring's walls are cut faces, its island one piece with the rest below the cut.
+    let options = MeshOptions::new(Resolution::Preview, ElementOrder::Linear);
+    let mesh = build(&eye, &plan(vec![square([2.0, -1.0])]), &options).expect("meshes");
+    assert!(!mesh.cut_faces.is_empty());
+}

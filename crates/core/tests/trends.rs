@@ -150,3 +150,46 @@ fn an_asymmetric_plan_s_tilt_leaves_no_spike_at_the_apex() {
         simulate(&eye, &rk4(3.0, 9.0, 0.9), &SimulationOptions::new(Resolution::Preview), None).expect("solves");
     assert!(symmetric.induced_tilt_deg < 0.02, "RK 4 tilt {} deg", symmetric.induced_tilt_deg);
 }
+
+/// A hexagon of cuts joined at its corners, at a 5 mm zone: a ring with no tips. The central island stays
+/// attached through the uncut 10 % below the cut, so the model solves, and IOP pushes the island forward.
+/// (Clinically a connected hexagonal keratotomy steepens the centre; this linear model with a hinged limbus
+/// flattens it, by 1.5 D on the preview mesh: docs/validation.md. The sign is left to the corneo-scleral
+/// model to settle, not asserted here.)
+#[test]
+fn a_connected_hexagon_is_a_ring_cut_whose_island_stays_attached_and_bulges() {
+    let corners: Vec<[f64; 2]> = (0..=6)
+        .map(|k| {
+            let a = (60.0 * (k % 6) as f64 + 30.0).to_radians();
+            [2.5 * a.cos(), 2.5 * a.sin()]
+        })
+        .collect();
+    let hexagon = Plan {
+        name: "connected hexagon, 5 mm".into(),
+        incisions: vec![Incision::Polyline { points_mm: corners, depth: Depth::fraction(0.9) }],
+    };
+    let eye = Eye::default_eye();
+    let paths = hexagon.incisions[0].paths().expect("a valid curve");
+    assert!(paths[0].is_closed(), "the last corner is the first: a loop");
+    let mut options = SimulationOptions::new(Resolution::Preview);
+    options.mesh.order = ElementOrder::Linear;
+    let out = simulate(&eye, &hexagon, &options, None).expect("the island is attached: the model solves");
+    assert!(out.relative_residual < 1e-8);
+    println!(
+        "hexagon: central change {:+.3} D, apex uz {:.3} um (intact {:.3} um), max displacement {:.2} um",
+        out.central_change_d,
+        out.apex_displacement_mm[2] * 1e3,
+        out.intact.apex_displacement_mm[2] * 1e3,
+        out.max_displacement_mm * 1e3
+    );
+    assert!(out.central_change_d.abs() > 0.3, "the ring changes the centre: {:+.3} D", out.central_change_d);
+    // The island bulges: its apex rises well above the intact cornea's.
+    assert!(out.apex_displacement_mm[2] > 1.5 * out.intact.apex_displacement_mm[2]);
+    // And the same ring in the quadratic model agrees in sign and size.
+    let quadratic = central_change(&eye, &hexagon, Resolution::Preview);
+    let linear = out.central_change_d;
+    assert!(
+        quadratic * linear > 0.0 && (quadratic - linear).abs() < 0.5 * quadratic.abs(),
+        "{quadratic} D, {linear} D"
+    );
+}

@@ -33,7 +33,41 @@ pub fn parse_plan(file: &str, text: &str) -> Result<Plan, InputError> {
     let name = spec.name.unwrap_or_else(|| {
         Path::new(file).file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "plan".into())
     });
-    Ok(Plan { name, incisions: spec.incisions })
+    let mut incisions = spec.incisions;
+    close_loops(file, text, &mut incisions)?;
+    Ok(Plan { name, incisions })
+}
+
+/// `"closed": true` on a polyline closes it: its start is repeated at its end, which is how a loop is held
+/// (and written back). The text parsed already, so reading it again as a value cannot fail.
+fn close_loops(file: &str, text: &str, incisions: &mut [Incision]) -> Result<(), InputError> {
+    let value: serde_json::Value = serde_json::from_str(text).unwrap_or_default();
+    let Some(list) = value.get("incisions").and_then(|v| v.as_array()) else { return Ok(()) };
+    for (i, (raw, inc)) in list.iter().zip(incisions.iter_mut()).enumerate() {
+        let Some(flag) = raw.get("closed") else { continue };
+        let refuse = |message: String| {
+            InputError::new(file, message)
+                .with_line(crate::error::json_line_of(text, "closed"))
+                .field(format!("incisions[{i}].closed"))
+        };
+        let Some(closed) = flag.as_bool() else {
+            return Err(refuse(format!("incision {}: `closed` must be true or false, not {flag}", i + 1)));
+        };
+        match inc {
+            Incision::Polyline { points_mm, .. } => {
+                let (Some(&first), Some(&last)) = (points_mm.first(), points_mm.last()) else { continue };
+                if closed && first != last {
+                    points_mm.push(first);
+                }
+            }
+            other if closed => {
+                let kind = other.kind_name();
+                return Err(refuse(format!("incision {} ({kind}): only a polyline can be closed into a loop", i + 1)));
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 pub fn load_plan(path: &Path) -> Result<Plan, Error> {

@@ -75,7 +75,12 @@ impl CutPath {
         }
     }
 
-    /// End points (the tips of the cut).
+    /// Whether the curve is a closed loop (a polyline ending exactly on its start): a ring cut, no tips.
+    pub fn is_closed(&self) -> bool {
+        matches!(self, CutPath::Polyline(pts) if pts.len() > 3 && pts[0] == pts[pts.len() - 1])
+    }
+
+    /// End points (the tips of the cut; a closed loop's start twice).
     pub fn ends(&self) -> [[f64; 2]; 2] {
         let s = self.sample(f64::INFINITY);
         [s[0], s[s.len() - 1]]
@@ -167,6 +172,9 @@ impl CutPath {
         let mut pts = pts.clone();
         pts.dedup_by(|b, a| (b[0] - a[0]).hypot(b[1] - a[1]) <= 1e-6);
         let mut worst: Option<([f64; 2], f64)> = None;
+        // In a loop the last segment and the first meet at the start.
+        let closed = pts.len() > 3 && pts[0] == pts[pts.len() - 1];
+        let last = pts.len().saturating_sub(2);
         for (i, u) in pts.windows(2).enumerate() {
             let segment = CutPath::Polyline(u.to_vec());
             for p in segment.sample(0.025) {
@@ -175,6 +183,8 @@ impl CutPath {
                         _ if j == i => continue,
                         _ if j + 1 == i => Some(u[0]),
                         _ if j == i + 1 => Some(u[1]),
+                        _ if closed && i == 0 && j == last => Some(u[0]),
+                        _ if closed && i == last && j == 0 => Some(u[1]),
                         _ => None,
                     };
                     if corner.is_some_and(|c| (c[0] - p[0]).hypot(c[1] - p[1]) < junction) {
@@ -197,8 +207,19 @@ impl CutPath {
         let mut pts = pts.clone();
         pts.dedup_by(|b, a| (b[0] - a[0]).hypot(b[1] - a[1]) <= 1e-6);
         let n = pts.len();
+        let closed = n > 3 && pts[0] == pts[n - 1];
         for i in 0..n.saturating_sub(1) {
             for j in i + 1..n - 1 {
+                // In a loop the last segment meets the first at the start, as neighbours do.
+                if closed && i == 0 && j == n - 2 {
+                    let (a, b, c) = (pts[n - 2], pts[0], pts[1]);
+                    let cross = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]);
+                    let dot = (b[0] - a[0]) * (c[0] - b[0]) + (b[1] - a[1]) * (c[1] - b[1]);
+                    if cross.abs() < 1e-12 && dot < 0.0 {
+                        return Some(b);
+                    }
+                    continue;
+                }
                 let adjacent = j == i + 1;
                 if adjacent {
                     // Adjacent segments share a point; they intersect only if they fold back onto each other.

@@ -207,7 +207,25 @@ impl Incision {
                 if points_mm.iter().flatten().any(|v| !v.is_finite()) {
                     return Err("points_mm contains a value that is not a finite number".into());
                 }
-                vec![CutPath::Polyline(points_mm.clone())]
+                let mut points = points_mm.clone();
+                let (first, last) = (points[0], points[points.len() - 1]);
+                let gap = (last[0] - first[0]).hypot(last[1] - first[1]);
+                if gap <= CLOSE_MM && points.len() > 2 {
+                    // A loop: it ends exactly where it starts (a ring, no tips).
+                    if points.len() < 4 {
+                        return Err("a closed polyline needs at least 3 corners".into());
+                    }
+                    let n = points.len();
+                    points[n - 1] = first;
+                } else if gap < MIN_CUT_GAP_MM && points.len() > 3 {
+                    return Err(format!(
+                        "it ends {:.0} um from its start: a loop must end on its start (within {:.0} um, or say \"closed\": true), and ends closer than {:.0} um cannot be meshed apart",
+                        gap * 1e3,
+                        CLOSE_MM * 1e3,
+                        MIN_CUT_GAP_MM * 1e3
+                    ));
+                }
+                vec![CutPath::Polyline(points)]
             }
         })
     }
@@ -294,7 +312,12 @@ pub fn describe_incision(i: &Incision) -> String {
             depth_label(*depth)
         ),
         Incision::Polyline { points_mm, depth } => {
-            format!("polyline of {} points, {}", points_mm.len(), depth_label(*depth))
+            let closed = i.paths().is_ok_and(|p| p.first().is_some_and(CutPath::is_closed));
+            if closed {
+                format!("closed polyline (ring) of {} corners, {}", points_mm.len() - 1, depth_label(*depth))
+            } else {
+                format!("polyline of {} points, {}", points_mm.len(), depth_label(*depth))
+            }
         }
     }
 }
@@ -319,6 +342,8 @@ pub const MIN_DEPTH_FRACTION: f64 = 0.05;
 /// need elements a few micrometres wide: two 2 mm cuts 5 um apart gave 2.6 deg triangles, twice the unknowns
 /// (281k) and a 20 s standard solve, for a plan no surgeon makes.
 pub const MIN_CUT_GAP_MM: f64 = 0.05;
+/// A polyline whose last point lies this near its first (mm) is a closed loop, a ring cut without tips.
+pub const CLOSE_MM: f64 = 1e-3;
 /// Around the points where two cuts meet (cross, or one ends on the other) they come arbitrarily close;
 /// the gap is checked only this far (mm) from there, so crossings at under asin(0.05 / 0.3) = 9.6 deg count
 /// as running side by side.
