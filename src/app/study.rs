@@ -266,9 +266,13 @@ pub fn sweep_window(ctx: &egui::Context, panel: &mut SweepPanel, planner: &Plann
         let of = panel.of.clone();
         if let Some(of) = &of {
             ui.label(
-                RichText::new(
-                    format!("{} against {} on {} ({:?} mesh)", panel.output, of.param, of.plan, of.mesh).to_lowercase(),
-                )
+                RichText::new(format!(
+                    "{} against {} on {} ({} mesh)",
+                    panel.output,
+                    of.param,
+                    of.plan,
+                    format!("{:?}", of.mesh).to_lowercase()
+                ))
                 .small(),
             );
         }
