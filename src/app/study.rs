@@ -209,6 +209,17 @@ fn combo(ui: &mut egui::Ui, id: &str, label: &str, value: &mut String, options: 
     *value != before
 }
 
+/// A labelled number in a form's grid, one row.
+fn number_row(ui: &mut egui::Ui, label: &str, v: &mut f64, speed: f64) {
+    let l = ui.label(label);
+    ui.add(egui::DragValue::new(v).speed(speed).max_decimals(3)).labelled_by(l.id);
+    ui.end_row();
+}
+
+fn outputs() -> Vec<String> {
+    OUTPUTS.iter().map(|s| s.to_string()).collect()
+}
+
 fn mesh_choice(ui: &mut egui::Ui, mesh: &mut Resolution) {
     ui.horizontal(|ui| {
         ui.label("mesh");
@@ -230,12 +241,9 @@ pub fn sweep_window(ctx: &egui::Context, panel: &mut SweepPanel, planner: &Plann
             }
             ui.end_row();
             for (label, v) in [("from", &mut panel.from), ("to", &mut panel.to), ("step", &mut panel.step)] {
-                let l = ui.label(label);
-                ui.add(egui::DragValue::new(v).speed(0.01).max_decimals(3)).labelled_by(l.id);
-                ui.end_row();
+                number_row(ui, label, v, 0.01);
             }
-            let outputs: Vec<String> = OUTPUTS.iter().map(|s| s.to_string()).collect();
-            combo(ui, "sweep-output", "output", &mut panel.output, &outputs);
+            combo(ui, "sweep-output", "output", &mut panel.output, &outputs());
             ui.end_row();
         });
         mesh_choice(ui, &mut panel.mesh);
@@ -443,16 +451,11 @@ pub fn solve_for_window(ctx: &egui::Context, s: &mut SolveFor, planner: &mut Pla
             }
             ui.end_row();
             for (label, v) in [("from", &mut s.lo), ("to", &mut s.hi)] {
-                let l = ui.label(label);
-                ui.add(egui::DragValue::new(v).speed(0.05).max_decimals(3)).labelled_by(l.id);
-                ui.end_row();
+                number_row(ui, label, v, 0.05);
             }
-            let outputs: Vec<String> = OUTPUTS.iter().map(|s| s.to_string()).collect();
-            combo(ui, "fit-output", "output", &mut s.output, &outputs);
+            combo(ui, "fit-output", "output", &mut s.output, &outputs());
             ui.end_row();
-            let l = ui.label("target");
-            ui.add(egui::DragValue::new(&mut s.target).speed(0.01).max_decimals(3)).labelled_by(l.id);
-            ui.end_row();
+            number_row(ui, "target", &mut s.target, 0.01);
         });
         ui.label(
             RichText::new(

@@ -144,8 +144,16 @@ pub fn merge(parts: &[(String, Part)]) -> Result<Table, String> {
     }
     // The output columns: the same in every part that has any (a part whose cases all failed has none).
     let params = first.definition.params.len();
+    // The leading columns follow from the definition; a part whose header does not (edited by hand, cut
+    // short) is refused rather than read askew.
+    let mut header: Vec<String> = vec!["case".to_string()];
+    header.extend(first.definition.params.iter().map(|p| p.name.clone()));
     let mut outputs: Option<&[String]> = None;
     for (file, p) in parts {
+        let h = &p.table.header;
+        if !h.starts_with(&header) || h.last().map(String::as_str) != Some("error") {
+            return Err(format!("{file}: its header should start with {} and end with error", header.join(",")));
+        }
         let o = p.table.outputs(params);
         match outputs {
             Some(seen) if !o.is_empty() && o != seen => {
@@ -155,7 +163,6 @@ pub fn merge(parts: &[(String, Part)]) -> Result<Table, String> {
             _ => {}
         }
     }
-    let mut header: Vec<String> = first.table.header[..1 + params].to_vec();
     header.extend(outputs.unwrap_or_default().iter().cloned());
     header.push("error".into());
     let mut rows = vec![];
@@ -241,6 +248,9 @@ mod tests {
         let other = part(2, vec![row(1, false)], &definition("standard"));
         assert!(merge(&[p1.clone(), other]).unwrap_err().contains("another sweep"));
         assert!(merge(std::slice::from_ref(&p1)).unwrap_err().contains("shards missing: 2/2"));
+        let (name, mut cut) = p2.clone();
+        cut.table.header.truncate(1);
+        assert!(merge(&[p1.clone(), (name, cut)]).unwrap_err().contains("its header should start with case,iop_mmhg"));
         assert!(merge(&[p1.clone(), p1]).unwrap_err().contains("given twice"));
         assert!(read_part("x.csv", "case,error\n").unwrap_err().contains("not a sweep part"));
     }
