@@ -9,7 +9,7 @@ use std::io::Cursor;
 use base64::Engine as _;
 use plotters::prelude::*;
 
-use keratoplan_core::cornea::{Boundary, Eye, Material, Posterior};
+use keratoplan_core::cornea::{Eye, Material, Posterior};
 use keratoplan_core::optics::{ColourScale, Map, SimK, at_axis, render_map};
 use keratoplan_core::plan::{Plan, describe_incision};
 use keratoplan_core::study::Outcome;
@@ -251,10 +251,7 @@ pub fn report_html(
         }
         Posterior::Conic { central_thickness_mm, .. } => format!("{:.0} um central", central_thickness_mm * 1e3),
     };
-    let boundary = match eye.boundary {
-        Boundary::Hinged => "hinged",
-        Boundary::Clamped => "clamped",
-    };
+    let boundary = eye.boundary.name();
     let k = &plans[0].1.sim_k_before;
     let mut h = String::new();
     let title = match &plans[..] {

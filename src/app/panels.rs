@@ -88,6 +88,8 @@ pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Ve
         ui.horizontal(|ui| {
             ui.radio_value(&mut s.boundary, Boundary::Hinged, "hinged");
             ui.radio_value(&mut s.boundary, Boundary::Clamped, "clamped");
+            ui.radio_value(&mut s.boundary, Boundary::Sclera, "sclera")
+                .on_hover_text("the cornea continues into a scleral shell (the patient file's \"sclera\")");
         });
         ui.end_row();
     });
@@ -119,10 +121,7 @@ fn short_eye(e: SchematicEye) -> &'static str {
 /// The eye being planned on, in one line above the plan (its page is a tab away).
 pub fn eye_line(ui: &mut egui::Ui, planner: &Planner) {
     let s = &planner.settings;
-    let boundary = match s.boundary {
-        Boundary::Hinged => "hinged",
-        Boundary::Clamped => "clamped",
-    };
+    let boundary = s.boundary.name();
     let text = format!(
         // The values as given (a patient file's 0.495 is not rounded to 0.50).
         "Eye: {}, E {} MPa, nu {}, IOP {} mmHg, limbus {boundary}",

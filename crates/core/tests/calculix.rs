@@ -77,3 +77,25 @@ fn calculix_agrees_on_a_clamped_arcuate_model() {
     let rel = compare(&eye, &Preset::Arcs60.plan(), State::Incised);
     assert!(rel < 0.005, "displacements differ by {:.3} % of the maximum", rel * 100.0);
 }
+
+/// The corneo-scleral deck: three element sets with their own materials (the sclera's and the limbus's
+/// moduli made unlike the defaults, so a mix-up shows) and the far edge held on its rays by *EQUATION;
+/// paired 90 deg arcs at 7 mm.
+#[test]
+fn calculix_agrees_on_a_corneo_scleral_model_with_three_materials() {
+    ccx_available();
+    let mut eye = Eye::default_eye();
+    eye.boundary = Boundary::Sclera;
+    eye.sclera.young_mpa = 9.0;
+    eye.sclera.limbus_young_mpa = 6.0;
+    eye.sclera.poisson = 0.42;
+    let plan = Preset::Arcs90.plan();
+    let mesh = build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic)).expect("mesh");
+    let deck = to_inp(&mesh, &eye, State::Incised, &plan.name).expect("deck");
+    for set in ["*ELSET, ELSET=CORNEA", "*ELSET, ELSET=LIMBUS", "*ELSET, ELSET=SCLERA", "*EQUATION"] {
+        assert!(deck.contains(set), "the deck lacks {set}");
+    }
+    assert!(deck.contains("9.000000000e0, 4.200000000e-1"), "the sclera's material is not in the deck");
+    let rel = compare(&eye, &plan, State::Incised);
+    assert!(rel < 0.005, "displacements differ by {:.3} % of the maximum", rel * 100.0);
+}

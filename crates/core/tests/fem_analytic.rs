@@ -4,7 +4,7 @@ use keratoplan_core::cornea::{Anterior, AnteriorShape, Posterior};
 use keratoplan_core::cornea::{Conic, Eye, Material};
 use keratoplan_core::fem::assembly::assemble;
 use keratoplan_core::fem::loads::pressure_forces;
-use keratoplan_core::fem::material::{LinearElastic, MaterialLaw};
+use keratoplan_core::fem::material::{LinearElastic, MaterialLaw, Materials};
 use keratoplan_core::fem::pattern::{Pattern, symmetric_mul};
 use keratoplan_core::fem::{DofMap, FemError, FillOrdering, Par, inflate_with};
 use keratoplan_core::mesh::{ElementOrder, MeshOptions, Resolution, build};
@@ -52,7 +52,8 @@ fn patch_test_passes_to_round_off() {
         }
         let dofs = DofMap::unsupported(&mesh);
         let pattern = Pattern::new(&mesh, &dofs);
-        let values = assemble(&mesh, &dofs, &pattern, &LinearElastic::new(3.0, 0.49)).expect("assembled");
+        let values =
+            assemble(&mesh, &dofs, &pattern, &Materials::uniform(LinearElastic::new(3.0, 0.49))).expect("assembled");
         let a = [[1e-3, 2e-3, -1e-3], [0.5e-3, -1e-3, 3e-3], [2e-3, 1e-3, 1.5e-3]];
         let u: Vec<f64> = mesh
             .nodes
@@ -153,7 +154,8 @@ fn symbolic_analysis_is_reused_for_new_values() {
     let rhs = dofs.gather(&pressure_forces(&mesh, &mesh.posterior_faces(), eye.iop_mpa()));
     let mut first = None;
     for young in [3.0, 6.0] {
-        let values = assemble(&mesh, &dofs, &system.pattern, &LinearElastic::new(young, 0.45)).expect("assembled");
+        let values = assemble(&mesh, &dofs, &system.pattern, &Materials::uniform(LinearElastic::new(young, 0.45)))
+            .expect("assembled");
         let (x, residual, method) = system.solve(&values, std::slice::from_ref(&rhs), Par::Seq, None).expect("solves");
         assert!(residual < 1e-10);
         // The single-precision factor preconditions conjugate gradients, which converge in a few steps.

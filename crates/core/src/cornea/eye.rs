@@ -4,6 +4,7 @@ use std::sync::Arc;
 
 use super::conic::{Conic, ToricConic};
 use super::elevation_grid::ElevationGrid;
+use super::sclera::{ScleraShell, ShellGeometry};
 use super::surface::{Sag, Surface, normal_of};
 use super::topography::ReconstructedSurface;
 use super::zernike::{ZernikeTerm, zernike_elevation};
@@ -122,6 +123,20 @@ pub enum Boundary {
     Hinged,
     /// Limbal face fully fixed.
     Clamped,
+    /// The cornea continues into a scleral shell (`Eye::sclera`), whose far edge slides along the rays
+    /// from the globe's centre.
+    Sclera,
+}
+
+impl Boundary {
+    /// The name the patient file and the labels use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Boundary::Hinged => "hinged",
+            Boundary::Clamped => "clamped",
+            Boundary::Sclera => "sclera",
+        }
+    }
 }
 
 /// Everything about the patient that the model is computed from.
@@ -134,6 +149,9 @@ pub struct Eye {
     pub material: Material,
     pub iop_mmhg: f64,
     pub boundary: Boundary,
+    /// The scleral shell and its materials, modelled when `boundary` is `Sclera`; kept with the other
+    /// boundaries too, so switching the boundary back and forth loses none of its parameters.
+    pub sclera: ScleraShell,
 }
 
 impl Eye {
@@ -147,11 +165,41 @@ impl Eye {
             material: Material::Linear { young_mpa: 3.0, poisson: 0.45 },
             iop_mmhg: 15.0,
             boundary: Boundary::Hinged,
+            sclera: ScleraShell::default(),
         }
     }
 
     pub fn limbus_radius_mm(&self) -> f64 {
         0.5 * self.limbus_diameter_mm
+    }
+
+    /// The scleral shell's geometry where the boundary is the sclera.
+    pub fn shell(&self) -> Option<ShellGeometry<'_>> {
+        (self.boundary == Boundary::Sclera).then(|| ShellGeometry::new(self, self.sclera))
+    }
+
+    /// Radius of the in-plane domain of the mesh: the limbus, or the shell's far edge.
+    pub fn mesh_radius_mm(&self) -> f64 {
+        self.shell().map_or(self.limbus_radius_mm(), |g| g.outer_radius_mm())
+    }
+
+    /// Anterior point and the vector to the posterior point of the wall's column over the in-plane point
+    /// `p`: the cornea's (x, y) inside the limbus, arc length past it on the scleral shell (`sclera`).
+    pub fn column(&self, p: [f64; 2]) -> ([f64; 3], [f64; 3]) {
+        let r = p[0].hypot(p[1]);
+        let rl = self.limbus_radius_mm();
+        if let Some(g) = self.shell().filter(|_| r > rl) {
+            return g.column(r - rl, p[1].atan2(p[0]));
+        }
+        let a = self.anterior.point(p[0], p[1]);
+        let (post, _) = self.posterior_below(p[0], p[1]);
+        (a, [post[0] - a[0], post[1] - a[1], post[2] - a[2]])
+    }
+
+    /// Wall thickness (mm) over the in-plane point `p` (`column`).
+    pub fn thickness_at(&self, p: [f64; 2]) -> f64 {
+        let t = self.column(p).1;
+        (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt()
     }
 
     pub fn iop_mpa(&self) -> f64 {
@@ -233,12 +281,27 @@ impl Eye {
         };
         let Material::Linear { young_mpa, poisson } = self.material;
         format!(
-            "{}: {}; {post}; limbus {:.2} mm; linear E {young_mpa} MPa nu {poisson}; IOP {} mmHg; {:?}",
+            "{}: {}; {post}; limbus {:.2} mm; linear E {young_mpa} MPa nu {poisson}; IOP {} mmHg; {}",
             self.name,
             self.anterior.describe(),
             self.limbus_diameter_mm,
             self.iop_mmhg,
-            self.boundary
+            match self.boundary {
+                Boundary::Sclera => {
+                    let s = &self.sclera;
+                    format!(
+                        "sclera R {} mm, {}/{} mm thick to {} deg, E {}/{} MPa (limbus/sclera), zone {} mm",
+                        s.radius_mm,
+                        s.thickness_limbus_mm,
+                        s.thickness_equator_mm,
+                        s.extent_deg,
+                        s.limbus_young_mpa,
+                        s.young_mpa,
+                        s.limbus_zone_mm
+                    )
+                }
+                b => b.name().to_string(),
+            }
         )
     }
 }

@@ -6,6 +6,7 @@ mod elevation_grid;
 mod eye;
 mod jet;
 mod patient;
+mod sclera;
 mod spline;
 mod surface;
 mod topography;
@@ -18,6 +19,7 @@ pub use eye::{
     SchematicEye, YOUNG_MPA_RANGE, ZernikeSet,
 };
 pub use patient::{eye_with_topography, load_patient, parse_patient};
+pub use sclera::{ScleraShell, ShellGeometry};
 pub use surface::{MeridianSlope, PrincipalCurvatures, Sag, Surface, meridian_slope_of};
 pub use topography::{CurvatureKind, CurvatureUnit, MeridianCurvature, MeridianSamples, ReconstructedSurface};
 pub use zernike::ZernikeTerm;

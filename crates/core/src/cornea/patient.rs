@@ -10,6 +10,7 @@ use super::elevation_grid::ElevationGrid;
 use super::eye::{
     AnteriorShape, Boundary, Eye, IOP_MMHG_RANGE, Material, POISSON_RANGE, Posterior, YOUNG_MPA_RANGE, ZernikeSet,
 };
+use super::sclera::ScleraShell;
 use super::surface::Surface;
 use super::topography::{MeridianCurvature, ReconstructedSurface};
 use super::zernike::{ZernikeTerm, is_valid_nm, osa_index_to_nm};
@@ -27,6 +28,22 @@ struct PatientFile {
     material: Option<MaterialSpec>,
     iop_mmhg: Option<f64>,
     boundary: Option<Boundary>,
+    sclera: Option<ScleraSpec>,
+}
+
+/// The scleral shell (`ScleraShell`); every field optional, defaults from `ScleraShell::default`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScleraSpec {
+    radius_mm: Option<f64>,
+    thickness_limbus_mm: Option<f64>,
+    thickness_equator_mm: Option<f64>,
+    extent_deg: Option<f64>,
+    limbus_zone_mm: Option<f64>,
+    young_mpa: Option<f64>,
+    poisson: Option<f64>,
+    limbus_young_mpa: Option<f64>,
+    limbus_poisson: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -230,6 +247,22 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
     if let Some(b) = spec.boundary {
         eye.boundary = b;
     }
+    if let Some(sc) = spec.sclera {
+        let d = ScleraShell::default();
+        eye.sclera = ScleraShell {
+            radius_mm: sc.radius_mm.unwrap_or(d.radius_mm),
+            thickness_limbus_mm: sc.thickness_limbus_mm.unwrap_or(d.thickness_limbus_mm),
+            thickness_equator_mm: sc.thickness_equator_mm.unwrap_or(d.thickness_equator_mm),
+            extent_deg: sc.extent_deg.unwrap_or(d.extent_deg),
+            limbus_zone_mm: sc.limbus_zone_mm.unwrap_or(d.limbus_zone_mm),
+            young_mpa: sc.young_mpa.unwrap_or(d.young_mpa),
+            poisson: sc.poisson.unwrap_or(d.poisson),
+            limbus_young_mpa: sc.limbus_young_mpa.unwrap_or(d.limbus_young_mpa),
+            limbus_poisson: sc.limbus_poisson.unwrap_or(d.limbus_poisson),
+        };
+    }
+    // Checked with the other boundaries too: a patient file holds no parameter the program cannot use.
+    eye.sclera.check(&eye).map_err(|(field, message)| c.err(field, message))?;
     validate_geometry(&eye, file, text)?;
     Ok(eye)
 }

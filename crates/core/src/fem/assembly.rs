@@ -7,14 +7,14 @@ use rayon::prelude::*;
 use super::dofs::DofMap;
 use super::element::stiffness_into;
 use super::error::{FemError, check_cancel};
-use super::material::{MaterialLaw, NO_STRAIN, small_strain_lame};
+use super::material::Materials;
 use super::pattern::Pattern;
 use super::store::ElementMatrices;
 use crate::mesh::Mesh;
 
 /// Numeric values of the stiffness matrix on `pattern`, elements assembled in parallel.
-pub fn assemble(mesh: &Mesh, dofs: &DofMap, pattern: &Pattern, law: &dyn MaterialLaw) -> Result<Vec<f64>, FemError> {
-    let mut values = assemble_many(mesh, &[(dofs, pattern)], law, None, None)?;
+pub fn assemble(mesh: &Mesh, dofs: &DofMap, pattern: &Pattern, materials: &Materials) -> Result<Vec<f64>, FemError> {
+    let mut values = assemble_many(mesh, &[(dofs, pattern)], materials, None, None)?;
     values.pop().ok_or_else(|| FemError::Invalid("assembly lost the model".into()))
 }
 
@@ -24,21 +24,21 @@ const BATCH: usize = 128;
 /// The stiffness values of several models of one mesh (the intact and the incised cornea: same elements,
 /// different unknowns). Each element matrix is integrated once, in parallel batches, and then scattered into
 /// every system, each system by one thread, so no thread needs a private copy of a whole matrix; with
-/// `integrated` (made for this mesh and `law`) the element matrices are read from there instead.
+/// `integrated` (made for this mesh and `materials`) the element matrices are read from there instead.
 /// `cancel` is checked between batches (the preview's assembly takes ~20 ms, too long to ignore a cancel).
 pub fn assemble_many(
     mesh: &Mesh,
     systems: &[(&DofMap, &Pattern)],
-    law: &dyn MaterialLaw,
+    materials: &Materials,
     integrated: Option<&ElementMatrices>,
     cancel: Option<&AtomicBool>,
 ) -> Result<Vec<Vec<f64>>, FemError> {
-    let lame = small_strain_lame(law)?;
+    let lames = materials.lames()?;
     let ne = mesh.element_count();
     let npe = mesh.order.nodes_per_element();
     let ndof = 3 * npe;
     if let Some(m) = integrated
-        && (m.values.len() != ne * ndof * ndof || m.d != law.tangent(&NO_STRAIN))
+        && (m.values.len() != ne * ndof * ndof || m.d != materials.tangents() || m.regions != mesh.element_region)
     {
         return Err(FemError::Invalid("element matrices integrated for another mesh or material".into()));
     }
@@ -52,7 +52,8 @@ pub fn assemble_many(
             None => {
                 buffer[..(last - first) * ndof * ndof].par_chunks_mut(ndof * ndof).enumerate().for_each(|(i, ke)| {
                     let (coords, n) = mesh.element_coords(first + i);
-                    stiffness_into(mesh.order, &coords[..n], lame, ke);
+                    let region = mesh.element_region[first + i];
+                    stiffness_into(mesh.order, &coords[..n], lames[region.index()], ke);
                 });
                 &buffer
             }
@@ -152,7 +153,7 @@ mod tests {
         let eye = Eye::default_eye();
         let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
             .expect("mesh");
-        let d = crate::fem::material::LinearElastic::new(3.0, 0.45);
+        let d = crate::fem::material::Materials::uniform(crate::fem::material::LinearElastic::new(3.0, 0.45));
         let integrated = ElementMatrices::new(&mesh, &d).expect("isotropic");
         let held = integrated.values.len() + integrated.stress.len() + integrated.keys.len();
         assert_eq!(held * 8, ElementMatrices::bytes(&mesh));
@@ -163,7 +164,7 @@ mod tests {
             let pair = [(&dofs, &system.pattern)];
             let shared = assemble_many(&mesh, &pair, &d, Some(&integrated), None).expect("assembled");
             assert_eq!(shared, vec![assemble(&mesh, &dofs, &system.pattern, &d).expect("assembled")], "{state:?}");
-            let other = crate::fem::material::LinearElastic::new(2.0, 0.45);
+            let other = crate::fem::material::Materials::uniform(crate::fem::material::LinearElastic::new(2.0, 0.45));
             let err = assemble_many(&mesh, &pair, &other, Some(&integrated), None).expect_err("other material");
             assert!(matches!(err, FemError::Invalid(_)), "{err:?}");
         }
@@ -179,7 +180,10 @@ mod tests {
         }
         assert!(
             integrated
-                .stress_maps(mesh.element_count(), &crate::fem::material::LinearElastic::new(2.0, 0.45))
+                .stress_maps(
+                    mesh.element_count(),
+                    &crate::fem::material::Materials::uniform(crate::fem::material::LinearElastic::new(2.0, 0.45))
+                )
                 .is_none()
         );
         assert!(integrated.stress_maps(mesh.element_count() + 1, &d).is_none());
@@ -191,7 +195,7 @@ mod tests {
         let eye = Eye::default_eye();
         let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
             .expect("mesh");
-        let d = crate::fem::material::LinearElastic::new(3.0, 0.45);
+        let d = crate::fem::material::Materials::uniform(crate::fem::material::LinearElastic::new(3.0, 0.45));
         let cancel = AtomicBool::new(true);
         let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
         let err = crate::fem::analyse(&mesh, &mut dofs, crate::fem::FillOrdering::Amd, Some(&cancel)).err();

@@ -1,5 +1,6 @@
 //! From mesh nodes to the unknowns of the linear system: free nodes (3 unknowns), clamped limbal nodes (none),
-//! and the hinge: each limbal column (the limbal nodes over one in-plane point) stays straight and rotates
+//! the scleral shell's far edge (one unknown per node, sliding along its ray from the globe's centre), and
+//! the hinge: each limbal column (the limbal nodes over one in-plane point) stays straight and rotates
 //! rigidly about the tangent of the mid-thickness ring, one rotation unknown per column. For the intact
 //! cornea, the copies made when the cuts were opened are tied back to their originals.
 
@@ -135,6 +136,17 @@ impl DofMap {
                     members.push((v, lever));
                 }
                 columns.push(HingeColumn { pivot, axis, nodes: members });
+            }
+        }
+        if eye.boundary == Boundary::Sclera {
+            // The shell's far edge slides along the wall's normal there, for a sphere the ray from its
+            // centre: exact for a pressurised sphere cut anywhere (the Lame solution), at the equator the
+            // symmetry plane with no twist, and no rigid motion is left.
+            for &v in &limbal {
+                let t = eye.column(mesh.node_info[v].planar).1;
+                node_group[v] = Some(group_size.len());
+                node_lever[v] = Some(normalise(t));
+                group_size.push(1);
             }
         }
         let group_offset = offsets(&group_size);

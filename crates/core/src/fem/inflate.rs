@@ -12,12 +12,12 @@ use super::assembly::assemble_many;
 use super::dofs::{DofMap, State};
 use super::error::{FemError, check_cancel};
 use super::loads::pressure_forces;
-use super::material::LinearElastic;
+use super::material::{LinearElastic, Materials};
 use super::ordering::{self, FillOrdering};
 use super::pattern::{self, Pattern};
 use super::solve::{Method, SymbolicSystem};
 use super::store::ElementMatrices;
-use crate::cornea::{Eye, Material};
+use crate::cornea::{Boundary, Eye, Material};
 use crate::mesh::Mesh;
 
 /// Seconds spent per stage of one solve.
@@ -58,6 +58,23 @@ pub fn elastic_constants(eye: &Eye) -> Result<(f64, f64), FemError> {
         return Err(FemError::Invalid(format!("IOP {} mmHg must be positive", eye.iop_mmhg)));
     }
     Ok((young_mpa, poisson))
+}
+
+/// The law of each region of `eye`'s mesh: the cornea's material, and the limbus's and sclera's where
+/// the boundary is the scleral shell (their constants checked with the shell, `ScleraShell::check`).
+pub fn materials(eye: &Eye) -> Result<Materials, FemError> {
+    let (e, nu) = elastic_constants(eye)?;
+    let cornea = LinearElastic::new(e, nu);
+    if eye.boundary != Boundary::Sclera {
+        return Ok(Materials::uniform(cornea));
+    }
+    eye.sclera.check(eye).map_err(|(field, message)| FemError::Invalid(format!("{field}: {message}")))?;
+    let s = &eye.sclera;
+    Ok(Materials::per_region(
+        cornea,
+        LinearElastic::new(s.limbus_young_mpa, s.limbus_poisson),
+        LinearElastic::new(s.young_mpa, s.poisson),
+    ))
 }
 
 /// Inflate the mesh (intact or incised) by the eye's IOP, on all cores: the factorisation's subtrees side by
@@ -154,8 +171,8 @@ pub fn prepare_many(
     integrated: Option<&ElementMatrices>,
     cancel: Option<&AtomicBool>,
 ) -> Vec<Result<Prepared, FemError>> {
-    let (e, nu) = match elastic_constants(eye) {
-        Ok(c) => c,
+    let materials = match materials(eye) {
+        Ok(m) => m,
         Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
     };
     let analysed: Vec<Result<(SymbolicSystem, SolveTimings), FemError>> =
@@ -164,11 +181,10 @@ pub fn prepare_many(
         return dofs.iter().map(|_| Err(err.clone())).collect();
     }
     let t2 = Instant::now();
-    let law = LinearElastic::new(e, nu);
     let ready: Vec<(&DofMap, &SymbolicSystem)> =
         dofs.iter().zip(&analysed).filter_map(|(d, a)| a.as_ref().ok().map(|(s, _)| (&**d, s))).collect();
     let pairs: Vec<(&DofMap, &Pattern)> = ready.iter().map(|(d, s)| (*d, &s.pattern)).collect();
-    let mut values = match assemble_many(mesh, &pairs, &law, integrated, cancel) {
+    let mut values = match assemble_many(mesh, &pairs, &materials, integrated, cancel) {
         Ok(values) => values.into_iter(),
         Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
     };

@@ -1,6 +1,7 @@
 //! The model as an Abaqus/CalculiX input deck that `ccx` runs as it is: nodes, C3D6/C3D15 elements (same
-//! node order as ours), the material, the limbal boundary (*BOUNDARY when clamped; the hinge as *EQUATION
-//! tying each limbal node to a rotation node per column), the IOP as *DLOAD on the posterior faces, node
+//! node order as ours), the material (one ELSET, material and section per region with a scleral shell),
+//! the boundary (*BOUNDARY when clamped; the hinge as *EQUATION tying each limbal node to a rotation node per
+//! column; the shell's far edge as *EQUATION keeping each node on its ray from the globe's centre), the IOP as *DLOAD on the posterior faces, node
 //! set APEX, and *NODE PRINT of U.
 //!
 //! ccx's C3D6 is the plain 6-node wedge: no B-bar and no incompatible modes (`element`), so for a preview
@@ -11,7 +12,7 @@ use std::fmt::Write as _;
 use super::dofs::{DofMap, State};
 use super::{FemError, elastic_constants};
 use crate::cornea::Eye;
-use crate::mesh::{ElementOrder, Mesh};
+use crate::mesh::{ElementOrder, Mesh, Region};
 
 /// The deck as text. Node i of the mesh is node i + 1 of the deck; hinge rotation nodes follow.
 pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<String, FemError> {
@@ -56,14 +57,57 @@ pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<Strin
         s.push('\n');
     }
     let _ = writeln!(s, "*NSET, NSET=APEX\n{}", id(mesh.apex_node()));
-    let _ = writeln!(s, "*MATERIAL, NAME=STROMA\n*ELASTIC\n{e:.9e}, {nu:.9e}");
-    s.push_str("*SOLID SECTION, ELSET=EALL, MATERIAL=STROMA\n");
+    if mesh.has_shell() {
+        // One element set, material and section per region.
+        let s_ = &eye.sclera;
+        let constants = [(e, nu), (s_.limbus_young_mpa, s_.limbus_poisson), (s_.young_mpa, s_.poisson)];
+        for (region, (e, nu)) in Region::ALL.into_iter().zip(constants) {
+            let name = region.name().to_uppercase();
+            let members: Vec<usize> =
+                (0..mesh.element_count()).filter(|&el| mesh.element_region[el] == region).collect();
+            if members.is_empty() {
+                continue;
+            }
+            let _ = writeln!(s, "*ELSET, ELSET={name}");
+            for chunk in members.chunks(16) {
+                let line: Vec<String> = chunk.iter().map(|el| (el + 1).to_string()).collect();
+                let _ = writeln!(s, "{}", line.join(", "));
+            }
+            let _ = writeln!(s, "*MATERIAL, NAME=M{name}\n*ELASTIC\n{e:.9e}, {nu:.9e}");
+            let _ = writeln!(s, "*SOLID SECTION, ELSET={name}, MATERIAL=M{name}");
+        }
+    } else {
+        let _ = writeln!(s, "*MATERIAL, NAME=STROMA\n*ELASTIC\n{e:.9e}, {nu:.9e}");
+        s.push_str("*SOLID SECTION, ELSET=EALL, MATERIAL=STROMA\n");
+    }
     let limbal = mesh.limbal_nodes();
     match eye.boundary {
         crate::cornea::Boundary::Clamped => {
             s.push_str("*BOUNDARY\n");
             for v in limbal {
                 let _ = writeln!(s, "{}, 1, 3, 0.0", id(v));
+            }
+        }
+        crate::cornea::Boundary::Sclera => {
+            // Each far-edge node slides along its ray from the globe's centre, u = a * l: with k the
+            // ray's largest component, u_i = (l_i / l_k) u_k for the other two (u_k is never eliminated).
+            let mut fixed = Vec::new();
+            s.push_str("*EQUATION\n");
+            for v in limbal {
+                let Some(l) = dofs.node_lever[v] else { continue };
+                let k = (0..3).max_by(|&a, &b| l[a].abs().total_cmp(&l[b].abs())).unwrap_or(0);
+                for i in (0..3).filter(|&i| i != k) {
+                    let ratio = l[i] / l[k];
+                    if ratio.abs() <= 1e-12 {
+                        fixed.push((id(v), i + 1));
+                    } else {
+                        let _ = writeln!(s, "2\n{}, {}, 1.0, {}, {}, {:.12e}", id(v), i + 1, id(v), k + 1, -ratio);
+                    }
+                }
+            }
+            s.push_str("*BOUNDARY\n");
+            for (n, k) in fixed {
+                let _ = writeln!(s, "{n}, {k}, {k}, 0.0");
             }
         }
         crate::cornea::Boundary::Hinged => {

@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector};
 
 use super::error::FemError;
+use crate::mesh::Region;
 
 /// A symmetric tensor in Voigt order (xx, yy, zz, xy, yz, zx); strains with engineering shears.
 pub type Voigt = SVector<f64, 6>;
@@ -64,6 +65,47 @@ impl MaterialLaw for LinearElastic {
 
     fn isotropic_lame(&self) -> Option<Lame> {
         Some(Lame { lambda: self.d[(0, 1)], mu: self.d[(3, 3)] })
+    }
+}
+
+/// The law of each region of a mesh (cornea, limbus, sclera; `mesh::Region`).
+#[derive(Debug, Clone)]
+pub struct Materials {
+    laws: [std::sync::Arc<dyn MaterialLaw>; 3],
+}
+
+impl Materials {
+    /// One law for every region.
+    pub fn uniform(law: impl MaterialLaw + 'static) -> Self {
+        let law: std::sync::Arc<dyn MaterialLaw> = std::sync::Arc::new(law);
+        Materials { laws: [law.clone(), law.clone(), law] }
+    }
+
+    /// A law per region, in `Region::ALL` order.
+    pub fn per_region(
+        cornea: impl MaterialLaw + 'static,
+        limbus: impl MaterialLaw + 'static,
+        sclera: impl MaterialLaw + 'static,
+    ) -> Self {
+        Materials { laws: [std::sync::Arc::new(cornea), std::sync::Arc::new(limbus), std::sync::Arc::new(sclera)] }
+    }
+
+    pub fn law(&self, region: Region) -> &dyn MaterialLaw {
+        self.laws[region.index()].as_ref()
+    }
+
+    /// Each region's Lame constants for the small-strain kernels, or why a law has none.
+    pub fn lames(&self) -> Result<[Lame; 3], FemError> {
+        Ok([
+            small_strain_lame(self.law(Region::Cornea))?,
+            small_strain_lame(self.law(Region::Limbus))?,
+            small_strain_lame(self.law(Region::Sclera))?,
+        ])
+    }
+
+    /// Each region's small-strain tangent: what element matrices integrated for these laws depend on.
+    pub fn tangents(&self) -> [Tangent; 3] {
+        Region::ALL.map(|r| self.law(r).tangent(&NO_STRAIN))
     }
 }
 

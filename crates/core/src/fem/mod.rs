@@ -24,8 +24,8 @@ pub use dofs::{DofMap, State};
 pub use error::{FemError, MAX_RELATIVE_RESIDUAL, check_cancel};
 pub use faer::Par;
 pub use inflate::{
-    Prepared, Solution, SolveTimings, analyse, elastic_constants, inflate, inflate_with, prepare, prepare_many,
-    prepare_one,
+    Prepared, Solution, SolveTimings, analyse, elastic_constants, inflate, inflate_with, materials, prepare,
+    prepare_many, prepare_one,
 };
 pub use ordering::{AUTO_ND_FROM_UNKNOWNS, FillOrdering, order_groups};
 pub use solve::{Method, SymbolicSystem};

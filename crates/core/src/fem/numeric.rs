@@ -596,7 +596,7 @@ mod tests {
     #[test]
     fn matches_faer_and_covers_every_supernode_once() {
         let eye = Eye::default_eye();
-        let d = material::LinearElastic::new(3.0, 0.45);
+        let d = material::Materials::uniform(material::LinearElastic::new(3.0, 0.45));
         for (order, ordering) in
             [(ElementOrder::Linear, FillOrdering::Amd), (ElementOrder::Quadratic, FillOrdering::NestedDissection)]
         {

@@ -9,8 +9,9 @@ use rayon::prelude::*;
 
 use super::element::{LINEAR_STRESS_OPERATOR, linear_stiffness_and_stress_into, stiffness_into};
 use super::error::FemError;
-use super::material::{MaterialLaw, NO_STRAIN, Tangent, small_strain_lame};
+use super::material::{Materials, Tangent};
 use crate::mesh::Mesh;
+use crate::mesh::Region;
 use crate::mesh::wedge::ElementOrder;
 
 /// Every element's stiffness matrix of one mesh and material (dense, row-major), integrated once in
@@ -29,8 +30,10 @@ pub struct ElementMatrices {
     /// matrices of elements that did not move (`new_reusing`).
     pub(super) keys: Vec<u64>,
     order: ElementOrder,
-    /// The small-strain tangent of the law the matrices were integrated for.
-    pub(super) d: Tangent,
+    /// The small-strain tangent of each region's law the matrices were integrated for.
+    pub(super) d: [Tangent; 3],
+    /// The region of each element they were integrated for.
+    pub(super) regions: Vec<Region>,
     reused: usize,
     /// The matrices and stress maps of the store before this one (`recycle`), overwritten by the next
     /// store instead of fresh memory: on the preview mesh those are 28 MB, whose zeroing and first-touch
@@ -79,8 +82,8 @@ impl ElementMatrices {
     }
 
     /// Every element's matrix for `law`; refused for a law the small-strain kernels do not take.
-    pub fn new(mesh: &Mesh, law: &dyn MaterialLaw) -> Result<Self, FemError> {
-        Self::new_reusing(mesh, law, None)
+    pub fn new(mesh: &Mesh, materials: &Materials) -> Result<Self, FemError> {
+        Self::new_reusing(mesh, materials, None)
     }
 
     /// Keep the buffers of `older` (a store this one replaces) for the next `new_reusing` to overwrite.
@@ -98,11 +101,11 @@ impl ElementMatrices {
     /// (and stress map) is written whole, copied or integrated.
     pub fn new_reusing(
         mesh: &Mesh,
-        law: &dyn MaterialLaw,
+        materials: &Materials,
         mut previous: Option<&mut ElementMatrices>,
     ) -> Result<Self, FemError> {
-        let lame = small_strain_lame(law)?;
-        let d = &law.tangent(&NO_STRAIN);
+        let lames = materials.lames()?;
+        let d = &materials.tangents();
         let (spare_values, spare_stress) =
             previous.as_deref_mut().map(|p| std::mem::take(&mut p.spare)).unwrap_or_default();
         let previous = previous.map(|p| &*p);
@@ -126,7 +129,10 @@ impl ElementMatrices {
             .unwrap_or_default();
         let reused = AtomicUsize::new(0);
         let element = |e: usize, key: &[u64], ke: &mut [f64], se: &mut [f64]| -> bool {
-            if let (Some(p), Some(&j)) = (previous, index.get(key)) {
+            let lame = lames[mesh.element_region[e].index()];
+            if let (Some(p), Some(&j)) = (previous, index.get(key))
+                && p.regions[j] == mesh.element_region[e]
+            {
                 ke.copy_from_slice(&p.values[j * ndof * ndof..(j + 1) * ndof * ndof]);
                 se.copy_from_slice(&p.stress[j * op..(j + 1) * op]);
                 reused.fetch_add(1, AtomicOrdering::Relaxed);
@@ -140,6 +146,16 @@ impl ElementMatrices {
                 true
             }
         };
+        let store = |values, stress, keys, reused| Self {
+            values,
+            stress,
+            keys,
+            order: mesh.order,
+            d: *d,
+            regions: mesh.element_region.clone(),
+            reused,
+            spare: Default::default(),
+        };
         let mut values = overwritable(spare_values, ne * ndof * ndof);
         if linear {
             let mut stress = overwritable(spare_stress, ne * op);
@@ -151,22 +167,19 @@ impl ElementMatrices {
                 .map(|(e, ((ke, se), key))| element(e, key, ke, se))
                 .all(|written| written);
             if all {
-                let reused = reused.into_inner();
-                return Ok(Self { values, stress, keys, order: mesh.order, d: *d, reused, spare: Default::default() });
+                return Ok(store(values, stress, keys, reused.into_inner()));
             }
             // Not all 6-node wedges (never, for a linear mesh): no stress maps, every element integrated.
             values.par_chunks_mut(ndof * ndof).enumerate().for_each(|(e, ke)| {
                 let (coords, n) = mesh.element_coords(e);
-                stiffness_into(mesh.order, &coords[..n], lame, ke);
+                stiffness_into(mesh.order, &coords[..n], lames[mesh.element_region[e].index()], ke);
             });
-            let (order, spare) = (mesh.order, Default::default());
-            return Ok(Self { values, stress: Vec::new(), keys: Vec::new(), order, d: *d, reused: 0, spare });
+            return Ok(store(values, Vec::new(), Vec::new(), 0));
         }
         values.par_chunks_mut(ndof * ndof).zip(keys.par_chunks(ndof)).enumerate().for_each(|(e, (ke, key))| {
             element(e, key, ke, &mut []);
         });
-        let reused = reused.into_inner();
-        Ok(Self { values, stress: Vec::new(), keys, order: mesh.order, d: *d, reused, spare: Default::default() })
+        Ok(store(values, Vec::new(), keys, reused.into_inner()))
     }
 
     /// How many elements `new_reusing` copied from the earlier store.
@@ -175,9 +188,9 @@ impl ElementMatrices {
     }
 
     /// Each element's centroid stress map (6 x 18, row-major, Voigt rows as `element::stress_at`), if this
-    /// store holds them for a mesh of `elements` elements and material `law`.
-    pub fn stress_maps(&self, elements: usize, law: &dyn MaterialLaw) -> Option<&[f64]> {
-        let same = self.stress.len() == elements * LINEAR_STRESS_OPERATOR && self.d == law.tangent(&NO_STRAIN);
+    /// store holds them for a mesh of `elements` elements and materials `materials`.
+    pub fn stress_maps(&self, elements: usize, materials: &Materials) -> Option<&[f64]> {
+        let same = self.stress.len() == elements * LINEAR_STRESS_OPERATOR && self.d == materials.tangents();
         same.then_some(&self.stress[..])
     }
 }
@@ -225,7 +238,7 @@ mod tests {
             build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh")
         };
         let (before, after) = (mesh_for(6.0), mesh_for(6.3));
-        let d = crate::fem::material::LinearElastic::new(3.0, 0.45);
+        let d = crate::fem::material::Materials::uniform(crate::fem::material::LinearElastic::new(3.0, 0.45));
         let mut earlier = ElementMatrices::new(&before, &d).expect("isotropic");
         assert_eq!(earlier.reused(), 0);
         let mut reused = ElementMatrices::new_reusing(&after, &d, Some(&mut earlier)).expect("isotropic");
@@ -234,7 +247,7 @@ mod tests {
         assert!(!fresh.stress.is_empty());
         let n = after.element_count();
         assert!(2 * reused.reused() > n && reused.reused() < n, "{} of {n} elements reused", reused.reused());
-        let other = crate::fem::material::LinearElastic::new(2.0, 0.45);
+        let other = crate::fem::material::Materials::uniform(crate::fem::material::LinearElastic::new(2.0, 0.45));
         assert_eq!(ElementMatrices::new_reusing(&after, &other, Some(&mut earlier)).expect("isotropic").reused(), 0);
 
         // Buffers recycled from a replaced store are overwritten whole: filled with NaN, taken over by

@@ -4,8 +4,8 @@ use rayon::prelude::*;
 
 use super::element;
 use super::error::FemError;
-use super::inflate::elastic_constants;
-use super::material::{self, LinearElastic, Voigt};
+use super::inflate::materials;
+use super::material::{self, Voigt};
 use super::store::ElementMatrices;
 use crate::cornea::Eye;
 use crate::mesh::Mesh;
@@ -19,9 +19,8 @@ pub fn max_principal_stress(
     u: &[[f64; 3]],
     integrated: Option<&ElementMatrices>,
 ) -> Result<Vec<f64>, FemError> {
-    let (e, nu) = elastic_constants(eye)?;
-    let law = LinearElastic::new(e, nu);
-    let maps = integrated.and_then(|m| m.stress_maps(mesh.element_count(), &law));
+    let materials = materials(eye)?;
+    let maps = integrated.and_then(|m| m.stress_maps(mesh.element_count(), &materials));
     let stresses: Option<Vec<f64>> = (0..mesh.element_count())
         .into_par_iter()
         .map(|el| {
@@ -40,11 +39,12 @@ pub fn max_principal_stress(
                 }
                 None => {
                     let (coords, n) = mesh.element_coords(el);
-                    element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords[..n], &ue[..n], &law)
+                    let law = materials.law(mesh.element_region[el]);
+                    element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords[..n], &ue[..n], law)
                 }
             };
             Some(material::principal_values(&s?)[0])
         })
         .collect();
-    stresses.ok_or_else(|| FemError::Invalid(format!("{law:?}: no stress recovery for this law")))
+    stresses.ok_or_else(|| FemError::Invalid(format!("{materials:?}: no stress recovery for these laws")))
 }

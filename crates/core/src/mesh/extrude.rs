@@ -5,7 +5,6 @@ use std::collections::HashMap;
 use super::wedge::ElementOrder;
 use super::{FaceRef, Mesh, MeshOptions, NodeInfo, PlanarMesh};
 use crate::cornea::Eye;
-use crate::cornea::Surface;
 use crate::plan::Cut;
 
 /// Thinnest layer a second incision depth may add next to another's (fraction of the thickness, about
@@ -87,7 +86,9 @@ fn planar_nodes(planar: &PlanarMesh, order: ElementOrder) -> PlanarNodes {
                     let on_circle =
                         |v: usize, r: f64| (planar.points[v][0].hypot(planar.points[v][1]) - r).abs() < 1e-9;
                     let circle = if planar.is_boundary_edge(key.0, key.1) {
-                        Some(planar.radius_mm)
+                        Some(planar.domain.outer_mm())
+                    } else if let Some(&r) = planar.ring_edges.get(&key) {
+                        Some(r)
                     } else {
                         arc_edges.get(&key).copied().filter(|&r| on_circle(key.0, r) && on_circle(key.1, r))
                     };
@@ -115,15 +116,7 @@ pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, mut cuts: Vec<Cut>, options
     let layers = fractions.len() - 1;
     let pn = planar_nodes(&planar, order);
     // Anterior point, inward thickness vector (t * n) for each planar node.
-    let columns: Vec<([f64; 3], [f64; 3])> = pn
-        .positions
-        .iter()
-        .map(|p| {
-            let a = eye.anterior.point(p[0], p[1]);
-            let (post, _) = eye.posterior_below(p[0], p[1]);
-            (a, [post[0] - a[0], post[1] - a[1], post[2] - a[2]])
-        })
-        .collect();
+    let columns: Vec<([f64; 3], [f64; 3])> = pn.positions.iter().map(|&p| eye.column(p)).collect();
     // Levels: linear, the layer interfaces; quadratic, interfaces and layer middles (vertices only there).
     let level_fraction = |level: usize| match order {
         ElementOrder::Linear => fractions[level],
@@ -154,6 +147,7 @@ pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, mut cuts: Vec<Cut>, options
     let mut elements = Vec::with_capacity(planar.triangles.len() * layers * npe);
     let mut element_layer = Vec::new();
     let mut element_triangle = Vec::new();
+    let mut element_region = Vec::new();
     for (ti, t) in planar.triangles.iter().enumerate() {
         for k in 0..layers {
             match order {
@@ -186,6 +180,7 @@ pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, mut cuts: Vec<Cut>, options
             }
             element_layer.push(k);
             element_triangle.push(ti);
+            element_region.push(planar.triangle_region[ti]);
         }
     }
     // Cut faces: side faces standing on a cut edge, in layers above the cut's depth.
@@ -215,6 +210,7 @@ pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, mut cuts: Vec<Cut>, options
         elements,
         element_layer,
         element_triangle,
+        element_region,
         layer_fractions: fractions,
         planar,
         cuts,

@@ -1,6 +1,8 @@
-//! The layered cornea mesh: in-plane triangulation with the cuts as constraints, extrusion into wedges
-//! between the anterior and posterior surfaces, and the cuts opened by node duplication.
+//! The layered cornea mesh (with a scleral shell beyond the limbus where the eye has one): in-plane
+//! triangulation with the cuts as constraints, extrusion into wedges between the anterior and posterior
+//! surfaces, and the cuts opened by node duplication.
 
+mod domain;
 mod extrude;
 mod open;
 pub mod planar;
@@ -8,6 +10,7 @@ mod quality;
 pub mod vtk;
 pub mod wedge;
 
+pub use domain::{Domain, Region, ShellDomain};
 pub use extrude::{MIN_LAYER_FRACTION, interface_depth, layer_fractions};
 pub use planar::{CutEdge, PlanarMesh, SizeField};
 pub use quality::QualityReport;
@@ -133,6 +136,8 @@ pub struct Mesh {
     pub element_layer: Vec<usize>,
     /// Planar triangle of each element.
     pub element_triangle: Vec<usize>,
+    /// Tissue of each element.
+    pub element_region: Vec<Region>,
     /// Interfaces between layers as fractions of the thickness, 0 and 1 included.
     pub layer_fractions: Vec<f64>,
     pub planar: PlanarMesh,
@@ -184,7 +189,18 @@ impl Mesh {
             })
             .unwrap_or(0)
     }
-    /// Side faces on the limbus.
+    /// Whether node `v` lies on the cornea (inside or on the limbus): what the optics measure.
+    pub fn is_corneal(&self, v: usize) -> bool {
+        let p = self.node_info[v].planar;
+        p[0].hypot(p[1]) <= self.planar.radius_mm + 1e-9
+    }
+
+    /// Whether the mesh goes on past the limbus into a scleral shell.
+    pub fn has_shell(&self) -> bool {
+        self.planar.domain.shell.is_some()
+    }
+
+    /// Side faces on the outer edge: the limbus, or the scleral shell's far edge.
     pub fn limbal_faces(&self) -> Vec<FaceRef> {
         let mut out = Vec::new();
         for e in 0..self.element_count() {
@@ -198,7 +214,7 @@ impl Mesh {
         }
         out
     }
-    /// Nodes on the limbal face (for the boundary condition).
+    /// Nodes on the outer edge's faces (for the boundary condition).
     pub fn limbal_nodes(&self) -> Vec<usize> {
         let mut v: Vec<usize> = self.limbal_faces().iter().flat_map(|&f| self.face_nodes(f)).collect();
         v.sort_unstable();
@@ -239,6 +255,19 @@ impl Mesh {
     }
 }
 
+/// The scleral shell's largest in-plane edge as a multiple of the cornea's far size. The shell carries
+/// membrane stress that varies slowly away from the limbus, so its elements may be large; the limit is the
+/// faceting of flat-faced linear wedges on the curved wall (a uniform sphere inflates within 4.3 % of
+/// Lame's solution at 5 times, 7.6 % at 8 times; quadratic wedges, curved, within 0.05 % and 0.2 %:
+/// `tests/sclera.rs`). The surgical effect is insensitive to it: paired arcs at 7 mm on the preview mesh
+/// give 1.894, 1.882 and 1.848 D at 3, 4 and 8 times.
+pub fn shell_size_factor(order: ElementOrder) -> f64 {
+    match order {
+        ElementOrder::Linear => 5.0,
+        ElementOrder::Quadratic => 8.0,
+    }
+}
+
 /// Build the mesh of an eye with a plan's cuts opened.
 pub fn build(eye: &Eye, plan: &Plan, options: &MeshOptions) -> Result<Mesh, MeshError> {
     let cuts = cuts_for(plan, eye)?;
@@ -250,7 +279,19 @@ pub fn build_with_cuts(eye: &Eye, cuts: Vec<Cut>, options: &MeshOptions) -> Resu
     if options.base_layers < 2 || options.base_layers > 40 {
         return Err(MeshError::Options(format!("base_layers {} must lie in 2..=40", options.base_layers)));
     }
-    let planar = planar::triangulate(eye.limbus_radius_mm(), &cuts, &options.size_field())?;
+    let size = options.size_field();
+    let domain = match eye.shell() {
+        None => Domain::disk(eye.limbus_radius_mm()),
+        Some(g) => Domain {
+            limbus_mm: eye.limbus_radius_mm(),
+            shell: Some(ShellDomain {
+                zone_mm: g.zone_radius_mm(),
+                outer_mm: g.outer_radius_mm(),
+                max_size_mm: shell_size_factor(options.order) * size.far_mm,
+            }),
+        },
+    };
+    let planar = planar::triangulate(&domain, &cuts, &size)?;
     let mut mesh = extrude::extrude(eye, planar, cuts, options);
     mesh.duplicated_nodes = open::open_cuts(&mut mesh);
     let inverted = quality::inverted_list(&mesh);

@@ -4,6 +4,7 @@
 use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation};
 
 use super::MeshError;
+use super::domain::{Domain, Region};
 use crate::plan::{Cut, point_segment_distance, point_segment_distance_squared, segments_intersect};
 
 /// Target sizes of the in-plane mesh (mm).
@@ -29,13 +30,18 @@ impl PlanarMesh {
 impl SizeField {
     /// The target edge length at `p`, for the cut polylines `cuts` (with their bounding boxes) and tips.
     fn at(&self, p: [f64; 2], cuts: &[(Vec<[f64; 2]>, [f64; 4])], tips: &[[f64; 2]]) -> f64 {
+        self.at_with_far(p, cuts, tips, self.far_mm)
+    }
+
+    /// `at` with the size far from cuts `far` (the shell's, which grows away from the limbus).
+    fn at_with_far(&self, p: [f64; 2], cuts: &[(Vec<[f64; 2]>, [f64; 4])], tips: &[[f64; 2]], far: f64) -> f64 {
         // Sizes grow with distance (growth >= 0), so the nearest cut and tip decide: compare squared
         // distances and take one root each (the size field is evaluated for every refined triangle, in
         // every refinement pass). Only the nearest segment counts, and only within `reach` (farther, the
         // size is `far_mm` anyway): a cut whose bounding box lies beyond the nearest segment so far, or
         // beyond the reach, cannot change the minimum, so its segments are not visited. The result is
         // the same to the bit as visiting them all.
-        let reach = (self.far_mm - self.cut_mm) / self.growth;
+        let reach = (far - self.cut_mm) / self.growth;
         let mut cut_d2 = if reach <= 0.0 {
             0.0
         } else if reach.is_finite() {
@@ -54,7 +60,7 @@ impl SizeField {
             }
         }
         let tip_d2 = tips.iter().map(|t| (p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)).fold(f64::INFINITY, f64::min);
-        let mut h = self.far_mm;
+        let mut h = far;
         if cut_d2.is_finite() {
             h = h.min(self.cut_mm + self.growth * cut_d2.sqrt());
         }
@@ -90,12 +96,18 @@ pub struct PlanarMesh {
     pub points: Vec<[f64; 2]>,
     pub triangles: Vec<[usize; 3]>,
     pub cut_edges: Vec<CutEdge>,
-    /// Points on the limbus circle.
+    /// Points on the outer circle (the limbus, or the shell's far edge).
     pub on_boundary: Vec<bool>,
-    /// Edges on the limbus (vertex pairs, smaller first). Two limbal vertices can also be joined by an
-    /// interior chord, so edges are recorded, not inferred from their ends.
+    /// Edges on the outer circle (vertex pairs, smaller first). Two boundary vertices can also be joined
+    /// by an interior chord, so edges are recorded, not inferred from their ends.
     pub boundary_edges: std::collections::HashSet<(usize, usize)>,
+    /// Edges on the interior circles of a shell domain (limbus, end of the limbal zone), with the radius.
+    pub ring_edges: std::collections::HashMap<(usize, usize), f64>,
+    /// Region of each triangle.
+    pub triangle_region: Vec<Region>,
+    /// The limbus radius (mm).
     pub radius_mm: f64,
+    pub domain: Domain,
 }
 
 /// Split every cut's sampled polyline where it meets another cut, so constraints only meet at vertices.
@@ -291,15 +303,16 @@ fn graded_samples(path: &crate::plan::CutPath, size: &SizeField) -> Vec<[f64; 2]
     out
 }
 
-/// Build the planar mesh of the disk of `radius_mm` with `cuts` as constraints.
-pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<PlanarMesh, MeshError> {
+/// Build the planar mesh of `domain` with `cuts` as constraints.
+pub fn triangulate(domain: &Domain, cuts: &[Cut], size: &SizeField) -> Result<PlanarMesh, MeshError> {
+    let radius_mm = domain.outer_mm();
     let mut cdt: ConstrainedDelaunayTriangulation<Point2<f64>> = ConstrainedDelaunayTriangulation::new();
     let insert = |cdt: &mut ConstrainedDelaunayTriangulation<Point2<f64>>, p: [f64; 2]| {
         cdt.insert(Point2::new(p[0], p[1]))
             .map_err(|e| MeshError::Triangulation(format!("inserting ({:.4}, {:.4}): {e:?}", p[0], p[1])))
     };
-    // The limbus circle.
-    let n_boundary = ((std::f64::consts::TAU * radius_mm / size.far_mm).ceil() as usize).max(24);
+    // The outer circle.
+    let n_boundary = ((std::f64::consts::TAU * radius_mm / domain.far_at(size, radius_mm)).ceil() as usize).max(24);
     let boundary: Vec<_> = (0..n_boundary)
         .map(|k| {
             let a = std::f64::consts::TAU * k as f64 / n_boundary as f64;
@@ -314,6 +327,20 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
     // Cuts, split where they cross each other.
     let mut paths: Vec<Vec<[f64; 2]>> = cuts.iter().map(|c| graded_samples(&c.path, size)).collect();
     snap_near_tips(&mut paths, 0.6 * size.tip_mm);
+    // A shell's interior circles are closed polylines split where cuts cross them, like cuts among
+    // themselves, so a cut may run from the cornea into the limbal zone.
+    let ring_radii: Vec<f64> = domain.shell.map(|s| vec![domain.limbus_mm, s.zone_mm]).unwrap_or_default();
+    for &r in &ring_radii {
+        let n = ((std::f64::consts::TAU * r / domain.far_at(size, r)).ceil() as usize).max(24);
+        paths.push(
+            (0..=n)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * (k % n) as f64 / n as f64;
+                    [r * a.cos(), r * a.sin()]
+                })
+                .collect(),
+        );
+    }
     split_at_crossings(&mut paths, 0.6 * size.tip_mm);
     snap_coincident(&mut paths);
     let tips: Vec<[f64; 2]> = cuts.iter().flat_map(|c| c.path.ends()).collect();
@@ -325,9 +352,9 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
             }
             let added = cdt.try_add_constraint(w[0], w[1]);
             if added.is_empty() && !cdt.exists_constraint(w[0], w[1]) {
+                let what = if ci < cuts.len() { format!("cut {}", ci + 1) } else { "the limbal circle".to_string() };
                 return Err(MeshError::Triangulation(format!(
-                    "cut {} could not be inserted as a constraint near ({:.3}, {:.3})",
-                    ci + 1,
+                    "{what} could not be inserted as a constraint near ({:.3}, {:.3})",
                     cdt.vertex(w[0]).position().x,
                     cdt.vertex(w[0]).position().y
                 )));
@@ -337,21 +364,25 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
     // Refine: quality first, then the size field by inserting centroids of oversized triangles, repeated
     // until every triangle is within 1.5x of the local target size.
     let min_area = 1e-3 * size.tip_mm * size.tip_mm;
+    let max_far = domain.shell.map_or(size.far_mm, |s| s.max_size_mm.max(size.far_mm));
     let params = || {
         RefinementParameters::<f64>::new()
             .with_angle_limit(AngleLimit::from_deg(25.0))
             .with_min_required_area(min_area)
-            .with_max_allowed_area(0.433 * size.far_mm * size.far_mm)
+            .with_max_allowed_area(0.433 * max_far * max_far)
             .with_max_additional_vertices(400_000)
     };
     let mut result = cdt.refine(params());
-    let bounded: Vec<_> = paths.iter().map(|p| with_bounds(p)).collect();
+    let bounded: Vec<_> = paths[..cuts.len()].iter().map(|p| with_bounds(p)).collect();
     for _pass in 0..30 {
         let mut add = Vec::new();
         for f in cdt.inner_faces() {
             let p = f.positions();
             let c = [(p[0].x + p[1].x + p[2].x) / 3.0, (p[0].y + p[1].y + p[2].y) / 3.0];
-            let h = size.at(c, &bounded, &tips);
+            let h = match domain.shell {
+                None => size.at(c, &bounded, &tips),
+                Some(_) => size.at_with_far(c, &bounded, &tips, domain.far_at(size, c[0].hypot(c[1]))),
+            };
             let area = 0.5 * ((p[1].x - p[0].x) * (p[2].y - p[0].y) - (p[2].x - p[0].x) * (p[1].y - p[0].y)).abs();
             if area > 1.5 * 0.433 * h * h {
                 add.push(c);
@@ -377,6 +408,7 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
         points.push([p.x, p.y]);
     }
     let mut cut_edges = Vec::new();
+    let mut ring_edges = std::collections::HashMap::new();
     let mut segment_owner: Vec<(usize, [f64; 2], [f64; 2])> = Vec::new();
     for (ci, pts) in paths.iter().enumerate() {
         for w in pts.windows(2) {
@@ -393,6 +425,9 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
         let mid = [0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])];
         let owner = segment_owner.iter().find(|(_, s0, s1)| point_segment_distance(mid, *s0, *s1) < 1e-7);
         match owner {
+            Some(&(ring, _, _)) if ring >= cuts.len() => {
+                ring_edges.insert((ia.min(ib), ia.max(ib)), ring_radii[ring - cuts.len()]);
+            }
             Some(&(cut, _, _)) => {
                 let arc_radius = match cuts[cut].path {
                     crate::plan::CutPath::Arc { radius, .. } => Some(radius),
@@ -444,6 +479,14 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
             onto_circle(&mut points, v, radius_mm);
         }
     }
+    for (&(a, b), &radius) in &ring_edges {
+        for v in [a, b] {
+            let off = (points[v][0].hypot(points[v][1]) - radius).abs();
+            if off > 1e-12 && off < 0.05 {
+                onto_circle(&mut points, v, radius);
+            }
+        }
+    }
     // Refinement splits arc chords at their midpoints; those vertices go back onto the arc (a move of
     // h^2 / 8R, a micrometre or two). A vertex further off the circle is a point where another cut meets
     // the arc and stays where it is.
@@ -457,7 +500,24 @@ pub fn triangulate(radius_mm: f64, cuts: &[Cut], size: &SizeField) -> Result<Pla
             }
         }
     }
-    Ok(PlanarMesh { points, triangles, cut_edges, on_boundary, boundary_edges, radius_mm })
+    let triangle_region = triangles
+        .iter()
+        .map(|t| {
+            let c = [0, 1].map(|k| (points[t[0]][k] + points[t[1]][k] + points[t[2]][k]) / 3.0);
+            domain.region_at(c[0].hypot(c[1]))
+        })
+        .collect();
+    Ok(PlanarMesh {
+        points,
+        triangles,
+        cut_edges,
+        on_boundary,
+        boundary_edges,
+        ring_edges,
+        triangle_region,
+        radius_mm: domain.limbus_mm,
+        domain: *domain,
+    })
 }
 
 #[cfg(test)]

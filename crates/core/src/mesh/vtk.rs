@@ -85,6 +85,8 @@ pub fn to_vtu(mesh: &Mesh, fields: &[Field<'_>]) -> String {
     }
     out.push_str("      </PointData>\n      <CellData>\n");
     write_array(&mut out, "layer", 1, mesh.element_layer.iter().map(|&l| l as f64));
+    // 0 cornea, 1 limbus, 2 sclera (`Region::index`).
+    write_array(&mut out, "region", 1, mesh.element_region.iter().map(|r| r.index() as f64));
     for f in fields {
         if let Field::CellScalar(name, v) = f {
             write_array(&mut out, name, 1, v.iter().copied());

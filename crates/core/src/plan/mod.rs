@@ -362,7 +362,16 @@ pub struct IncisionError {
 /// Validate every incision against the eye and turn the plan into cuts.
 pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
     let mut cuts = Vec::new();
-    let r_max = eye.limbus_radius_mm() - LIMBUS_MARGIN_MM;
+    // With a scleral shell a cut may run on into the limbal zone, a short way into the sclera; without
+    // one it stays inside the supported limbus.
+    let (r_max, limit) = match eye.shell() {
+        Some(g) => (
+            g.zone_radius_mm() - LIMBUS_MARGIN_MM,
+            format!("within the limbal zone, {LIMBUS_MARGIN_MM} mm short of its end (r <= "),
+        ),
+        None => (eye.limbus_radius_mm() - LIMBUS_MARGIN_MM, format!("{LIMBUS_MARGIN_MM} mm inside the limbus (r <= ")),
+    };
+    let rl = eye.limbus_radius_mm();
     for (index, inc) in plan.incisions.iter().enumerate() {
         let err = |message: String| IncisionError { index, kind: inc.kind_name(), message };
         let paths = inc.paths().map_err(err)?;
@@ -374,7 +383,7 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
             let r = far[0].hypot(far[1]);
             if r > r_max + 1e-9 {
                 return Err(err(format!(
-                    "reaches r = {} mm at ({}, {}); it must stay {LIMBUS_MARGIN_MM} mm inside the limbus (r <= {r_max:.2} mm)",
+                    "reaches r = {} mm at ({}, {}); it must stay {limit}{r_max:.2} mm)",
                     fixed(r, 2),
                     fixed(far[0], 2),
                     fixed(far[1], 2)
@@ -385,7 +394,8 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
                 return Err(err(format!("the cut is {length:.3} mm long; it must be at least 0.1 mm")));
             }
             for p in &path.sample(0.05) {
-                thinnest = thinnest.min(eye.posterior_below(p[0], p[1]).1);
+                let t = if p[0].hypot(p[1]) > rl { eye.thickness_at(*p) } else { eye.posterior_below(p[0], p[1]).1 };
+                thinnest = thinnest.min(t);
             }
             let closest = path.min_distance_to_origin();
             if closest < MIN_APEX_DISTANCE_MM {

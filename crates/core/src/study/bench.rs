@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use crate::cornea::Eye;
+use crate::cornea::{Boundary, Eye};
 use crate::fem::{self, FillOrdering, State};
 use crate::mesh::{self, ElementOrder, MeshOptions, Resolution};
 use crate::plan::Preset;
@@ -159,6 +159,14 @@ pub fn run(runs: usize, standard: bool, mut report: impl FnMut(&BenchRow)) -> Re
     for (name, rows) in stage_rows(&stages) {
         push(&format!("  stage: {name}"), runs, (r.0, rows.0, rows.1));
     }
+    // The corneo-scleral model beside the hinged one, same plan and mesh resolution.
+    let mut sclera = eye.clone();
+    sclera.boundary = Boundary::Sclera;
+    push(
+        "simulate: RK4, preview (linear), on the sclera",
+        runs,
+        time_runs(runs, || simulate(&sclera, &rk4, &preview, None).map(|o| o.unknowns).map_err(|e| e.to_string()))?,
+    );
     if standard {
         let m = mesh::build(&eye, &rk4, &opts).map_err(|e| e.to_string())?;
         for ordering in [FillOrdering::NestedDissection, FillOrdering::Amd] {
@@ -178,6 +186,13 @@ pub fn run(runs: usize, standard: bool, mut report: impl FnMut(&BenchRow)) -> Re
             "simulate: RK4, standard (quadratic), both inflations + map",
             runs,
             time_runs(runs, || simulate(&eye, &rk4, &standard, None).map(|o| o.unknowns).map_err(|e| e.to_string()))?,
+        );
+        push(
+            "simulate: RK4, standard (quadratic), on the sclera",
+            runs,
+            time_runs(runs, || {
+                simulate(&sclera, &rk4, &standard, None).map(|o| o.unknowns).map_err(|e| e.to_string())
+            })?,
         );
     }
     Ok(rows)

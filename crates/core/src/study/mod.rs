@@ -16,8 +16,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::cornea::Surface;
-use crate::cornea::{Anterior, Eye};
-use crate::fem::material::LinearElastic;
+use crate::cornea::{Anterior, Boundary, Eye};
 use crate::fem::{self, DofMap, ElementMatrices, FemError, FillOrdering, Par, Solution, State};
 use crate::mesh::{self, ElementOrder, Mesh, MeshError, MeshOptions, QualityReport, Resolution};
 use crate::optics::DeformedSurface;
@@ -105,6 +104,8 @@ pub struct ComputedFrom {
     pub plan: String,
     pub resolution: Resolution,
     pub element_order: ElementOrder,
+    /// What carries the cornea's edge.
+    pub boundary: Boundary,
     pub ordering: FillOrdering,
     /// Radius (mm) of the moving-least-squares fit that smooths the deformed surface.
     pub surface_fit_radius_mm: f64,
@@ -121,7 +122,14 @@ pub struct Solvers {
 
 impl ComputedFrom {
     pub fn label(&self) -> String {
-        format!("{} | {} | {:?} mesh, {:?} wedges", self.patient, self.plan, self.resolution, self.element_order)
+        let support = match self.boundary {
+            Boundary::Sclera => "on the scleral shell".to_string(),
+            b => format!("{} limbus", b.name()),
+        };
+        format!(
+            "{} | {} | {:?} mesh, {:?} wedges, {support}",
+            self.patient, self.plan, self.resolution, self.element_order
+        )
     }
 }
 
@@ -240,11 +248,8 @@ pub fn simulate_reusing(
         // Each element integrated once for both pipelines, where the matrices are small enough to hold.
         let t = Instant::now();
         let integrated = if ElementMatrices::bytes(&mesh) <= SHARED_ELEMENT_MATRICES_MAX_BYTES {
-            let (e, nu) = fem::elastic_constants(eye).map_err(fem_err(State::Intact))?;
-            Some(
-                ElementMatrices::new_reusing(&mesh, &LinearElastic::new(e, nu), reuse.as_mut())
-                    .map_err(fem_err(State::Intact))?,
-            )
+            let materials = fem::materials(eye).map_err(fem_err(State::Intact))?;
+            Some(ElementMatrices::new_reusing(&mesh, &materials, reuse.as_mut()).map_err(fem_err(State::Intact))?)
         } else {
             None
         };
@@ -283,7 +288,9 @@ pub fn simulate_reusing(
         ElementOrder::Quadratic => 0.75,
         ElementOrder::Linear => 3.0 * options.mesh.size_field().far_mm,
     });
-    let anterior_nodes: Vec<usize> = (0..mesh.nodes.len()).filter(|&v| mesh.node_info[v].fraction == 0.0).collect();
+    // The optics are the cornea's: a scleral shell's anterior nodes are not part of the fitted surface.
+    let anterior_nodes: Vec<usize> =
+        (0..mesh.nodes.len()).filter(|&v| mesh.node_info[v].fraction == 0.0 && mesh.is_corneal(v)).collect();
     let points: Vec<[f64; 2]> = anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
     let displacements =
         |s: &Solution| -> Vec<[f64; 3]> { anterior_nodes.iter().map(|&v| s.displacements[v]).collect() };
@@ -355,8 +362,12 @@ pub fn simulate_reusing(
     };
     let t3 = Instant::now();
     let apex = mesh.apex_node();
-    let max_displacement_mm =
-        incised.displacements.iter().map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt()).fold(0.0, f64::max);
+    // The cornea's numbers: a scleral shell's nodes and elements are left out.
+    let max_displacement_mm = (0..mesh.nodes.len())
+        .filter(|&v| mesh.is_corneal(v))
+        .map(|v| incised.displacements[v])
+        .map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt())
+        .fold(0.0, f64::max);
     let quality = mesh.quality();
     let outcome = Outcome {
         computed_from: ComputedFrom {
@@ -365,6 +376,7 @@ pub fn simulate_reusing(
             plan: plan.describe(),
             resolution: options.mesh.resolution,
             element_order: options.mesh.order,
+            boundary: eye.boundary,
             ordering: incised.ordering,
             surface_fit_radius_mm: fit_radius,
             solver: Solvers { intact: intact.method, incised: incised.method },
@@ -384,7 +396,12 @@ pub fn simulate_reusing(
         apex_displacement_mm: incised.displacements[apex],
         induced_tilt_deg: tilt[0].hypot(tilt[1]).atan().to_degrees(),
         max_displacement_mm,
-        max_principal_stress_mpa: stress.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        max_principal_stress_mpa: stress
+            .iter()
+            .zip(&mesh.element_region)
+            .filter(|(_, r)| **r == mesh::Region::Cornea)
+            .map(|(s, _)| *s)
+            .fold(f64::NEG_INFINITY, f64::max),
         unknowns: incised.unknowns,
         relative_residual: intact.relative_residual.max(incised.relative_residual),
         timings_s: Timings {

@@ -1,0 +1,265 @@
+//! The corneo-scleral model (boundary "sclera"): one conforming wall from the cornea into a scleral shell,
+//! checked against the Lame solution of a pressurised sphere, for the clinical trends of limbal relaxing
+//! incisions, and for its bad input.
+
+use std::path::Path;
+
+use keratoplan_core::cornea::{AnteriorShape, Conic, Surface};
+use keratoplan_core::cornea::{Boundary, Eye, Posterior, ScleraShell, parse_patient};
+use keratoplan_core::fem::{FillOrdering, State, inflate};
+use keratoplan_core::mesh::{ElementOrder, MeshOptions, Region, Resolution, build};
+use keratoplan_core::plan::{Depth, Incision, Plan, cuts_for};
+use keratoplan_core::study::{Outcome, SimulationOptions, simulate};
+
+fn on_sclera() -> Eye {
+    let mut eye = Eye::default_eye();
+    eye.boundary = Boundary::Sclera;
+    eye
+}
+
+fn paired_arcs(diameter_mm: f64) -> Plan {
+    Plan {
+        name: format!("paired 80 deg arcs at {diameter_mm} mm"),
+        incisions: vec![Incision::Arcuate {
+            optical_zone_mm: diameter_mm,
+            arc_deg: 80.0,
+            axis_deg: 90.0,
+            paired: true,
+            depth: Depth::fraction(0.9),
+        }],
+    }
+}
+
+fn rk4(optical_zone_mm: f64) -> Plan {
+    Plan {
+        name: format!("RK 4, {optical_zone_mm} mm zone"),
+        incisions: vec![Incision::Radial {
+            count: 4,
+            optical_zone_mm,
+            outer_diameter_mm: Some(9.0),
+            length_mm: None,
+            axis_deg: 0.0,
+            depth: Depth::fraction(0.9),
+        }],
+    }
+}
+
+fn preview(eye: &Eye, plan: &Plan) -> Outcome {
+    let out = simulate(eye, plan, &SimulationOptions::new(Resolution::Preview), None)
+        .unwrap_or_else(|e| panic!("{}: {e}", plan.name));
+    assert!(out.relative_residual < 1e-8, "{}: residual {:e}", plan.name, out.relative_residual);
+    out
+}
+
+/// The wall is one mesh: cornea, limbus and sclera elements meet on shared nodes at the limbus and at the
+/// zone's end (no node is duplicated there), each region has elements, every element has a positive
+/// volume, and the far edge lies at the shell's extent.
+#[test]
+fn cornea_limbus_and_sclera_are_one_conforming_mesh() {
+    let eye = on_sclera();
+    let mesh = build(&eye, &paired_arcs(7.0), &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic))
+        .expect("the corneo-scleral mesh");
+    assert_eq!(mesh.quality().inverted_elements, 0);
+    let mut region_nodes =
+        [vec![false; mesh.nodes.len()], vec![false; mesh.nodes.len()], vec![false; mesh.nodes.len()]];
+    for e in 0..mesh.element_count() {
+        for &v in mesh.element(e) {
+            region_nodes[mesh.element_region[e].index()][v] = true;
+        }
+    }
+    for r in Region::ALL {
+        assert!(mesh.element_region.contains(&r), "no {} elements", r.name());
+    }
+    let shared = |a: Region, b: Region| {
+        (0..mesh.nodes.len()).filter(|&v| region_nodes[a.index()][v] && region_nodes[b.index()][v]).count()
+    };
+    let (cl, ls) = (shared(Region::Cornea, Region::Limbus), shared(Region::Limbus, Region::Sclera));
+    println!("{} elements; nodes shared by cornea and limbus {cl}, by limbus and sclera {ls}", mesh.element_count());
+    assert!(cl > 100 && ls > 100, "the regions do not share their interfaces: {cl}, {ls}");
+    assert_eq!(shared(Region::Cornea, Region::Sclera), 0, "cornea and sclera meet only through the limbus");
+    // Nodes of the limbal ring sit on the cornea's own surfaces (the shell starts exactly where it ends).
+    let rl = eye.limbus_radius_mm();
+    for (v, info) in mesh.node_info.iter().enumerate() {
+        let r = info.planar[0].hypot(info.planar[1]);
+        if (r - rl).abs() < 1e-9 && info.fraction == 0.0 {
+            let want = eye.anterior.point(info.planar[0], info.planar[1]);
+            let got = mesh.nodes[v];
+            assert!((0..3).all(|k| (got[k] - want[k]).abs() < 1e-9), "limbal node {v} off the cornea");
+        }
+    }
+    // The far edge: 30 deg past the equator on the 12 mm sphere (its centre 13 mm behind the apex).
+    let geometry = eye.shell().expect("a shell");
+    let centre = geometry.centre();
+    for v in mesh.limbal_nodes().into_iter().filter(|&v| mesh.node_info[v].fraction == 0.0) {
+        let x = mesh.nodes[v];
+        let polar = x[0].hypot(x[1]).atan2(x[2] - centre[2]).to_degrees();
+        // (The limbal zone's blend shifts the rest of the shell by a fraction of a degree from the sphere
+        // through the limbus.)
+        assert!((polar - eye.sclera.extent_deg).abs() < 1.0, "far-edge node at {polar} deg");
+    }
+}
+
+/// A spherical cornea with the sclera's radius and thickness and one material throughout is a sphere
+/// cap cut at 120 deg whose edge slides on its rays: under the IOP it expands as Lame's thick sphere,
+/// u(b) = p a^3 b 3 (1 - nu) / (2 E (b^3 - a^3)), at every anterior node, radially.
+#[test]
+fn a_uniform_corneo_scleral_sphere_inflates_as_lame_says() {
+    let mut eye = on_sclera();
+    eye.anterior.shape = AnteriorShape::Conic(Conic::new(12.0, 0.0));
+    eye.posterior = Posterior::ThicknessProfile { central_mm: 0.8, peripheral_mm: 0.8 };
+    eye.sclera = ScleraShell {
+        thickness_limbus_mm: 0.8,
+        thickness_equator_mm: 0.8,
+        young_mpa: 3.0,
+        poisson: 0.45,
+        limbus_young_mpa: 3.0,
+        limbus_poisson: 0.45,
+        ..ScleraShell::default()
+    };
+    let (b, a, nu, e, p) = (12.0, 11.2, 0.45, 3.0, eye.iop_mpa());
+    let lame = p * a * a * a * b * 1.5 * (1.0 - nu) / (e * (b * b * b - a * a * a));
+    for order in [ElementOrder::Quadratic, ElementOrder::Linear] {
+        let mesh = build(
+            &eye,
+            &Plan { name: "intact".into(), incisions: vec![] },
+            &MeshOptions::new(Resolution::Preview, order),
+        )
+        .expect("mesh");
+        let s = inflate(&mesh, &eye, State::Intact, FillOrdering::Auto).expect("solves");
+        assert!(s.relative_residual < 1e-8);
+        let centre = eye.shell().expect("shell").centre();
+        let mut worst = 0.0f64;
+        for (v, info) in mesh.node_info.iter().enumerate() {
+            if info.fraction != 0.0 {
+                continue;
+            }
+            let x = mesh.nodes[v];
+            let ray = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
+            let len = (ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]).sqrt();
+            let u = s.displacements[v];
+            let radial = (u[0] * ray[0] + u[1] * ray[1] + u[2] * ray[2]) / len;
+            let off = ((u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) - radial * radial).max(0.0).sqrt();
+            worst = worst.max((radial - lame).abs().max(off));
+        }
+        println!(
+            "{order:?}: Lame {:.4} um, worst deviation {:.4} um ({:.3} %)",
+            lame * 1e3,
+            worst * 1e3,
+            100.0 * worst / lame
+        );
+        let tolerance = match order {
+            ElementOrder::Quadratic => 0.003,
+            // Flat-faced wedges on a wall of 12 mm radius, 2 mm wide on the shell (`mesh::shell_size_factor`).
+            ElementOrder::Linear => 0.05,
+        };
+        assert!(worst < tolerance * lame, "{order:?}: {:.3} % from Lame", 100.0 * worst / lame);
+    }
+}
+
+/// Limbal relaxing incisions on the scleral shell (the planner's preview): paired arcs flatten their
+/// meridian and steepen the one 90 deg away about 1:1 at 7 mm, and the same arcs do less the nearer they
+/// lie to the limbus, less than 0.6 times at 11 mm what they do at 8 mm (the hinge: about the same at
+/// every diameter). RK keeps its optical-zone trend. Not asserted, because this model does not show it:
+/// the fall is not steepest in the last millimetre, and from 9-10 mm on the incised meridian no longer
+/// flattens (the coupling ratio falls below 0); docs/validation.md has both boundaries' numbers.
+#[test]
+fn limbal_relaxing_incisions_fall_off_towards_the_limbus_on_the_sclera() {
+    let sclera = on_sclera();
+    let hinged = Eye::default_eye();
+    let mut cylinder = Vec::new();
+    for d in [7.0, 8.0, 9.0, 10.0, 11.0] {
+        let s = preview(&sclera, &paired_arcs(d));
+        let h = preview(&hinged, &paired_arcs(d));
+        let ratio = |o: &Outcome| o.coupling_ratio.map_or("-".into(), |c| format!("{c:.2}"));
+        println!(
+            "arcs at {d:>4} mm: sclera cylinder {:.3} D, coupling {}, flattening {:+.3} D | hinged {:.3} D, coupling {}",
+            s.induced_cylinder_d,
+            ratio(&s),
+            s.keratometric_change_d.vertical,
+            h.induced_cylinder_d,
+            ratio(&h)
+        );
+        if d == 7.0 {
+            let c = s.coupling_ratio.expect("a coupling ratio");
+            assert!((0.7..1.3).contains(&c), "coupling ratio {c:.2} at 7 mm");
+            assert!(s.keratometric_change_d.vertical < -0.5 && s.keratometric_change_d.horizontal > 0.5);
+        }
+        cylinder.push(s.induced_cylinder_d);
+    }
+    assert!(cylinder.windows(2).all(|w| w[1] < w[0]), "the effect must fall off towards the limbus: {cylinder:?}");
+    assert!(
+        cylinder[4] < 0.6 * cylinder[1],
+        "arcs at 11 mm do {:.2} D against {:.2} D at 8 mm",
+        cylinder[4],
+        cylinder[1]
+    );
+    let oz: Vec<f64> = [3.0, 4.0, 5.0].iter().map(|&z| preview(&sclera, &rk4(z)).central_change_d).collect();
+    assert!(oz[0] < oz[1] && oz[1] < oz[2] && oz[2] < 0.0, "a larger optical zone must flatten less: {oz:?}");
+}
+
+fn patient_error(text: &str) -> String {
+    match parse_patient("patient.json", text, Path::new(".")) {
+        Ok(_) => panic!("accepted bad patient file:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_scleral_parameters_name_file_field_and_reason() {
+    let msg = patient_error("{\"version\": 1, \"boundary\": \"sclera\",\n \"sclera\": {\"radius_mm\": 6.0}}");
+    assert!(msg.contains("patient.json:2:") && msg.contains("sclera.radius_mm") && msg.contains("9..16"), "{msg}");
+    let msg = patient_error("{\"version\": 1,\n \"sclera\": {\n  \"extent_deg\": 200}}");
+    assert!(msg.contains("patient.json:3:") && msg.contains("sclera.extent_deg"), "{msg}");
+    let msg = patient_error("{\"version\": 1, \"sclera\": {\"young_mpa\": -2}}");
+    assert!(msg.contains("sclera.young_mpa") && msg.contains("Young's modulus"), "{msg}");
+    let msg = patient_error("{\"version\": 1,\n \"sclera\": {\"thickness_far_mm\": 0.5}}");
+    assert!(msg.contains("patient.json:2:") && msg.contains("thickness_far_mm"), "{msg}");
+    let msg = patient_error("{\"version\": 1, \"boundary\": \"scleral\"}");
+    assert!(msg.contains("scleral") && msg.contains("sclera"), "{msg}");
+    // A shell that ends too soon after its limbal zone on this small sphere and large limbus.
+    let msg = patient_error(
+        "{\"version\": 1, \"limbus_diameter_mm\": 14, \"sclera\": {\"radius_mm\": 9, \"limbus_zone_mm\": 3, \"extent_deg\": 75}}",
+    );
+    assert!(msg.contains("sclera.extent_deg") && msg.contains("past the limbal zone"), "{msg}");
+    // Good values are taken.
+    let eye = parse_patient(
+        "patient.json",
+        "{\"version\": 1, \"boundary\": \"sclera\", \"sclera\": {\"young_mpa\": 15, \"extent_deg\": 100}}",
+        Path::new("."),
+    )
+    .expect("a valid shell");
+    assert_eq!((eye.boundary, eye.sclera.young_mpa, eye.sclera.extent_deg), (Boundary::Sclera, 15.0, 100.0));
+    assert_eq!(eye.sclera.radius_mm, ScleraShell::default().radius_mm);
+}
+
+/// On the sclera a cut may run into the limbal zone (a limbal relaxing incision at 11.8 mm); beyond the
+/// zone it leaves the modelled tissue and is refused with where and why. The hinged cornea refuses it
+/// at its own limbus.
+#[test]
+fn cuts_may_reach_the_limbal_zone_and_no_further() {
+    let sclera = on_sclera();
+    let lri = paired_arcs(11.8);
+    let cuts = cuts_for(&lri, &sclera).expect("an arc in the limbal zone");
+    assert_eq!(cuts.len(), 2);
+    let out = preview(&sclera, &lri);
+    println!("arcs at 11.8 mm on the sclera: {:.3} D", out.induced_cylinder_d);
+    assert!(out.induced_cylinder_d > 0.02 && out.induced_cylinder_d < 1.0);
+    let err = cuts_for(&lri, &Eye::default_eye()).expect_err("outside the hinged cornea").to_string();
+    assert!(err.contains("inside the limbus") && err.contains("5.90"), "{err}");
+    let err = cuts_for(&paired_arcs(13.5), &sclera).expect_err("past the limbal zone").to_string();
+    assert!(err.contains("within the limbal zone") && err.contains("r <= 6.60"), "{err}");
+    // A radial cut crossing the limbus into the zone meshes: the limbal circle is split where it crosses.
+    let radial = Plan {
+        name: "radial into the limbus".into(),
+        incisions: vec![Incision::Radial {
+            count: 2,
+            optical_zone_mm: 8.0,
+            outer_diameter_mm: Some(12.6),
+            length_mm: None,
+            axis_deg: 45.0,
+            depth: Depth::fraction(0.5),
+        }],
+    };
+    let mesh = build(&sclera, &radial, &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
+    assert_eq!(mesh.quality().inverted_elements, 0);
+}
