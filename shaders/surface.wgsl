@@ -33,7 +33,10 @@ fn vs_main(v: VertexIn) -> VertexOut {
 fn fs_main(v: VertexOut) -> @location(0) vec4<f32> {
     let t = clamp((v.value - u.scale.x) / (u.scale.y - u.scale.x), 0.0, 0.999999);
     var base = textureSample(scale_texture, scale_sampler, vec2<f32>(t, 0.5)).rgb;
-    if (v.kind > 0.5) {
+    if (v.kind > 1.5) {
+        // The scleral shell: a neutral ivory, not a value of the map.
+        base = vec3<f32>(0.80, 0.78, 0.72);
+    } else if (v.kind > 0.5) {
         base = u.wall_colour.rgb;
     }
     let n = normalize(v.normal);

@@ -230,3 +230,32 @@ fn the_value_under_a_point_is_the_scene_s_field_there() {
     assert!(compared >= 20, "only {compared} points compared");
     assert_eq!(scene.value_at(20.0, 0.0), None, "off the cornea");
 }
+
+/// On the scleral shell the cornea is drawn as before and the shell around it in the neutral ivory, with
+/// the limbus marked: the pixel beyond the limbus has the shell's colour (shaded), and the shell gives no
+/// value under the pointer (its vertices are no part of the corneal map).
+#[test]
+fn the_scleral_shell_is_drawn_in_a_neutral_colour_outside_the_map() {
+    let gpu = gpu();
+    let mut eye = Eye::default_eye();
+    eye.boundary = keratoplan_core::cornea::Boundary::Sclera;
+    let plan = Preset::Rk4.plan();
+    let outcome = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)
+        .expect("simulates");
+    let scene = Scene::new(&outcome, &eye.anterior, &plan.name, View::Refraction, 15.0);
+    assert!(scene.vertices.iter().any(|v| v.kind > 1.5), "no shell vertices");
+    assert!(scene.value_at(2.0, 0.0).is_some(), "the cornea has values");
+    assert_eq!(scene.value_at(6.6, 0.0), None, "the shell has no value of the map");
+    assert!(scene.label.contains("sclera"), "the label names the boundary: {}", scene.label);
+    let renderer = Renderer::new(&gpu);
+    let (w, h) = (900, 600);
+    let cam = Camera::top(7.5);
+    let img = compose(&gpu, &renderer, &[&scene], &cam, w, h).expect("renders");
+    let layout = PictureLayout::new(w, h, 1);
+    let (pw, ph) = layout.panel_size();
+    let (px, py) = cam.top_pixel(0.0, 6.6, pw, ph);
+    let p = img.get_pixel(px as u32, py as u32 + layout.title_h).0;
+    // Ivory (0.80, 0.78, 0.72) shaded: red and green nearly equal, above blue, and not a map colour.
+    let (r, g, b) = (i32::from(p[0]), i32::from(p[1]), i32::from(p[2]));
+    assert!((r - g).abs() <= 12 && r > b && r - b < 60 && r > 80, "shell pixel {p:?}");
+}

@@ -997,3 +997,33 @@ fn a_polyline_released_on_its_start_is_a_closed_ring() {
 
 mod newcomer;
 mod study;
+
+#[test]
+fn the_limbus_choice_includes_the_sclera_and_a_patient_file_s_shell_is_kept() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let path = dir.path().join("shell.json");
+    let text =
+        r#"{"version": 1, "name": "shell", "boundary": "hinged", "sclera": {"young_mpa": 20, "extent_deg": 100}}"#;
+    std::fs::write(&path, text).expect("written");
+    let mut h = harness();
+    settle(&mut h, "start-up");
+    let mut settings = h.state().planner.settings.clone();
+    settings.patient_file = Some(path);
+    assert!(h.state_mut().planner.set_eye(settings));
+    settle(&mut h, "the patient with a shell");
+    h.get_by_label("Patient").click();
+    h.step();
+    h.get_by_label("sclera").click();
+    settle(&mut h, "on the sclera");
+    let app = h.state();
+    assert_eq!(app.planner.eye.boundary, keratoplan_core::cornea::Boundary::Sclera);
+    assert_eq!((app.planner.eye.sclera.young_mpa, app.planner.eye.sclera.extent_deg), (20.0, 100.0));
+    let outcome = app.planner.active_slot().outcome().expect("solved");
+    assert!(outcome.computed_from.eye.contains("sclera R 12 mm"), "{}", outcome.computed_from.eye);
+    assert!(outcome.fields.mesh.has_shell(), "the result was computed on the shell");
+    // The result says what carried the cornea, and the Plan page's eye line names the boundary.
+    h.get_by_label_contains("on the scleral shell");
+    h.get_by_label("Plan").click();
+    h.step();
+    h.get_by_label_contains("limbus sclera");
+}

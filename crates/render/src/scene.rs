@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use keratoplan_core::cornea::Anterior;
 use keratoplan_core::cornea::Surface;
+use keratoplan_core::mesh::Region;
 use keratoplan_core::optics::DeformedSurface;
 use keratoplan_core::optics::axial_curvature_of;
 use keratoplan_core::optics::{ColourScale, DiopterStep, axial_curvature, power_from_curvature, tangential_curvature};
@@ -164,15 +165,24 @@ impl Scene {
             })
         };
         let quadratic = mesh.order == keratoplan_core::mesh::ElementOrder::Quadratic;
-        for face in mesh.anterior_faces() {
-            let n = mesh.face_nodes(face);
-            let tris: Vec<[usize; 3]> = if quadratic {
-                // 6-node triangle (corners 0-2, mids 3-5 on edges 0-1, 1-2, 2-0) as four triangles.
+        // A scleral shell's anterior faces are drawn after the cornea's and the cut walls, in a neutral
+        // colour (kind 2) and outside `surface_indices`: the maps and the values under the pointer are the
+        // cornea's.
+        let mut shell_faces = Vec::new();
+        // A 6-node triangle (corners 0-2, mids 3-5 on edges 0-1, 1-2, 2-0) is drawn as four triangles.
+        let face_triangles = |n: &[usize]| -> Vec<[usize; 3]> {
+            if quadratic {
                 vec![[n[0], n[3], n[5]], [n[3], n[1], n[4]], [n[5], n[4], n[2]], [n[3], n[4], n[5]]]
             } else {
                 vec![[n[0], n[1], n[2]]]
-            };
-            for t in tris {
+            }
+        };
+        for face in mesh.anterior_faces() {
+            if mesh.element_region[face.element] != Region::Cornea {
+                shell_faces.push(face);
+                continue;
+            }
+            for t in face_triangles(&mesh.face_nodes(face)) {
                 for v in t {
                     triangles.push(index(v, 0.0, &mut keys));
                 }
@@ -184,6 +194,13 @@ impl Scene {
             for t in [[n[0], n[1], n[2]], [n[0], n[2], n[3]]] {
                 for v in t {
                     triangles.push(index(v, 1.0, &mut keys));
+                }
+            }
+        }
+        for face in shell_faces {
+            for t in face_triangles(&mesh.face_nodes(face)) {
+                for v in t {
+                    triangles.push(index(v, 2.0, &mut keys));
                 }
             }
         }
@@ -295,6 +312,10 @@ fn exaggerated(anterior: &Anterior, scale: f64, x: f64, y: f64, delta_mm: f64) -
     [x, y, -(anterior.sag(x, y).s + scale * delta_mm)]
 }
 
+/// The limbus ring's colour where a scleral shell is drawn (dark blue: apart from the cuts' near black and
+/// the meridians' grey).
+const LIMBUS_COLOUR: [f32; 3] = [0.1, 0.2, 0.55];
+
 fn overlay_lines(outcome: &Outcome, point: impl Fn(f64, f64) -> [f64; 3] + Sync) -> Vec<LineVertex> {
     let mesh = &outcome.fields.mesh;
     let mut out = Vec::new();
@@ -309,6 +330,17 @@ fn overlay_lines(outcome: &Outcome, point: impl Fn(f64, f64) -> [f64; 3] + Sync)
     };
     for cut in &mesh.cuts {
         polyline(&cut.path.sample(0.1), [0.05, 0.05, 0.05], &mut out);
+    }
+    if mesh.has_shell() {
+        // The limbus, where the cornea meets the drawn sclera.
+        let rl = mesh.planar.radius_mm;
+        let ring: Vec<[f64; 2]> = (0..=180)
+            .map(|k| {
+                let a = std::f64::consts::TAU * k as f64 / 180.0;
+                [rl * a.cos(), rl * a.sin()]
+            })
+            .collect();
+        polyline(&ring, LIMBUS_COLOUR, &mut out);
     }
     let r = mesh.planar.radius_mm * 0.98;
     // Meridians sampled densely so they follow the dome instead of cutting under it.
