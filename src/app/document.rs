@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use keratoplan_core::cornea::{Boundary, SchematicEye};
+use keratoplan_core::cornea::{Boundary, SchematicEye, ScleraShell};
 use keratoplan_core::error::Error;
 use keratoplan_core::mesh::Resolution;
 use keratoplan_core::plan::{Plan, load_plan, parse_plan, plan_to_json};
@@ -136,6 +136,10 @@ pub struct EyeSettings {
     pub poisson: f64,
     pub iop_mmhg: f64,
     pub boundary: Boundary,
+    /// The scleral shell, modelled when `boundary` is the sclera (an autosave from before it has the
+    /// default shell).
+    #[serde(default)]
+    pub sclera: ScleraShell,
 }
 
 impl Default for EyeSettings {
@@ -151,6 +155,7 @@ impl Default for EyeSettings {
             poisson,
             iop_mmhg: eye.iop_mmhg,
             boundary: eye.boundary,
+            sclera: eye.sclera,
         }
     }
 }

@@ -3,7 +3,10 @@
 
 use eframe::egui::{self, Color32, RichText};
 
-use keratoplan_core::cornea::{Boundary, IOP_MMHG_RANGE, POISSON_RANGE, SchematicEye, YOUNG_MPA_RANGE};
+use keratoplan_core::cornea::{
+    Boundary, EXTENT_RANGE_DEG, IOP_MMHG_RANGE, LIMBUS_ZONE_RANGE_MM, POISSON_RANGE, RADIUS_RANGE_MM, SchematicEye,
+    ScleraShell, THICKNESS_RANGE_MM, YOUNG_MPA_RANGE,
+};
 use keratoplan_core::mesh::Resolution;
 use keratoplan_core::optics::at_axis;
 use keratoplan_core::plan::{Depth, Incision, Preset};
@@ -93,6 +96,9 @@ pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Ve
         });
         ui.end_row();
     });
+    if s.boundary == Boundary::Sclera {
+        sclera_fields(ui, &mut s.sclera);
+    }
     if s != planner.settings {
         planner.set_eye(s);
     }
@@ -106,6 +112,32 @@ pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Ve
         }
     });
     planner.set_resolution(res);
+}
+
+/// The scleral shell's parameters, under the boundary choice while it is the sclera.
+fn sclera_fields(ui: &mut egui::Ui, sc: &mut ScleraShell) {
+    egui::CollapsingHeader::new("Scleral shell").default_open(true).show(ui, |ui| {
+        egui::Grid::new("sclera").num_columns(2).show(ui, |ui| {
+            let (e, nu) = (YOUNG_MPA_RANGE.0..=YOUNG_MPA_RANGE.1, POISSON_RANGE.0..=POISSON_RANGE.1);
+            let t = THICKNESS_RANGE_MM.0..=THICKNESS_RANGE_MM.1;
+            let rows: [(&str, &mut f64, std::ops::RangeInclusive<f64>, f64, usize); 9] = [
+                ("Sclera E (MPa)", &mut sc.young_mpa, e.clone(), 0.1, 1),
+                ("Sclera nu", &mut sc.poisson, nu.clone(), 0.002, 3),
+                ("Limbus E (MPa)", &mut sc.limbus_young_mpa, e, 0.1, 1),
+                ("Limbus nu", &mut sc.limbus_poisson, nu, 0.002, 3),
+                ("Limbal zone (mm)", &mut sc.limbus_zone_mm, LIMBUS_ZONE_RANGE_MM.0..=LIMBUS_ZONE_RANGE_MM.1, 0.05, 2),
+                ("Globe radius (mm)", &mut sc.radius_mm, RADIUS_RANGE_MM.0..=RADIUS_RANGE_MM.1, 0.05, 2),
+                ("Thickness at limbus (mm)", &mut sc.thickness_limbus_mm, t.clone(), 0.01, 2),
+                ("Thickness at equator (mm)", &mut sc.thickness_equator_mm, t, 0.01, 2),
+                ("Extent (deg)", &mut sc.extent_deg, EXTENT_RANGE_DEG.0..=EXTENT_RANGE_DEG.1, 1.0, 0),
+            ];
+            for (name, value, range, speed, decimals) in rows {
+                let label = ui.label(name);
+                number_field(ui, value, range, speed, decimals, "").labelled_by(label.id);
+                ui.end_row();
+            }
+        });
+    });
 }
 
 fn short_eye(e: SchematicEye) -> &'static str {

@@ -1023,6 +1023,20 @@ fn the_limbus_choice_includes_the_sclera_and_a_patient_file_s_shell_is_kept() {
     assert!(outcome.fields.mesh.has_shell(), "the result was computed on the shell");
     // The result says what carried the cornea, and the Plan page's eye line names the boundary.
     h.get_by_label_contains("on the scleral shell");
+    // The shell's fields show under the choice, and a change re-solves; an impossible shell is refused by
+    // name and leaves the eye as it was.
+    h.get_by_label("Sclera E (MPa)");
+    assert_eq!(h.state().planner.settings.sclera.young_mpa, 20.0, "the panel shows the file's shell");
+    let mut settings = h.state().planner.settings.clone();
+    settings.sclera.young_mpa = 30.0;
+    assert!(h.state_mut().planner.set_eye(settings.clone()));
+    settle(&mut h, "a stiffer sclera");
+    assert_eq!(h.state().planner.eye.sclera.young_mpa, 30.0);
+    settings.sclera.extent_deg = 40.0;
+    assert!(!h.state_mut().planner.set_eye(settings), "an extent of 40 deg is refused");
+    h.step();
+    h.get_by_label_contains("sclera.extent_deg");
+    assert_eq!(h.state().planner.eye.sclera.extent_deg, 100.0, "the eye stays as it was");
     h.get_by_label("Plan").click();
     h.step();
     h.get_by_label_contains("limbus sclera");

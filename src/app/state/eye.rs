@@ -18,10 +18,12 @@ impl Planner {
         check_range("Young's modulus E", settings.young_mpa, YOUNG_MPA_RANGE, "MPa")?;
         check_range("Poisson's ratio", settings.poisson, POISSON_RANGE, "")?;
         check_range("IOP", settings.iop_mmhg, IOP_MMHG_RANGE, "mmHg")?;
+        settings.sclera.check(&base).map_err(|(field, why)| Error::Invalid(format!("{field}: {why}")))?;
         let mut eye = Eye::clone(&base);
         eye.material = Material::Linear { young_mpa: settings.young_mpa, poisson: settings.poisson };
         eye.iop_mmhg = settings.iop_mmhg;
         eye.boundary = settings.boundary;
+        eye.sclera = settings.sclera;
         self.loaded = Some(LoadedEye { source, eye: base });
         self.eye = Arc::new(eye);
         self.settings = settings;
@@ -139,6 +141,7 @@ impl Planner {
             (settings.young_mpa, settings.poisson) = (young_mpa, poisson);
             settings.iop_mmhg = eye.iop_mmhg;
             settings.boundary = eye.boundary;
+            settings.sclera = eye.sclera;
         }
         // A value changed while the files were read is later than both the request and the file: it stands.
         let (before, now) = (&r.before, &self.settings);
@@ -153,6 +156,9 @@ impl Planner {
         }
         if now.boundary != before.boundary {
             settings.boundary = now.boundary;
+        }
+        if now.sclera != before.sclera {
+            settings.sclera = now.sclera;
         }
         self.install_eye(r.source, Arc::new(eye), settings);
         true

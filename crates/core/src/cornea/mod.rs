@@ -19,7 +19,9 @@ pub use eye::{
     SchematicEye, YOUNG_MPA_RANGE, ZernikeSet,
 };
 pub use patient::{eye_with_topography, load_patient, parse_patient};
-pub use sclera::{ScleraShell, ShellGeometry};
+pub use sclera::{
+    EXTENT_RANGE_DEG, LIMBUS_ZONE_RANGE_MM, RADIUS_RANGE_MM, ScleraShell, ShellGeometry, THICKNESS_RANGE_MM,
+};
 pub use surface::{MeridianSlope, PrincipalCurvatures, Sag, Surface, meridian_slope_of};
 pub use topography::{CurvatureKind, CurvatureUnit, MeridianCurvature, MeridianSamples, ReconstructedSurface};
 pub use zernike::ZernikeTerm;

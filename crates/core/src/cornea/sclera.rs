@@ -17,7 +17,7 @@ use super::eye::Eye;
 use super::surface::Surface;
 
 /// Parameters of the scleral shell (patient file `"sclera"`; every field optional).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ScleraShell {
     /// Radius of the sphere the sclera follows (mm).
     pub radius_mm: f64,
