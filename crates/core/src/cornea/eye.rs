@@ -178,28 +178,9 @@ impl Eye {
         (self.boundary == Boundary::Sclera).then(|| ShellGeometry::new(self, self.sclera))
     }
 
-    /// Radius of the in-plane domain of the mesh: the limbus, or the shell's far edge.
-    pub fn mesh_radius_mm(&self) -> f64 {
-        self.shell().map_or(self.limbus_radius_mm(), |g| g.outer_radius_mm())
-    }
-
-    /// Anterior point and the vector to the posterior point of the wall's column over the in-plane point
-    /// `p`: the cornea's (x, y) inside the limbus, arc length past it on the scleral shell (`sclera`).
-    pub fn column(&self, p: [f64; 2]) -> ([f64; 3], [f64; 3]) {
-        let r = p[0].hypot(p[1]);
-        let rl = self.limbus_radius_mm();
-        if let Some(g) = self.shell().filter(|_| r > rl) {
-            return g.column(r - rl, p[1].atan2(p[0]));
-        }
-        let a = self.anterior.point(p[0], p[1]);
-        let (post, _) = self.posterior_below(p[0], p[1]);
-        (a, [post[0] - a[0], post[1] - a[1], post[2] - a[2]])
-    }
-
-    /// Wall thickness (mm) over the in-plane point `p` (`column`).
-    pub fn thickness_at(&self, p: [f64; 2]) -> f64 {
-        let t = self.column(p).1;
-        (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt()
+    /// The wall's geometry, resolved once for many columns (`Wall::column`).
+    pub fn wall(&self) -> Wall<'_> {
+        Wall { eye: self, shell: self.shell() }
     }
 
     pub fn iop_mpa(&self) -> f64 {
@@ -303,6 +284,34 @@ impl Eye {
                 b => b.name().to_string(),
             }
         )
+    }
+}
+
+/// The wall of an eye: the cornea, and the scleral shell beyond the limbus where there is one.
+#[derive(Debug, Clone, Copy)]
+pub struct Wall<'a> {
+    eye: &'a Eye,
+    shell: Option<ShellGeometry<'a>>,
+}
+
+impl Wall<'_> {
+    /// Anterior point and the vector to the posterior point of the wall's column over the in-plane point
+    /// `p`: the cornea's (x, y) inside the limbus, arc length past it on the scleral shell (`sclera`).
+    pub fn column(&self, p: [f64; 2]) -> ([f64; 3], [f64; 3]) {
+        let r = p[0].hypot(p[1]);
+        let rl = self.eye.limbus_radius_mm();
+        if let Some(g) = self.shell.filter(|_| r > rl) {
+            return g.column(r - rl, p[1].atan2(p[0]));
+        }
+        let a = self.eye.anterior.point(p[0], p[1]);
+        let (post, _) = self.eye.posterior_below(p[0], p[1]);
+        (a, [post[0] - a[0], post[1] - a[1], post[2] - a[2]])
+    }
+
+    /// Wall thickness (mm) over the in-plane point `p` (`column`).
+    pub fn thickness_at(&self, p: [f64; 2]) -> f64 {
+        let t = self.column(p).1;
+        (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt()
     }
 }
 

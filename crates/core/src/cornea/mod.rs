@@ -16,7 +16,7 @@ pub use conic::{Conic, ToricConic};
 pub use elevation_grid::ElevationGrid;
 pub use eye::{
     Anterior, AnteriorShape, Boundary, Eye, IOP_MMHG_RANGE, MMHG_TO_MPA, Material, POISSON_RANGE, Posterior,
-    SchematicEye, YOUNG_MPA_RANGE, ZernikeSet,
+    SchematicEye, Wall, YOUNG_MPA_RANGE, ZernikeSet,
 };
 pub use patient::{eye_with_topography, load_patient, parse_patient};
 pub use sclera::{

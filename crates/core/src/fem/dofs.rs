@@ -142,8 +142,9 @@ impl DofMap {
             // The shell's far edge slides along the wall's normal there, for a sphere the ray from its
             // centre: exact for a pressurised sphere cut anywhere (the Lame solution), at the equator the
             // symmetry plane with no twist, and no rigid motion is left.
+            let wall = eye.wall();
             for &v in &limbal {
-                let t = eye.column(mesh.node_info[v].planar).1;
+                let t = wall.column(mesh.node_info[v].planar).1;
                 node_group[v] = Some(group_size.len());
                 node_lever[v] = Some(normalise(t));
                 group_size.push(1);

@@ -116,7 +116,8 @@ pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, mut cuts: Vec<Cut>, options
     let layers = fractions.len() - 1;
     let pn = planar_nodes(&planar, order);
     // Anterior point, inward thickness vector (t * n) for each planar node.
-    let columns: Vec<([f64; 3], [f64; 3])> = pn.positions.iter().map(|&p| eye.column(p)).collect();
+    let wall = eye.wall();
+    let columns: Vec<([f64; 3], [f64; 3])> = pn.positions.iter().map(|&p| wall.column(p)).collect();
     // Levels: linear, the layer interfaces; quadratic, interfaces and layer middles (vertices only there).
     let level_fraction = |level: usize| match order {
         ElementOrder::Linear => fractions[level],

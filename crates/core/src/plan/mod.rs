@@ -371,7 +371,7 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
         ),
         None => (eye.limbus_radius_mm() - LIMBUS_MARGIN_MM, format!("{LIMBUS_MARGIN_MM} mm inside the limbus (r <= ")),
     };
-    let rl = eye.limbus_radius_mm();
+    let (rl, wall) = (eye.limbus_radius_mm(), eye.wall());
     for (index, inc) in plan.incisions.iter().enumerate() {
         let err = |message: String| IncisionError { index, kind: inc.kind_name(), message };
         let paths = inc.paths().map_err(err)?;
@@ -394,7 +394,7 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
                 return Err(err(format!("the cut is {length:.3} mm long; it must be at least 0.1 mm")));
             }
             for p in &path.sample(0.05) {
-                let t = if p[0].hypot(p[1]) > rl { eye.thickness_at(*p) } else { eye.posterior_below(p[0], p[1]).1 };
+                let t = if p[0].hypot(p[1]) > rl { wall.thickness_at(*p) } else { eye.posterior_below(p[0], p[1]).1 };
                 thinnest = thinnest.min(t);
             }
             let closest = path.min_distance_to_origin();
