@@ -6,12 +6,12 @@
 //! angle theta sits at meridional arc length s = u - R_L past the limbus. So the shell can reach and pass
 //! the equator (a projection on the x-y plane could not).
 //!
-//! Past the limbus the anterior surface blends, over the limbal zone, from the cornea's own continuation
-//! (its limbal point and meridional tangent) into a sphere centred on the optical axis; the thickness
-//! blends from the cornea's limbal thickness to the sclera's, which then thins linearly to the equator.
-//! The blend is a quintic smoothstep, so surface and thickness are continuous with continuous slope (no
-//! kink or step) at both ends of the zone. The thickness is measured along the inward normal of the
-//! blended surface, as the cornea's is along its own.
+//! Past the limbus each meridian's profile turns, over the limbal zone, from the cornea's own
+//! continuation (its slope and curvature at the limbus) into an arc of the sphere's radius centred near
+//! the optical axis; the thickness blends from the cornea's limbal thickness to the sclera's, which then
+//! thins linearly to the equator. The blends are quintic smoothsteps, so surface and thickness are
+//! continuous with continuous slope (no kink or step) at both ends of the zone. The thickness is measured
+//! along the inward normal of the blended surface, as the cornea's is along its own.
 
 use super::eye::Eye;
 use super::surface::Surface;
@@ -125,14 +125,14 @@ impl<'a> ShellGeometry<'a> {
     }
 
     /// The anterior surface at arc length `s` past the limbus on meridian `theta` (for s < 0, the
-    /// cornea's tangent line, which the difference quotients of `column` read).
+    /// cornea's circle of curvature, which the difference quotients of `column` read).
     ///
     /// The meridional profile is given by its slope angle below the horizontal, alpha(s), and integrated
     /// at unit speed: alpha blends from the cornea's (its angle at the limbus growing with its meridional
     /// curvature there) to the sphere's (the sphere's polar angle) across the zone, then grows at
-    /// 1 / radius, an arc of the sphere's radius. Blending
-    /// the angle, not the position, keeps the profile free of a wiggle (a blend of two positions turns
-    /// past the sphere's direction in the middle of the zone, and the posterior surface nearly folds).
+    /// 1 / radius, an arc of the sphere's radius. Blending the angle, not the position, keeps the
+    /// profile free of a wiggle (a blend of two positions turns past the sphere's direction in the
+    /// middle of the zone, and the posterior surface nearly folds).
     fn anterior(&self, s: f64, theta: f64) -> [f64; 3] {
         let rl = self.eye.limbus_radius_mm();
         let (c, sn) = (theta.cos(), theta.sin());
