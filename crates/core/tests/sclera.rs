@@ -156,12 +156,12 @@ fn a_uniform_corneo_scleral_sphere_inflates_as_lame_says() {
     }
 }
 
-/// Limbal relaxing incisions on the scleral shell (the planner's preview): paired arcs flatten their
-/// meridian and steepen the one 90 deg away about 1:1 at 7 mm, and the same arcs do less the nearer they
-/// lie to the limbus, less than 0.6 times at 11 mm what they do at 8 mm (the hinge: about the same at
-/// every diameter). RK keeps its optical-zone trend. Not asserted, because this model does not show it:
-/// the fall is not steepest in the last millimetre, and from 9-10 mm on the incised meridian no longer
-/// flattens (the coupling ratio falls below 0); docs/validation.md has both boundaries' numbers.
+/// Limbal relaxing incisions on the scleral shell (the planner's preview): paired arcs flatten their meridian
+/// and steepen the one 90 deg away about 1:1 at 7 mm, and the same arcs do less the nearer they lie to the
+/// limbus, less than 0.6 times at 11 mm what they do at 8 mm (the hinge's effect falls less and turns up again
+/// at 11 mm). RK keeps its optical-zone trend. Not asserted, because this model does not show it: the fall is
+/// not steepest in the last millimetre, and from 9-10 mm on the incised meridian no longer flattens (the
+/// coupling ratio falls below 0); docs/validation.md has both boundaries' numbers.
 #[test]
 fn limbal_relaxing_incisions_fall_off_towards_the_limbus_on_the_sclera() {
     let sclera = on_sclera();
