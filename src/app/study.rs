@@ -184,13 +184,19 @@ impl SweepPanel {
 
 /// The parameters the active plan's sweep can vary.
 pub fn param_names(planner: &Planner) -> Vec<String> {
-    let plan = &planner.active_slot().doc.plan;
+    let (eye, plan) = (&planner.eye, &planner.active_slot().doc.plan);
     let mut names: Vec<String> = PlanField::ALL
         .iter()
-        .filter(|f| Target::Plan { field: **f, incision: None }.check_applies(plan).is_ok())
+        .filter(|f| Target::Plan { field: **f, incision: None }.check_applies(eye, plan).is_ok())
         .map(|f| f.name().to_string())
         .collect();
-    names.extend(EyeField::ALL.iter().map(|f| f.name().to_string()));
+    // The scleral shell's parameters where the eye has one.
+    names.extend(
+        EyeField::ALL
+            .iter()
+            .filter(|f| Target::Eye(**f).check_applies(eye, plan).is_ok())
+            .map(|f| f.name().to_string()),
+    );
     names
 }
 
@@ -346,7 +352,8 @@ fn incision_fields(planner: &Planner, k: PlanId, i: usize) -> Vec<String> {
     PlanField::ALL
         .iter()
         .filter(|f| {
-            **f != PlanField::Count && Target::Plan { field: **f, incision: Some(i) }.check_applies(plan).is_ok()
+            **f != PlanField::Count
+                && Target::Plan { field: **f, incision: Some(i) }.check_applies(&planner.eye, plan).is_ok()
         })
         .map(|f| f.name().to_string())
         .collect()

@@ -263,3 +263,31 @@ fn cuts_may_reach_the_limbal_zone_and_no_further() {
     let mesh = build(&sclera, &radial, &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
     assert_eq!(mesh.quality().inverted_elements, 0);
 }
+
+/// The shell's parameters are study parameters: set by their patient-file names on an eye on the sclera
+/// (and read back), refused up front for an eye on another boundary, where they would change nothing.
+#[test]
+fn the_shell_s_parameters_can_be_swept_on_an_eye_that_has_one() {
+    use keratoplan_core::study::params::Target;
+    use keratoplan_core::study::sweep::{ParamSpec, Sweep};
+    let target = Target::parse("sclera.young_mpa").expect("a study parameter");
+    let plan = paired_arcs(10.0);
+    let cylinder = |e: f64| {
+        let (mut eye, mut plan) = (on_sclera(), plan.clone());
+        target.apply(&mut eye, &mut plan, e).expect("applies");
+        assert_eq!(target.current(&eye, &plan), Some(e));
+        preview(&eye, &plan).induced_cylinder_d
+    };
+    let (soft, stiff) = (cylinder(6.0), cylinder(24.0));
+    println!("arcs at 10 mm: sclera of 6 MPa {soft:.3} D, of 24 MPa {stiff:.3} D");
+    assert!((soft - stiff).abs() > 0.02, "the sclera's modulus changes the effect: {soft} against {stiff}");
+    let (mut hinged, mut p) = (Eye::default_eye(), plan.clone());
+    let err = target.apply(&mut hinged, &mut p, 6.0).expect_err("no shell to set");
+    assert!(err.contains("boundary is hinged") && err.contains("sclera.young_mpa"), "{err}");
+    let params = vec![ParamSpec { name: "sclera.extent_deg".into(), values: vec![100.0] }];
+    let err = Sweep::new("default", Eye::default_eye(), plan.clone(), Resolution::Preview, params)
+        .expect_err("refused before solving");
+    assert!(err.contains("sclera.extent_deg") && err.contains("boundary is hinged"), "{err}");
+    let err = Target::parse("sclera.extent_deg").expect("a parameter").apply(&mut on_sclera(), &mut p, 40.0);
+    assert!(err.expect_err("out of range").contains("sclera.extent_deg"));
+}

@@ -145,7 +145,7 @@ pub fn fit(eye: &Eye, plan: &Plan, spec: &FitSpec, cancel: Option<&AtomicBool>) 
         return Err(none("the target and the tolerance must be finite, the tolerance positive".into()));
     }
     let target = Target::parse(&spec.param).map_err(none)?;
-    target.check_applies(plan).map_err(none)?;
+    target.check_applies(eye, plan).map_err(none)?;
     for v in [spec.lo, spec.hi] {
         target.check(v).map_err(|e| none(format!("--range: {e}")))?;
     }

@@ -1,7 +1,10 @@
 //! The parameters a study can vary, by the names the plan and patient files give them: a field of every
 //! incision that has it (or of one, `incisions[i].NAME`, counted from 0 as in the file), or one of the eye's.
 
-use crate::cornea::{Eye, IOP_MMHG_RANGE, Material, POISSON_RANGE, Posterior, YOUNG_MPA_RANGE};
+use crate::cornea::{
+    Boundary, EXTENT_RANGE_DEG, Eye, IOP_MMHG_RANGE, LIMBUS_ZONE_RANGE_MM, Material, POISSON_RANGE, Posterior,
+    RADIUS_RANGE_MM, ScleraShell, THICKNESS_RANGE_MM, YOUNG_MPA_RANGE,
+};
 use crate::plan::{Incision, Plan};
 
 /// A plan field a study can set, named as in the plan file.
@@ -86,10 +89,82 @@ pub enum EyeField {
     Poisson,
     Iop,
     CentralThickness,
+    /// A parameter of the scleral shell (an eye whose boundary is the sclera).
+    Sclera(ScleraField),
+}
+
+/// A scleral shell's parameter (`ScleraShell`), named as in the patient file's `"sclera"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScleraField {
+    Radius,
+    ThicknessLimbus,
+    ThicknessEquator,
+    Extent,
+    Zone,
+    Young,
+    Poisson,
+    LimbusYoung,
+    LimbusPoisson,
+}
+
+impl ScleraField {
+    const ALL: [ScleraField; 9] = [
+        ScleraField::Radius,
+        ScleraField::ThicknessLimbus,
+        ScleraField::ThicknessEquator,
+        ScleraField::Extent,
+        ScleraField::Zone,
+        ScleraField::Young,
+        ScleraField::Poisson,
+        ScleraField::LimbusYoung,
+        ScleraField::LimbusPoisson,
+    ];
+
+    /// Name (as `sclera.NAME`), label and allowed range.
+    fn describe(self) -> (&'static str, &'static str, (f64, f64)) {
+        match self {
+            ScleraField::Radius => ("sclera.radius_mm", "scleral radius (mm)", RADIUS_RANGE_MM),
+            ScleraField::ThicknessLimbus => {
+                ("sclera.thickness_limbus_mm", "scleral thickness at the limbus (mm)", THICKNESS_RANGE_MM)
+            }
+            ScleraField::ThicknessEquator => {
+                ("sclera.thickness_equator_mm", "scleral thickness at the equator (mm)", THICKNESS_RANGE_MM)
+            }
+            ScleraField::Extent => ("sclera.extent_deg", "scleral extent (deg)", EXTENT_RANGE_DEG),
+            ScleraField::Zone => ("sclera.limbus_zone_mm", "limbal zone (mm)", LIMBUS_ZONE_RANGE_MM),
+            ScleraField::Young => ("sclera.young_mpa", "sclera's E (MPa)", YOUNG_MPA_RANGE),
+            ScleraField::Poisson => ("sclera.poisson", "sclera's Poisson's ratio", POISSON_RANGE),
+            ScleraField::LimbusYoung => ("sclera.limbus_young_mpa", "limbus's E (MPa)", YOUNG_MPA_RANGE),
+            ScleraField::LimbusPoisson => ("sclera.limbus_poisson", "limbus's Poisson's ratio", POISSON_RANGE),
+        }
+    }
+
+    fn value(self, shell: &mut ScleraShell) -> &mut f64 {
+        match self {
+            ScleraField::Radius => &mut shell.radius_mm,
+            ScleraField::ThicknessLimbus => &mut shell.thickness_limbus_mm,
+            ScleraField::ThicknessEquator => &mut shell.thickness_equator_mm,
+            ScleraField::Extent => &mut shell.extent_deg,
+            ScleraField::Zone => &mut shell.limbus_zone_mm,
+            ScleraField::Young => &mut shell.young_mpa,
+            ScleraField::Poisson => &mut shell.poisson,
+            ScleraField::LimbusYoung => &mut shell.limbus_young_mpa,
+            ScleraField::LimbusPoisson => &mut shell.limbus_poisson,
+        }
+    }
 }
 
 impl EyeField {
-    pub const ALL: [EyeField; 4] = [EyeField::Young, EyeField::Poisson, EyeField::Iop, EyeField::CentralThickness];
+    pub const ALL: [EyeField; 13] = {
+        let mut all = [EyeField::Young; 13];
+        (all[1], all[2], all[3]) = (EyeField::Poisson, EyeField::Iop, EyeField::CentralThickness);
+        let mut k = 0;
+        while k < ScleraField::ALL.len() {
+            all[4 + k] = EyeField::Sclera(ScleraField::ALL[k]);
+            k += 1;
+        }
+        all
+    };
 
     pub fn name(self) -> &'static str {
         match self {
@@ -97,6 +172,7 @@ impl EyeField {
             EyeField::Poisson => "poisson",
             EyeField::Iop => "iop_mmhg",
             EyeField::CentralThickness => "central_mm",
+            EyeField::Sclera(f) => f.describe().0,
         }
     }
 
@@ -106,6 +182,7 @@ impl EyeField {
             EyeField::Poisson => "Poisson's ratio",
             EyeField::Iop => "IOP (mmHg)",
             EyeField::CentralThickness => "central thickness (mm)",
+            EyeField::Sclera(f) => f.describe().1,
         }
     }
 
@@ -115,6 +192,7 @@ impl EyeField {
             EyeField::Poisson => POISSON_RANGE,
             EyeField::Iop => IOP_MMHG_RANGE,
             EyeField::CentralThickness => (0.2, 1.2),
+            EyeField::Sclera(f) => f.describe().2,
         };
         if v.is_finite() && v >= lo && v <= hi {
             Ok(())
@@ -183,8 +261,19 @@ impl Target {
     }
 
     /// Check that the plan has what this target sets (before any value is tried).
-    pub fn check_applies(self, plan: &Plan) -> Result<(), String> {
-        let Target::Plan { field, incision } = self else { return Ok(()) };
+    pub fn check_applies(self, eye: &Eye, plan: &Plan) -> Result<(), String> {
+        let (field, incision) = match self {
+            Target::Plan { field, incision } => (field, incision),
+            // A shell the eye does not have would change nothing: refused, not swept in vain.
+            Target::Eye(f @ EyeField::Sclera(_)) if eye.boundary != Boundary::Sclera => {
+                return Err(format!(
+                    "{} sets the scleral shell, but this eye's boundary is {}: give the patient \"boundary\": \"sclera\"",
+                    f.name(),
+                    eye.boundary.name()
+                ));
+            }
+            Target::Eye(_) => return Ok(()),
+        };
         let has = |inc: &Incision| set_field(inc, field, 1.0).is_some();
         match incision {
             Some(i) => match plan.incisions.get(i) {
@@ -226,6 +315,10 @@ impl Target {
                         Posterior::ThicknessProfile { central_mm, .. } => central_mm,
                         Posterior::Conic { central_thickness_mm, .. } => central_thickness_mm,
                     },
+                    EyeField::Sclera(f) => {
+                        let mut shell = eye.sclera;
+                        *f.value(&mut shell)
+                    }
                 })
             }
         }
@@ -247,7 +340,7 @@ impl Target {
                     }
                 }
                 if !any {
-                    return self.check_applies(plan);
+                    return self.check_applies(eye, plan);
                 }
             }
             Target::Eye(f) => match f {
@@ -260,6 +353,11 @@ impl Target {
                     Posterior::ThicknessProfile { central_mm, .. } => *central_mm = v,
                     Posterior::Conic { central_thickness_mm, .. } => *central_thickness_mm = v,
                 },
+                EyeField::Sclera(field) => {
+                    self.check_applies(eye, plan)?;
+                    *field.value(&mut eye.sclera) = v;
+                    eye.sclera.check(eye).map_err(|(name, why)| format!("{name}: {why}"))?;
+                }
             },
         }
         Ok(())
@@ -331,7 +429,7 @@ mod tests {
         let mut rk = Preset::Rk4.plan();
         Target::parse("count").unwrap().apply(&mut eye, &mut rk, 8.0).unwrap();
         assert!(matches!(rk.incisions[0], Incision::Radial { count: 8, .. }));
-        let e = Target::parse("arc_deg").unwrap().check_applies(&rk).expect_err("RK has no arcs");
+        let e = Target::parse("arc_deg").unwrap().check_applies(&Eye::default_eye(), &rk).expect_err("RK has no arcs");
         assert!(e.contains("no incision of plan") && e.contains("radial"), "{e}");
         assert!(Target::parse("count").unwrap().apply(&mut eye, &mut rk, 2.5).is_err(), "not a whole number");
         assert_eq!(Target::parse("count").unwrap().current(&eye, &rk), Some(8.0));

@@ -161,7 +161,7 @@ impl Sweep {
         let mut targets = vec![];
         for p in &params {
             let target = Target::parse(&p.name)?;
-            target.check_applies(&plan)?;
+            target.check_applies(&eye, &plan)?;
             for &v in &p.values {
                 target.check(v).map_err(|e| format!("--param {}: {e}", p.name))?;
             }
