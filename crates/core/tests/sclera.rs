@@ -230,6 +230,13 @@ fn bad_scleral_parameters_name_file_field_and_reason() {
     .expect("a valid shell");
     assert_eq!((eye.boundary, eye.sclera.young_mpa, eye.sclera.extent_deg), (Boundary::Sclera, 15.0, 100.0));
     assert_eq!(eye.sclera.radius_mm, ScleraShell::default().radius_mm);
+    // An eye made in code with an impossible shell is refused by the mesher, by the field.
+    let mut eye = on_sclera();
+    eye.sclera.radius_mm = 4.0;
+    let err = build(&eye, &paired_arcs(7.0), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
+        .expect_err("no shell of 4 mm around an 11.7 mm limbus")
+        .to_string();
+    assert!(err.contains("sclera.radius_mm"), "{err}");
 }
 
 /// On the sclera a cut may run into the limbal zone (a limbal relaxing incision at 11.8 mm); beyond the

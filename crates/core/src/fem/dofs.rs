@@ -1,5 +1,5 @@
 //! From mesh nodes to the unknowns of the linear system: free nodes (3 unknowns), clamped limbal nodes (none),
-//! the scleral shell's far edge (one unknown per node, sliding along its ray from the globe's centre), and
+//! the scleral shell's far edge (one unknown per node, sliding along the wall's normal), and
 //! the hinge: each limbal column (the limbal nodes over one in-plane point) stays straight and rotates
 //! rigidly about the tangent of the mid-thickness ring, one rotation unknown per column. For the intact
 //! cornea, the copies made when the cuts were opened are tied back to their originals.

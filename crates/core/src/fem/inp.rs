@@ -1,8 +1,8 @@
 //! The model as an Abaqus/CalculiX input deck that `ccx` runs as it is: nodes, C3D6/C3D15 elements (same
 //! node order as ours), the material (one ELSET, material and section per region with a scleral shell),
 //! the boundary (*BOUNDARY when clamped; the hinge as *EQUATION tying each limbal node to a rotation node per
-//! column; the shell's far edge as *EQUATION keeping each node on its ray from the globe's centre), the IOP as *DLOAD on the posterior faces, node
-//! set APEX, and *NODE PRINT of U.
+//! column; the shell's far edge as *EQUATION keeping each node on its line of sliding, `DofMap`), the IOP as
+//! *DLOAD on the posterior faces, node set APEX, and *NODE PRINT of U.
 //!
 //! ccx's C3D6 is the plain 6-node wedge: no B-bar and no incompatible modes (`element`), so for a preview
 //! (linear) model ccx answers stiffer than keratoplan; the two agree for quadratic wedges (C3D15).
@@ -89,8 +89,8 @@ pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<Strin
             }
         }
         crate::cornea::Boundary::Sclera => {
-            // Each far-edge node slides along its ray from the globe's centre, u = a * l: with k the
-            // ray's largest component, u_i = (l_i / l_k) u_k for the other two (u_k is never eliminated).
+            // Each far-edge node slides along its lever l (the wall's normal there), u = a * l: with k the
+            // lever's largest component, u_i = (l_i / l_k) u_k for the other two (u_k is never eliminated).
             let mut fixed = Vec::new();
             s.push_str("*EQUATION\n");
             for v in limbal {

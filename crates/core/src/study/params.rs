@@ -108,18 +108,6 @@ pub enum ScleraField {
 }
 
 impl ScleraField {
-    const ALL: [ScleraField; 9] = [
-        ScleraField::Radius,
-        ScleraField::ThicknessLimbus,
-        ScleraField::ThicknessEquator,
-        ScleraField::Extent,
-        ScleraField::Zone,
-        ScleraField::Young,
-        ScleraField::Poisson,
-        ScleraField::LimbusYoung,
-        ScleraField::LimbusPoisson,
-    ];
-
     /// Name (as `sclera.NAME`), label and allowed range.
     fn describe(self) -> (&'static str, &'static str, (f64, f64)) {
         match self {
@@ -155,16 +143,21 @@ impl ScleraField {
 }
 
 impl EyeField {
-    pub const ALL: [EyeField; 13] = {
-        let mut all = [EyeField::Young; 13];
-        (all[1], all[2], all[3]) = (EyeField::Poisson, EyeField::Iop, EyeField::CentralThickness);
-        let mut k = 0;
-        while k < ScleraField::ALL.len() {
-            all[4 + k] = EyeField::Sclera(ScleraField::ALL[k]);
-            k += 1;
-        }
-        all
-    };
+    pub const ALL: [EyeField; 13] = [
+        EyeField::Young,
+        EyeField::Poisson,
+        EyeField::Iop,
+        EyeField::CentralThickness,
+        EyeField::Sclera(ScleraField::Radius),
+        EyeField::Sclera(ScleraField::ThicknessLimbus),
+        EyeField::Sclera(ScleraField::ThicknessEquator),
+        EyeField::Sclera(ScleraField::Extent),
+        EyeField::Sclera(ScleraField::Zone),
+        EyeField::Sclera(ScleraField::Young),
+        EyeField::Sclera(ScleraField::Poisson),
+        EyeField::Sclera(ScleraField::LimbusYoung),
+        EyeField::Sclera(ScleraField::LimbusPoisson),
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
