@@ -175,6 +175,7 @@ fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
     for state in [State::Intact, State::Incised] {
         let deck = to_inp(&mesh, &eye, state, "hgo").expect("deck");
         assert_eq!(deck.matches("*MATERIAL, NAME=ELASTIC_FIBER_").count(), mesh.element_count());
+        assert!(!deck.contains("ELSET=STROMA"), "EALL names the cornea: no set that no section uses");
         let (apex, nodes) = compare_nlgeom(&mesh, &eye, state, "HGO kappa 0");
         assert!(apex < 0.01, "{state:?}: apex {apex} apart");
         assert!(nodes < 0.01, "{state:?}: nodes {nodes} of max |u| apart");

@@ -86,7 +86,8 @@ pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<Strin
                 let _ = writeln!(s, "*MATERIAL, NAME=STROMA\n{card}");
                 s.push_str("*SOLID SECTION, ELSET=EALL, MATERIAL=STROMA\n");
             }
-            Card::PerElement(_) => write_sections(&mut s, "STROMA", &all, &cornea),
+            // EALL already names the cornea's elements; a STROMA set beside it would go unused.
+            Card::PerElement(cards) => write_element_sections(&mut s, &all, cards),
         }
     }
     let limbal = mesh.limbal_nodes();
@@ -189,14 +190,17 @@ fn write_sections(s: &mut String, name: &str, members: &[usize], card: &Card) {
             let _ = writeln!(s, "*MATERIAL, NAME=M{name}\n{card}");
             let _ = writeln!(s, "*SOLID SECTION, ELSET={name}, MATERIAL=M{name}");
         }
-        Card::PerElement(cards) => {
-            for &el in members {
-                let e = el + 1;
-                let _ = writeln!(s, "*ELSET, ELSET=F{e}\n{e}");
-                let _ = writeln!(s, "*MATERIAL, NAME=ELASTIC_FIBER_{e}\n{}", cards[el]);
-                let _ = writeln!(s, "*SOLID SECTION, ELSET=F{e}, MATERIAL=ELASTIC_FIBER_{e}");
-            }
-        }
+        Card::PerElement(cards) => write_element_sections(s, members, cards),
+    }
+}
+
+/// One set, material and section per element: the fibre law's directions differ from element to element.
+fn write_element_sections(s: &mut String, members: &[usize], cards: &[String]) {
+    for &el in members {
+        let e = el + 1;
+        let _ = writeln!(s, "*ELSET, ELSET=F{e}\n{e}");
+        let _ = writeln!(s, "*MATERIAL, NAME=ELASTIC_FIBER_{e}\n{}", cards[el]);
+        let _ = writeln!(s, "*SOLID SECTION, ELSET=F{e}, MATERIAL=ELASTIC_FIBER_{e}");
     }
 }
 
