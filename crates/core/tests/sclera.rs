@@ -195,6 +195,60 @@ fn limbal_relaxing_incisions_fall_off_towards_the_limbus_on_the_sclera() {
     assert!(oz[0] < oz[1] && oz[1] < oz[2] && oz[2] < 0.0, "a larger optical zone must flatten less: {oz:?}");
 }
 
+/// What the surgery does to the limbal column on a meridian: its in-plane radial translation (mean of the
+/// anterior and posterior nodes, um) and its rotation (their relative displacement over the wall, mrad).
+fn limbal_motion(out: &Outcome, limbus_mm: f64, angle_deg: f64) -> (f64, f64) {
+    let f = &out.fields;
+    let (c, s) = (angle_deg.to_radians().cos(), angle_deg.to_radians().sin());
+    let column = |fraction: f64| {
+        let nearest = (0..f.mesh.nodes.len())
+            .filter(|&n| f.mesh.node_info[n].fraction == fraction)
+            .min_by(|&a, &b| {
+                let d = |n: usize| {
+                    let p = f.mesh.node_info[n].planar;
+                    (p[0] - limbus_mm * c).powi(2) + (p[1] - limbus_mm * s).powi(2)
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .expect("limbal nodes");
+        let (ui, uc) = (f.intact.displacements[nearest], f.incised.displacements[nearest]);
+        let change: [f64; 3] = std::array::from_fn(|k| uc[k] - ui[k]);
+        (f.mesh.nodes[nearest], change)
+    };
+    let ((xa, da), (xp, dp)) = (column(0.0), column(1.0));
+    let radial = |d: [f64; 3]| d[0] * c + d[1] * s;
+    let wall = ((xa[0] - xp[0]).powi(2) + (xa[1] - xp[1]).powi(2) + (xa[2] - xp[2]).powi(2)).sqrt();
+    let relative = ((da[0] - dp[0]).powi(2) + (da[1] - dp[1]).powi(2) + (da[2] - dp[2]).powi(2)).sqrt();
+    (0.5 * (radial(da) + radial(dp)) * 1e3, relative / wall * 1e3)
+}
+
+/// Why an LRI stops coupling on the sclera (docs/model.md): the limbus moves differently. With paired arcs
+/// at 11 mm the hinge keeps the limbal ring in place and lets its columns rotate, so the gaping wound's extra
+/// length bulges the cornea and the incised meridian flattens; on the sclera the limbus ovalises instead,
+/// outwards on the incised meridian and inwards 90 deg away, and the columns barely turn, so the extra length
+/// goes into a longer chord and the meridian 90 deg away steepens.
+#[test]
+fn near_the_limbus_the_sclera_ovalises_where_the_hinge_rotates() {
+    let lri = paired_arcs(11.0);
+    let (hinged, sclera) = (preview(&Eye::default_eye(), &lri), preview(&on_sclera(), &lri));
+    let rl = Eye::default_eye().limbus_radius_mm();
+    let (h90, s90, s0) =
+        (limbal_motion(&hinged, rl, 90.0), limbal_motion(&sclera, rl, 90.0), limbal_motion(&sclera, rl, 0.0));
+    println!(
+        "arcs at 11 mm, limbal column on the incised meridian: hinged {:+.1} um, {:.1} mrad; sclera {:+.1} um, {:.1} mrad; sclera 90 deg away {:+.1} um",
+        h90.0, h90.1, s90.0, s90.1, s0.0
+    );
+    println!(
+        "coupling: hinged {:.2}, sclera {:.2}",
+        hinged.coupling_ratio.unwrap_or(f64::NAN),
+        sclera.coupling_ratio.unwrap_or(f64::NAN)
+    );
+    assert!(h90.0.abs() < 1.0 && h90.1 > 50.0, "the hinge's ring stays and its column turns: {h90:?}");
+    assert!(s90.0 > 10.0 && s0.0 < -4.0, "the sclera's limbus ovalises: {s90:?}, {s0:?}");
+    assert!(s90.1 < 0.3 * h90.1, "the sclera's column turns far less than the hinge's: {s90:?} against {h90:?}");
+    assert!(hinged.coupling_ratio.is_some_and(|c| c > 0.5) && sclera.coupling_ratio.is_some_and(|c| c < 0.2));
+}
+
 fn patient_error(text: &str) -> String {
     match parse_patient("patient.json", text, Path::new(".")) {
         Ok(_) => panic!("accepted bad patient file:\n{text}"),

@@ -124,6 +124,32 @@ fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String
     ])
 }
 
+/// The incised model's f32 factorisation alone, timed on one core, with its operation count in the case's
+/// name: what the scleral shell's ring of separators costs beside the hinged cornea (docs/performance.md).
+fn factor_count(
+    eye: &Eye,
+    plan: &crate::plan::Plan,
+    options: &MeshOptions,
+    par: fem::Par,
+    what: &str,
+    runs: usize,
+) -> Result<(String, Timed), String> {
+    let m = mesh::build(eye, plan, options).map_err(|e| e.to_string())?;
+    let mut dofs = fem::DofMap::new(&m, eye, State::Incised);
+    let prepared = fem::prepare(&m, eye, &mut dofs, FillOrdering::Auto).map_err(|e| e.to_string())?;
+    let mut times = Vec::new();
+    for _ in 0..runs.max(1) {
+        times.push(prepared.time_single_factor_and_solve(par).map_err(|e| e.to_string())?.0);
+    }
+    let (median, min) = median_min(times);
+    let case = format!(
+        "  factor f32 alone: incised, {what}, {:.2e} flop, {:.1}M entries",
+        prepared.factor_flops(),
+        prepared.factor_nnz() as f64 * 1e-6
+    );
+    Ok((case, (dofs.unknowns, median, min)))
+}
+
 /// The Newton history of a finite-strain simulate, for the case's name.
 fn newton_note(o: &super::Outcome) -> String {
     match o.computed_from.solver.incised {
@@ -215,24 +241,26 @@ pub fn run(
         time_runs(runs, || mesh::build(&eye, &rk8, &opts).map(|m| 3 * m.nodes.len()).map_err(|e| e.to_string()))?,
     );
     let preview = SimulationOptions::new(Resolution::Preview);
-    let mut stages = Vec::new();
-    let r = time_runs(runs, || {
-        let o = simulate(&eye, &rk4, &preview, None).map_err(|e| e.to_string())?;
-        stages.push(o.timings_s);
-        Ok(o.unknowns)
-    })?;
-    push("simulate: RK4, preview (linear), both inflations + map", runs, r);
-    for (name, rows) in stage_rows(&stages) {
-        push(&format!("  stage: {name}"), runs, (r.0, rows.0, rows.1));
-    }
-    // The corneo-scleral model beside the hinged one, same plan and mesh resolution.
+    // The corneo-scleral model beside the hinged one, same plan and mesh resolution, each with its stages.
     let mut sclera = eye.clone();
     sclera.boundary = Boundary::Sclera;
-    push(
-        "simulate: RK4, preview (linear), on the sclera",
-        runs,
-        time_runs(runs, || simulate(&sclera, &rk4, &preview, None).map(|o| o.unknowns).map_err(|e| e.to_string()))?,
-    );
+    for (e, case) in [(&eye, "both inflations + map"), (&sclera, "on the sclera")] {
+        let mut stages = Vec::new();
+        let r = time_runs(runs, || {
+            let o = simulate(e, &rk4, &preview, None).map_err(|e| e.to_string())?;
+            stages.push(o.timings_s);
+            Ok(o.unknowns)
+        })?;
+        push(&format!("simulate: RK4, preview (linear), {case}"), runs, r);
+        for (name, rows) in stage_rows(&stages) {
+            push(&format!("  stage: {name}"), runs, (r.0, rows.0, rows.1));
+        }
+    }
+    let linear = MeshOptions::new(Resolution::Preview, ElementOrder::Linear);
+    for (e, what) in [(&eye, "hinged, one core"), (&sclera, "on the sclera, one core")] {
+        let (case, r) = factor_count(e, &rk4, &linear, fem::Par::Seq, what, runs)?;
+        push(&case, runs, r);
+    }
     // The seed's exponential law at finite strain (Newton's method) beside them.
     let mut exponential = eye.clone();
     exponential.material = crate::cornea::Material::default_for("exponential").ok_or("no exponential model")?;
@@ -262,6 +290,8 @@ pub fn run(
         for row in factor_rates(&eye, &m, runs)? {
             push(&row.0, runs, row.1);
         }
+        let (case, r) = factor_count(&sclera, &rk4, &opts, fem::Par::rayon(0), "standard, on the sclera", runs)?;
+        push(&case, runs, r);
         let standard = SimulationOptions::new(Resolution::Standard);
         push(
             "simulate: RK4, standard (quadratic), both inflations + map",
