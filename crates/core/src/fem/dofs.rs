@@ -242,6 +242,34 @@ impl DofMap {
         self.group_offset = offsets(&self.group_size);
     }
 
+    /// Renumber this map's groups as `other`'s, a map of the same mesh topology and state already in its
+    /// elimination order, so that the pattern and factorisation analysed for `other` serve this one (the
+    /// stress-free fixed point moves the nodes, and with them the hinge's levers, but not the groups).
+    /// False, and nothing changed, where the two maps' groups do not correspond one to one.
+    pub fn renumber_like(&mut self, other: &DofMap) -> bool {
+        let ng = self.group_size.len();
+        if other.group_size.len() != ng || other.node_group.len() != self.node_group.len() {
+            return false;
+        }
+        let mut new_to_old = vec![usize::MAX; ng];
+        for (mine, theirs) in self.node_group.iter().zip(&other.node_group) {
+            match (mine, theirs) {
+                (Some(m), Some(t)) if new_to_old[*t] == usize::MAX || new_to_old[*t] == *m => new_to_old[*t] = *m,
+                (None, None) => {}
+                _ => return false,
+            }
+        }
+        let mut seen = vec![false; ng];
+        for (&old, &size) in new_to_old.iter().zip(&other.group_size) {
+            if old == usize::MAX || seen[old] || self.group_size[old] != size {
+                return false;
+            }
+            seen[old] = true;
+        }
+        self.renumber(&new_to_old);
+        true
+    }
+
     /// The unknowns and coefficients a node's displacement component k depends on (none when clamped).
     pub fn dof(&self, node: usize, k: usize) -> Option<(usize, f64)> {
         let g = self.node_group[node]?;
@@ -277,5 +305,33 @@ impl DofMap {
             }
         }
         r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cornea::Eye;
+    use crate::mesh::{ElementOrder, MeshOptions, Resolution, build};
+    use crate::plan::Preset;
+
+    /// A map of the same mesh renumbered like one in elimination order takes its numbering node for node (the
+    /// hinge's columns too); a map of the other state, with other groups, is refused and left alone.
+    #[test]
+    fn a_fresh_map_takes_an_analysed_map_s_numbering() {
+        let eye = Eye::default_eye();
+        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
+            .expect("mesh");
+        let mut analysed = DofMap::new(&mesh, &eye, State::Intact);
+        let reversed: Vec<usize> = (0..analysed.group_size.len()).rev().collect();
+        analysed.renumber(&reversed);
+        let mut fresh = DofMap::new(&mesh, &eye, State::Intact);
+        assert!(fresh.renumber_like(&analysed));
+        assert_eq!(fresh.node_group, analysed.node_group);
+        assert_eq!(fresh.group_offset, analysed.group_offset);
+        let mut incised = DofMap::new(&mesh, &eye, State::Incised);
+        let before = incised.node_group.clone();
+        assert!(!incised.renumber_like(&analysed), "the opened cuts have groups of their own");
+        assert_eq!(incised.node_group, before);
     }
 }

@@ -335,11 +335,27 @@ pub fn solve(
     cancel: Option<&AtomicBool>,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<(Vec<Vec<f64>>, NewtonReport), NewtonFailure> {
+    solve_from(problem, None, stations, options, par, cancel, progress)
+}
+
+/// `solve`, the first load step predicted by `start` (unknowns of this problem's map) instead of rest: a
+/// state near the answer, such as the previous stress-free iteration's, starts Newton near convergence.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_from(
+    problem: &Problem<'_>,
+    start: Option<&[f64]>,
+    stations: &[f64],
+    options: &NewtonOptions,
+    par: Par,
+    cancel: Option<&AtomicBool>,
+    progress: &(dyn Fn(Progress) + Sync),
+) -> Result<(Vec<Vec<f64>>, NewtonReport), NewtonFailure> {
     let t0 = Instant::now();
     let n = problem.dofs.unknowns;
     let mut report = NewtonReport::default();
     let mut reached = Vec::with_capacity(stations.len());
     let mut q = vec![0.0; n];
+    let mut start = start.filter(|s| s.len() == n);
     let mut previous: Option<(Vec<f64>, f64)> = None;
     let mut lambda = 0.0;
     let mut increment =
@@ -354,8 +370,9 @@ pub fn solve(
     for &station in stations {
         while lambda < station - 1e-12 {
             let target = (lambda + increment).min(station);
-            // Predictor: extrapolate along the last converged increment.
-            let mut trial = q.clone();
+            // Predictor: the given start for the first step, then extrapolation along the last converged
+            // increment.
+            let mut trial = start.take().map_or_else(|| q.clone(), <[f64]>::to_vec);
             if let Some((q_prev, l_prev)) = &previous
                 && lambda > *l_prev
             {

@@ -8,11 +8,14 @@ use std::sync::atomic::AtomicBool;
 
 use serde::Serialize;
 
+use super::assembly::assemble_many;
 use super::dofs::{DofMap, State};
 use super::error::{FemError, check_cancel};
-use super::inflate::{inflate_finite_strain, inflate_with};
-use super::newton::NewtonOptions;
+use super::inflate::{analyse, laws, materials};
+use super::loads::pressure_forces;
+use super::newton::{self, NewtonOptions};
 use super::ordering::FillOrdering;
+use super::solve::{Factor, SymbolicSystem};
 use crate::cornea::{Eye, Reference};
 use crate::mesh::Mesh;
 use faer::Par;
@@ -39,29 +42,65 @@ impl ReferenceReport {
     }
 }
 
-/// The intact model's nodal displacements inflated from `mesh` (its own nodes as the reference).
-fn intact_displacements(
-    mesh: &Mesh,
-    eye: &Eye,
-    ordering: FillOrdering,
-    cancel: Option<&AtomicBool>,
-) -> Result<Vec<[f64; 3]>, FemError> {
-    let mut dofs = DofMap::new(mesh, eye, State::Intact);
-    if eye.is_linear() {
-        Ok(inflate_with(mesh, eye, &mut dofs, ordering, Par::rayon(0))?.displacements)
-    } else {
-        let s = inflate_finite_strain(
-            mesh,
-            eye,
-            &mut dofs,
-            ordering,
-            &NewtonOptions::default(),
-            &[1.0],
-            Par::rayon(0),
-            cancel,
-            &|_| {},
-        )?;
-        Ok(s.solution.displacements)
+/// The intact model inflated from trial reference nodes, iteration after iteration of the fixed point. The
+/// nodes move by micrometres between iterations and the mesh's topology not at all, so the first
+/// iteration's ordering, pattern and symbolic analysis serve every later one; the linear model also keeps
+/// its single-precision factor as the preconditioner of the next solves (conjugate gradients, each checked
+/// to its residual), and the finite-strain model starts Newton from the last iteration's state.
+struct IntactSolves {
+    first: DofMap,
+    system: SymbolicSystem,
+    factor: Option<Factor>,
+    state: Option<Vec<f64>>,
+}
+
+impl IntactSolves {
+    fn new(mesh: &Mesh, eye: &Eye, ordering: FillOrdering, cancel: Option<&AtomicBool>) -> Result<Self, FemError> {
+        let mut first = DofMap::new(mesh, eye, State::Intact);
+        let (system, _) = analyse(mesh, &mut first, ordering, cancel)?;
+        Ok(IntactSolves { first, system, factor: None, state: None })
+    }
+
+    /// The nodal displacements inflated from `mesh`'s nodes (the trial reference).
+    fn displacements(
+        &mut self,
+        mesh: &Mesh,
+        eye: &Eye,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<Vec<[f64; 3]>, FemError> {
+        let mut dofs = DofMap::new(mesh, eye, State::Intact);
+        if !dofs.renumber_like(&self.first) {
+            return Err(FemError::Invalid("the trial reference changed the mesh's unknowns".into()));
+        }
+        if eye.is_linear() {
+            let materials = materials(eye)?;
+            let values = assemble_many(mesh, &[(&dofs, &self.system.pattern)], &materials, None, cancel)?
+                .pop()
+                .ok_or_else(|| FemError::Invalid("assembly lost the model".into()))?;
+            let rhs = dofs.gather(&pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa()));
+            let (x, _, _) = self.system.solve_reusing(&values, &rhs, &mut self.factor, Par::rayon(0), cancel)?;
+            Ok(dofs.expand(&x))
+        } else {
+            let laws = laws(eye)?;
+            let fibres = newton::element_fibres(mesh, &laws, eye.limbus_radius_mm());
+            let problem = newton::Problem {
+                mesh,
+                dofs: &dofs,
+                system: &self.system,
+                laws: &laws,
+                fibres: &fibres,
+                faces: mesh.posterior_faces(),
+                pressure_mpa: eye.iop_mpa(),
+            };
+            let options = NewtonOptions::default();
+            let (mut states, _) =
+                newton::solve_from(&problem, self.state.as_deref(), &[1.0], &options, Par::rayon(0), cancel, &|_| {})
+                    .map_err(|f| f.error)?;
+            let q = states.pop().ok_or_else(|| FemError::Invalid("no load station".into()))?;
+            let u = dofs.expand(&q);
+            self.state = Some(q);
+            Ok(u)
+        }
     }
 }
 
@@ -79,10 +118,11 @@ pub fn reference_nodes(
     let measured = &mesh.nodes;
     let anterior: Vec<usize> = (0..measured.len()).filter(|&v| mesh.node_info[v].fraction == 0.0).collect();
     let mut trial = mesh.clone();
+    let mut solves = IntactSolves::new(&trial, eye, ordering, cancel)?;
     let mut error = f64::INFINITY;
     for iteration in 1..=MAX_ITERATIONS {
         check_cancel(cancel)?;
-        let u = intact_displacements(&trial, eye, ordering, cancel)?;
+        let u = solves.displacements(&trial, eye, cancel)?;
         error = anterior
             .iter()
             .map(|&v| (0..3).map(|c| (trial.nodes[v][c] + u[v][c] - measured[v][c]).powi(2)).sum::<f64>().sqrt())

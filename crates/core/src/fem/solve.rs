@@ -283,52 +283,48 @@ impl SymbolicSystem {
                 *zi = f64::from(*zs) * scale;
             }
         };
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         let mut out = Vec::with_capacity(rhs.len());
         let (mut worst, mut iterations) = (0.0f64, 0);
         for b in rhs {
-            let b_norm = dot(b, b).sqrt();
-            let (mut x, mut r, mut z) = (vec![0.0; n], b.clone(), vec![0.0; n]);
-            let mut converged = b_norm == 0.0;
-            precondition(&r, &mut z);
-            let mut p = z.clone();
-            let mut rz = dot(&r, &z);
-            for _ in 0..MAX_CG_ITERATIONS {
-                if converged {
-                    break;
-                }
-                iterations += 1;
-                check_cancel(cancel)?;
-                let q = symmetric_mul(&self.pattern, values, &p);
-                let pq = dot(&p, &q);
-                if !(pq.is_finite() && pq > 0.0) {
-                    return Ok(None);
-                }
-                let alpha = rz / pq;
-                for i in 0..n {
-                    x[i] += alpha * p[i];
-                    r[i] -= alpha * q[i];
-                }
-                if dot(&r, &r).sqrt() <= CG_TOLERANCE * b_norm {
-                    converged = true;
-                    break;
-                }
-                precondition(&r, &mut z);
-                let rz_next = dot(&r, &z);
-                let beta = rz_next / rz;
-                rz = rz_next;
-                for i in 0..n {
-                    p[i] = z[i] + beta * p[i];
-                }
-            }
-            let residual = relative_residual(&self.pattern, values, &x, b);
-            if !converged || !residual.is_finite() || residual > MAX_RELATIVE_RESIDUAL {
+            let Some((x, residual, its)) = conjugate_gradients(&self.pattern, values, b, &mut precondition, cancel)?
+            else {
                 return Ok(None);
-            }
+            };
             worst = worst.max(residual);
+            iterations += its;
             out.push(x);
         }
         Ok(Some((out, worst, iterations)))
+    }
+
+    /// Solve with the single-precision factor kept in `kept` as the preconditioner, where it still brings
+    /// the conjugate gradients to the tolerance (a matrix a little different from the one it factors, as
+    /// in the stress-free fixed point's iterations); otherwise factor `values` afresh and keep that, and as
+    /// a last resort solve directly in double precision. The residual is checked either way.
+    pub fn solve_reusing(
+        &self,
+        values: &[f64],
+        rhs: &[f64],
+        kept: &mut Option<Factor>,
+        par: Par,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<(Vec<f64>, f64, Method), FemError> {
+        for renew in [false, true] {
+            if renew {
+                *kept = self.factor_single(values, par, cancel).ok();
+            }
+            if let Some(factor) = kept.as_ref() {
+                let mut precondition = |r: &[f64], z: &mut [f64]| self.apply_factor(factor, r, z);
+                if let Some((x, residual, iterations)) =
+                    conjugate_gradients(&self.pattern, values, rhs, &mut precondition, cancel)?
+                {
+                    return Ok((x, residual, Method::PreconditionedCg { iterations }));
+                }
+            }
+        }
+        check_cancel(cancel)?;
+        let (mut x, residual) = self.solve_direct_or_cancel(values, &[rhs.to_vec()], par, cancel)?;
+        Ok((x.remove(0), residual, Method::Direct))
     }
 
     /// The double-precision factorisation and a direct solve (the fallback of `solve`, and its reference).
@@ -406,6 +402,60 @@ impl SymbolicSystem {
 /// a copy is 72 MB per model). `Pattern::from_groups` builds sorted, in-range columns, which faer checks again.
 fn pattern_ref(pattern: &Pattern) -> SymbolicSparseColMatRef<'_, usize> {
     SymbolicSparseColMatRef::new_checked(pattern.n, pattern.n, &pattern.col_ptr, None, &pattern.row_idx)
+}
+
+/// Conjugate gradients on the symmetric `values` (lower triangle of `pattern`) for `b`, preconditioned by
+/// `precondition` (z = M^-1 r): the solution, its relative residual against the assembled matrix and the
+/// iterations, or None when they do not reach the tolerance, break down, or leave a residual over the bound.
+fn conjugate_gradients(
+    pattern: &Pattern,
+    values: &[f64],
+    b: &[f64],
+    precondition: &mut dyn FnMut(&[f64], &mut [f64]),
+    cancel: Option<&AtomicBool>,
+) -> Result<Option<(Vec<f64>, f64, usize)>, FemError> {
+    let n = pattern.n;
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let b_norm = dot(b, b).sqrt();
+    let (mut x, mut r, mut z) = (vec![0.0; n], b.to_vec(), vec![0.0; n]);
+    let mut converged = b_norm == 0.0;
+    let mut iterations = 0;
+    precondition(&r, &mut z);
+    let mut p = z.clone();
+    let mut rz = dot(&r, &z);
+    for _ in 0..MAX_CG_ITERATIONS {
+        if converged {
+            break;
+        }
+        iterations += 1;
+        check_cancel(cancel)?;
+        let q = symmetric_mul(pattern, values, &p);
+        let pq = dot(&p, &q);
+        if !(pq.is_finite() && pq > 0.0) {
+            return Ok(None);
+        }
+        let alpha = rz / pq;
+        for i in 0..n {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * q[i];
+        }
+        if dot(&r, &r).sqrt() <= CG_TOLERANCE * b_norm {
+            converged = true;
+            break;
+        }
+        precondition(&r, &mut z);
+        let rz_next = dot(&r, &z);
+        let beta = rz_next / rz;
+        rz = rz_next;
+        for i in 0..n {
+            p[i] = z[i] + beta * p[i];
+        }
+    }
+    let residual = relative_residual(pattern, values, &x, b);
+    if !converged || !residual.is_finite() || residual > MAX_RELATIVE_RESIDUAL {
+        return Ok(None);
+    }
+    Ok(Some((x, residual, iterations)))
 }
 
 /// ||K u - f|| / ||f|| (||K u|| when f is zero).
@@ -578,6 +628,44 @@ mod tests {
         let indefinite = [1.0, 2.0, 1.0, 2.0, -1.0, 2.0];
         let err = system.time_single_factor_and_solve(&indefinite, Par::Seq).expect_err("indefinite");
         assert!(matches!(err, FemError::Singular(_)), "{err:?}");
+    }
+
+    /// A factor kept from one matrix preconditions a nearby one (the stress-free iterations' case) to the
+    /// same answer as a direct solve; where it no longer does, the matrix is factored afresh and kept.
+    #[test]
+    fn a_kept_factor_preconditions_a_nearby_matrix_and_is_renewed_when_it_cannot() {
+        let n = 60;
+        let (mut col_ptr, mut row_idx) = (vec![0], Vec::new());
+        for j in 0..n {
+            row_idx.push(j);
+            if j + 1 < n {
+                row_idx.push(j + 1);
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let pattern = Pattern::from_lower_columns(n, col_ptr, row_idx);
+        let groups: Vec<usize> = (0..n).collect();
+        let system = SymbolicSystem::new(pattern, &groups, &vec![1; n], FillOrdering::Amd).expect("symbolic");
+        let tridiagonal = |diagonal: f64| -> Vec<f64> {
+            (0..n).flat_map(|j| if j + 1 < n { vec![diagonal, -1.0] } else { vec![diagonal] }).collect()
+        };
+        let rhs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut kept = None;
+        let (_, _, first) = system.solve_reusing(&tridiagonal(2.0), &rhs, &mut kept, Par::Seq, None).expect("solves");
+        assert!(matches!(first, Method::PreconditionedCg { iterations } if iterations <= 3), "{first:?}");
+        assert!(kept.is_some(), "the factor is kept");
+        for (diagonal, most) in [(2.0005, 12), (40.0, 3)] {
+            let values = tridiagonal(diagonal);
+            let (x, residual, method) = system.solve_reusing(&values, &rhs, &mut kept, Par::Seq, None).expect("solves");
+            let (direct, _) = system.solve_direct(&values, std::slice::from_ref(&rhs), Par::Seq).expect("solves");
+            let worst = x.iter().zip(&direct[0]).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let size = direct[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(residual < 1e-10 && worst < 1e-8 * size, "diagonal {diagonal}: {residual:e}, {worst:e}");
+            assert!(
+                matches!(method, Method::PreconditionedCg { iterations } if iterations <= most),
+                "diagonal {diagonal}: {method:?}"
+            );
+        }
     }
 
     #[test]
