@@ -164,7 +164,7 @@ fn bad_material_parameters_are_refused() {
 #[test]
 fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
     use keratoplan_core::cornea::{Reference, SchematicEye, load_patient};
-    use keratoplan_core::fem::reference::reference_nodes;
+    use keratoplan_core::fem::reference::recover;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/patients/topography-grid.json");
     let eyes =
         [Eye::default_eye(), SchematicEye::WithTheRule.eye(), load_patient(&root).expect("the topography patient")];
@@ -176,7 +176,8 @@ fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
             eye.reference = Reference::StressFree;
             let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
                 .expect("mesh");
-            let (nodes, report) = reference_nodes(&mesh, &eye, FillOrdering::Auto, None).expect("recovered");
+            let found = recover(&mesh, &eye, FillOrdering::Auto, None).expect("recovered");
+            let (nodes, report) = (found.nodes, found.report);
             println!(
                 "{} / {}: {} iterations, {:.4} um",
                 eye.name,
@@ -199,6 +200,15 @@ fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
                 .map(|v| (0..3).map(|c| (nodes[v][c] + u[v][c] - mesh.nodes[v][c]).powi(2)).sum::<f64>().sqrt())
                 .fold(0.0, f64::max);
             assert!(worst < 1e-3, "{}: {worst} mm off", eye.name);
+            // The fixed point's last solve, which simulate takes as the intact model, is that inflation.
+            let last = found.intact.expect("the intact model of the last iteration").displacements;
+            let size = u.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            let apart = last.iter().flatten().zip(u.iter().flatten()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(
+                apart < 1e-6 * size,
+                "{}: the last iteration's intact model {apart:e} mm from a fresh one",
+                eye.name
+            );
             // The unloaded cornea sits behind the measured one at the apex.
             let apex = mesh.apex_node();
             assert!(

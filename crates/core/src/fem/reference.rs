@@ -5,17 +5,18 @@
 //! finite-strain models (the linear one converges in a few iterations, its u hardly depending on X).
 
 use std::sync::atomic::AtomicBool;
+use std::time::Instant;
 
 use serde::Serialize;
 
 use super::assembly::assemble_many;
 use super::dofs::{DofMap, State};
 use super::error::{FemError, check_cancel};
-use super::inflate::{analyse, laws, materials};
+use super::inflate::{Solution, SolveTimings, analyse, laws, materials};
 use super::loads::pressure_forces;
 use super::newton::{self, NewtonOptions};
 use super::ordering::FillOrdering;
-use super::solve::{Factor, SymbolicSystem};
+use super::solve::{Factor, Method, SymbolicSystem};
 use crate::cornea::{Eye, Reference};
 use crate::mesh::Mesh;
 use faer::Par;
@@ -61,25 +62,23 @@ impl IntactSolves {
         Ok(IntactSolves { first, system, factor: None, state: None })
     }
 
-    /// The nodal displacements inflated from `mesh`'s nodes (the trial reference).
-    fn displacements(
-        &mut self,
-        mesh: &Mesh,
-        eye: &Eye,
-        cancel: Option<&AtomicBool>,
-    ) -> Result<Vec<[f64; 3]>, FemError> {
+    /// The intact model inflated from `mesh`'s nodes (the trial reference).
+    fn solve(&mut self, mesh: &Mesh, eye: &Eye, cancel: Option<&AtomicBool>) -> Result<Solution, FemError> {
+        let t0 = Instant::now();
         let mut dofs = DofMap::new(mesh, eye, State::Intact);
         if !dofs.renumber_like(&self.first) {
             return Err(FemError::Invalid("the trial reference changed the mesh's unknowns".into()));
         }
-        if eye.is_linear() {
+        let (q, relative_residual, method, assemble_s) = if eye.is_linear() {
             let materials = materials(eye)?;
             let values = assemble_many(mesh, &[(&dofs, &self.system.pattern)], &materials, None, cancel)?
                 .pop()
                 .ok_or_else(|| FemError::Invalid("assembly lost the model".into()))?;
             let rhs = dofs.gather(&pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa()));
-            let (x, _, _) = self.system.solve_reusing(&values, &rhs, &mut self.factor, Par::rayon(0), cancel)?;
-            Ok(dofs.expand(&x))
+            let assemble_s = t0.elapsed().as_secs_f64();
+            let (x, residual, method) =
+                self.system.solve_reusing(&values, &rhs, &mut self.factor, Par::rayon(0), cancel)?;
+            (x, residual, method, assemble_s)
         } else {
             let laws = laws(eye)?;
             let fibres = newton::element_fibres(mesh, &laws, eye.limbus_radius_mm());
@@ -93,15 +92,43 @@ impl IntactSolves {
                 pressure_mpa: eye.iop_mpa(),
             };
             let options = NewtonOptions::default();
-            let (mut states, _) =
+            let (mut states, report) =
                 newton::solve_from(&problem, self.state.as_deref(), &[1.0], &options, Par::rayon(0), cancel, &|_| {})
                     .map_err(|f| f.error)?;
             let q = states.pop().ok_or_else(|| FemError::Invalid("no load station".into()))?;
-            let u = dofs.expand(&q);
-            self.state = Some(q);
-            Ok(u)
-        }
+            self.state = Some(q.clone());
+            let residual = report.steps.iter().rev().find(|s| s.converged).map_or(f64::NAN, |s| s.final_residual);
+            let method = Method::Newton {
+                load_steps: report.converged_steps(),
+                iterations: report.newton_iterations,
+                factorisations: report.factorisations,
+            };
+            (q, residual, method, 0.0)
+        };
+        let timings = SolveTimings {
+            assemble_s,
+            factor_solve_s: t0.elapsed().as_secs_f64() - assemble_s,
+            ..SolveTimings::default()
+        };
+        Ok(Solution {
+            state: State::Intact,
+            displacements: dofs.expand(&q),
+            unknowns: dofs.unknowns,
+            relative_residual,
+            factor_nnz: self.system.factor_nnz(),
+            ordering: self.system.ordering,
+            method,
+            timings,
+        })
     }
+}
+
+/// The recovered reference: its nodes, how they were found, and the intact model inflated from them (the
+/// fixed point's last solve, which is that model; None as measured, where nothing was solved).
+pub struct Recovered {
+    pub nodes: Vec<[f64; 3]>,
+    pub report: ReferenceReport,
+    pub intact: Option<Solution>,
 }
 
 /// The stress-free nodes of `mesh` (built on the measured eye) for `eye`'s model, and how they were found.
@@ -112,8 +139,18 @@ pub fn reference_nodes(
     ordering: FillOrdering,
     cancel: Option<&AtomicBool>,
 ) -> Result<(Vec<[f64; 3]>, ReferenceReport), FemError> {
+    recover(mesh, eye, ordering, cancel).map(|r| (r.nodes, r.report))
+}
+
+/// `reference_nodes`, with the intact model solved at the last iteration.
+pub fn recover(
+    mesh: &Mesh,
+    eye: &Eye,
+    ordering: FillOrdering,
+    cancel: Option<&AtomicBool>,
+) -> Result<Recovered, FemError> {
     if eye.reference == Reference::AsMeasured {
-        return Ok((mesh.nodes.clone(), ReferenceReport::as_measured()));
+        return Ok(Recovered { nodes: mesh.nodes.clone(), report: ReferenceReport::as_measured(), intact: None });
     }
     let measured = &mesh.nodes;
     let anterior: Vec<usize> = (0..measured.len()).filter(|&v| mesh.node_info[v].fraction == 0.0).collect();
@@ -122,7 +159,8 @@ pub fn reference_nodes(
     let mut error = f64::INFINITY;
     for iteration in 1..=MAX_ITERATIONS {
         check_cancel(cancel)?;
-        let u = solves.displacements(&trial, eye, cancel)?;
+        let intact = solves.solve(&trial, eye, cancel)?;
+        let u = &intact.displacements;
         error = anterior
             .iter()
             .map(|&v| (0..3).map(|c| (trial.nodes[v][c] + u[v][c] - measured[v][c]).powi(2)).sum::<f64>().sqrt())
@@ -133,12 +171,12 @@ pub fn reference_nodes(
                 iterations: iteration,
                 max_surface_error_um: error * 1e3,
             };
-            return Ok((trial.nodes, report));
+            return Ok(Recovered { nodes: trial.nodes, report, intact: Some(intact) });
         }
         if !error.is_finite() {
             break;
         }
-        for (x, (m, d)) in trial.nodes.iter_mut().zip(measured.iter().zip(&u)) {
+        for (x, (m, d)) in trial.nodes.iter_mut().zip(measured.iter().zip(u)) {
             for c in 0..3 {
                 x[c] = m[c] - d[c];
             }

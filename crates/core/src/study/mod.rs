@@ -279,8 +279,10 @@ pub fn simulate_reporting(
     };
     // The stress-free reference (where asked for): the mesh moved to the unloaded shape, and each node's
     // offset from the measured one, which the optics add back so that surfaces are measured where they are.
-    let (reference_nodes, reference) =
-        fem::reference::reference_nodes(&mesh, eye, options.ordering, cancel).map_err(fem_err(State::Intact))?;
+    // The fixed point's last solve is the intact model inflated from that reference, so only the incised
+    // model is left to solve, on all cores.
+    let fem::reference::Recovered { nodes: reference_nodes, report: reference, intact: recovered } =
+        fem::reference::recover(&mesh, eye, options.ordering, cancel).map_err(fem_err(State::Intact))?;
     let offsets: Vec<[f64; 3]> =
         reference_nodes.iter().zip(&mesh.nodes).map(|(r, m)| [r[0] - m[0], r[1] - m[1], r[2] - m[2]]).collect();
     let mesh = Mesh { nodes: reference_nodes, ..mesh };
@@ -294,9 +296,8 @@ pub fn simulate_reporting(
     let (intact, incised, integrated) = if !eye.is_linear() {
         // The finite-strain models: Newton's method on each model, side by side where both fit.
         let side_by_side = 3 * mesh.nodes.len() <= SIDE_BY_SIDE_MAX_UNKNOWNS;
-        let par = if side_by_side { Par::Seq } else { Par::rayon(0) };
         let newton = NewtonOptions::default();
-        let run = |dofs: &mut DofMap, state: State| {
+        let run = |dofs: &mut DofMap, state: State, par: Par| {
             let report = |p: fem::newton::Progress| {
                 progress(SolveProgress {
                     state,
@@ -310,10 +311,16 @@ pub fn simulate_reporting(
                 .map(|s| s.solution)
                 .map_err(fem_err(state))
         };
-        let (a, b) = if side_by_side {
-            rayon::join(|| run(&mut intact_dofs, State::Intact), || run(&mut incised_dofs, State::Incised))
-        } else {
-            (run(&mut intact_dofs, State::Intact), run(&mut incised_dofs, State::Incised))
+        let (a, b) = match recovered {
+            Some(intact) => (Ok(intact), run(&mut incised_dofs, State::Incised, Par::rayon(0))),
+            None if side_by_side => rayon::join(
+                || run(&mut intact_dofs, State::Intact, Par::Seq),
+                || run(&mut incised_dofs, State::Incised, Par::Seq),
+            ),
+            None => (
+                run(&mut intact_dofs, State::Intact, Par::rayon(0)),
+                run(&mut incised_dofs, State::Incised, Par::rayon(0)),
+            ),
         };
         (a?, b?, None)
     } else if 3 * mesh.nodes.len() <= SIDE_BY_SIDE_MAX_UNKNOWNS {
@@ -327,30 +334,52 @@ pub fn simulate_reporting(
         };
         let integrate_s = t.elapsed().as_secs_f64();
         check(cancel)?;
-        let pipeline = |dofs: &mut DofMap, state: State| {
+        let pipeline = |dofs: &mut DofMap, state: State, par: Par| {
             let p = fem::prepare_one(&mesh, eye, dofs, options.ordering, integrated.as_ref(), cancel)
                 .map_err(fem_err(state))?;
             check(cancel)?;
-            p.factor_and_solve(dofs, Par::Seq, cancel).map_err(fem_err(state))
+            p.factor_and_solve(dofs, par, cancel).map_err(fem_err(state)).map(|mut s| {
+                // The shared integration is part of each model's assembly.
+                s.timings.assemble_s += integrate_s;
+                s
+            })
         };
-        let (a, b) =
-            rayon::join(|| pipeline(&mut intact_dofs, State::Intact), || pipeline(&mut incised_dofs, State::Incised));
-        let (mut a, mut b) = (a?, b?);
-        // The shared integration is part of each model's assembly.
-        a.timings.assemble_s += integrate_s;
-        b.timings.assemble_s += integrate_s;
-        (a, b, integrated)
+        let (a, b) = match recovered {
+            Some(intact) => (Ok(intact), pipeline(&mut incised_dofs, State::Incised, Par::rayon(0))),
+            None => rayon::join(
+                || pipeline(&mut intact_dofs, State::Intact, Par::Seq),
+                || pipeline(&mut incised_dofs, State::Incised, Par::Seq),
+            ),
+        };
+        (a?, b?, integrated)
     } else {
-        let mut prepared =
-            fem::prepare_many(&mesh, eye, &mut [&mut intact_dofs, &mut incised_dofs], options.ordering, None, cancel)
+        let solve = |dofs: &mut DofMap, state: State| {
+            let p = fem::prepare_one(&mesh, eye, dofs, options.ordering, None, cancel).map_err(fem_err(state))?;
+            check(cancel)?;
+            p.factor_and_solve(dofs, Par::rayon(0), cancel).map_err(fem_err(state))
+        };
+        match recovered {
+            Some(intact) => (intact, solve(&mut incised_dofs, State::Incised)?, None),
+            None => {
+                let mut prepared = fem::prepare_many(
+                    &mesh,
+                    eye,
+                    &mut [&mut intact_dofs, &mut incised_dofs],
+                    options.ordering,
+                    None,
+                    cancel,
+                )
                 .into_iter();
-        let mut next =
-            |state| prepared.next().unwrap_or(Err(FemError::Invalid("missing model".into()))).map_err(fem_err(state));
-        let (a, b) = (next(State::Intact)?, next(State::Incised)?);
-        check(cancel)?;
-        let a = a.factor_and_solve(&intact_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Intact))?;
-        check(cancel)?;
-        (a, b.factor_and_solve(&incised_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Incised))?, None)
+                let mut next = |state| {
+                    prepared.next().unwrap_or(Err(FemError::Invalid("missing model".into()))).map_err(fem_err(state))
+                };
+                let (a, b) = (next(State::Intact)?, next(State::Incised)?);
+                check(cancel)?;
+                let a = a.factor_and_solve(&intact_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Intact))?;
+                check(cancel)?;
+                (a, b.factor_and_solve(&incised_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Incised))?, None)
+            }
+        }
     };
     check(cancel)?;
     let t2 = Instant::now();
