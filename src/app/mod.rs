@@ -369,6 +369,9 @@ impl PlannerApp {
                     // frames take the CPU the solver needs. The elapsed time ticks twice a second instead.
                     let mut what = format!("{} solving {:?} mesh", slot.name, res).to_lowercase();
                     if let Some(p) = slot.newton_progress() {
+                        if let Some(k) = p.stress_free_iteration {
+                            what.push_str(&format!(", stress-free shape: iteration {k}"));
+                        }
                         what.push_str(&format!(
                             ", {:?} model at {:.1} mmHg, Newton iteration {} (residual {:.0e})",
                             p.state, p.pressure_mmhg, p.iteration, p.residual

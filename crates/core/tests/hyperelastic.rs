@@ -176,7 +176,7 @@ fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
             eye.reference = Reference::StressFree;
             let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
                 .expect("mesh");
-            let found = recover(&mesh, &eye, FillOrdering::Auto, None).expect("recovered");
+            let found = recover(&mesh, &eye, FillOrdering::Auto, None, &|_, _| {}).expect("recovered");
             let (nodes, report) = (found.nodes, found.report);
             println!(
                 "{} / {}: {} iterations, {:.4} um",
@@ -218,6 +218,36 @@ fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
             );
         }
     }
+}
+
+/// A stress-free finite-strain simulate tells its progress through the recovery too: each Newton iteration
+/// of the fixed point's intact solves comes with the fixed point's iteration, 1 up to as many as it took,
+/// and then only the incised model is solved (the last recovery solve is the intact model).
+#[test]
+fn the_stress_free_recovery_reports_its_iterations_and_leaves_only_the_incised_model() {
+    use keratoplan_core::cornea::Reference;
+    use keratoplan_core::study::{SolveProgress, simulate_reporting};
+    use std::sync::Mutex;
+    let mut eye = Eye::default_eye();
+    eye.material = Material::default_for("exponential").expect("a model");
+    eye.reference = Reference::StressFree;
+    let heard: Mutex<Vec<SolveProgress>> = Mutex::new(Vec::new());
+    let record = |p: SolveProgress| heard.lock().expect("not poisoned").push(p);
+    let out = simulate_reporting(&eye, &Preset::Rk4.plan(), &options(ElementOrder::Linear), None, &mut None, &record)
+        .expect("solves");
+    let heard = heard.into_inner().expect("not poisoned");
+    let recovery: Vec<usize> = heard.iter().filter_map(|p| p.stress_free_iteration).collect();
+    println!(
+        "{} progress reports, fixed-point iterations {recovery:?}, {} of the incised model",
+        heard.len(),
+        heard.iter().filter(|p| p.state == State::Incised).count()
+    );
+    assert_eq!(recovery.first(), Some(&1));
+    assert_eq!(recovery.iter().max(), Some(&out.reference.iterations), "{:?}", out.reference);
+    assert!(recovery.windows(2).all(|w| w[0] <= w[1]), "in order: {recovery:?}");
+    assert!(heard.iter().filter(|p| p.stress_free_iteration.is_some()).all(|p| p.state == State::Intact));
+    let after: Vec<&SolveProgress> = heard.iter().filter(|p| p.stress_free_iteration.is_none()).collect();
+    assert!(!after.is_empty() && after.iter().all(|p| p.state == State::Incised), "only the incised model is left");
 }
 
 /// A load that does not converge is an error naming where it stopped and the last converged load, and the

@@ -14,7 +14,7 @@ use super::dofs::{DofMap, State};
 use super::error::{FemError, check_cancel};
 use super::inflate::{Solution, SolveTimings, analyse, laws, materials};
 use super::loads::pressure_forces;
-use super::newton::{self, NewtonOptions};
+use super::newton::{self, NewtonOptions, Progress};
 use super::ordering::FillOrdering;
 use super::solve::{Factor, Method, SymbolicSystem};
 use crate::cornea::{Eye, Reference};
@@ -63,7 +63,13 @@ impl IntactSolves {
     }
 
     /// The intact model inflated from `mesh`'s nodes (the trial reference).
-    fn solve(&mut self, mesh: &Mesh, eye: &Eye, cancel: Option<&AtomicBool>) -> Result<Solution, FemError> {
+    fn solve(
+        &mut self,
+        mesh: &Mesh,
+        eye: &Eye,
+        cancel: Option<&AtomicBool>,
+        progress: &(dyn Fn(Progress) + Sync),
+    ) -> Result<Solution, FemError> {
         let t0 = Instant::now();
         let mut dofs = DofMap::new(mesh, eye, State::Intact);
         if !dofs.renumber_like(&self.first) {
@@ -93,7 +99,7 @@ impl IntactSolves {
             };
             let options = NewtonOptions::default();
             let (mut states, report) =
-                newton::solve_from(&problem, self.state.as_deref(), &[1.0], &options, Par::rayon(0), cancel, &|_| {})
+                newton::solve_from(&problem, self.state.as_deref(), &[1.0], &options, Par::rayon(0), cancel, progress)
                     .map_err(|f| f.error)?;
             let q = states.pop().ok_or_else(|| FemError::Invalid("no load station".into()))?;
             self.state = Some(q.clone());
@@ -139,15 +145,17 @@ pub fn reference_nodes(
     ordering: FillOrdering,
     cancel: Option<&AtomicBool>,
 ) -> Result<(Vec<[f64; 3]>, ReferenceReport), FemError> {
-    recover(mesh, eye, ordering, cancel).map(|r| (r.nodes, r.report))
+    recover(mesh, eye, ordering, cancel, &|_, _| {}).map(|r| (r.nodes, r.report))
 }
 
-/// `reference_nodes`, with the intact model solved at the last iteration.
+/// `reference_nodes`, with the intact model solved at the last iteration; `progress` hears of every Newton
+/// iteration of a finite-strain model with the fixed point's iteration (from 1).
 pub fn recover(
     mesh: &Mesh,
     eye: &Eye,
     ordering: FillOrdering,
     cancel: Option<&AtomicBool>,
+    progress: &(dyn Fn(usize, Progress) + Sync),
 ) -> Result<Recovered, FemError> {
     if eye.reference == Reference::AsMeasured {
         return Ok(Recovered { nodes: mesh.nodes.clone(), report: ReferenceReport::as_measured(), intact: None });
@@ -159,7 +167,7 @@ pub fn recover(
     let mut error = f64::INFINITY;
     for iteration in 1..=MAX_ITERATIONS {
         check_cancel(cancel)?;
-        let intact = solves.solve(&trial, eye, cancel)?;
+        let intact = solves.solve(&trial, eye, cancel, &|p| progress(iteration, p))?;
         let u = &intact.displacements;
         error = anterior
             .iter()

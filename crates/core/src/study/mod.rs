@@ -252,6 +252,9 @@ pub fn simulate_reusing(
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveProgress {
     pub state: State,
+    /// The stress-free fixed point's iteration while it recovers the unloaded shape (its solves are the
+    /// intact model's); None once the models themselves are solved.
+    pub stress_free_iteration: Option<usize>,
     pub step: usize,
     pub pressure_mmhg: f64,
     pub iteration: usize,
@@ -282,7 +285,17 @@ pub fn simulate_reporting(
     // The fixed point's last solve is the intact model inflated from that reference, so only the incised
     // model is left to solve, on all cores.
     let fem::reference::Recovered { nodes: reference_nodes, report: reference, intact: recovered } =
-        fem::reference::recover(&mesh, eye, options.ordering, cancel).map_err(fem_err(State::Intact))?;
+        fem::reference::recover(&mesh, eye, options.ordering, cancel, &|k, p: fem::newton::Progress| {
+            progress(SolveProgress {
+                state: State::Intact,
+                stress_free_iteration: Some(k),
+                step: p.step,
+                pressure_mmhg: p.pressure_mmhg,
+                iteration: p.iteration,
+                residual: p.residual,
+            })
+        })
+        .map_err(fem_err(State::Intact))?;
     let offsets: Vec<[f64; 3]> =
         reference_nodes.iter().zip(&mesh.nodes).map(|(r, m)| [r[0] - m[0], r[1] - m[1], r[2] - m[2]]).collect();
     let mesh = Mesh { nodes: reference_nodes, ..mesh };
@@ -301,6 +314,7 @@ pub fn simulate_reporting(
             let report = |p: fem::newton::Progress| {
                 progress(SolveProgress {
                     state,
+                    stress_free_iteration: None,
                     step: p.step,
                     pressure_mmhg: p.pressure_mmhg,
                     iteration: p.iteration,
