@@ -286,13 +286,12 @@ impl SymbolicSystem {
         let mut out = Vec::with_capacity(rhs.len());
         let (mut worst, mut iterations) = (0.0f64, 0);
         for b in rhs {
-            let Some((x, residual, its)) = conjugate_gradients(&self.pattern, values, b, &mut precondition, cancel)?
-            else {
+            let Some(solved) = conjugate_gradients(&self.pattern, values, b, &mut precondition, cancel)? else {
                 return Ok(None);
             };
-            worst = worst.max(residual);
-            iterations += its;
-            out.push(x);
+            worst = worst.max(solved.residual);
+            iterations += solved.iterations;
+            out.push(solved.x);
         }
         Ok(Some((out, worst, iterations)))
     }
@@ -315,10 +314,8 @@ impl SymbolicSystem {
             }
             if let Some(factor) = kept.as_ref() {
                 let mut precondition = |r: &[f64], z: &mut [f64]| self.apply_factor(factor, r, z);
-                if let Some((x, residual, iterations)) =
-                    conjugate_gradients(&self.pattern, values, rhs, &mut precondition, cancel)?
-                {
-                    return Ok((x, residual, Method::PreconditionedCg { iterations }));
+                if let Some(c) = conjugate_gradients(&self.pattern, values, rhs, &mut precondition, cancel)? {
+                    return Ok((c.x, c.residual, Method::PreconditionedCg { iterations: c.iterations }));
                 }
             }
         }
@@ -404,16 +401,24 @@ fn pattern_ref(pattern: &Pattern) -> SymbolicSparseColMatRef<'_, usize> {
     SymbolicSparseColMatRef::new_checked(pattern.n, pattern.n, &pattern.col_ptr, None, &pattern.row_idx)
 }
 
+/// A solve of the conjugate gradients that reached the tolerance.
+struct Converged {
+    x: Vec<f64>,
+    /// ||K x - b|| / ||b|| against the assembled matrix.
+    residual: f64,
+    iterations: usize,
+}
+
 /// Conjugate gradients on the symmetric `values` (lower triangle of `pattern`) for `b`, preconditioned by
-/// `precondition` (z = M^-1 r): the solution, its relative residual against the assembled matrix and the
-/// iterations, or None when they do not reach the tolerance, break down, or leave a residual over the bound.
+/// `precondition` (z = M^-1 r), or None when they do not reach the tolerance, break down, or leave a
+/// residual over the bound.
 fn conjugate_gradients(
     pattern: &Pattern,
     values: &[f64],
     b: &[f64],
     precondition: &mut dyn FnMut(&[f64], &mut [f64]),
     cancel: Option<&AtomicBool>,
-) -> Result<Option<(Vec<f64>, f64, usize)>, FemError> {
+) -> Result<Option<Converged>, FemError> {
     let n = pattern.n;
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
     let b_norm = dot(b, b).sqrt();
@@ -455,7 +460,7 @@ fn conjugate_gradients(
     if !converged || !residual.is_finite() || residual > MAX_RELATIVE_RESIDUAL {
         return Ok(None);
     }
-    Ok(Some((x, residual, iterations)))
+    Ok(Some(Converged { x, residual, iterations }))
 }
 
 /// ||K u - f|| / ||f|| (||K u|| when f is zero).
