@@ -154,8 +154,9 @@ fn an_asymmetric_plan_s_tilt_leaves_no_spike_at_the_apex() {
 /// A hexagon of cuts joined at its corners, at a 5 mm zone: a ring with no tips. The central island stays
 /// attached through the uncut 10 % below the cut, so the model solves, and IOP pushes the island forward.
 /// (Clinically a connected hexagonal keratotomy steepens the centre; this linear model with a hinged limbus
-/// flattens it, by 1.5 D on the preview mesh: docs/validation.md. The sign is left to the corneo-scleral
-/// model to settle, not asserted here.)
+/// flattens it, by 1.5 D on the preview mesh, and so do the scleral shell and the HGO cornea
+/// (docs/model.md: the uncut tenth carries the island's tension below its mid-surface). The sign is not
+/// asserted here.)
 #[test]
 fn a_connected_hexagon_is_a_ring_cut_whose_island_stays_attached_and_bulges() {
     let corners: Vec<[f64; 2]> = (0..=6)
