@@ -212,6 +212,13 @@ fn fit_lands_within_the_sweep_s_interpolation_and_says_when_a_target_is_out_of_r
     assert!(e.contains("out of reach") && e.contains("the nearest reached is") && e.contains("at arc_deg = 90"), "{e}");
     let e = fit_to("cylinder=1");
     assert!(e.contains("unknown output `cylinder`") && e.contains("induced_cylinder_d"), "{e}");
+    // The output is checked before any file is read or any model solved: with a patient file that does not
+    // exist, the error is still the output's.
+    let e = failure(
+        d,
+        &["fit", "--patient", "no-such.json", "--param", "arc_deg", "--range", "20:90", "--target", "cylinder=1"],
+    );
+    assert!(e.contains("--target: unknown output `cylinder`") && !e.contains("no-such.json"), "{e}");
 }
 
 #[test]
@@ -220,6 +227,10 @@ fn bad_sweeps_say_what_is_wrong_and_a_failing_case_leaves_the_others() {
     let d = dir.path();
     let base = ["sweep", "--plan", "rk4", "--mesh", "preview", "--csv", "x.csv"];
     let run = |extra: &[&str]| failure(d, &[&base[..], extra].concat());
+    // A misspelled --plot output is refused before the first case is solved.
+    let e = run(&["--param", "optical_zone_mm", "--values", "3", "--png", "x.png", "--plot", "central_chang_d"]);
+    assert!(e.contains("--plot: unknown output `central_chang_d`") && e.contains("central_change_d"), "{e}");
+    assert!(!d.join("x.csv").exists(), "no case was solved");
     let e = run(&["--param", "zone", "--values", "1"]);
     assert!(e.contains("unknown parameter `zone`") && e.contains("optical_zone_mm") && e.contains("iop_mmhg"), "{e}");
     assert!(run(&["--param", "optical_zone_mm", "--range", "5:3:0.5"]).contains("reversed"));

@@ -12,20 +12,22 @@ use egui_plot::{Line, Plot, Points, VLine};
 
 use keratoplan_core::mesh::Resolution;
 use keratoplan_core::study::fit::{Fit, FitError, FitSpec, fit};
+use keratoplan_core::study::outputs::Output;
 use keratoplan_core::study::params::{EyeField, PlanField, Target};
 use keratoplan_core::study::sweep::{CaseRow, ParamSpec, Sweep, parse_range};
 
 use super::state::{PlanId, Planner};
 
 /// Outputs offered for plotting and solving (column names of a sweep's table).
-pub const OUTPUTS: [&str; 7] = [
-    "central_change_d",
-    "induced_cylinder_d",
-    "keratometric_change_d.horizontal",
-    "keratometric_change_d.vertical",
-    "coupling_ratio",
-    "max_displacement_mm",
-    "max_principal_stress_mpa",
+/// The outputs the Sweep and Solve-for windows offer.
+pub const OUTPUTS: [Output; 7] = [
+    Output::CentralChange,
+    Output::InducedCylinder,
+    Output::KeratometricChangeHorizontal,
+    Output::KeratometricChangeVertical,
+    Output::CouplingRatio,
+    Output::MaxDisplacement,
+    Output::MaxPrincipalStress,
 ];
 
 /// A sweep running on its thread: its rows arrive one by one.
@@ -50,7 +52,7 @@ pub struct SweepPanel {
     pub from: f64,
     pub to: f64,
     pub step: f64,
-    pub output: String,
+    pub output: Output,
     pub mesh: Resolution,
     run: Option<SweepRun>,
     /// The rows so far, in case order.
@@ -67,7 +69,7 @@ impl Default for SweepPanel {
             from: 0.0,
             to: 0.0,
             step: 0.0,
-            output: OUTPUTS[0].into(),
+            output: OUTPUTS[0],
             mesh: Resolution::Preview,
             run: None,
             rows: vec![],
@@ -175,7 +177,7 @@ impl SweepPanel {
         self.rows
             .iter()
             .filter_map(|r| {
-                let out = r.outputs.as_ref().ok()?.iter().find(|(k, _)| *k == self.output)?.1.as_f64()?;
+                let out = r.outputs.as_ref().ok()?.iter().find(|(k, _)| *k == self.output.name())?.1.as_f64()?;
                 Some([*r.values.first()?, out])
             })
             .collect()
@@ -200,14 +202,21 @@ pub fn param_names(planner: &Planner) -> Vec<String> {
     names
 }
 
-fn combo(ui: &mut egui::Ui, id: &str, label: &str, value: &mut String, options: &[String]) -> bool {
+fn combo<T: Clone + PartialEq>(
+    ui: &mut egui::Ui,
+    id: &str,
+    label: &str,
+    value: &mut T,
+    options: &[T],
+    name: impl Fn(&T) -> String,
+) -> bool {
     let before = value.clone();
     let l = ui.label(label);
     egui::ComboBox::from_id_salt(id)
-        .selected_text(value.as_str())
+        .selected_text(name(value))
         .show_ui(ui, |ui| {
             for o in options {
-                ui.selectable_value(value, o.clone(), o.as_str());
+                ui.selectable_value(value, o.clone(), name(o));
             }
         })
         .response
@@ -220,10 +229,6 @@ fn number_row(ui: &mut egui::Ui, label: &str, v: &mut f64, speed: f64) {
     let l = ui.label(label);
     ui.add(egui::DragValue::new(v).speed(speed).max_decimals(3)).labelled_by(l.id);
     ui.end_row();
-}
-
-fn outputs() -> Vec<String> {
-    OUTPUTS.iter().map(|s| s.to_string()).collect()
 }
 
 fn mesh_choice(ui: &mut egui::Ui, mesh: &mut Resolution) {
@@ -242,14 +247,14 @@ pub fn sweep_window(ctx: &egui::Context, panel: &mut SweepPanel, planner: &Plann
         let k = planner.active;
         ui.label(format!("Plan {}: {}", planner.slots[k].name, planner.slots[k].doc.plan.name));
         egui::Grid::new("sweep-form").num_columns(2).show(ui, |ui| {
-            if combo(ui, "sweep-param", "parameter", &mut panel.param, &param_names(planner)) {
+            if combo(ui, "sweep-param", "parameter", &mut panel.param, &param_names(planner), String::clone) {
                 panel.around_current(planner);
             }
             ui.end_row();
             for (label, v) in [("from", &mut panel.from), ("to", &mut panel.to), ("step", &mut panel.step)] {
                 number_row(ui, label, v, 0.01);
             }
-            combo(ui, "sweep-output", "output", &mut panel.output, &outputs());
+            combo(ui, "sweep-output", "output", &mut panel.output, &OUTPUTS, |o| o.name().to_string());
             ui.end_row();
         });
         mesh_choice(ui, &mut panel.mesh);
@@ -290,17 +295,16 @@ pub fn sweep_window(ctx: &egui::Context, panel: &mut SweepPanel, planner: &Plann
                 .small(),
             );
         }
-        Plot::new("sweep-plot")
-            .height(220.0)
-            .x_axis_label(panel.param.clone())
-            .y_axis_label(panel.output.clone())
-            .show(ui, |plot| {
-                plot.line(Line::new(panel.output.clone(), points.clone()).width(1.5));
+        Plot::new("sweep-plot").height(220.0).x_axis_label(panel.param.clone()).y_axis_label(panel.output.name()).show(
+            ui,
+            |plot| {
+                plot.line(Line::new(panel.output.name(), points.clone()).width(1.5));
                 plot.points(Points::new("cases", points).radius(3.0));
                 if let Some(v) = current {
                     plot.vline(VLine::new("the plan's value", v).color(Color32::from_rgb(220, 60, 60)));
                 }
-            });
+            },
+        );
     });
     if !open {
         panel.cancel();
@@ -323,7 +327,7 @@ pub struct SolveFor {
     pub field: String,
     pub lo: f64,
     pub hi: f64,
-    pub output: String,
+    pub output: Output,
     pub target: f64,
     run: Option<FitRun>,
     pub answer: Option<Result<Fit, FitError>>,
@@ -338,7 +342,7 @@ impl Default for SolveFor {
             field: String::new(),
             lo: 0.0,
             hi: 0.0,
-            output: "induced_cylinder_d".into(),
+            output: Output::InducedCylinder,
             target: 1.0,
             run: None,
             answer: None,
@@ -374,7 +378,7 @@ impl SolveFor {
         // The field a surgeon titrates: an arc's length, else the optical zone, else the first there is.
         let preferred = ["arc_deg", "length_mm", "optical_zone_mm"].iter().find_map(|p| fields.iter().find(|f| f == p));
         self.field = preferred.or(fields.first()).cloned().unwrap_or_default();
-        self.output = if astigmatic { "induced_cylinder_d" } else { "central_change_d" }.into();
+        self.output = if astigmatic { Output::InducedCylinder } else { Output::CentralChange };
         self.around_current(planner);
     }
 
@@ -396,11 +400,18 @@ impl SolveFor {
 
     pub fn start(&mut self, planner: &Planner, repaint: egui::Context) {
         self.cancel();
+        let param = match Target::parse(&self.param()) {
+            Ok(p) => p,
+            Err(message) => {
+                self.answer = Some(Err(FitError { message, evaluations: vec![] }));
+                return;
+            }
+        };
         let spec = FitSpec {
-            param: self.param(),
+            param,
             lo: self.lo,
             hi: self.hi,
-            output: self.output.clone(),
+            output: self.output,
             target: self.target,
             tolerance: 0.01,
             mesh: planner.resolution,
@@ -453,14 +464,14 @@ pub fn solve_for_window(ctx: &egui::Context, s: &mut SolveFor, planner: &mut Pla
         };
         ui.label(format!("Plan {}, incision {} ({})", planner.slots[k].name, i + 1, inc.kind_name()));
         egui::Grid::new("fit-form").num_columns(2).show(ui, |ui| {
-            if combo(ui, "fit-field", "field", &mut s.field, &incision_fields(planner, k, i)) {
+            if combo(ui, "fit-field", "field", &mut s.field, &incision_fields(planner, k, i), String::clone) {
                 s.around_current(planner);
             }
             ui.end_row();
             for (label, v) in [("from", &mut s.lo), ("to", &mut s.hi)] {
                 number_row(ui, label, v, 0.05);
             }
-            combo(ui, "fit-output", "output", &mut s.output, &outputs());
+            combo(ui, "fit-output", "output", &mut s.output, &OUTPUTS, |o| o.name().to_string());
             ui.end_row();
             number_row(ui, "target", &mut s.target, 0.01);
         });

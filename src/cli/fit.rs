@@ -2,10 +2,12 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 
 use keratoplan_core::study::fit::{FitSpec, fit};
+use keratoplan_core::study::outputs::Output;
+use keratoplan_core::study::params::Target;
 
 use super::inputs::{PATIENT_HELP, PLAN_HELP, load_eye, load_plan_for};
 use super::values::MeshArg;
@@ -43,12 +45,15 @@ pub fn run(args: FitArgs) -> Result<()> {
         _ => bail!("--range {}: give lo:hi, for example 20:90", args.range),
     };
     let (output, target) = match args.target.split_once('=').map(|(o, v)| (o.trim(), v.trim().parse::<f64>())) {
-        Some((o, Ok(v))) if !o.is_empty() => (o.to_string(), v),
+        Some((o, Ok(v))) if !o.is_empty() => (o, v),
         _ => bail!("--target {}: give OUTPUT=VALUE, for example induced_cylinder_d=1.5", args.target),
     };
+    // Both names are checked before any file is read or any model solved.
+    let output = Output::parse(output).map_err(|e| anyhow!("--target: {e}"))?;
+    let param = Target::parse(&args.param).map_err(|e| anyhow!("--param: {e}"))?;
     let eye = load_eye(&args.patient)?;
     let (plan, _) = load_plan_for(&args.plan, &eye)?;
-    let spec = FitSpec { param: args.param, lo, hi, output, target, tolerance: args.tolerance, mesh: args.mesh.into() };
+    let spec = FitSpec { param, lo, hi, output, target, tolerance: args.tolerance, mesh: args.mesh.into() };
     let write = |value: &serde_json::Value| -> Result<()> {
         if let Some(path) = &args.json {
             std::fs::write(path, serde_json::to_string_pretty(value)?)

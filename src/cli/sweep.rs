@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use clap::{ArgMatches, Args};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use keratoplan_core::study::outputs::Output;
 use keratoplan_core::study::sweep::{CaseRow, ParamSpec, Shard, Sweep, parse_range, parse_values};
 use keratoplan_core::study::table::Table;
 
@@ -145,6 +146,13 @@ impl Progress {
 
 pub fn run(args: SweepArgs, matches: Option<&ArgMatches>) -> Result<()> {
     let params = pair_params(&args, matches)?;
+    // The outputs to plot are checked before any case is solved.
+    let plot: Vec<String> = args
+        .plot
+        .iter()
+        .map(|name| Output::parse(name).map(|o| o.name().to_string()))
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("--plot: {e}"))?;
     let shard = args.shard.as_deref().map(Shard::parse).transpose().map_err(anyhow::Error::msg)?;
     anyhow::ensure!(args.jobs >= 1, "--jobs must be 1 or more");
     let eye = load_eye(&args.patient)?;
@@ -195,7 +203,7 @@ pub fn run(args: SweepArgs, matches: Option<&ArgMatches>) -> Result<()> {
             table: &table,
             params: &names,
             param_labels: &sweep.param_labels(),
-            outputs: &args.plot,
+            outputs: &plot,
             caption: &caption,
         };
         write_plot(&spec, path, (900, 620))?;

@@ -76,11 +76,7 @@ fn solve_for_finds_the_arc_for_a_target_cylinder_and_applies_it_as_an_undoable_e
     {
         let s = &mut h.state_mut().solve_for;
         assert!(s.open);
-        assert_eq!(
-            (s.field.as_str(), s.output.as_str()),
-            ("arc_deg", "induced_cylinder_d"),
-            "an arc's field and output"
-        );
+        assert_eq!((s.field.as_str(), s.output.name()), ("arc_deg", "induced_cylinder_d"), "an arc's field and output");
         (s.lo, s.hi, s.target) = (20.0, 90.0, 1.5);
     }
     h.step();

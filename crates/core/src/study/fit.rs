@@ -7,8 +7,8 @@ use std::sync::atomic::AtomicBool;
 
 use serde::Serialize;
 
+use super::outputs::Output;
 use super::params::Target;
-use super::sweep::outcome_numbers;
 use super::{SimulationOptions, simulate};
 use crate::cornea::Eye;
 use crate::mesh::Resolution;
@@ -22,11 +22,10 @@ pub const FINISH_EVALUATIONS: usize = 8;
 /// What to solve for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FitSpec {
-    pub param: String,
+    pub param: Target,
     pub lo: f64,
     pub hi: f64,
-    /// An output's name as in the sweep's table (`induced_cylinder_d`, `keratometric_change_d.vertical`).
-    pub output: String,
+    pub output: Output,
     pub target: f64,
     /// How near the output must come (its own unit).
     pub tolerance: f64,
@@ -60,10 +59,12 @@ pub struct FitError {
     pub evaluations: Vec<Evaluation>,
 }
 
+/// One point the finder tried: (parameter value, output minus the target).
+type Probe = (f64, f64);
+
 struct Finder<'a> {
     eye: &'a Eye,
     plan: &'a Plan,
-    target: Target,
     spec: &'a FitSpec,
     cancel: Option<&'a AtomicBool>,
     evaluations: Vec<Evaluation>,
@@ -77,20 +78,14 @@ impl Finder<'_> {
     /// The output minus the target at `value` on `mesh`.
     fn eval(&mut self, value: f64, mesh: Resolution) -> Result<f64, FitError> {
         let (mut eye, mut plan) = (self.eye.clone(), self.plan.clone());
-        self.target.apply(&mut eye, &mut plan, value).map_err(|e| self.fail(format!("{}: {e}", self.spec.param)))?;
-        let outcome = simulate(&eye, &plan, &SimulationOptions::new(mesh), self.cancel).map_err(|e| {
-            self.fail(format!("{} = {value} on the {mesh:?} mesh: {e}", self.spec.param).to_lowercase())
-        })?;
-        let numbers = outcome_numbers(&outcome);
-        let Some((_, v)) = numbers.iter().find(|(k, _)| *k == self.spec.output) else {
-            let names: Vec<&str> =
-                numbers.iter().map(|(k, _)| k.as_str()).filter(|k| !k.starts_with("timings")).collect();
-            return Err(self.fail(format!("unknown output `{}`; valid: {}", self.spec.output, names.join(", "))));
-        };
-        let Some(output) = v.as_f64() else {
+        let param = self.spec.param.name();
+        self.spec.param.apply(&mut eye, &mut plan, value).map_err(|e| self.fail(format!("{param}: {e}")))?;
+        let outcome = simulate(&eye, &plan, &SimulationOptions::new(mesh), self.cancel)
+            .map_err(|e| self.fail(format!("{param} = {value} on the {mesh:?} mesh: {e}").to_lowercase()))?;
+        let Some(output) = self.spec.output.value(&outcome) else {
             return Err(self.fail(format!(
-                "`{}` has no value at {} = {value} (for example a coupling ratio without an astigmatic cut)",
-                self.spec.output, self.spec.param
+                "`{}` has no value at {param} = {value} (for example a coupling ratio without an astigmatic cut)",
+                self.spec.output
             )));
         };
         self.evaluations.push(Evaluation { value, output, mesh: format!("{mesh:?}").to_lowercase() });
@@ -106,7 +101,7 @@ impl Finder<'_> {
         (mut b, mut fb): (f64, f64),
         mesh: Resolution,
         budget: usize,
-    ) -> Result<((f64, f64), [(f64, f64); 2]), FitError> {
+    ) -> Result<(Probe, [Probe; 2]), FitError> {
         let width = 1e-3 * (self.spec.hi - self.spec.lo);
         let mut best = if fa.abs() <= fb.abs() { (a, fa) } else { (b, fb) };
         for _ in 0..budget {
@@ -144,12 +139,11 @@ pub fn fit(eye: &Eye, plan: &Plan, spec: &FitSpec, cancel: Option<&AtomicBool>) 
     if !(spec.target.is_finite() && spec.tolerance.is_finite() && spec.tolerance > 0.0) {
         return Err(none("the target and the tolerance must be finite, the tolerance positive".into()));
     }
-    let target = Target::parse(&spec.param).map_err(none)?;
-    target.check_applies(eye, plan).map_err(none)?;
+    spec.param.check_applies(eye, plan).map_err(none)?;
     for v in [spec.lo, spec.hi] {
-        target.check(v).map_err(|e| none(format!("--range: {e}")))?;
+        spec.param.check(v).map_err(|e| none(format!("--range: {e}")))?;
     }
-    let mut f = Finder { eye, plan, target, spec, cancel, evaluations: vec![] };
+    let mut f = Finder { eye, plan, spec, cancel, evaluations: vec![] };
     let preview = Resolution::Preview;
     // Bracket on the preview mesh: both ends, then the middle if they lie on one side (an output that
     // turns within the range can still cross the target between them).
@@ -173,7 +167,10 @@ pub fn fit(eye: &Eye, plan: &Plan, spec: &FitSpec, cancel: Option<&AtomicBool>) 
         let (value, output) = nearest.map_or((f64::NAN, f64::NAN), |e| (e.value, e.output));
         return Err(f.fail(format!(
             "{} = {} is out of reach for {} in {lo}..{hi}: the nearest reached is {output:.4} at {} = {value}",
-            spec.output, spec.target, spec.param, spec.param
+            spec.output,
+            spec.target,
+            spec.param.name(),
+            spec.param.name()
         )));
     };
     let budget = PREVIEW_EVALUATIONS - f.evaluations.len();
@@ -214,9 +211,9 @@ pub fn fit(eye: &Eye, plan: &Plan, spec: &FitSpec, cancel: Option<&AtomicBool>) 
             "{} = {} is out of reach for {} on the {mesh:?} mesh near the preview's answer {x0:.4}: the nearest reached is {:.4} at {} = {:.4}",
             spec.output,
             spec.target,
-            spec.param,
+            spec.param.name(),
             best.1 + spec.target,
-            spec.param,
+            spec.param.name(),
             best.0
         ).to_lowercase()));
     }
@@ -226,9 +223,9 @@ pub fn fit(eye: &Eye, plan: &Plan, spec: &FitSpec, cancel: Option<&AtomicBool>) 
 
 fn finish(f: Finder<'_>, (value, residual): (f64, f64)) -> Result<Fit, FitError> {
     Ok(Fit {
-        param: f.spec.param.clone(),
+        param: f.spec.param.name(),
         value,
-        output: f.spec.output.clone(),
+        output: f.spec.output.name().to_string(),
         target: f.spec.target,
         reached: residual + f.spec.target,
         evaluations: f.evaluations,

@@ -1,30 +1,26 @@
-//! The simulate pipeline: mesh the eye with the plan's cuts, inflate the intact and the incised cornea from
-//! the same reference geometry (the same mesh, its cuts tied shut for the intact model), and compare the
-//! optics of the two deformed anterior surfaces.
+//! Studies of a plan on an eye: simulate (the staged pipeline in `pipeline`: mesh the eye with the plan's cuts,
+//! inflate the intact and the incised cornea from the same reference geometry, compare the optics of the two
+//! deformed anterior surfaces), sweeps, fit, benchmarks and exports.
 
 pub mod bench;
 pub mod export;
 pub mod fit;
 pub mod inflation;
+pub mod outputs;
 pub mod params;
+pub mod pipeline;
 pub mod sweep;
 pub mod table;
 
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
-use std::time::Instant;
+use std::sync::atomic::AtomicBool;
 
 use serde::Serialize;
 
-use crate::cornea::Surface;
-use crate::cornea::{Anterior, Boundary, Eye, Material};
-use crate::fem::newton::NewtonOptions;
-use crate::fem::{self, DofMap, ElementMatrices, FemError, FillOrdering, Par, Solution, State};
-use crate::mesh::{self, ElementOrder, Mesh, MeshError, MeshOptions, QualityReport, Resolution};
-use crate::optics::DeformedSurface;
-use crate::optics::axial_power_maps_together;
-use crate::optics::{Astigmatism, Map, PolarGrid, alpins, power_from_curvature};
-use crate::optics::{Keratometry, SimK, keratometry, sim_k_together};
+use crate::cornea::{Boundary, Eye, Material};
+use crate::fem::{self, ElementMatrices, FemError, FillOrdering, Solution, State};
+use crate::mesh::{ElementOrder, Mesh, MeshError, MeshOptions, QualityReport, Resolution};
+use crate::optics::{Keratometry, Map, SimK};
 use crate::plan::Plan;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -199,32 +195,6 @@ pub struct Fields {
     pub anterior_nodes: Vec<usize>,
 }
 
-/// Mesh unknowns above which the two models are factored one after the other, to hold one factor at a
-/// time: the standard mesh (150-190k unknowns, RK 4 to RK 8) needs 240-290M factor entries for both models,
-/// about 1.1 GB in single precision; the fine mesh (350k) well over twice that.
-const SIDE_BY_SIDE_MAX_UNKNOWNS: usize = 250_000;
-
-/// Largest store of element matrices (bytes) integrated once for both side-by-side models: the preview's
-/// (28 MB on RK 4 with its stress maps and keys). The standard mesh's would be about 0.8 GB, so there each model integrates its own.
-const SHARED_ELEMENT_MATRICES_MAX_BYTES: usize = 64 << 20;
-
-fn check(cancel: Option<&AtomicBool>) -> Result<(), SimulationError> {
-    match cancel {
-        Some(c) if c.load(AtomicOrdering::Relaxed) => Err(SimulationError::Cancelled),
-        _ => Ok(()),
-    }
-}
-
-/// What is measured on one deformed anterior surface.
-struct SurfaceOptics {
-    sim_k: SimK,
-    keratometry: Keratometry,
-    /// The keratometer turned onto the astigmatic incisions' meridian, for the coupling ratio.
-    on_axis: Option<Keratometry>,
-    central_power_d: f64,
-    map: Result<Map, String>,
-}
-
 pub fn simulate(
     eye: &Eye,
     plan: &Plan,
@@ -261,7 +231,8 @@ pub struct SolveProgress {
     pub residual: f64,
 }
 
-/// `simulate_reusing`, telling `progress` of every Newton iteration of a finite-strain model.
+/// `simulate_reusing`, telling `progress` of every Newton iteration of a finite-strain model: the staged
+/// pipeline (`pipeline`: mesh -> reference -> solve -> optics -> outcome).
 pub fn simulate_reporting(
     eye: &Eye,
     plan: &Plan,
@@ -270,289 +241,7 @@ pub fn simulate_reporting(
     reuse: &mut Option<ElementMatrices>,
     progress: &(dyn Fn(SolveProgress) + Sync),
 ) -> Result<Outcome, SimulationError> {
-    let t0 = Instant::now();
-    let mesh = mesh::build(eye, plan, &options.mesh)?;
-    check(cancel)?;
-    let t1 = Instant::now();
-    let fem_err = |state| {
-        move |source| match source {
-            FemError::Cancelled => SimulationError::Cancelled,
-            source => SimulationError::Fem { state, source },
-        }
-    };
-    // The stress-free reference (where asked for): the mesh moved to the unloaded shape, and each node's
-    // offset from the measured one, which the optics add back so that surfaces are measured where they are.
-    // The fixed point's last solve is the intact model inflated from that reference, so only the incised
-    // model is left to solve, on all cores.
-    let fem::reference::Recovered { nodes: reference_nodes, report: reference, intact: recovered } =
-        fem::reference::recover(&mesh, eye, options.ordering, cancel, &|k, p: fem::newton::Progress| {
-            progress(SolveProgress {
-                state: State::Intact,
-                stress_free_iteration: Some(k),
-                step: p.step,
-                pressure_mmhg: p.pressure_mmhg,
-                iteration: p.iteration,
-                residual: p.residual,
-            })
-        })
-        .map_err(fem_err(State::Intact))?;
-    let offsets: Vec<[f64; 3]> =
-        reference_nodes.iter().zip(&mesh.nodes).map(|(r, m)| [r[0] - m[0], r[1] - m[1], r[2] - m[2]]).collect();
-    let mesh = Mesh { nodes: reference_nodes, ..mesh };
-    let (mut intact_dofs, mut incised_dofs) =
-        rayon::join(|| DofMap::new(&mesh, eye, State::Intact), || DofMap::new(&mesh, eye, State::Incised));
-    // The two models share the mesh and are solved side by side, each from its ordering to its solution,
-    // so that while one waits for METIS (one ordering at a time, see `solver::nested_dissection`) the other
-    // core goes on with the first; their factorisation subtrees are rayon tasks, so a core that is done
-    // takes up the other model's. Models too large to hold two factors at once are prepared together (one
-    // assembly pass for both) and factored one after the other, each on all cores.
-    let (intact, incised, integrated) = if !eye.is_linear() {
-        // The finite-strain models: Newton's method on each model, side by side where both fit.
-        let side_by_side = 3 * mesh.nodes.len() <= SIDE_BY_SIDE_MAX_UNKNOWNS;
-        let newton = NewtonOptions::default();
-        let run = |dofs: &mut DofMap, state: State, par: Par| {
-            let report = |p: fem::newton::Progress| {
-                progress(SolveProgress {
-                    state,
-                    stress_free_iteration: None,
-                    step: p.step,
-                    pressure_mmhg: p.pressure_mmhg,
-                    iteration: p.iteration,
-                    residual: p.residual,
-                })
-            };
-            fem::inflate_finite_strain(&mesh, eye, dofs, options.ordering, &newton, &[1.0], par, cancel, &report)
-                .map(|s| s.solution)
-                .map_err(fem_err(state))
-        };
-        let (a, b) = match recovered {
-            Some(intact) => (Ok(intact), run(&mut incised_dofs, State::Incised, Par::rayon(0))),
-            None if side_by_side => rayon::join(
-                || run(&mut intact_dofs, State::Intact, Par::Seq),
-                || run(&mut incised_dofs, State::Incised, Par::Seq),
-            ),
-            None => (
-                run(&mut intact_dofs, State::Intact, Par::rayon(0)),
-                run(&mut incised_dofs, State::Incised, Par::rayon(0)),
-            ),
-        };
-        (a?, b?, None)
-    } else if 3 * mesh.nodes.len() <= SIDE_BY_SIDE_MAX_UNKNOWNS {
-        // Each element integrated once for both pipelines, where the matrices are small enough to hold.
-        let t = Instant::now();
-        let integrated = if ElementMatrices::bytes(&mesh) <= SHARED_ELEMENT_MATRICES_MAX_BYTES {
-            let materials = fem::materials(eye).map_err(fem_err(State::Intact))?;
-            Some(ElementMatrices::new_reusing(&mesh, &materials, reuse.as_mut()).map_err(fem_err(State::Intact))?)
-        } else {
-            None
-        };
-        let integrate_s = t.elapsed().as_secs_f64();
-        check(cancel)?;
-        let pipeline = |dofs: &mut DofMap, state: State, par: Par| {
-            let p = fem::prepare_one(&mesh, eye, dofs, options.ordering, integrated.as_ref(), cancel)
-                .map_err(fem_err(state))?;
-            check(cancel)?;
-            p.factor_and_solve(dofs, par, cancel).map_err(fem_err(state)).map(|mut s| {
-                // The shared integration is part of each model's assembly.
-                s.timings.assemble_s += integrate_s;
-                s
-            })
-        };
-        let (a, b) = match recovered {
-            Some(intact) => (Ok(intact), pipeline(&mut incised_dofs, State::Incised, Par::rayon(0))),
-            None => rayon::join(
-                || pipeline(&mut intact_dofs, State::Intact, Par::Seq),
-                || pipeline(&mut incised_dofs, State::Incised, Par::Seq),
-            ),
-        };
-        (a?, b?, integrated)
-    } else {
-        let solve = |dofs: &mut DofMap, state: State| {
-            let p = fem::prepare_one(&mesh, eye, dofs, options.ordering, None, cancel).map_err(fem_err(state))?;
-            check(cancel)?;
-            p.factor_and_solve(dofs, Par::rayon(0), cancel).map_err(fem_err(state))
-        };
-        match recovered {
-            Some(intact) => (intact, solve(&mut incised_dofs, State::Incised)?, None),
-            None => {
-                let mut prepared = fem::prepare_many(
-                    &mesh,
-                    eye,
-                    &mut [&mut intact_dofs, &mut incised_dofs],
-                    options.ordering,
-                    None,
-                    cancel,
-                )
-                .into_iter();
-                let mut next = |state| {
-                    prepared.next().unwrap_or(Err(FemError::Invalid("missing model".into()))).map_err(fem_err(state))
-                };
-                let (a, b) = (next(State::Intact)?, next(State::Incised)?);
-                check(cancel)?;
-                let a = a.factor_and_solve(&intact_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Intact))?;
-                check(cancel)?;
-                (a, b.factor_and_solve(&incised_dofs, Par::rayon(0), cancel).map_err(fem_err(State::Incised))?, None)
-            }
-        }
-    };
-    check(cancel)?;
-    let t2 = Instant::now();
-    // A fixed physical smoothing radius for quadratic meshes, so refining the mesh converges the FE answer
-    // instead of changing what is measured; linear wedges need more nodes under the fit.
-    let fit_radius = options.surface_fit_radius_mm.unwrap_or(match options.mesh.order {
-        ElementOrder::Quadratic => 0.75,
-        ElementOrder::Linear => 3.0 * options.mesh.size_field().far_mm,
-    });
-    // The optics are the cornea's: a scleral shell's anterior nodes are not part of the fitted surface.
-    let anterior_nodes: Vec<usize> =
-        (0..mesh.nodes.len()).filter(|&v| mesh.node_info[v].fraction == 0.0 && mesh.is_corneal(v)).collect();
-    let points: Vec<[f64; 2]> = anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
-    // From the measured surface: the displacement plus the reference's offset from it.
-    let displacements = |s: &Solution| -> Vec<[f64; 3]> {
-        anterior_nodes
-            .iter()
-            .map(|&v| {
-                let (u, o) = (s.displacements[v], offsets[v]);
-                [u[0] + o[0], u[1] + o[1], u[2] + o[2]]
-            })
-            .collect()
-    };
-    let axis = plan.astigmatic_meridian_deg();
-    let source = format!("{}; {}", eye.name, plan.name);
-    let grid = PolarGrid::new(
-        options.map_radius_mm.min(eye.limbus_radius_mm() - 0.3),
-        options.map_rings,
-        options.map_meridians,
-    );
-    // The two deformed surfaces share their points, so each fit serves both (`sag_together`): the map and
-    // the Sim-K ring, most of the optics' fits, cost little more than for one surface.
-    let measure = || {
-        let before = DeformedSurface::<Anterior>::new(
-            eye.anterior.clone(),
-            points.clone(),
-            &displacements(&intact),
-            fit_radius,
-            eye.limbus_radius_mm(),
-        );
-        let (after, tilt) = before.sibling(&displacements(&incised)).aligned_to(&before);
-        let maps = axial_power_maps_together(
-            &before,
-            &after,
-            &grid,
-            [&format!("intact: {source}"), &format!("incised: {source}")],
-        )
-        .map_err(|e| e.to_string());
-        let sim_ks = sim_k_together(&before, &after, 3.0);
-        let optics = |surface: &DeformedSurface<Anterior>, sim_k: SimK, map: Result<Map, String>| SurfaceOptics {
-            sim_k,
-            keratometry: keratometry(surface, 1.5, 0.0),
-            on_axis: axis.map(|axis| keratometry(surface, 1.5, axis)),
-            central_power_d: power_from_curvature(surface.principal_curvatures(0.0, 0.0).mean()),
-            map,
-        };
-        let (map_before, map_after) = match maps {
-            Ok([b, a]) => (Ok(b), Ok(a)),
-            Err(e) => (Err(e.clone()), Err(e)),
-        };
-        (optics(&before, sim_ks[0], map_before), optics(&after, sim_ks[1], map_after), tilt)
-    };
-    let ((before, after, tilt), stress) =
-        rayon::join(measure, || fem::max_principal_stress(&mesh, eye, &incised.displacements, integrated.as_ref()));
-    let stress = stress.map_err(fem_err(State::Incised))?;
-    if let Some(mut integrated) = integrated {
-        if let Some(older) = reuse.take() {
-            integrated.recycle(older);
-        }
-        *reuse = Some(integrated);
-    }
-    let (k_before, k_after) = (before.sim_k, after.sim_k);
-    let (kt_before, kt_after) = (before.keratometry, after.keratometry);
-    let (c_before, c_after) = (before.central_power_d, after.central_power_d);
-    let sia =
-        alpins(Astigmatism::from_sim_k(&k_before), Astigmatism::from_sim_k(&k_after), Astigmatism::new(0.0, 0.0)).sia;
-    // Coupling ratio from the keratometer at 1.5 mm (the seed's measure) turned onto the incised meridian.
-    let coupling_ratio = before.on_axis.zip(after.on_axis).and_then(|(b, a)| {
-        let flattening = a.horizontal.power_d - b.horizontal.power_d;
-        let steepening = a.vertical.power_d - b.vertical.power_d;
-        (steepening.abs() > 1e-3).then(|| -flattening / steepening)
-    });
-    let refractive_change_map = match (before.map, after.map) {
-        (Ok(b), Ok(a)) => Map::difference(&a, &b)
-            .map_err(|e| SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e.to_string()) })?,
-        (Err(e), _) | (_, Err(e)) => {
-            return Err(SimulationError::Fem { state: State::Incised, source: FemError::Invalid(e) });
-        }
-    };
-    let t3 = Instant::now();
-    let apex = mesh.apex_node();
-    // The cornea's numbers: a scleral shell's nodes and elements are left out.
-    let max_displacement_mm = (0..mesh.nodes.len())
-        .filter(|&v| mesh.is_corneal(v))
-        .map(|v| incised.displacements[v])
-        .map(|u| (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt())
-        .fold(0.0, f64::max);
-    let quality = mesh.quality();
-    let outcome = Outcome {
-        computed_from: ComputedFrom {
-            patient: eye.name.clone(),
-            eye: eye.describe(),
-            plan: plan.describe(),
-            resolution: options.mesh.resolution,
-            element_order: options.mesh.order,
-            boundary: eye.boundary,
-            material: eye.material,
-            reference: eye.reference,
-            ordering: incised.ordering,
-            surface_fit_radius_mm: fit_radius,
-            solver: Solvers { intact: intact.method, incised: incised.method },
-        },
-        central_change_d: c_after - c_before,
-        keratometric_change_d: MeridianChange {
-            horizontal: kt_after.horizontal.power_d - kt_before.horizontal.power_d,
-            vertical: kt_after.vertical.power_d - kt_before.vertical.power_d,
-        },
-        sim_k_before: k_before,
-        sim_k_after: k_after,
-        keratometry_before: kt_before,
-        keratometry_after: kt_after,
-        induced_cylinder_d: sia.magnitude_d,
-        induced_axis_deg: sia.axis_deg,
-        coupling_ratio,
-        apex_displacement_mm: incised.displacements[apex],
-        induced_tilt_deg: tilt[0].hypot(tilt[1]).atan().to_degrees(),
-        max_displacement_mm,
-        max_principal_stress_mpa: stress
-            .iter()
-            .zip(&mesh.element_region)
-            .filter(|(_, r)| **r == mesh::Region::Cornea)
-            .map(|(s, _)| *s)
-            .fold(f64::NEG_INFINITY, f64::max),
-        unknowns: incised.unknowns,
-        relative_residual: intact.relative_residual.max(incised.relative_residual),
-        timings_s: Timings {
-            mesh_s: (t1 - t0).as_secs_f64(),
-            solve_s: (t2 - t1).as_secs_f64(),
-            intact_factor_solve_s: intact.timings.factor_solve_s,
-            incised_factor_solve_s: incised.timings.factor_solve_s,
-            intact: intact.timings,
-            incised: incised.timings,
-            optics_s: (t3 - t2).as_secs_f64(),
-            total_s: (Instant::now() - t0).as_secs_f64(),
-        },
-        intact: IntactSummary {
-            apex_displacement_mm: intact.displacements[apex],
-            sim_k: k_before,
-            keratometry: kt_before,
-            central_power_d: c_before,
-            unknowns: intact.unknowns,
-            relative_residual: intact.relative_residual,
-        },
-        mesh: quality,
-        reference,
-        refractive_change_map,
-        fields: Arc::new(Fields { mesh, intact, incised, incised_stress: stress, anterior_nodes }),
-    };
-    Ok(outcome)
+    pipeline::run(&pipeline::Context { options, cancel, progress }, eye, plan, reuse)
 }
 
 impl Outcome {

@@ -322,6 +322,15 @@ impl Target {
         }
     }
 
+    /// The name `parse` reads back.
+    pub fn name(self) -> String {
+        match self {
+            Target::Plan { field, incision: None } => field.name().to_string(),
+            Target::Plan { field, incision: Some(i) } => format!("incisions[{i}].{}", field.name()),
+            Target::Eye(f) => f.name().to_string(),
+        }
+    }
+
     pub fn label(self) -> &'static str {
         match self {
             Target::Plan { field, .. } => field.label(),
