@@ -65,10 +65,10 @@ impl RepaintDue {
         let slot = Arc::clone(&due.0);
         h.ctx.set_request_repaint_callback(move |info| {
             let at = Instant::now() + info.delay;
-            if let Ok(mut d) = slot.lock() {
-                if d.is_none_or(|t| at < t) {
-                    *d = Some(at);
-                }
+            if let Ok(mut d) = slot.lock()
+                && d.is_none_or(|t| at < t)
+            {
+                *d = Some(at);
             }
         });
         due

@@ -259,7 +259,7 @@ pub fn report_html(
     let boundary = eye.boundary.name();
     let k = &plans[0].1.sim_k_before;
     let mut h = String::new();
-    let title = match &plans[..] {
+    let title = match plans {
         [(a, _), (b, _)] => format!("{} compared with {}", a.name, b.name),
         _ => plans[0].0.name.clone(),
     };
@@ -292,7 +292,7 @@ table{{border-collapse:collapse}} td,th{{padding:3px 10px;border-bottom:1px soli
     h.push_str("<div class=\"plans\">");
     for (i, (plan, outcome)) in plans.iter().enumerate() {
         let label = if plans.len() == 2 { format!("Plan {}: ", ["A", "B"][i]) } else { "Plan: ".to_string() };
-        write!(h, "<div><h2>{label}{}</h2>{}<ol>", escape(&plan.name), plan_svg(plan, &eye))?;
+        write!(h, "<div><h2>{label}{}</h2>{}<ol>", escape(&plan.name), plan_svg(plan, eye))?;
         for inc in &plan.incisions {
             write!(h, "<li>{}</li>", escape(&describe_incision(inc)))?;
         }

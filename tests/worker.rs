@@ -14,10 +14,10 @@ use keratoplan_core::study::SimulationOptions;
 fn wait_for(worker: &Worker, revision: u64, limit: Duration) -> Arc<keratoplan::app::worker::Published> {
     let start = Instant::now();
     loop {
-        if let Some(p) = worker.latest() {
-            if p.revision >= revision {
-                return p;
-            }
+        if let Some(p) = worker.latest()
+            && p.revision >= revision
+        {
+            return p;
         }
         assert!(start.elapsed() < limit, "revision {revision} not published within {limit:?}");
         std::thread::sleep(Duration::from_millis(10));
@@ -54,10 +54,11 @@ fn newest_revision_wins_and_a_running_job_is_cancelled() {
     let outcome = p2.result.as_ref().expect("preview solves");
     assert!(outcome.computed_from.plan.contains("RK 4"));
     assert!(!worker.is_stale());
-    // Revision 1 was cancelled: nothing older replaces 2, and at most one publication happened before it.
+    // Revision 1 was cancelled: nothing older replaces 2, and 2 is the only publication. (Had 1 run to the
+    // end, it would have been published first, while 2 waited behind it: two publications.)
     std::thread::sleep(Duration::from_millis(200));
     assert_eq!(worker.latest().map(|p| p.revision), Some(2));
-    assert!(published.load(Ordering::SeqCst) <= 2);
+    assert_eq!(published.load(Ordering::SeqCst), 1, "revision 1 was published: it was not cancelled");
 }
 
 #[test]

@@ -112,7 +112,7 @@ fn read_session(path: &Path) -> Option<Result<Session, Error>> {
     let text = std::fs::read_to_string(path).ok()?;
     Some(serde_json::from_str(&text).map_err(|e| {
         Error::Input(keratoplan_core::error::InputError::new(
-            &path.display().to_string(),
+            path.display().to_string(),
             format!("unreadable autosave: {e}"),
         ))
     }))
@@ -274,10 +274,10 @@ impl Autosave {
     /// crashed before the user decided).
     pub fn take_previous(&self) -> Option<Result<Session, Error>> {
         let previous = self.previous_path();
-        if self.path.exists() {
-            if let Err(source) = std::fs::rename(&self.path, &previous) {
-                return Some(Err(Error::Write { path: previous, source }));
-            }
+        if self.path.exists()
+            && let Err(source) = std::fs::rename(&self.path, &previous)
+        {
+            return Some(Err(Error::Write { path: previous, source }));
         }
         read_session(&previous)
     }

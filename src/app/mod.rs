@@ -402,10 +402,12 @@ impl PlannerApp {
                     if ui.button(format!("Cancel {}", slot.name)).clicked() {
                         self.planner.cancel(k);
                     }
-                } else if self.planner.freshness(k) == Freshness::Stale && slot.failure.is_none() && slot.idle() {
-                    if ui.button(format!("Re-solve {}", slot.name)).clicked() {
-                        self.planner.resolve(k);
-                    }
+                } else if self.planner.freshness(k) == Freshness::Stale
+                    && slot.failure.is_none()
+                    && slot.idle()
+                    && ui.button(format!("Re-solve {}", slot.name)).clicked()
+                {
+                    self.planner.resolve(k);
                 }
             }
         });
@@ -458,11 +460,11 @@ impl eframe::App for PlannerApp {
         // Panels are not filled: the window is cleared to the panel colour instead (`clear_color`), which
         // costs nothing, while every filled pixel costs shader time on a software rasterizer.
         let panel_frame = egui::Frame::side_top_panel(ui.style()).fill(Color32::TRANSPARENT);
-        egui::Panel::top("toolbar").frame(panel_frame.clone()).show(ui, |ui| {
+        egui::Panel::top("toolbar").frame(panel_frame).show(ui, |ui| {
             self.recovered_banner(ui);
             self.toolbar(ui);
         });
-        egui::Panel::bottom("status").frame(panel_frame.clone()).show(ui, |ui| {
+        egui::Panel::bottom("status").frame(panel_frame).show(ui, |ui| {
             self.messages(ui);
             ui.horizontal(|ui| {
                 if let Some(c) = self.chooser() {
@@ -486,7 +488,7 @@ impl eframe::App for PlannerApp {
         // name or label would otherwise move the viewport.
         let window_w = ctx.content_rect().width();
         let (left_w, right_w) = ((window_w * 0.23).clamp(240.0, 340.0), (window_w * 0.25).clamp(300.0, 360.0));
-        egui::Panel::left("editor").frame(panel_frame.clone()).default_size(left_w).show(ui, |ui| {
+        egui::Panel::left("editor").frame(panel_frame).default_size(left_w).show(ui, |ui| {
             ui.horizontal(|ui| {
                 ui.selectable_value(&mut self.side_page, SidePage::Plan, RichText::new("Plan").heading());
                 ui.selectable_value(&mut self.side_page, SidePage::Patient, RichText::new("Patient").heading());
@@ -506,7 +508,7 @@ impl eframe::App for PlannerApp {
                 }
             });
         });
-        egui::Panel::right("results").frame(panel_frame.clone()).default_size(right_w).show(ui, |ui| {
+        egui::Panel::right("results").frame(panel_frame).default_size(right_w).show(ui, |ui| {
             egui::ScrollArea::both().id_salt("right").auto_shrink([false, false]).show(ui, |ui| {
                 let slots: Vec<PlanId> =
                     if self.planner.compare { PlanId::BOTH.to_vec() } else { vec![self.planner.active] };

@@ -324,27 +324,27 @@ pub fn plan_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Vec<R
             }
         }
     });
-    if let Some(i) = planner.slots[k].selected {
-        if let Some(inc) = planner.slots[k].doc.plan.incisions.get(i).cloned() {
-            ui.separator();
-            ui.label(RichText::new(format!("Incision {} ({})", i + 1, inc.kind_name())).strong());
-            let mut edited = inc.clone();
-            let field = incision_editor(ui, &mut edited);
-            if edited != inc {
-                let mut plan = planner.slots[k].doc.plan.clone();
-                plan.incisions[i] = edited;
-                planner.edit(plan, Some(&format!("{i}.{}", field.unwrap_or("value"))));
-            }
-            ui.horizontal(|ui| {
-                if ui.button("Delete incision").clicked() {
-                    planner.delete_selected();
-                }
-                let solve = ui.button("Solve for...");
-                if solve.on_hover_text("Find the value of one of its fields that gives a target output").clicked() {
-                    requests.push(Request::SolveFor(i));
-                }
-            });
+    if let Some(i) = planner.slots[k].selected
+        && let Some(inc) = planner.slots[k].doc.plan.incisions.get(i).cloned()
+    {
+        ui.separator();
+        ui.label(RichText::new(format!("Incision {} ({})", i + 1, inc.kind_name())).strong());
+        let mut edited = inc.clone();
+        let field = incision_editor(ui, &mut edited);
+        if edited != inc {
+            let mut plan = planner.slots[k].doc.plan.clone();
+            plan.incisions[i] = edited;
+            planner.edit(plan, Some(&format!("{i}.{}", field.unwrap_or("value"))));
         }
+        ui.horizontal(|ui| {
+            if ui.button("Delete incision").clicked() {
+                planner.delete_selected();
+            }
+            let solve = ui.button("Solve for...");
+            if solve.on_hover_text("Find the value of one of its fields that gives a target output").clicked() {
+                requests.push(Request::SolveFor(i));
+            }
+        });
     }
     ui.separator();
     ui.label("Add");

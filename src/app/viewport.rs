@@ -325,14 +325,14 @@ pub fn show_panel(
         let pts: Vec<Pos2> = (0..=120).filter_map(|j| on_screen(super::tools::polar(r, 3.0 * j as f64))).collect();
         painter.add(egui::Shape::dashed_line(&pts, Stroke::new(1.0, Color32::from_rgb(0, 120, 200)), 4.0, 4.0));
     }
-    if k == planner.active {
-        if let Some(inc) = slot.selected.and_then(|i| plan.incisions.get(i)) {
-            for h in handles(inc) {
-                if let Some(c) = on_screen(h.at) {
-                    let r = Rect::from_center_size(c, Vec2::splat(9.0));
-                    painter.rect_filled(r, 1.0, Color32::from_rgb(0, 170, 255));
-                    painter.rect_stroke(r, 1.0, Stroke::new(1.0, Color32::BLACK), StrokeKind::Outside);
-                }
+    if k == planner.active
+        && let Some(inc) = slot.selected.and_then(|i| plan.incisions.get(i))
+    {
+        for h in handles(inc) {
+            if let Some(c) = on_screen(h.at) {
+                let r = Rect::from_center_size(c, Vec2::splat(9.0));
+                painter.rect_filled(r, 1.0, Color32::from_rgb(0, 170, 255));
+                painter.rect_stroke(r, 1.0, Stroke::new(1.0, Color32::BLACK), StrokeKind::Outside);
             }
         }
     }

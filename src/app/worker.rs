@@ -325,18 +325,18 @@ fn run(rx: Receiver<Job>, shared: Arc<Shared>, notify: impl Fn()) {
             shared.running.store(0, Ordering::SeqCst);
             continue;
         }
-        if let Ok(mut latest) = shared.latest.lock() {
-            if latest.as_ref().is_none_or(|p| p.revision < job.revision) {
-                *latest = Some(Arc::new(Published {
-                    revision: job.revision,
-                    eye: Arc::clone(&job.eye),
-                    tag: job.tag,
-                    plan: job.plan,
-                    options: job.options,
-                    result,
-                    scene,
-                }));
-            }
+        if let Ok(mut latest) = shared.latest.lock()
+            && latest.as_ref().is_none_or(|p| p.revision < job.revision)
+        {
+            *latest = Some(Arc::new(Published {
+                revision: job.revision,
+                eye: Arc::clone(&job.eye),
+                tag: job.tag,
+                plan: job.plan,
+                options: job.options,
+                result,
+                scene,
+            }));
         }
         // Idle only once the result is visible, so "idle" always means "everything finished is published".
         shared.running.store(0, Ordering::SeqCst);

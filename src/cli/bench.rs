@@ -26,7 +26,7 @@ fn print_row(r: &BenchRow) {
 
 pub fn run(args: BenchArgs) -> Result<()> {
     println!("{:<72} {:>9} {:>5} {:>10} {:>10} {:>10}", "case", "unknowns", "runs", "median s", "min s", "peak MiB");
-    keratoplan_core::study::bench::run(args.runs, args.standard, args.calculix, |r| print_row(&r))
+    keratoplan_core::study::bench::run(args.runs, args.standard, args.calculix, print_row)
         .map_err(anyhow::Error::msg)?;
     if args.standard {
         for r in keratoplan_render::bench::run(args.runs).map_err(anyhow::Error::msg)? {

@@ -96,10 +96,21 @@ fn topo_error(text: &str) -> String {
     }
 }
 
+/// The control for the refusals below: the same file with good values reads and rebuilds into the sphere
+/// it describes (43 D of tangential power everywhere: radius 337.5 / 43 mm).
 #[test]
 fn good_meridian_file_is_accepted() {
+    use keratoplan_core::cornea::Surface;
     let text = meridian_csv(|j, r| Some(format!("{},{r},43.0", j as f64 * 45.0)));
-    MeridianCurvature::parse("m.csv", &text).expect("valid file");
+    let data = MeridianCurvature::parse("m.csv", &text).expect("valid file");
+    let surface = ReconstructedSurface::from_meridians("m.csv", &data).expect("rebuilds");
+    assert_eq!(surface.meridian_count(), 8);
+    let radius = 337.5 / 43.0;
+    for (x, y) in [(0.0f64, 0.0f64), (1.0, 0.5), (-2.0, 1.5), (0.0, -2.5)] {
+        let expect = radius - (radius * radius - x * x - y * y).sqrt();
+        let sag = surface.elevation(x, y).abs();
+        assert!((sag - expect).abs() < 1e-6, "sag at ({x}, {y}): {sag} mm against the sphere's {expect} mm");
+    }
 }
 
 #[test]

@@ -54,7 +54,7 @@ fn calculix_agrees_on_intact_and_incised_hinged_models() {
     let plan = Preset::Rk4.plan();
     for state in [State::Intact, State::Incised] {
         let rel = compare(&eye, &plan, state);
-        assert!(rel < 0.005, "{state:?}: displacements differ by {:.3} % of the maximum", rel * 100.0);
+        assert!(rel < 1e-4, "{state:?}: displacements differ by {:.4} % of the maximum", rel * 100.0);
     }
 }
 
@@ -64,7 +64,7 @@ fn calculix_agrees_on_a_clamped_arcuate_model() {
     let mut eye = Eye::default_eye();
     eye.boundary = Boundary::Clamped;
     let rel = compare(&eye, &Preset::Arcs60.plan(), State::Incised);
-    assert!(rel < 0.005, "displacements differ by {:.3} % of the maximum", rel * 100.0);
+    assert!(rel < 1e-4, "displacements differ by {:.4} % of the maximum", rel * 100.0);
 }
 
 /// The corneo-scleral deck: three element sets with their own materials (the sclera's and the limbus's
@@ -84,8 +84,10 @@ fn calculix_agrees_on_a_corneo_scleral_model_with_three_materials() {
         assert!(deck.contains(set), "the deck lacks {set}");
     }
     assert!(deck.contains("9.000000000e0, 4.200000000e-1"), "the sclera's material is not in the deck");
+    // The shell's far edge on its rays (*EQUATION) and its wide wedges leave a little more (measured
+    // 0.016 %) than the hinged cornea.
     let rel = compare(&eye, &plan, State::Incised);
-    assert!(rel < 0.005, "displacements differ by {:.3} % of the maximum", rel * 100.0);
+    assert!(rel < 3e-4, "displacements differ by {:.4} % of the maximum", rel * 100.0);
 }
 
 /// ccx on the deck of `eye` (run in a temporary folder): its displacements by deck node id, and how long it took.
@@ -141,10 +143,34 @@ fn compare_nlgeom(mesh: &keratoplan_core::mesh::Mesh, eye: &Eye, state: State, w
     (apex_rel, max_diff / max_u)
 }
 
-/// Finite strain against CalculiX with NLGEOM: the neo-Hookean cornea, intact and incised by RK 4, at 15
-/// and 40 mmHg (the pressure a follower load in both), apex displacement within 1 % and every node's
-/// within 1 % of the largest.
+/// The bound on finite-strain agreement with CalculiX, apex and every node, relative to the largest
+/// displacement (measured at most 0.018 % on the quadratic preview mesh).
+const NLGEOM_BOUND: f64 = 5e-4;
+
+/// The NLGEOM check CI runs on every change: the neo-Hookean cornea, intact and incised by RK 4 at 40 mmHg
+/// (the pressure a follower load in both), on the quadratic preview mesh with two base layers instead of
+/// five, so that CalculiX takes seconds instead of minutes. The full tier runs the five-layer meshes below.
 #[test]
+fn calculix_nlgeom_agrees_on_a_coarse_neo_hookean_rk4_at_40_mmhg() {
+    ccx_available();
+    let mut eye = Eye::default_eye();
+    eye.material = Material::NeoHookean { young_mpa: 3.0, poisson: 0.45 };
+    eye.iop_mmhg = 40.0;
+    let plan = Preset::Rk4.plan();
+    let options = MeshOptions { base_layers: 2, ..MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic) };
+    let mesh = build(&eye, &plan, &options).expect("mesh");
+    for state in [State::Intact, State::Incised] {
+        let (apex, nodes) = compare_nlgeom(&mesh, &eye, state, "neo-Hookean, coarse");
+        assert!(apex < NLGEOM_BOUND, "{state:?}: apex {apex:.2e} apart");
+        assert!(nodes < NLGEOM_BOUND, "{state:?}: nodes {nodes:.2e} of max |u| apart");
+    }
+}
+
+/// Finite strain against CalculiX with NLGEOM: the neo-Hookean cornea, intact and incised by RK 4, at 15
+/// and 40 mmHg (the pressure a follower load in both), apex displacement and every node's within
+/// `NLGEOM_BOUND` of the largest.
+#[test]
+#[ignore = "full tier: four NLGEOM decks on the quadratic preview mesh take minutes in CalculiX; run with --ignored"]
 fn calculix_nlgeom_agrees_on_neo_hookean_rk4_at_15_and_40_mmhg() {
     ccx_available();
     let mut eye = Eye::default_eye();
@@ -155,16 +181,17 @@ fn calculix_nlgeom_agrees_on_neo_hookean_rk4_at_15_and_40_mmhg() {
         eye.iop_mmhg = iop;
         for state in [State::Intact, State::Incised] {
             let (apex, nodes) = compare_nlgeom(&mesh, &eye, state, "neo-Hookean");
-            assert!(apex < 0.01, "{iop} mmHg {state:?}: apex {apex} apart");
-            assert!(nodes < 0.01, "{iop} mmHg {state:?}: nodes {nodes} of max |u| apart");
+            assert!(apex < NLGEOM_BOUND, "{iop} mmHg {state:?}: apex {apex:.2e} apart");
+            assert!(nodes < NLGEOM_BOUND, "{iop} mmHg {state:?}: nodes {nodes:.2e} of max |u| apart");
         }
     }
 }
 
 /// The fibre model against CalculiX's ELASTIC_FIBER (HGO without dispersion, each element's two fibre
-/// directions its own material): the default HGO cornea, intact and incised by RK 4 at 15 mmHg, apex
-/// within 1 % and every node within 1 % of the largest displacement. A deck with dispersion is refused.
+/// directions its own material): the default HGO cornea, intact and incised by RK 4 at 15 mmHg, apex and
+/// every node within `NLGEOM_BOUND` of the largest displacement. A deck with dispersion is refused.
 #[test]
+#[ignore = "full tier: two NLGEOM fibre decks on the quadratic preview mesh take minutes in CalculiX; run with --ignored"]
 fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
     ccx_available();
     let mut eye = Eye::default_eye();
@@ -177,8 +204,8 @@ fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
         assert_eq!(deck.matches("*MATERIAL, NAME=ELASTIC_FIBER_").count(), mesh.element_count());
         assert!(!deck.contains("ELSET=STROMA"), "EALL names the cornea: no set that no section uses");
         let (apex, nodes) = compare_nlgeom(&mesh, &eye, state, "HGO kappa 0");
-        assert!(apex < 0.01, "{state:?}: apex {apex} apart");
-        assert!(nodes < 0.01, "{state:?}: nodes {nodes} of max |u| apart");
+        assert!(apex < NLGEOM_BOUND, "{state:?}: apex {apex:.2e} apart");
+        assert!(nodes < NLGEOM_BOUND, "{state:?}: nodes {nodes:.2e} of max |u| apart");
     }
     assert!(eye.material.set("kappa", 0.1), "HGO has kappa");
     let err = to_inp(&mesh, &eye, State::Incised, "hgo").expect_err("no deck with dispersion");
@@ -188,8 +215,9 @@ fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
 /// A shell whose regions have laws of their own at finite strain: a neo-Hookean cornea and sclera and a
 /// fibred limbus (HGO without dispersion, its fibres circumferential: one ELASTIC_FIBER material per limbal
 /// element), paired arcs at 10 mm, the incised model at 15 mmHg against CalculiX: apex and every node
-/// within 1 % of the largest displacement.
+/// within `NLGEOM_BOUND` of the largest displacement.
 #[test]
+#[ignore = "full tier: an NLGEOM corneo-scleral deck takes minutes in CalculiX; run with --ignored"]
 fn calculix_nlgeom_agrees_on_a_shell_with_a_fibred_limbus() {
     ccx_available();
     let mut eye = Eye::default_eye();
@@ -204,8 +232,8 @@ fn calculix_nlgeom_agrees_on_a_shell_with_a_fibred_limbus() {
     assert_eq!(deck.matches("*MATERIAL, NAME=ELASTIC_FIBER_").count(), limbal, "one per limbal element");
     assert!(deck.contains("*MATERIAL, NAME=MCORNEA\n*HYPERELASTIC, NEO HOOKE"), "the cornea's own law");
     let (apex, nodes) = compare_nlgeom(&mesh, &eye, State::Incised, "NH cornea and sclera, HGO limbus");
-    assert!(apex < 0.01, "apex {apex} apart");
-    assert!(nodes < 0.01, "nodes {nodes} of max |u| apart");
+    assert!(apex < NLGEOM_BOUND, "apex {apex:.2e} apart");
+    assert!(nodes < NLGEOM_BOUND, "nodes {nodes:.2e} of max |u| apart");
 }
 
 /// Laws CalculiX has no model for are refused by the exporter, naming the model.

@@ -16,13 +16,16 @@ fn options(order: ElementOrder) -> SimulationOptions {
     }
 }
 
-/// At 1 mmHg every finite-strain model's surgical effect (RK 4's central change, the apex displacement)
-/// is within 2 % of the linear model's with the same small-strain constants.
+/// At 0.1 mmHg every finite-strain model's surgical effect (RK 4's central change, the apex displacement)
+/// is within 0.2 % of the linear model's with the same small-strain constants. The difference is first
+/// order in the load, not a discrepancy of the laws at rest: for the neo-Hookean cornea it was measured at
+/// 1.05 %, 0.105 % and 0.0105 % at 1, 0.1 and 0.01 mmHg (the membrane prestress stiffening the cut cornea's
+/// bending, about sigma / E (L / t)^2, thirty times the strain).
 #[test]
 fn small_loads_reproduce_the_linear_model() {
     let plan = Preset::Rk4.plan();
     let mut eye = Eye::default_eye();
-    eye.iop_mmhg = 1.0;
+    eye.iop_mmhg = 0.1;
     let opts = options(ElementOrder::Quadratic);
     let linear = simulate(&eye, &plan, &opts, None).expect("linear");
     let (e, nu) = (3.0, 0.45);
@@ -45,10 +48,10 @@ fn small_loads_reproduce_the_linear_model() {
             linear.central_change_d,
             100.0 * rel
         );
-        assert!(rel < 0.02, "{}: {} against {}", m.model_name(), o.central_change_d, linear.central_change_d);
+        assert!(rel < 2e-3, "{}: {} against {}", m.model_name(), o.central_change_d, linear.central_change_d);
         let apex = |o: &keratoplan_core::study::Outcome| o.apex_displacement_mm[2];
         let rel = (apex(&o) - apex(&linear)).abs() / apex(&linear).abs();
-        assert!(rel < 0.02, "{}: apex {} against {}", m.model_name(), apex(&o), apex(&linear));
+        assert!(rel < 2e-3, "{}: apex {} against {}", m.model_name(), apex(&o), apex(&linear));
     }
 }
 

@@ -160,20 +160,11 @@ fn check_opened(mesh: &Mesh) {
         }
     }
     // Watertight: every edge of the boundary surface is shared by exactly two boundary faces.
-    let mut edges: HashMap<(usize, usize), usize> = HashMap::new();
-    for &f in &boundary {
-        let nodes = mesh.face_nodes(f);
-        let c = if f.face < 2 { 3 } else { 4 };
-        for k in 0..c {
-            let (a, b) = (nodes[k], nodes[(k + 1) % c]);
-            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
-        }
-    }
-    let bad: Vec<_> = edges.iter().filter(|&(_, &n)| n != 2).collect();
-    assert!(bad.is_empty(), "{} boundary edges are not shared by two faces, e.g. {:?}", bad.len(), bad.first());
+    let open = mesh.open_boundary_edges();
+    assert!(open.is_empty(), "{} boundary edges are not shared by two faces, e.g. {:?}", open.len(), open.first());
     // The layer interface is exactly at every incision depth.
     for c in &mesh.cuts {
-        assert!(mesh.layer_fractions.iter().any(|&f| f == c.depth_fraction));
+        assert!(mesh.layer_fractions.contains(&c.depth_fraction));
     }
     assert_eq!(mesh.quality().inverted_elements, 0);
 }

@@ -17,12 +17,14 @@ fn sim_k_of_a_sphere_is_exact_also_after_reconstruction() {
     let expect = 337.5 / 7.8;
     let data = sample_meridian_curvature(&sphere, CurvatureKind::Axial, &common::sample_radii(0.25, 5.85), 32);
     let rebuilt = ReconstructedSurface::from_meridians("sphere", &data).expect("valid");
+    // Exact to round-off on every path: the analytic curvature and the three-point circle on the analytic
+    // sphere and on its reconstruction (measured 2e-13 D).
     for (label, s) in [("analytic", &sphere as &dyn Surface), ("reconstructed", &rebuilt)] {
         for method in [CurvatureMethod::Analytic, CurvatureMethod::ThreePointCircle] {
             let k = sim_k(s, 3.0, method);
-            assert!((k.k1_d - expect).abs() < 0.005, "{label} {method:?}: {k:?}");
-            assert!((k.k2_d - expect).abs() < 0.005, "{label} {method:?}: {k:?}");
-            assert!(k.cylinder_d < 0.005);
+            let err = (k.k1_d - expect).abs().max((k.k2_d - expect).abs()).max(k.cylinder_d.abs());
+            println!("{label} {method:?}: largest error {err:.2e} D");
+            assert!(err < 1e-8, "{label} {method:?}: {err:.2e} D off: {k:?}");
         }
     }
 }

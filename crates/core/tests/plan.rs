@@ -409,6 +409,8 @@ proptest! {
         }
         let empty = build(&eye, &Plan::empty("e"), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
         prop_assert!((q.volume_mm3 - empty.volume()).abs() / empty.volume() < 0.005);
+        let open = mesh.open_boundary_edges();
+        prop_assert!(open.is_empty(), "{} open boundary edges, e.g. {:?}", open.len(), open.first());
         prop_assert!(mesh.duplicated_nodes > 0);
         prop_assert_eq!(mesh.cut_faces.len() % 2, 0);
         for c in &mesh.cuts {

@@ -83,9 +83,11 @@ fn seed_trends_hold() {
 }
 
 /// The central refractive change of 4-incision RK (3 mm optical zone, 90 % depth, E 3 MPa, nu 0.45,
-/// 15 mmHg) on three successively refined quadratic meshes: the finest two within 0.05 D. The hinged apex
-/// displacement converges too (a line hinge would keep growing with refinement).
+/// 15 mmHg) on the three successively refined quadratic meshes: the finest two within 0.05 D. The hinged
+/// apex displacement converges too (a line hinge would keep growing with refinement). Full tier: the fine
+/// mesh's solve alone takes minutes here (`cargo test --release -- --ignored`).
 #[test]
+#[ignore = "full tier: the fine mesh (about 350k unknowns) takes minutes; run with --ignored"]
 fn central_change_converges_with_the_mesh() {
     let eye = Eye::default_eye();
     let plan = rk4(3.0, 9.0, 0.9);
@@ -102,8 +104,24 @@ fn central_change_converges_with_the_mesh() {
     let c: Vec<f64> = outs.iter().map(|o| o.central_change_d).collect();
     assert!((c[2] - c[1]).abs() < 0.05, "finest two differ by {} D: {c:?}", (c[2] - c[1]).abs());
     assert!((c[2] - c[1]).abs() < (c[1] - c[0]).abs() + 0.01, "not converging: {c:?}");
-    // The planner's live preview (linear wedges with incompatible modes on the preview mesh) lies within
-    // 18 % of the standard result; the plain 6-node wedges lay 20.5 % short (-1.942 against -2.444 D).
+}
+
+/// The convergence pair CI runs on every change: on the two coarsest quadratic meshes (preview and
+/// standard) RK 4's central change grows toward the fine mesh's (measured -2.340 and -2.444 D; fine -2.466
+/// D in the full tier) and the two lie within 0.12 D; the intact apex displacement within 0.5 % (0.11 %).
+/// The planner's live preview (linear wedges with incompatible modes on the
+/// preview mesh) lies within 18 % of the standard result (measured 14.9 %; the plain 6-node wedges lay
+/// 20.5 % short, -1.942 against -2.444 D).
+#[test]
+fn the_two_coarsest_meshes_agree_and_the_preview_is_near_them() {
+    let eye = Eye::default_eye();
+    let plan = rk4(3.0, 9.0, 0.9);
+    let outs: Vec<_> = [Resolution::Preview, Resolution::Standard].iter().map(|&r| outcome(&eye, &plan, r)).collect();
+    let apex: Vec<f64> = outs.iter().map(|o| o.intact.apex_displacement_mm[2]).collect();
+    assert!((apex[1] - apex[0]).abs() / apex[1] < 0.005, "intact apex displacement: {apex:?}");
+    let c: Vec<f64> = outs.iter().map(|o| o.central_change_d).collect();
+    assert!(c[1] < c[0] && c[0] < 0.0, "refining flattens more, as toward the fine mesh: {c:?}");
+    assert!((c[1] - c[0]).abs() < 0.12, "preview and standard differ by {} D: {c:?}", (c[1] - c[0]).abs());
     let preview = simulate(&eye, &plan, &SimulationOptions::new(Resolution::Preview), None).expect("preview");
     assert_eq!(preview.computed_from.element_order, ElementOrder::Linear);
     let off = (preview.central_change_d - c[1]).abs() / c[1].abs();
@@ -153,10 +171,12 @@ fn an_asymmetric_plan_s_tilt_leaves_no_spike_at_the_apex() {
 
 /// A hexagon of cuts joined at its corners, at a 5 mm zone: a ring with no tips. The central island stays
 /// attached through the uncut 10 % below the cut, so the model solves, and IOP pushes the island forward.
-/// (Clinically a connected hexagonal keratotomy steepens the centre; this linear model with a hinged limbus
-/// flattens it, by 1.5 D on the preview mesh, and so do the scleral shell and the HGO cornea
-/// (docs/model.md: the uncut tenth carries the island's tension below its mid-surface). The sign is not
-/// asserted here.)
+/// Clinically a connected hexagonal keratotomy steepens the centre; this linear model with a hinged limbus
+/// flattens it, by 1.47 D on the preview mesh, and so do the scleral shell and the HGO cornea
+/// (docs/model.md: the uncut tenth carries the island's tension below its mid-surface). The values are
+/// pinned to what the model gives now (linear preview -1.473 D, quadratic preview -1.399 D, apex 43.72 um
+/// against 20.29 um intact), so that a change of the model that moves them, toward the clinical sign or
+/// away from it, is seen and the docs' figures are revisited.
 #[test]
 fn a_connected_hexagon_is_a_ring_cut_whose_island_stays_attached_and_bulges() {
     let corners: Vec<[f64; 2]> = (0..=6)
@@ -183,14 +203,12 @@ fn a_connected_hexagon_is_a_ring_cut_whose_island_stays_attached_and_bulges() {
         out.intact.apex_displacement_mm[2] * 1e3,
         out.max_displacement_mm * 1e3
     );
-    assert!(out.central_change_d.abs() > 0.3, "the ring changes the centre: {:+.3} D", out.central_change_d);
+    let linear = out.central_change_d;
+    assert!((linear - -1.473).abs() < 0.01, "the linear preview's central change moved: {linear:+.4} D");
     // The island bulges: its apex rises well above the intact cornea's.
-    assert!(out.apex_displacement_mm[2] > 1.5 * out.intact.apex_displacement_mm[2]);
+    let (apex_um, intact_um) = (out.apex_displacement_mm[2] * 1e3, out.intact.apex_displacement_mm[2] * 1e3);
+    assert!((apex_um - 43.72).abs() < 0.1 && (intact_um - 20.29).abs() < 0.1, "apex {apex_um} um, intact {intact_um}");
     // And the same ring in the quadratic model agrees in sign and size.
     let quadratic = central_change(&eye, &hexagon, Resolution::Preview);
-    let linear = out.central_change_d;
-    assert!(
-        quadratic * linear > 0.0 && (quadratic - linear).abs() < 0.5 * quadratic.abs(),
-        "{quadratic} D, {linear} D"
-    );
+    assert!((quadratic - -1.399).abs() < 0.01, "the quadratic preview's central change moved: {quadratic:+.4} D");
 }

@@ -355,9 +355,10 @@ fn overlay_lines(outcome: &Outcome, point: impl Fn(f64, f64) -> [f64; 3] + Sync)
     };
     polyline(&axis(1.0, 0.0), [0.35, 0.35, 0.35], &mut out);
     polyline(&axis(0.0, 1.0), [0.35, 0.35, 0.35], &mut out);
-    let zone = mesh.cuts.iter().find_map(|c| match &c.path {
-        CutPath::Arc { radius, .. } => Some(*radius),
-        CutPath::Polyline(p) => Some(p.iter().map(|q| q[0].hypot(q[1])).fold(f64::INFINITY, f64::min)),
+    // The first cut's optical zone: an arc's radius, a polyline's nearest approach to the axis.
+    let zone = mesh.cuts.first().map(|c| match &c.path {
+        CutPath::Arc { radius, .. } => *radius,
+        CutPath::Polyline(p) => p.iter().map(|q| q[0].hypot(q[1])).fold(f64::INFINITY, f64::min),
     });
     if let Some(rz) = zone {
         let circle: Vec<[f64; 2]> = (0..=180)

@@ -82,11 +82,11 @@ impl Planner {
     /// End the drag: keep the draft as an edit if it is valid (each drag is one undo step).
     pub fn commit_draft(&mut self) {
         let k = self.active;
-        if let Some(plan) = self.slots[k].draft.take() {
-            if !self.edit_slot(k, plan, None) {
-                // The previous plan and result stay; make sure the worker is back on them.
-                self.request(k);
-            }
+        if let Some(plan) = self.slots[k].draft.take()
+            && !self.edit_slot(k, plan, None)
+        {
+            // The previous plan and result stay; make sure the worker is back on them.
+            self.request(k);
         }
     }
 

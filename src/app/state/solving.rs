@@ -108,10 +108,11 @@ impl Planner {
                     if current {
                         slot.failure = None;
                     }
-                    if slot.draft.is_some() && p.options.mesh.resolution == Resolution::Preview {
-                        if let Some(live) = slot.drag_live.as_mut() {
-                            live.shown_newer(Instant::now());
-                        }
+                    if slot.draft.is_some()
+                        && p.options.mesh.resolution == Resolution::Preview
+                        && let Some(live) = slot.drag_live.as_mut()
+                    {
+                        live.shown_newer(Instant::now());
                     }
                     if slot.draft.as_ref() == Some(&p.plan) {
                         slot.follow_ms = slot.draft_at.map(|t| t.elapsed().as_secs_f64() * 1e3);

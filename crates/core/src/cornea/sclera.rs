@@ -137,10 +137,10 @@ impl Default for ScleraShell {
 const GAUSS_8: [(f64, f64); 8] = [
     (-0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
     (-0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
-    (-0.525_532_409_916_329_0, 0.313_706_645_877_887_3),
-    (-0.183_434_642_495_649_8, 0.362_683_783_378_362_0),
-    (0.183_434_642_495_649_8, 0.362_683_783_378_362_0),
-    (0.525_532_409_916_329_0, 0.313_706_645_877_887_3),
+    (-0.525_532_409_916_329, 0.313_706_645_877_887_3),
+    (-0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.183_434_642_495_649_8, 0.362_683_783_378_362),
+    (0.525_532_409_916_329, 0.313_706_645_877_887_3),
     (0.796_666_477_413_626_7, 0.222_381_034_453_374_47),
     (0.960_289_856_497_536_3, 0.101_228_536_290_376_26),
 ];
@@ -413,8 +413,8 @@ mod tests {
 
     #[test]
     fn a_saved_shell_reads_back_and_one_saved_with_four_moduli_still_reads() {
-        let mut shell = ScleraShell::default();
-        shell.limbus_material = Material::default_for("hgo").expect("a model");
+        let shell =
+            ScleraShell { limbus_material: Material::default_for("hgo").expect("a model"), ..ScleraShell::default() };
         let text = serde_json::to_string(&shell).expect("serialises");
         assert_eq!(serde_json::from_str::<ScleraShell>(&text).expect("reads back"), shell);
         let old = r#"{"radius_mm": 12.0, "thickness_limbus_mm": 0.8, "thickness_equator_mm": 0.5,

@@ -793,12 +793,14 @@ mod tests {
                     assert!((k[i * n + j] - k[j * n + i]).abs() < 1e-12 * scale);
                 }
             }
-            // Translations and an infinitesimal rotation produce no forces.
+            // The three translations and the three infinitesimal rotations produce no forces.
             let modes: Vec<Vec<f64>> = vec![
                 c.iter().flat_map(|_| [1.0, 0.0, 0.0]).collect(),
+                c.iter().flat_map(|_| [0.0, 1.0, 0.0]).collect(),
                 c.iter().flat_map(|_| [0.0, 0.0, 1.0]).collect(),
                 c.iter().flat_map(|x| [-x[1], x[0], 0.0]).collect(),
                 c.iter().flat_map(|x| [x[2], 0.0, -x[0]]).collect(),
+                c.iter().flat_map(|x| [0.0, -x[2], x[1]]).collect(),
             ];
             for m in modes {
                 for i in 0..n {

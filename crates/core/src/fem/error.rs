@@ -20,6 +20,9 @@ pub enum FemError {
     Invalid(String),
     #[error("cancelled")]
     Cancelled,
+    /// A broken invariant of the program itself, not of the user's model: a bug to report.
+    #[error("internal error (a bug in keratoplan, please report it): {0}")]
+    Internal(&'static str),
     /// Newton's method gave up: where, the last load it reached, and why.
     #[error(
         "the nonlinear solve did not converge at {at_mmhg:.2} mmHg ({reason}); the last converged state is at {last_converged_mmhg:.2} mmHg"

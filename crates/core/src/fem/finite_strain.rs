@@ -171,7 +171,7 @@ pub fn element(
             }
         }
     }
-    if mean_dilatation && let Some(k) = tangent.as_deref_mut() {
+    if mean_dilatation && let Some(k) = tangent {
         let scale = k_bar / volume;
         for r in 0..ndof {
             for c in 0..ndof {

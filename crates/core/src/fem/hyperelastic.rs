@@ -4,11 +4,11 @@
 //!
 //! - neo-Hookean: W = C10 (Ī1 - 3) + K/2 (J - 1)^2 (CalculiX's `NEO HOOKE`, C10 = mu/2, D1 = 2/K);
 //! - Mooney-Rivlin: W = C10 (Ī1 - 3) + C01 (Ī2 - 3) + K/2 (J - 1)^2 (CalculiX's `MOONEY-RIVLIN`);
-//! - exponential (the seed's Hart-Smith-type law): W = G ∫_3^Ī1 exp(k1 (s - 3)^2) ds + 3 G k2 ln(Ī2/3)
-//!   + K/2 (ln J)^2;
+//! - exponential (the seed's Hart-Smith-type law): W = G ∫_3^Ī1 exp(k1 (s - 3)^2) ds + 3 G k2 ln(Ī2/3) +
+//!   K/2 (ln J)^2;
 //! - Demiray: W = mu / (2 gamma) [exp(gamma (Ī1 - 3)) - 1] + K/2 (ln J)^2;
-//! - Holzapfel-Gasser-Ogden: W = C10 (Ī1 - 3) + sum over two families k1/(2 k2) [exp(k2 <E_i>^2) - 1]
-//!   + K/2 (J - 1)^2, E_i = kappa (Ī1 - 3) + (1 - 3 kappa)(Ī4_i - 1), <.> the Macaulay bracket (fibres carry
+//! - Holzapfel-Gasser-Ogden: W = C10 (Ī1 - 3) + sum over two families k1/(2 k2) [exp(k2 <E_i>^2) - 1] +
+//!   K/2 (J - 1)^2, E_i = kappa (Ī1 - 3) + (1 - 3 kappa)(Ī4_i - 1), <.> the Macaulay bracket (fibres carry
 //!   no compression), Ī4_i = J^(-2/3) a_i . C a_i.
 //!
 //! Every law gives the first and second derivatives of its isochoric energy in (Ī1, Ī2, Ī4, Ī6) and of U in

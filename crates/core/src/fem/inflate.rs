@@ -18,7 +18,7 @@ use super::material::{LinearElastic, Materials};
 use super::newton::{self, Laws, NewtonOptions, NewtonReport, Progress};
 use super::ordering::{self, FillOrdering};
 use super::pattern::{self, Pattern};
-use super::solve::{Method, SymbolicSystem};
+use super::solve::{Method, SingleTiming, SymbolicSystem};
 use super::store::ElementMatrices;
 use crate::cornea::{Boundary, Eye, Material};
 use crate::mesh::Mesh;
@@ -303,7 +303,7 @@ pub fn prepare_many(
             let (mut system, mut timings) = analysed?;
             system.pattern.release_assembly_index();
             timings.assemble_s = assemble_s;
-            let values = values.next().ok_or_else(|| FemError::Invalid("assembly lost a model".into()))?;
+            let values = values.next().ok_or(FemError::Internal("assembly returned fewer models than it was given"))?;
             Ok(Prepared { system, values, rhs: dofs.gather(&forces), timings })
         })
         .collect()
@@ -321,7 +321,7 @@ impl Prepared {
     }
 
     /// Its single-precision factorisation and one triangular solve, timed alone (`keratoplan bench`).
-    pub fn time_single_factor_and_solve(&self, par: Par) -> Result<(f64, f64), FemError> {
+    pub fn time_single_factor_and_solve(&self, par: Par) -> Result<SingleTiming, FemError> {
         self.system.time_single_factor_and_solve(&self.values, par)
     }
 

@@ -279,13 +279,12 @@ pub fn parse_ccx_displacements(dat: &str) -> std::collections::HashMap<usize, [f
             continue;
         }
         let cols: Vec<&str> = t.split_whitespace().collect();
-        if cols.len() == 4 {
-            if let (Ok(n), Ok(a), Ok(b), Ok(c)) =
+        if cols.len() == 4
+            && let (Ok(n), Ok(a), Ok(b), Ok(c)) =
                 (cols[0].parse::<usize>(), cols[1].parse::<f64>(), cols[2].parse::<f64>(), cols[3].parse::<f64>())
-            {
-                out.insert(n, [a, b, c]);
-                continue;
-            }
+        {
+            out.insert(n, [a, b, c]);
+            continue;
         }
         in_table = false;
     }

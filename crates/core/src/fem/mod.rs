@@ -36,6 +36,6 @@ pub use inflate::{
     inflate_nonlinear, inflate_with, laws, materials, prepare, prepare_many, prepare_one,
 };
 pub use ordering::{AUTO_ND_FROM_UNKNOWNS, FillOrdering, order_groups};
-pub use solve::{Method, SymbolicSystem};
+pub use solve::{Method, SingleTiming, SymbolicSystem};
 pub use store::ElementMatrices;
 pub use stress::max_principal_stress;

@@ -520,7 +520,9 @@ fn iterate(
                 30,
             )
         };
-        let Some(f) = factor.as_ref() else { return Err(StepError::Fatal(FemError::Invalid("no factor".into()))) };
+        let Some(f) = factor.as_ref() else {
+            return Err(StepError::Fatal(FemError::Internal("Newton step without a factor")));
+        };
         let (mut du, mut out) = solve_with(f);
         if out.relative_residual > MAX_RELATIVE_RESIDUAL && !refactored {
             *factor = Some(match problem.system.factor_single(values, par, cancel) {
@@ -530,7 +532,9 @@ fn iterate(
             });
             report.factorisations += 1;
             refactored = true;
-            let Some(f) = factor.as_ref() else { return Err(StepError::Fatal(FemError::Invalid("no factor".into()))) };
+            let Some(f) = factor.as_ref() else {
+                return Err(StepError::Fatal(FemError::Internal("Newton step without a factor")));
+            };
             (du, out) = solve_with(f);
         }
         if !(out.relative_residual <= MAX_RELATIVE_RESIDUAL) {

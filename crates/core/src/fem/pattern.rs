@@ -137,11 +137,11 @@ pub(crate) fn group_adjacency(mesh: &Mesh, dofs: &DofMap) -> Vec<Vec<usize>> {
                 for &v in &group_nodes[group_nodes_at[g]..group_nodes_at[g + 1]] {
                     for &e in &node_elements[node_elements_at[v]..node_elements_at[v + 1]] {
                         for &w in &mesh.elements[e * npe..(e + 1) * npe] {
-                            if let Some(h) = dofs.node_group[w] {
-                                if marker[h] != g {
-                                    marker[h] = g;
-                                    out.push(h);
-                                }
+                            if let Some(h) = dofs.node_group[w]
+                                && marker[h] != g
+                            {
+                                marker[h] = g;
+                                out.push(h);
                             }
                         }
                     }

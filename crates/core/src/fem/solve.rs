@@ -201,8 +201,9 @@ impl SymbolicSystem {
     }
 
     /// The single-precision factorisation that `solve` preconditions with, and one triangular solve with
-    /// it, each timed alone (seconds): `keratoplan bench` turns them into the rates this machine reaches.
-    pub fn time_single_factor_and_solve(&self, values: &[f64], par: Par) -> Result<(f64, f64), FemError> {
+    /// it, each timed alone: `keratoplan bench` turns them into the rates this machine reaches. The solve's
+    /// relative residual (in double precision) is returned with them, so a timing of a wrong factor shows.
+    pub fn time_single_factor_and_solve(&self, values: &[f64], par: Par) -> Result<SingleTiming, FemError> {
         let single: Vec<f32> = values.iter().map(|&v| v as f32).collect();
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), &single[..]);
         let t = std::time::Instant::now();
@@ -216,7 +217,10 @@ impl SymbolicSystem {
         let mut x = vec![1.0f32; self.pattern.n];
         let t = std::time::Instant::now();
         numeric::solve_in_place(&self.cholesky, &self.schedule, &l, &mut x);
-        Ok((factor_s, t.elapsed().as_secs_f64()))
+        let solve_s = t.elapsed().as_secs_f64();
+        let x: Vec<f64> = x.into_iter().map(f64::from).collect();
+        let relative_residual = relative_residual(&self.pattern, values, &x, &vec![1.0; self.pattern.n]);
+        Ok(SingleTiming { factor_s, solve_s, relative_residual })
     }
 
     /// Factor `values` (on this pattern) and solve for each right-hand side; returns the solutions, the
@@ -240,7 +244,7 @@ impl SymbolicSystem {
         cancel: Option<&AtomicBool>,
     ) -> Result<(Vec<Vec<f64>>, f64, Method), FemError> {
         check_cancel(cancel)?;
-        if let Some((x, residual, iterations)) = self.solve_preconditioned(values, rhs, par, cancel)? {
+        if let Some(ConvergedAll { x, residual, iterations }) = self.solve_preconditioned(values, rhs, par, cancel)? {
             return Ok((x, residual, Method::PreconditionedCg { iterations }));
         }
         let (x, residual) = self.solve_direct_or_cancel(values, rhs, par, cancel)?;
@@ -255,7 +259,7 @@ impl SymbolicSystem {
         rhs: &[Vec<f64>],
         par: Par,
         cancel: Option<&AtomicBool>,
-    ) -> Result<Option<(Vec<Vec<f64>>, f64, usize)>, FemError> {
+    ) -> Result<Option<ConvergedAll>, FemError> {
         let n = self.pattern.n;
         let single: Vec<f32> = values.iter().map(|&v| v as f32).collect();
         if single.iter().any(|v| !v.is_finite()) {
@@ -293,7 +297,7 @@ impl SymbolicSystem {
             iterations += solved.iterations;
             out.push(solved.x);
         }
-        Ok(Some((out, worst, iterations)))
+        Ok(Some(ConvergedAll { x: out, residual: worst, iterations }))
     }
 
     /// Solve with the single-precision factor kept in `kept` as the preconditioner, where it still brings
@@ -402,6 +406,14 @@ fn pattern_ref(pattern: &Pattern) -> SymbolicSparseColMatRef<'_, usize> {
 }
 
 /// A solve of the conjugate gradients that reached the tolerance.
+/// Conjugate gradients converged on every right-hand side: the solutions, the worst relative residual and
+/// the iterations of all of them.
+struct ConvergedAll {
+    x: Vec<Vec<f64>>,
+    residual: f64,
+    iterations: usize,
+}
+
 struct Converged {
     x: Vec<f64>,
     /// ||K x - b|| / ||b|| against the assembled matrix.
@@ -461,6 +473,15 @@ fn conjugate_gradients(
         return Ok(None);
     }
     Ok(Some(Converged { x, residual, iterations }))
+}
+
+/// What `SymbolicSystem::time_single_factor_and_solve` measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SingleTiming {
+    pub factor_s: f64,
+    pub solve_s: f64,
+    /// ||K x - b|| / ||b|| of the single-precision solve, in double precision.
+    pub relative_residual: f64,
 }
 
 /// ||K u - f|| / ||f|| (||K u|| when f is zero).
@@ -628,8 +649,10 @@ mod tests {
         let system = SymbolicSystem::new(blocks, &[0, 1, 2, 3], &[1; 4], FillOrdering::Amd).expect("symbolic");
         assert_eq!(system.factor_flops(), 10.0);
         let spd = [2.0, -1.0, 2.0, 2.0, -1.0, 2.0];
-        let (factor_s, solve_s) = system.time_single_factor_and_solve(&spd, Par::Seq).expect("factors");
-        assert!(factor_s.is_finite() && solve_s.is_finite() && factor_s >= 0.0 && solve_s >= 0.0);
+        let timing = system.time_single_factor_and_solve(&spd, Par::Seq).expect("factors");
+        // Both blocks [[2, -1], [-1, 2]] with b = 1 give x = 1, to single precision (measured 1.9e-7).
+        assert!(timing.relative_residual < 1e-6, "{timing:?}");
+        assert!(timing.factor_s.is_finite() && timing.solve_s.is_finite(), "{timing:?}");
         let indefinite = [1.0, 2.0, 1.0, 2.0, -1.0, 2.0];
         let err = system.time_single_factor_and_solve(&indefinite, Par::Seq).expect_err("indefinite");
         assert!(matches!(err, FemError::Singular(_)), "{err:?}");

@@ -121,7 +121,7 @@ pub(super) fn extrude(eye: &Eye, planar: PlanarMesh, mut cuts: Vec<Cut>, options
     // Levels: linear, the layer interfaces; quadratic, interfaces and layer middles (vertices only there).
     let level_fraction = |level: usize| match order {
         ElementOrder::Linear => fractions[level],
-        ElementOrder::Quadratic if level % 2 == 0 => fractions[level / 2],
+        ElementOrder::Quadratic if level.is_multiple_of(2) => fractions[level / 2],
         ElementOrder::Quadratic => 0.5 * (fractions[level / 2] + fractions[level / 2 + 1]),
     };
     let n_levels = match order {

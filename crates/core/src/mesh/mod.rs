@@ -225,6 +225,23 @@ impl Mesh {
     pub fn boundary_faces(&self) -> Vec<FaceRef> {
         open::boundary_faces(self)
     }
+    /// Edges of the boundary surface not shared by exactly two boundary faces, as sorted node pairs with
+    /// the number of faces that have them: empty for a watertight mesh (cut walls included).
+    pub fn open_boundary_edges(&self) -> Vec<([usize; 2], usize)> {
+        let mut edges: std::collections::HashMap<[usize; 2], usize> = std::collections::HashMap::new();
+        for f in self.boundary_faces() {
+            let nodes = self.face_nodes(f);
+            // Triangles are faces 0 and 1 of a wedge; the rest are quadrilaterals. The corners come first.
+            let corners = if f.face < 2 { 3 } else { 4 };
+            for k in 0..corners {
+                let (a, b) = (nodes[k], nodes[(k + 1) % corners]);
+                *edges.entry([a.min(b), a.max(b)]).or_default() += 1;
+            }
+        }
+        let mut open: Vec<_> = edges.into_iter().filter(|&(_, n)| n != 2).collect();
+        open.sort_unstable();
+        open
+    }
     /// Volume (mm^3) by Gauss quadrature of the isoparametric elements.
     /// Corner (and mid-edge) coordinates of an element, on the stack: the per-element loops over the
     /// whole mesh run on every solve, where a heap allocation per element showed in profiles.

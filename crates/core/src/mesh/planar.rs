@@ -184,10 +184,10 @@ fn snap_near_tips(paths: &mut [Vec<[f64; 2]>], clearance: f64) {
                     }
                 }
             }
-            if let Some((d, q)) = best {
-                if d > SNAP_MM {
-                    paths[i][end] = q;
-                }
+            if let Some((d, q)) = best
+                && d > SNAP_MM
+            {
+                paths[i][end] = q;
             }
         }
     }
@@ -535,7 +535,7 @@ mod tests {
         };
         let arc: Vec<[f64; 2]> =
             (0..=30).map(|k| (0.4 + 0.03 * k as f64, 3.5)).map(|(a, r)| [r * f64::cos(a), r * f64::sin(a)]).collect();
-        let cuts = vec![radial(0.0), radial(90.0), radial(200.0), arc];
+        let cuts = [radial(0.0), radial(90.0), radial(200.0), arc];
         let tips: Vec<[f64; 2]> = cuts.iter().flat_map(|c| [c[0], c[c.len() - 1]]).collect();
         let full = |p: [f64; 2]| -> f64 {
             let d2 = cuts

@@ -73,6 +73,8 @@ impl TextPainter {
     }
 
     /// Draw `text` with its top-left corner at (x, y).
+    // Position, size, colour and face are each a plain value at every one of the callers' 19 labels.
+    #[allow(clippy::too_many_arguments)]
     pub fn draw(&self, img: &mut RgbImage, text: &str, x: f32, y: f32, size: f32, colour: [u8; 3], mono: bool) {
         let font = if mono { &self.mono } else { &self.sans };
         let scaled = font.as_scaled(PxScale::from(size));

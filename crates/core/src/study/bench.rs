@@ -92,9 +92,9 @@ fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String
     let prepared = fem::prepare(mesh, eye, &mut dofs, FillOrdering::NestedDissection).map_err(|e| e.to_string())?;
     let (mut factor, mut solve) = (Vec::new(), Vec::new());
     for _ in 0..runs.max(1) {
-        let (f, s) = prepared.time_single_factor_and_solve(fem::Par::rayon(0)).map_err(|e| e.to_string())?;
-        factor.push(f);
-        solve.push(s);
+        let timing = timed_single(&prepared, fem::Par::rayon(0))?;
+        factor.push(timing.factor_s);
+        solve.push(timing.solve_s);
     }
     let (factor, solve) = (median_min(factor), median_min(solve));
     let (flops, entries) = (prepared.factor_flops(), prepared.factor_nnz());
@@ -124,6 +124,19 @@ fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String
     ])
 }
 
+/// One timed single-precision factorisation and solve; a factor whose solve misses its matrix by a
+/// residual single precision cannot explain is refused rather than timed.
+fn timed_single(prepared: &fem::Prepared, par: fem::Par) -> Result<fem::SingleTiming, String> {
+    let timing = prepared.time_single_factor_and_solve(par).map_err(|e| e.to_string())?;
+    if !(timing.relative_residual < 1e-2) {
+        return Err(format!(
+            "the timed f32 factor does not solve its matrix: relative residual {:.2e}",
+            timing.relative_residual
+        ));
+    }
+    Ok(timing)
+}
+
 /// The incised model's f32 factorisation alone, timed on one core, with its operation count in the case's
 /// name: what the scleral shell's ring of separators costs beside the hinged cornea (docs/performance.md).
 fn factor_count(
@@ -139,7 +152,7 @@ fn factor_count(
     let prepared = fem::prepare(&m, eye, &mut dofs, FillOrdering::Auto).map_err(|e| e.to_string())?;
     let mut times = Vec::new();
     for _ in 0..runs.max(1) {
-        times.push(prepared.time_single_factor_and_solve(par).map_err(|e| e.to_string())?.0);
+        times.push(timed_single(&prepared, par)?.factor_s);
     }
     let (median, min) = median_min(times);
     let case = format!(
