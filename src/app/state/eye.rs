@@ -15,7 +15,10 @@ impl Planner {
     fn rebuild_eye(&mut self, source: EyeSource, base: Arc<Eye>, settings: EyeSettings) -> Result<(), Error> {
         settings.material.check().map_err(|(field, why)| Error::Invalid(format!("material.{field}: {why}")))?;
         check_range("IOP", settings.iop_mmhg, IOP_MMHG_RANGE, "mmHg")?;
-        settings.sclera.check(&base).map_err(|(field, why)| Error::Invalid(format!("{field}: {why}")))?;
+        settings
+            .sclera
+            .check(base.limbus_radius_mm())
+            .map_err(|(field, why)| Error::Invalid(format!("{field}: {why}")))?;
         let mut eye = Eye::clone(&base);
         eye.material = settings.material;
         eye.iop_mmhg = settings.iop_mmhg;

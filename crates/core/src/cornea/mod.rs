@@ -5,24 +5,26 @@ mod csv_lines;
 mod elevation_grid;
 mod eye;
 mod jet;
+mod material;
 mod patient;
 mod sclera;
 mod spline;
 mod surface;
 mod topography;
+mod wall;
 mod zernike;
 
 pub use conic::{Conic, ToricConic};
 pub use elevation_grid::ElevationGrid;
 pub use eye::{
-    Anterior, AnteriorShape, Boundary, Eye, IOP_MMHG_RANGE, MMHG_TO_MPA, Material, POISSON_RANGE, Posterior, Reference,
-    SchematicEye, Wall, YOUNG_MPA_RANGE, ZernikeSet, material_range,
+    Anterior, AnteriorShape, Boundary, Eye, IOP_MMHG_RANGE, MMHG_TO_MPA, Posterior, Reference, SchematicEye, ZernikeSet,
 };
+pub use material::{Material, POISSON_RANGE, YOUNG_MPA_RANGE, material_range};
 pub use patient::{eye_with_topography, load_patient, parse_patient};
 pub use sclera::{
-    EXTENT_RANGE_DEG, LIMBUS_ZONE_RANGE_MM, RADIUS_RANGE_MM, ScleraShell, ShellGeometry, ShellRegion,
-    THICKNESS_RANGE_MM,
+    EXTENT_RANGE_DEG, LIMBUS_ZONE_RANGE_MM, RADIUS_RANGE_MM, ScleraShell, ShellRegion, THICKNESS_RANGE_MM,
 };
 pub use surface::{MeridianSlope, PrincipalCurvatures, Sag, Surface, meridian_slope_of};
 pub use topography::{CurvatureKind, CurvatureUnit, MeridianCurvature, MeridianSamples, ReconstructedSurface};
+pub use wall::{ShellGeometry, Wall};
 pub use zernike::ZernikeTerm;

@@ -7,7 +7,8 @@ use serde::Deserialize;
 
 use super::conic::{Conic, ToricConic};
 use super::elevation_grid::ElevationGrid;
-use super::eye::{AnteriorShape, Boundary, Eye, IOP_MMHG_RANGE, Material, Posterior, ZernikeSet};
+use super::eye::{AnteriorShape, Boundary, Eye, IOP_MMHG_RANGE, Posterior, ZernikeSet};
+use super::material::Material;
 use super::sclera::{ScleraShell, ShellRegion};
 use super::surface::Surface;
 use super::topography::{MeridianCurvature, ReconstructedSurface};
@@ -331,7 +332,7 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
         };
     }
     // Checked with the other boundaries too: a patient file holds no parameter the program cannot use.
-    eye.sclera.check(&eye).map_err(|(field, message)| c.err(&field, message))?;
+    eye.sclera.check(eye.limbus_radius_mm()).map_err(|(field, message)| c.err(&field, message))?;
     validate_geometry(&eye, file, text)?;
     Ok(eye)
 }

@@ -76,7 +76,9 @@ pub fn materials(eye: &Eye) -> Result<Materials, FemError> {
     if eye.boundary != Boundary::Sclera {
         return Ok(Materials::uniform(cornea));
     }
-    eye.sclera.check(eye).map_err(|(field, message)| FemError::Invalid(format!("{field}: {message}")))?;
+    eye.sclera
+        .check(eye.limbus_radius_mm())
+        .map_err(|(field, message)| FemError::Invalid(format!("{field}: {message}")))?;
     let linear = |m: Material| match m {
         Material::Linear { young_mpa, poisson } => Ok(LinearElastic::new(young_mpa, poisson)),
         m => Err(FemError::Invalid(format!(
@@ -114,7 +116,9 @@ pub fn laws(eye: &Eye) -> Result<Laws, FemError> {
     if eye.boundary != Boundary::Sclera {
         return Ok([cornea.clone(), cornea.clone(), cornea]);
     }
-    eye.sclera.check(eye).map_err(|(field, message)| FemError::Invalid(format!("{field}: {message}")))?;
+    eye.sclera
+        .check(eye.limbus_radius_mm())
+        .map_err(|(field, message)| FemError::Invalid(format!("{field}: {message}")))?;
     Ok([cornea, law_of(eye.sclera.limbus_material), law_of(eye.sclera.material)])
 }
 

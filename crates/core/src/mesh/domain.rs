@@ -1,8 +1,6 @@
 //! The in-plane domain of the mesh (the corneal disk, or the disk out to a scleral shell's far edge) and
 //! the tissue regions it is divided into.
 
-use super::planar::SizeField;
-
 /// Which tissue a part of the mesh is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -59,13 +57,13 @@ impl Domain {
         self.shell.map_or(self.limbus_mm, |s| s.outer_mm)
     }
 
-    /// Size far from cuts at planar radius r.
-    pub(super) fn far_at(&self, size: &SizeField, r: f64) -> f64 {
+    /// Size far from cuts at planar radius r, for the cornea's far size `far_mm` (the size field's).
+    pub(super) fn far_at(&self, far_mm: f64, r: f64) -> f64 {
         match self.shell {
             Some(s) if r > self.limbus_mm => {
-                (size.far_mm + SHELL_GROWTH * (r - self.limbus_mm)).min(s.max_size_mm.max(size.far_mm))
+                (far_mm + SHELL_GROWTH * (r - self.limbus_mm)).min(s.max_size_mm.max(far_mm))
             }
-            _ => size.far_mm,
+            _ => far_mm,
         }
     }
 

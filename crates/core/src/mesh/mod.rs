@@ -300,7 +300,9 @@ pub fn build_with_cuts(eye: &Eye, cuts: Vec<Cut>, options: &MeshOptions) -> Resu
     // A shell the patient file, the panel or a study would have refused is refused here too, by its field,
     // before it makes a mesh of nonsense (an arcsine past 1, a far edge inside the limbal zone).
     if eye.boundary == crate::cornea::Boundary::Sclera {
-        eye.sclera.check(eye).map_err(|(field, why)| MeshError::Options(format!("{field}: {why}")))?;
+        eye.sclera
+            .check(eye.limbus_radius_mm())
+            .map_err(|(field, why)| MeshError::Options(format!("{field}: {why}")))?;
     }
     let domain = match eye.shell() {
         None => Domain::disk(eye.limbus_radius_mm()),

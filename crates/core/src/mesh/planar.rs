@@ -312,7 +312,8 @@ pub fn triangulate(domain: &Domain, cuts: &[Cut], size: &SizeField) -> Result<Pl
             .map_err(|e| MeshError::Triangulation(format!("inserting ({:.4}, {:.4}): {e:?}", p[0], p[1])))
     };
     // The outer circle.
-    let n_boundary = ((std::f64::consts::TAU * radius_mm / domain.far_at(size, radius_mm)).ceil() as usize).max(24);
+    let n_boundary =
+        ((std::f64::consts::TAU * radius_mm / domain.far_at(size.far_mm, radius_mm)).ceil() as usize).max(24);
     let boundary: Vec<_> = (0..n_boundary)
         .map(|k| {
             let a = std::f64::consts::TAU * k as f64 / n_boundary as f64;
@@ -331,7 +332,7 @@ pub fn triangulate(domain: &Domain, cuts: &[Cut], size: &SizeField) -> Result<Pl
     // themselves, so a cut may run from the cornea into the limbal zone.
     let ring_radii: Vec<f64> = domain.shell.map(|s| vec![domain.limbus_mm, s.zone_mm]).unwrap_or_default();
     for &r in &ring_radii {
-        let n = ((std::f64::consts::TAU * r / domain.far_at(size, r)).ceil() as usize).max(24);
+        let n = ((std::f64::consts::TAU * r / domain.far_at(size.far_mm, r)).ceil() as usize).max(24);
         paths.push(
             (0..=n)
                 .map(|k| {
@@ -381,7 +382,7 @@ pub fn triangulate(domain: &Domain, cuts: &[Cut], size: &SizeField) -> Result<Pl
             let c = [(p[0].x + p[1].x + p[2].x) / 3.0, (p[0].y + p[1].y + p[2].y) / 3.0];
             let h = match domain.shell {
                 None => size.at(c, &bounded, &tips),
-                Some(_) => size.at_with_far(c, &bounded, &tips, domain.far_at(size, c[0].hypot(c[1]))),
+                Some(_) => size.at_with_far(c, &bounded, &tips, domain.far_at(size.far_mm, c[0].hypot(c[1]))),
             };
             let area = 0.5 * ((p[1].x - p[0].x) * (p[2].y - p[0].y) - (p[2].x - p[0].x) * (p[1].y - p[0].y)).abs();
             if area > 1.5 * 0.433 * h * h {
