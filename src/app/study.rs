@@ -110,7 +110,7 @@ impl SweepPanel {
         let values = match parse_range(&format!("{}:{}:{}", self.from, self.to, self.step)) {
             Ok(v) => v,
             Err(e) => {
-                self.message = Some(e.replace("--range ", "range "));
+                self.message = Some(e.to_string().replace("--range ", "range "));
                 return;
             }
         };
@@ -120,7 +120,7 @@ impl SweepPanel {
         let sweep = match Sweep::new(&eye.name.clone(), eye, plan.clone(), self.mesh, params) {
             Ok(s) => s,
             Err(e) => {
-                self.message = Some(e);
+                self.message = Some(e.to_string());
                 return;
             }
         };
@@ -403,7 +403,7 @@ impl SolveFor {
         let param = match Target::parse(&self.param()) {
             Ok(p) => p,
             Err(message) => {
-                self.answer = Some(Err(FitError { message, evaluations: vec![] }));
+                self.answer = Some(Err(FitError { message: message.to_string(), evaluations: vec![] }));
                 return;
             }
         };

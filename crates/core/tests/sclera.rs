@@ -344,14 +344,15 @@ fn the_shell_s_parameters_can_be_swept_on_an_eye_that_has_one() {
     println!("arcs at 10 mm: sclera of 6 MPa {soft:.3} D, of 24 MPa {stiff:.3} D");
     assert!((soft - stiff).abs() > 0.02, "the sclera's modulus changes the effect: {soft} against {stiff}");
     let (mut hinged, mut p) = (Eye::default_eye(), plan.clone());
-    let err = target.apply(&mut hinged, &mut p, 6.0).expect_err("no shell to set");
+    let err = target.apply(&mut hinged, &mut p, 6.0).expect_err("no shell to set").to_string();
     assert!(err.contains("boundary is hinged") && err.contains("sclera.young_mpa"), "{err}");
     let params = vec![ParamSpec { name: "sclera.extent_deg".into(), values: vec![100.0] }];
     let err = Sweep::new("default", Eye::default_eye(), plan.clone(), Resolution::Preview, params)
-        .expect_err("refused before solving");
+        .expect_err("refused before solving")
+        .to_string();
     assert!(err.contains("sclera.extent_deg") && err.contains("boundary is hinged"), "{err}");
     let err = Target::parse("sclera.extent_deg").expect("a parameter").apply(&mut on_sclera(), &mut p, 40.0);
-    assert!(err.expect_err("out of range").contains("sclera.extent_deg"));
+    assert!(err.expect_err("out of range").to_string().contains("sclera.extent_deg"));
 }
 
 /// Each shell region takes any model the cornea takes: read from the patient file's `material` and
@@ -396,7 +397,7 @@ fn each_shell_region_takes_any_model() {
     let msg = patient_error(r#"{"version": 1, "sclera": {"limbus_material": {"model": "hgo", "kappa": 0.5}}}"#);
     assert!(msg.contains("sclera.limbus_material.kappa"), "{msg}");
     let err = Target::parse("sclera.limbus_young_mpa").expect("a parameter").check_applies(&eye, &plan);
-    let err = err.expect_err("the fibred limbus has no E");
+    let err = err.expect_err("the fibred limbus has no E").to_string();
     assert!(err.contains("sclera.limbus_young_mpa") && err.contains("hgo"), "{err}");
     let (mut stiffer, mut p) = (eye.clone(), plan.clone());
     Target::parse("sclera.young_mpa").expect("a parameter").apply(&mut stiffer, &mut p, 20.0).expect("NH has E");

@@ -126,37 +126,34 @@ impl Incision {
     }
 
     /// The curves this incision cuts along (before validation against an eye).
-    pub fn paths(&self) -> Result<Vec<CutPath>, String> {
+    pub fn paths(&self) -> Result<Vec<CutPath>, ShapeError> {
         let finite =
-            |v: f64, what: &str| if v.is_finite() { Ok(v) } else { Err(format!("{what} is not a finite number")) };
+            |v: f64, field: &'static str| if v.is_finite() { Ok(v) } else { Err(ShapeError::NotFinite(field)) };
         // A turn either way is as far as an axis needs to go; beyond about 1e15 deg a double has no
         // fraction of a degree left, so an axis of 1e300 was a meaningless, accepted direction.
         let axis = |v: f64| match finite(v, "axis_deg")? {
             v if v.abs() <= 360.0 => Ok(v),
-            v if v.abs() < 1e6 => Err(format!("axis_deg {v} must lie in [-360, 360]")),
-            v => Err(format!("axis_deg {v:e} must lie in [-360, 360]")),
+            v => Err(ShapeError::Axis(v)),
         };
         let zone = |v: f64| match finite(v, "optical_zone_mm")? {
             v if v > 0.0 => Ok(v),
-            v => Err(format!("optical_zone_mm {v} must be positive (the diameter of the zone the cuts keep clear)")),
+            v => Err(ShapeError::OpticalZone(v)),
         };
         Ok(match *self {
             Incision::Radial { count, optical_zone_mm, outer_diameter_mm, length_mm, axis_deg, .. } => {
                 if !(1..=64).contains(&count) {
-                    return Err(format!("count {count} must lie in 1..=64"));
+                    return Err(ShapeError::Count(count));
                 }
                 let r0 = 0.5 * zone(optical_zone_mm)?;
                 let r1 = match (outer_diameter_mm, length_mm) {
                     (Some(d), None) => 0.5 * finite(d, "outer_diameter_mm")?,
                     (None, Some(l)) => r0 + finite(l, "length_mm")?,
-                    (Some(_), Some(_)) => return Err("give either outer_diameter_mm or length_mm, not both".into()),
-                    (None, None) => return Err("give the outer end: outer_diameter_mm or length_mm".into()),
+                    (Some(_), Some(_)) => return Err(ShapeError::BothEnds),
+                    (None, None) => return Err(ShapeError::NoEnd),
                 };
                 axis(axis_deg)?;
                 if r1 <= r0 {
-                    return Err(format!(
-                        "the cut would have zero or negative length (from r = {r0} mm to r = {r1} mm)"
-                    ));
+                    return Err(ShapeError::RadialLength { from_mm: r0, to_mm: r1 });
                 }
                 (0..count)
                     .map(|k| {
@@ -170,10 +167,7 @@ impl Incision {
                 axis(axis_deg)?;
                 let max = if paired { 180.0 } else { 359.0 };
                 if !(arc_deg > 0.0 && arc_deg < max) {
-                    return Err(format!(
-                        "arc_deg {arc_deg} must lie in (0, {max}){}",
-                        if paired { " for a pair" } else { "" }
-                    ));
+                    return Err(ShapeError::Arc { arc_deg, max, paired });
                 }
                 let mut out = vec![CutPath::Arc { radius, centre_deg: axis_deg, arc_deg }];
                 if paired {
@@ -186,7 +180,7 @@ impl Incision {
                 let d = finite(distance_mm, "distance_mm")?;
                 axis(axis_deg)?;
                 if l <= 0.0 {
-                    return Err(format!("length_mm {l} gives a cut of zero length"));
+                    return Err(ShapeError::TransverseLength(l));
                 }
                 let one = |deg: f64| {
                     let (s, c) = deg.to_radians().sin_cos();
@@ -202,10 +196,10 @@ impl Incision {
             }
             Incision::Polyline { ref points_mm, .. } => {
                 if points_mm.len() < 2 {
-                    return Err(format!("a polyline needs at least 2 points, found {}", points_mm.len()));
+                    return Err(ShapeError::TooFewPoints(points_mm.len()));
                 }
                 if points_mm.iter().flatten().any(|v| !v.is_finite()) {
-                    return Err("points_mm contains a value that is not a finite number".into());
+                    return Err(ShapeError::NotFinite("points_mm"));
                 }
                 let mut points = points_mm.clone();
                 let (first, last) = (points[0], points[points.len() - 1]);
@@ -213,22 +207,50 @@ impl Incision {
                 if gap <= CLOSE_MM && points.len() > 2 {
                     // A loop: it ends exactly where it starts (a ring, no tips).
                     if points.len() < 4 {
-                        return Err("a closed polyline needs at least 3 corners".into());
+                        return Err(ShapeError::TooFewCorners);
                     }
                     let n = points.len();
                     points[n - 1] = first;
                 } else if gap < MIN_CUT_GAP_MM && points.len() > 3 {
-                    return Err(format!(
-                        "it ends {:.0} um from its start: a loop must end on its start (within {:.0} um, or say \"closed\": true), and ends closer than {:.0} um cannot be meshed apart",
-                        gap * 1e3,
-                        CLOSE_MM * 1e3,
-                        MIN_CUT_GAP_MM * 1e3
-                    ));
+                    return Err(ShapeError::NearlyClosed { gap_um: gap * 1e3 });
                 }
                 vec![CutPath::Polyline(points)]
             }
         })
     }
+}
+
+/// Why an incision's own fields make no curve (before it is checked against an eye).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ShapeError {
+    #[error("{0} is not a finite number")]
+    NotFinite(&'static str),
+    #[error("axis_deg {} must lie in [-360, 360]", if .0.abs() < 1e6 { format!("{}", .0) } else { format!("{:e}", .0) })]
+    Axis(f64),
+    #[error("optical_zone_mm {0} must be positive (the diameter of the zone the cuts keep clear)")]
+    OpticalZone(f64),
+    #[error("count {0} must lie in 1..=64")]
+    Count(u32),
+    #[error("give either outer_diameter_mm or length_mm, not both")]
+    BothEnds,
+    #[error("give the outer end: outer_diameter_mm or length_mm")]
+    NoEnd,
+    #[error("the cut would have zero or negative length (from r = {from_mm} mm to r = {to_mm} mm)")]
+    RadialLength { from_mm: f64, to_mm: f64 },
+    #[error("arc_deg {arc_deg} must lie in (0, {max}){}", if *paired { " for a pair" } else { "" })]
+    Arc { arc_deg: f64, max: f64, paired: bool },
+    #[error("length_mm {0} gives a cut of zero length")]
+    TransverseLength(f64),
+    #[error("a polyline needs at least 2 points, found {0}")]
+    TooFewPoints(usize),
+    #[error("a closed polyline needs at least 3 corners")]
+    TooFewCorners,
+    #[error(
+        "it ends {gap_um:.0} um from its start: a loop must end on its start (within {:.0} um, or say \"closed\": true), and ends closer than {:.0} um cannot be meshed apart",
+        CLOSE_MM * 1e3,
+        MIN_CUT_GAP_MM * 1e3
+    )]
+    NearlyClosed { gap_um: f64 },
 }
 
 /// A plan: a name and its incisions, in the order the user made them.
@@ -374,7 +396,7 @@ pub fn cuts_for(plan: &Plan, eye: &Eye) -> Result<Vec<Cut>, IncisionError> {
     let (rl, wall) = (eye.limbus_radius_mm(), eye.wall());
     for (index, inc) in plan.incisions.iter().enumerate() {
         let err = |message: String| IncisionError { index, kind: inc.kind_name(), message };
-        let paths = inc.paths().map_err(err)?;
+        let paths = inc.paths().map_err(|e| err(e.to_string()))?;
         // The thinnest point of all its paths, for a depth in micrometres.
         let mut thinnest = f64::INFINITY;
         for path in &paths {

@@ -7,7 +7,22 @@ use crate::fem::{self, FillOrdering, State};
 use crate::mesh::{self, ElementOrder, MeshOptions, Resolution};
 use crate::plan::Preset;
 
-use super::{SimulationOptions, simulate};
+use super::{SimulationError, SimulationOptions, simulate};
+
+/// Why a benchmark case could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error(transparent)]
+    Mesh(#[from] mesh::MeshError),
+    #[error(transparent)]
+    Fem(#[from] fem::FemError),
+    #[error(transparent)]
+    Simulation(#[from] SimulationError),
+    #[error("the timed f32 factor does not solve its matrix: relative residual {0:.2e}")]
+    Factor(f64),
+    #[error("{0}")]
+    Calculix(String),
+}
 
 /// One row of the table.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -33,12 +48,12 @@ pub fn peak_rss_mib() -> Option<f64> {
 /// Unknowns, median and minimum time (s) of one case.
 type Timed = (usize, f64, f64);
 
-fn time_runs(runs: usize, mut f: impl FnMut() -> Result<usize, String>) -> Result<Timed, String> {
+fn time_runs<E: Into<BenchError>>(runs: usize, mut f: impl FnMut() -> Result<usize, E>) -> Result<Timed, BenchError> {
     let mut times = Vec::with_capacity(runs);
     let mut unknowns = 0;
     for _ in 0..runs.max(1) {
         let t = Instant::now();
-        unknowns = f()?;
+        unknowns = f().map_err(Into::into)?;
         times.push(t.elapsed().as_secs_f64());
     }
     times.sort_by(f64::total_cmp);
@@ -74,7 +89,7 @@ fn median_min(mut times: Vec<f64>) -> (f64, f64) {
 /// factorisation alone on all cores with its operation count, and one triangular solve with it (it reads
 /// the whole factor twice, so its rate is the memory bandwidth it gets). Rows of (case, (unknowns, median,
 /// min)).
-fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String, Timed)>, String> {
+fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String, Timed)>, BenchError> {
     use faer::linalg::matmul::matmul;
     let size = 2048;
     let a = faer::Mat::<f32>::from_fn(size, size, |i, j| ((i * 7 + j * 13) % 17) as f32 / 17.0);
@@ -89,7 +104,7 @@ fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String
     let dense = median_min(times);
     let dense_flops = 2.0 * (size as f64).powi(3);
     let mut dofs = fem::DofMap::new(mesh, eye, State::Incised);
-    let prepared = fem::prepare(mesh, eye, &mut dofs, FillOrdering::NestedDissection).map_err(|e| e.to_string())?;
+    let prepared = fem::prepare(mesh, eye, &mut dofs, FillOrdering::NestedDissection)?;
     let (mut factor, mut solve) = (Vec::new(), Vec::new());
     for _ in 0..runs.max(1) {
         let timing = timed_single(&prepared, fem::Par::rayon(0))?;
@@ -126,13 +141,10 @@ fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String
 
 /// One timed single-precision factorisation and solve; a factor whose solve misses its matrix by a
 /// residual single precision cannot explain is refused rather than timed.
-fn timed_single(prepared: &fem::Prepared, par: fem::Par) -> Result<fem::SingleTiming, String> {
-    let timing = prepared.time_single_factor_and_solve(par).map_err(|e| e.to_string())?;
+fn timed_single(prepared: &fem::Prepared, par: fem::Par) -> Result<fem::SingleTiming, BenchError> {
+    let timing = prepared.time_single_factor_and_solve(par)?;
     if !(timing.relative_residual < 1e-2) {
-        return Err(format!(
-            "the timed f32 factor does not solve its matrix: relative residual {:.2e}",
-            timing.relative_residual
-        ));
+        return Err(BenchError::Factor(timing.relative_residual));
     }
     Ok(timing)
 }
@@ -146,10 +158,10 @@ fn factor_count(
     par: fem::Par,
     what: &str,
     runs: usize,
-) -> Result<(String, Timed), String> {
-    let m = mesh::build(eye, plan, options).map_err(|e| e.to_string())?;
+) -> Result<(String, Timed), BenchError> {
+    let m = mesh::build(eye, plan, options)?;
     let mut dofs = fem::DofMap::new(&m, eye, State::Incised);
-    let prepared = fem::prepare(&m, eye, &mut dofs, FillOrdering::Auto).map_err(|e| e.to_string())?;
+    let prepared = fem::prepare(&m, eye, &mut dofs, FillOrdering::Auto)?;
     let mut times = Vec::new();
     for _ in 0..runs.max(1) {
         times.push(timed_single(&prepared, par)?.factor_s);
@@ -175,13 +187,12 @@ fn newton_note(o: &super::Outcome) -> String {
 
 /// Our finite-strain solve of one model against `ccx` on its exported deck (NLGEOM), side by side: the
 /// neo-Hookean RK 4 incised at 15 mmHg on the quadratic preview mesh.
-fn against_calculix(eye: &Eye) -> Result<Vec<(String, Timed)>, String> {
+fn against_calculix(eye: &Eye) -> Result<Vec<(String, Timed)>, BenchError> {
     use crate::cornea::Material;
     let mut eye = eye.clone();
     eye.material = Material::NeoHookean { young_mpa: 3.0, poisson: 0.45 };
     let plan = Preset::Rk4.plan();
-    let mesh = mesh::build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic))
-        .map_err(|e| e.to_string())?;
+    let mesh = mesh::build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic))?;
     let mut note = String::new();
     let ours = time_runs(1, || {
         let mut dofs = fem::DofMap::new(&mesh, &eye, State::Incised);
@@ -195,24 +206,23 @@ fn against_calculix(eye: &Eye) -> Result<Vec<(String, Timed)>, String> {
             fem::Par::rayon(0),
             None,
             &|_| {},
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         note = format!("{:.1} iterations per step", s.report.iterations_per_step());
-        Ok(s.solution.unknowns)
+        Ok::<_, BenchError>(s.solution.unknowns)
     })?;
-    let deck = fem::inp::to_inp(&mesh, &eye, State::Incised, &plan.name).map_err(|e| e.to_string())?;
+    let deck = fem::inp::to_inp(&mesh, &eye, State::Incised, &plan.name)?;
     let dir = std::env::temp_dir().join(format!("keratoplan-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
-    std::fs::write(dir.join("model.inp"), deck).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&dir).map_err(|e| BenchError::Calculix(format!("{}: {e}", dir.display())))?;
+    std::fs::write(dir.join("model.inp"), deck).map_err(|e| BenchError::Calculix(format!("{}: {e}", dir.display())))?;
     let theirs = time_runs(1, || {
         let out = std::process::Command::new("ccx")
             .arg("model")
             .current_dir(&dir)
             .env("OMP_NUM_THREADS", rayon::current_num_threads().to_string())
             .output()
-            .map_err(|e| format!("ccx could not run ({e}): install calculix-ccx"))?;
+            .map_err(|e| BenchError::Calculix(format!("ccx could not run ({e}): install calculix-ccx")))?;
         if !out.status.success() {
-            return Err(format!("ccx failed: {}", String::from_utf8_lossy(&out.stdout)));
+            return Err(BenchError::Calculix(format!("ccx failed: {}", String::from_utf8_lossy(&out.stdout))));
         }
         Ok(ours.0)
     });
@@ -230,7 +240,7 @@ pub fn run(
     standard: bool,
     calculix: bool,
     mut report: impl FnMut(&BenchRow),
-) -> Result<Vec<BenchRow>, String> {
+) -> Result<Vec<BenchRow>, BenchError> {
     let eye = Eye::default_eye();
     let mut rows = Vec::new();
     let mut push = |case: &str, runs: usize, r: Timed| {
@@ -251,7 +261,7 @@ pub fn run(
     push(
         "mesh: RK8, standard, quadratic",
         runs,
-        time_runs(runs, || mesh::build(&eye, &rk8, &opts).map(|m| 3 * m.nodes.len()).map_err(|e| e.to_string()))?,
+        time_runs(runs, || mesh::build(&eye, &rk8, &opts).map(|m| 3 * m.nodes.len()))?,
     );
     let preview = SimulationOptions::new(Resolution::Preview);
     // The corneo-scleral model beside the hinged one, same plan and mesh resolution, each with its stages.
@@ -260,9 +270,9 @@ pub fn run(
     for (e, case) in [(&eye, "both inflations + map"), (&sclera, "on the sclera")] {
         let mut stages = Vec::new();
         let r = time_runs(runs, || {
-            let o = simulate(e, &rk4, &preview, None).map_err(|e| e.to_string())?;
+            let o = simulate(e, &rk4, &preview, None)?;
             stages.push(o.timings_s);
-            Ok(o.unknowns)
+            Ok::<_, BenchError>(o.unknowns)
         })?;
         push(&format!("simulate: RK4, preview (linear), {case}"), runs, r);
         for (name, rows) in stage_rows(&stages) {
@@ -276,12 +286,13 @@ pub fn run(
     }
     // The seed's exponential law at finite strain (Newton's method) beside them.
     let mut exponential = eye.clone();
-    exponential.material = crate::cornea::Material::default_for("exponential").ok_or("no exponential model")?;
+    exponential.material = crate::cornea::Material::default_for("exponential")
+        .ok_or(fem::FemError::Internal("no default exponential law"))?;
     let mut note = String::new();
     let r = time_runs(runs, || {
-        let o = simulate(&exponential, &rk4, &preview, None).map_err(|e| e.to_string())?;
+        let o = simulate(&exponential, &rk4, &preview, None)?;
         note = newton_note(&o);
-        Ok(o.unknowns)
+        Ok::<_, BenchError>(o.unknowns)
     })?;
     push(&format!("simulate: RK4, preview (linear), exponential ({note})"), runs, r);
     if calculix {
@@ -290,14 +301,12 @@ pub fn run(
         }
     }
     if standard {
-        let m = mesh::build(&eye, &rk4, &opts).map_err(|e| e.to_string())?;
+        let m = mesh::build(&eye, &rk4, &opts)?;
         for ordering in [FillOrdering::NestedDissection, FillOrdering::Amd] {
             push(
                 &format!("inflate: RK4 incised, standard (quadratic), {ordering:?}"),
                 1,
-                time_runs(1, || {
-                    fem::inflate(&m, &eye, State::Incised, ordering).map(|s| s.unknowns).map_err(|e| e.to_string())
-                })?,
+                time_runs(1, || fem::inflate(&m, &eye, State::Incised, ordering).map(|s| s.unknowns))?,
             );
         }
         for row in factor_rates(&eye, &m, runs)? {
@@ -309,20 +318,18 @@ pub fn run(
         push(
             "simulate: RK4, standard (quadratic), both inflations + map",
             runs,
-            time_runs(runs, || simulate(&eye, &rk4, &standard, None).map(|o| o.unknowns).map_err(|e| e.to_string()))?,
+            time_runs(runs, || simulate(&eye, &rk4, &standard, None).map(|o| o.unknowns))?,
         );
         push(
             "simulate: RK4, standard (quadratic), on the sclera",
             runs,
-            time_runs(runs, || {
-                simulate(&sclera, &rk4, &standard, None).map(|o| o.unknowns).map_err(|e| e.to_string())
-            })?,
+            time_runs(runs, || simulate(&sclera, &rk4, &standard, None).map(|o| o.unknowns))?,
         );
         let mut note = String::new();
         let r = time_runs(runs, || {
-            let o = simulate(&exponential, &rk4, &standard, None).map_err(|e| e.to_string())?;
+            let o = simulate(&exponential, &rk4, &standard, None)?;
             note = newton_note(&o);
-            Ok(o.unknowns)
+            Ok::<_, BenchError>(o.unknowns)
         })?;
         push(&format!("simulate: RK4, standard (quadratic), exponential ({note})"), runs, r);
     }

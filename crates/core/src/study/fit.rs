@@ -139,7 +139,7 @@ pub fn fit(eye: &Eye, plan: &Plan, spec: &FitSpec, cancel: Option<&AtomicBool>) 
     if !(spec.target.is_finite() && spec.tolerance.is_finite() && spec.tolerance > 0.0) {
         return Err(none("the target and the tolerance must be finite, the tolerance positive".into()));
     }
-    spec.param.check_applies(eye, plan).map_err(none)?;
+    spec.param.check_applies(eye, plan).map_err(|e| none(e.to_string()))?;
     for v in [spec.lo, spec.hi] {
         spec.param.check(v).map_err(|e| none(format!("--range: {e}")))?;
     }

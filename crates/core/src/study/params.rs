@@ -65,7 +65,7 @@ impl PlanField {
 
     /// Values no incision can have, refused before anything is solved; the plan check refuses the rest
     /// case by case (a cut that reaches the limbus, say), naming the incision.
-    fn check(self, v: f64) -> Result<(), String> {
+    fn check(self, v: f64) -> Result<(), ParamError> {
         let ok = match self {
             PlanField::DepthFraction => v > 0.0 && v < 1.0,
             PlanField::Count => (1.0..=64.0).contains(&v) && v.fract() == 0.0,
@@ -78,7 +78,7 @@ impl PlanField {
             PlanField::Axis => "",
             _ => "positive",
         };
-        if v.is_finite() && ok { Ok(()) } else { Err(format!("{} = {v}: must be {why}", self.name())) }
+        if v.is_finite() && ok { Ok(()) } else { Err(ParamError::NotAllowed { name: self.name(), value: v, why }) }
     }
 }
 
@@ -262,7 +262,7 @@ impl EyeField {
         }
     }
 
-    fn check(self, v: f64) -> Result<(), String> {
+    fn check(self, v: f64) -> Result<(), ParamError> {
         let (lo, hi) = match self {
             EyeField::Young => YOUNG_MPA_RANGE,
             EyeField::Poisson => POISSON_RANGE,
@@ -274,9 +274,39 @@ impl EyeField {
         if v.is_finite() && v >= lo && v <= hi {
             Ok(())
         } else {
-            Err(format!("{} = {v} is outside {lo}..{hi}", self.name()))
+            Err(ParamError::OutOfRange { name: self.name(), value: v, lo, hi })
         }
     }
+}
+
+/// Why a study parameter, or a value of it, is refused: before anything is solved, or by the one case
+/// that has the value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("unknown parameter `{name}`; valid: {}", valid_names())]
+    Unknown { name: String },
+    #[error("{name} = {value}: must be {why}")]
+    NotAllowed { name: &'static str, value: f64, why: &'static str },
+    #[error("{name} = {value} is outside {lo}..{hi}")]
+    OutOfRange { name: &'static str, value: f64, lo: f64, hi: f64 },
+    #[error(
+        "{name} sets the scleral shell, but this eye's boundary is {boundary}: give the patient \"boundary\": \"sclera\""
+    )]
+    NoShell { name: &'static str, boundary: &'static str },
+    #[error("{name} sets a linear or neo-Hookean modulus of the shell, and that region's material is {model}")]
+    NoShellModulus { name: &'static str, model: &'static str },
+    #[error("{name} is not a parameter of this eye's {model} material (its parameters: {})", own.join(", "))]
+    NotInMaterial { name: &'static str, model: &'static str, own: Vec<String> },
+    #[error("incisions[{index}]: plan `{plan}` has {count} incisions")]
+    NoSuchIncision { index: usize, plan: String, count: usize },
+    #[error("incisions[{index}] ({kind}) has no `{field}`")]
+    IncisionLacksField { index: usize, kind: &'static str, field: &'static str },
+    #[error("no incision of plan `{plan}` has `{field}` (it has: {kinds})")]
+    NoIncisionHas { plan: String, field: &'static str, kinds: String },
+    /// The value makes the eye's material or shell invalid (a condition between fields), as the patient
+    /// file would refuse it.
+    #[error("{field}: {why}")]
+    Invalid { field: String, why: String },
 }
 
 /// What a parameter name sets.
@@ -303,8 +333,8 @@ pub fn valid_names() -> String {
 
 impl Target {
     /// `optical_zone_mm`, `incisions[1].arc_deg`, `young_mpa`, ...
-    pub fn parse(name: &str) -> Result<Target, String> {
-        let unknown = || format!("unknown parameter `{name}`; valid: {}", valid_names());
+    pub fn parse(name: &str) -> Result<Target, ParamError> {
+        let unknown = || ParamError::Unknown { name: name.to_string() };
         let (incision, field) = match name.strip_prefix("incisions[") {
             Some(rest) => {
                 let (index, field) = rest.split_once("].").ok_or_else(unknown)?;
@@ -339,7 +369,7 @@ impl Target {
     }
 
     /// Refuse a value no case could have.
-    pub fn check(self, v: f64) -> Result<(), String> {
+    pub fn check(self, v: f64) -> Result<(), ParamError> {
         match self {
             Target::Plan { field, .. } => field.check(v),
             Target::Eye(f) => f.check(v),
@@ -347,23 +377,16 @@ impl Target {
     }
 
     /// Check that the plan has what this target sets (before any value is tried).
-    pub fn check_applies(self, eye: &Eye, plan: &Plan) -> Result<(), String> {
+    pub fn check_applies(self, eye: &Eye, plan: &Plan) -> Result<(), ParamError> {
         let (field, incision) = match self {
             Target::Plan { field, incision } => (field, incision),
             // A shell the eye does not have would change nothing: refused, not swept in vain.
             Target::Eye(f @ EyeField::Sclera(_)) if eye.boundary != Boundary::Sclera => {
-                return Err(format!(
-                    "{} sets the scleral shell, but this eye's boundary is {}: give the patient \"boundary\": \"sclera\"",
-                    f.name(),
-                    eye.boundary.name()
-                ));
+                return Err(ParamError::NoShell { name: f.name(), boundary: eye.boundary.name() });
             }
             Target::Eye(f @ EyeField::Sclera(field)) if field.get(&eye.sclera).is_none() => {
-                return Err(format!(
-                    "{} sets a linear or neo-Hookean modulus of the shell, and that region's material is {}",
-                    f.name(),
-                    field.modulus().map_or("?", |(r, _)| eye.sclera.region(r).model_name())
-                ));
+                let model = field.modulus().map_or("?", |(r, _)| eye.sclera.region(r).model_name());
+                return Err(ParamError::NoShellModulus { name: f.name(), model });
             }
             // A material field the eye's model lacks: refused by name with the model's own fields.
             Target::Eye(f @ (EyeField::Young | EyeField::Poisson | EyeField::Material(_)))
@@ -378,33 +401,29 @@ impl Target {
                         other => format!("material.{other}"),
                     })
                     .collect();
-                return Err(format!(
-                    "{} is not a parameter of this eye's {} material (its parameters: {})",
-                    f.name(),
-                    eye.material.model_name(),
-                    own.join(", ")
-                ));
+                return Err(ParamError::NotInMaterial { name: f.name(), model: eye.material.model_name(), own });
             }
             Target::Eye(_) => return Ok(()),
         };
         let has = |inc: &Incision| set_field(inc, field, 1.0).is_some();
         match incision {
             Some(i) => match plan.incisions.get(i) {
-                None => Err(format!("incisions[{i}]: plan `{}` has {} incisions", plan.name, plan.incisions.len())),
+                None => {
+                    Err(ParamError::NoSuchIncision { index: i, plan: plan.name.clone(), count: plan.incisions.len() })
+                }
                 Some(inc) if !has(inc) => {
-                    Err(format!("incisions[{i}] ({}) has no `{}`", inc.kind_name(), field.name()))
+                    Err(ParamError::IncisionLacksField { index: i, kind: inc.kind_name(), field: field.name() })
                 }
                 Some(_) => Ok(()),
             },
             None if plan.incisions.iter().any(has) => Ok(()),
             None => {
                 let kinds: Vec<&str> = plan.incisions.iter().map(|i| i.kind_name()).collect();
-                Err(format!(
-                    "no incision of plan `{}` has `{}` (it has: {})",
-                    plan.name,
-                    field.name(),
-                    if kinds.is_empty() { "none".to_string() } else { kinds.join(", ") }
-                ))
+                Err(ParamError::NoIncisionHas {
+                    plan: plan.name.clone(),
+                    field: field.name(),
+                    kinds: if kinds.is_empty() { "none".to_string() } else { kinds.join(", ") },
+                })
             }
         }
     }
@@ -434,7 +453,7 @@ impl Target {
     }
 
     /// Set this target to `v` in a copy of the eye and the plan.
-    pub fn apply(self, eye: &mut Eye, plan: &mut Plan, v: f64) -> Result<(), String> {
+    pub fn apply(self, eye: &mut Eye, plan: &mut Plan, v: f64) -> Result<(), ParamError> {
         self.check(v)?;
         match self {
             Target::Plan { field, incision } => {
@@ -459,7 +478,9 @@ impl Target {
                         eye.material.set(key, v);
                     }
                     // Conditions between fields (C10 + C01 > 0, ...), as the patient file checks them.
-                    eye.material.check().map_err(|(name, why)| format!("material.{name}: {why}"))?;
+                    eye.material
+                        .check()
+                        .map_err(|(name, why)| ParamError::Invalid { field: format!("material.{name}"), why })?;
                 }
                 EyeField::Iop => eye.iop_mmhg = v,
                 EyeField::CentralThickness => match &mut eye.posterior {
@@ -469,12 +490,12 @@ impl Target {
                 EyeField::Sclera(field) => {
                     self.check_applies(eye, plan)?;
                     if !field.set(&mut eye.sclera, v) {
-                        return Err(format!(
-                            "{} sets a linear or neo-Hookean modulus, and this shell region's model has none",
-                            f.name()
-                        ));
+                        let model = field.modulus().map_or("?", |(r, _)| eye.sclera.region(r).model_name());
+                        return Err(ParamError::NoShellModulus { name: f.name(), model });
                     }
-                    eye.sclera.check(eye).map_err(|(name, why)| format!("{name}: {why}"))?;
+                    eye.sclera
+                        .check(eye.limbus_radius_mm())
+                        .map_err(|(field, why)| ParamError::Invalid { field, why })?;
                 }
             },
         }
@@ -528,7 +549,7 @@ mod tests {
             Ok(Target::Plan { field: PlanField::Arc, incision: Some(1) })
         );
         assert_eq!(Target::parse("iop_mmhg"), Ok(Target::Eye(EyeField::Iop)));
-        let e = Target::parse("zone").expect_err("unknown");
+        let e = Target::parse("zone").expect_err("unknown").to_string();
         assert!(
             e.contains("unknown parameter `zone`") && e.contains("optical_zone_mm") && e.contains("young_mpa"),
             "{e}"
@@ -547,7 +568,11 @@ mod tests {
         let mut rk = Preset::Rk4.plan();
         Target::parse("count").unwrap().apply(&mut eye, &mut rk, 8.0).unwrap();
         assert!(matches!(rk.incisions[0], Incision::Radial { count: 8, .. }));
-        let e = Target::parse("arc_deg").unwrap().check_applies(&Eye::default_eye(), &rk).expect_err("RK has no arcs");
+        let e = Target::parse("arc_deg")
+            .unwrap()
+            .check_applies(&Eye::default_eye(), &rk)
+            .expect_err("RK has no arcs")
+            .to_string();
         assert!(e.contains("no incision of plan") && e.contains("radial"), "{e}");
         assert!(Target::parse("count").unwrap().apply(&mut eye, &mut rk, 2.5).is_err(), "not a whole number");
         assert_eq!(Target::parse("count").unwrap().current(&eye, &rk), Some(8.0));
@@ -555,7 +580,7 @@ mod tests {
         Target::parse("central_mm").unwrap().apply(&mut eye, &mut rk, 0.6).unwrap();
         assert_eq!(Target::parse("central_mm").unwrap().current(&eye, &rk), Some(0.6));
         assert!(matches!(eye.posterior, Posterior::ThicknessProfile { central_mm, .. } if central_mm == 0.6));
-        let e = Target::parse("poisson").unwrap().apply(&mut eye, &mut rk, 0.6).expect_err("out of range");
+        let e = Target::parse("poisson").unwrap().apply(&mut eye, &mut rk, 0.6).expect_err("out of range").to_string();
         assert!(e.contains("poisson = 0.6 is outside"), "{e}");
     }
 
@@ -569,11 +594,12 @@ mod tests {
         assert_eq!(k1.current(&eye, &plan), Some(250.0));
         assert!(matches!(eye.material, Material::Exponential { k1, .. } if k1 == 250.0));
         // young_mpa is no field of the exponential model: refused before solving, naming its own.
-        let e = Target::parse("young_mpa").unwrap().check_applies(&eye, &plan).expect_err("not this model's");
+        let e =
+            Target::parse("young_mpa").unwrap().check_applies(&eye, &plan).expect_err("not this model's").to_string();
         assert!(e.contains("exponential") && e.contains("material.g_mpa") && e.contains("material.k1"), "{e}");
         // A field of another model on a linear eye.
         let linear = Eye::default_eye();
-        let e = Target::parse("material.kappa").unwrap().check_applies(&linear, &plan).expect_err("linear");
+        let e = Target::parse("material.kappa").unwrap().check_applies(&linear, &plan).expect_err("linear").to_string();
         assert!(e.contains("material.kappa is not a parameter of this eye's linear material"), "{e}");
         assert_eq!(Target::parse("material.kappa").unwrap().current(&linear, &plan), None);
         // Conditions between fields are the patient file's: C10 + C01 must stay positive.
@@ -582,9 +608,14 @@ mod tests {
         let e = Target::parse("material.c10_mpa")
             .unwrap()
             .apply(&mut mr, &mut plan.clone(), 0.0)
-            .expect_err("C10 + C01 = 0");
+            .expect_err("C10 + C01 = 0")
+            .to_string();
         assert!(e.contains("material.c10_mpa") || e.contains("material.c01_mpa"), "{e}");
-        let e = Target::parse("material.kappa").unwrap().apply(&mut eye, &mut plan.clone(), 0.5).expect_err("range");
+        let e = Target::parse("material.kappa")
+            .unwrap()
+            .apply(&mut eye, &mut plan.clone(), 0.5)
+            .expect_err("range")
+            .to_string();
         assert!(e.contains("material.kappa = 0.5 is outside"), "{e}");
     }
 }

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::params::Target;
+use super::params::{ParamError, Target};
 use super::{Outcome, SimulationOptions, simulate};
 use crate::cornea::Eye;
 use crate::mesh::Resolution;
@@ -17,6 +17,37 @@ use crate::plan::{Plan, plan_to_json};
 
 /// Most cases one sweep may have: a grid grows fast, and each case is a solve.
 pub const MAX_CASES: usize = 10_000;
+
+/// Why a sweep cannot be set up: its command-line pieces, named as given.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    #[error("--shard {0}: give K/N with 1 <= K <= N, for example 1/4")]
+    Shard(String),
+    #[error("--values {text}: `{value}` is not a number")]
+    NotANumber { text: String, value: String },
+    #[error("--values {0}: no values")]
+    NoValues(String),
+    #[error("--range {0}: give start:stop:step, for example 3:6:0.5")]
+    RangeForm(String),
+    #[error("--range {0}: start, stop and step must be numbers")]
+    RangeNumbers(String),
+    #[error("--range {0}: the step must be positive")]
+    RangeStep(String),
+    #[error("--range {text}: the range is reversed (stop {stop} is below start {start})")]
+    RangeReversed { text: String, start: f64, stop: f64 },
+    #[error("--range {text}: {count} values, more than the {MAX_CASES} a sweep may have")]
+    RangeTooLong { text: String, count: usize },
+    #[error("give at least one --param")]
+    NoParam,
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    #[error("--param {name}: {source}")]
+    Value { name: String, source: ParamError },
+    #[error("--param {0} is given twice")]
+    Twice(String),
+    #[error("the grid has more than the {MAX_CASES} cases a sweep may have")]
+    TooManyCases,
+}
 
 /// A parameter and its values, as given.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,8 +78,8 @@ pub struct Shard {
 }
 
 impl Shard {
-    pub fn parse(text: &str) -> Result<Shard, String> {
-        let bad = || format!("--shard {text}: give K/N with 1 <= K <= N, for example 1/4");
+    pub fn parse(text: &str) -> Result<Shard, SweepError> {
+        let bad = || SweepError::Shard(text.to_string());
         let (k, n) = text.split_once('/').ok_or_else(bad)?;
         let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
         if k == 0 || k > n {
@@ -63,43 +94,43 @@ impl Shard {
 }
 
 /// "a,b,c".
-pub fn parse_values(text: &str) -> Result<Vec<f64>, String> {
-    let values: Result<Vec<f64>, String> = text
+pub fn parse_values(text: &str) -> Result<Vec<f64>, SweepError> {
+    let values: Result<Vec<f64>, SweepError> = text
         .split(',')
         .map(|t| {
             let t = t.trim();
             t.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| format!("--values {text}: `{t}` is not a number"))
+                .ok_or_else(|| SweepError::NotANumber { text: text.to_string(), value: t.to_string() })
         })
         .collect();
     let values = values?;
     if values.is_empty() {
-        return Err(format!("--values {text}: no values"));
+        return Err(SweepError::NoValues(text.to_string()));
     }
     Ok(values)
 }
 
 /// "start:stop:step", stop included when the steps reach it (to a millionth of a step).
-pub fn parse_range(text: &str) -> Result<Vec<f64>, String> {
+pub fn parse_range(text: &str) -> Result<Vec<f64>, SweepError> {
     let parts: Vec<&str> = text.split(':').map(str::trim).collect();
     let [start, stop, step] = parts.as_slice() else {
-        return Err(format!("--range {text}: give start:stop:step, for example 3:6:0.5"));
+        return Err(SweepError::RangeForm(text.to_string()));
     };
     let number = |t: &str| t.parse::<f64>().ok().filter(|v| v.is_finite());
     let (Some(start), Some(stop), Some(step)) = (number(start), number(stop), number(step)) else {
-        return Err(format!("--range {text}: start, stop and step must be numbers"));
+        return Err(SweepError::RangeNumbers(text.to_string()));
     };
     if step <= 0.0 {
-        return Err(format!("--range {text}: the step must be positive"));
+        return Err(SweepError::RangeStep(text.to_string()));
     }
     if stop < start {
-        return Err(format!("--range {text}: the range is reversed (stop {stop} is below start {start})"));
+        return Err(SweepError::RangeReversed { text: text.to_string(), start, stop });
     }
     let n = ((stop - start) / step + 1e-6).floor() as usize + 1;
     if n > MAX_CASES {
-        return Err(format!("--range {text}: {n} values, more than the {MAX_CASES} a sweep may have"));
+        return Err(SweepError::RangeTooLong { text: text.to_string(), count: n });
     }
     // Each value from its index (no accumulated round-off), rounded to what the step resolves.
     let digits = (-step.log10()).ceil().max(0.0) as i32 + 6;
@@ -154,25 +185,25 @@ impl Sweep {
         plan: Plan,
         resolution: Resolution,
         params: Vec<ParamSpec>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SweepError> {
         if params.is_empty() {
-            return Err("give at least one --param".into());
+            return Err(SweepError::NoParam);
         }
         let mut targets = vec![];
         for p in &params {
             let target = Target::parse(&p.name)?;
             target.check_applies(&eye, &plan)?;
             for &v in &p.values {
-                target.check(v).map_err(|e| format!("--param {}: {e}", p.name))?;
+                target.check(v).map_err(|source| SweepError::Value { name: p.name.clone(), source })?;
             }
             if targets.iter().any(|(t, _)| *t == target) {
-                return Err(format!("--param {} is given twice", p.name));
+                return Err(SweepError::Twice(p.name.clone()));
             }
             targets.push((target, p.values.clone()));
         }
         let cases = targets.iter().try_fold(1usize, |n, (_, v)| n.checked_mul(v.len()));
         if cases.is_none_or(|n| n > MAX_CASES) {
-            return Err(format!("the grid has more than the {MAX_CASES} cases a sweep may have"));
+            return Err(SweepError::TooManyCases);
         }
         let definition = Definition {
             program: format!("keratoplan {}", env!("CARGO_PKG_VERSION")),
@@ -214,7 +245,7 @@ impl Sweep {
     }
 
     /// The eye and plan of case `index`.
-    pub fn case(&self, index: usize) -> Result<(Eye, Plan), String> {
+    pub fn case(&self, index: usize) -> Result<(Eye, Plan), ParamError> {
         let (mut eye, mut plan) = (self.eye.clone(), self.plan.clone());
         for ((target, _), v) in self.params.iter().zip(self.case_values(index)) {
             target.apply(&mut eye, &mut plan, v)?;
@@ -228,7 +259,7 @@ impl Sweep {
     }
 
     fn run_case(&self, index: usize, cancel: Option<&AtomicBool>) -> CaseRow {
-        let outputs = self.case(index).and_then(|(eye, plan)| {
+        let outputs = self.case(index).map_err(|e| e.to_string()).and_then(|(eye, plan)| {
             simulate(&eye, &plan, &SimulationOptions::new(self.resolution), cancel)
                 .map(|o| outcome_numbers(&o))
                 .map_err(|e| e.to_string())
@@ -284,12 +315,12 @@ mod tests {
         assert_eq!(parse_range("3:5:0.5"), Ok(vec![3.0, 3.5, 4.0, 4.5, 5.0]));
         assert_eq!(parse_range("0.1:0.3:0.1"), Ok(vec![0.1, 0.2, 0.3]), "the stop is reached despite round-off");
         assert_eq!(parse_range("1:1:1"), Ok(vec![1.0]));
-        assert!(parse_range("5:3:0.5").unwrap_err().contains("reversed"));
-        assert!(parse_range("3:5:0").unwrap_err().contains("positive"));
-        assert!(parse_range("3:5").unwrap_err().contains("start:stop:step"));
-        assert!(parse_range("0:1e9:1").unwrap_err().contains("more than"));
+        assert!(parse_range("5:3:0.5").unwrap_err().to_string().contains("reversed"));
+        assert!(parse_range("3:5:0").unwrap_err().to_string().contains("positive"));
+        assert!(parse_range("3:5").unwrap_err().to_string().contains("start:stop:step"));
+        assert!(parse_range("0:1e9:1").unwrap_err().to_string().contains("more than"));
         assert_eq!(parse_values("1, 2.5,4"), Ok(vec![1.0, 2.5, 4.0]));
-        assert!(parse_values("1,,2").unwrap_err().contains("is not a number"));
+        assert!(parse_values("1,,2").unwrap_err().to_string().contains("is not a number"));
         assert!(parse_values("1,nan").is_err());
     }
 
@@ -329,11 +360,12 @@ mod tests {
                 vec![ParamSpec { name: name.into(), values }],
             )
         };
-        assert!(sweep("zone", vec![1.0]).unwrap_err().contains("valid: plan fields"));
-        assert!(sweep("arc_deg", vec![30.0]).unwrap_err().contains("no incision of plan"));
+        assert!(sweep("zone", vec![1.0]).unwrap_err().to_string().contains("valid: plan fields"));
+        assert!(sweep("arc_deg", vec![30.0]).unwrap_err().to_string().contains("no incision of plan"));
         assert!(
             sweep("depth_fraction", vec![0.5, 1.2])
                 .unwrap_err()
+                .to_string()
                 .contains("--param depth_fraction: depth_fraction = 1.2")
         );
         assert!(sweep("young_mpa", vec![f64::NAN]).is_err());

@@ -63,19 +63,20 @@ impl Table {
     }
 
     /// The CSV text; a shard's part starts with its definition.
-    pub fn to_csv(&self, part: Option<(Shard, &Definition)>) -> Result<String, String> {
+    pub fn to_csv(&self, part: Option<(Shard, &Definition)>) -> Result<String, TableError> {
         let mut out = String::new();
         if let Some((shard, definition)) = part {
-            let json = serde_json::to_string(definition).map_err(|e| e.to_string())?;
+            let json = serde_json::to_string(definition).map_err(|e| TableError::Write(e.to_string()))?;
             out.push_str(&format!("{PART_PREFIX}{}/{}: {json}\n", shard.k, shard.n));
         }
+        let write = |e: csv::Error| TableError::Write(e.to_string());
         let mut w = csv::Writer::from_writer(vec![]);
-        w.write_record(&self.header).map_err(|e| e.to_string())?;
+        w.write_record(&self.header).map_err(write)?;
         for r in &self.rows {
-            w.write_record(r).map_err(|e| e.to_string())?;
+            w.write_record(r).map_err(write)?;
         }
-        let bytes = w.into_inner().map_err(|e| e.to_string())?;
-        out.push_str(&String::from_utf8(bytes).map_err(|e| e.to_string())?);
+        let bytes = w.into_inner().map_err(|e| TableError::Write(e.to_string()))?;
+        out.push_str(&String::from_utf8(bytes).map_err(|e| TableError::Write(e.to_string()))?);
         Ok(out)
     }
 }
@@ -87,6 +88,39 @@ fn cell(v: &serde_json::Value) -> String {
     }
 }
 
+/// Why a table cannot be written, or sweep parts cannot be read or merged; `file` names the part.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TableError {
+    #[error("the table cannot be written: {0}")]
+    Write(String),
+    #[error("{file}: not a sweep part (its first line should start with `{}`)", PART_PREFIX.trim())]
+    NotAPart { file: String },
+    #[error("{file}: line {line}: {why}")]
+    Line { file: String, line: usize, why: String },
+    #[error("{file}: row {row}: {why}")]
+    Row { file: String, row: usize, why: String },
+    #[error("no parts to merge")]
+    NoParts,
+    #[error("{file} is a part of another sweep than {first} (their definitions differ: {differences})")]
+    OtherSweep { file: String, first: String, differences: String },
+    #[error("{file} is shard {k}/{n}, {first} one of {first_n}")]
+    ShardCount { file: String, k: usize, n: usize, first: String, first_n: usize },
+    #[error("shard {k}/{n} is given twice: {first} and {file}")]
+    ShardTwice { k: usize, n: usize, first: String, file: String },
+    #[error("shards missing: {}", missing.join(", "))]
+    ShardsMissing { missing: Vec<String> },
+    #[error("{file}: its header should start with {expected} and end with error")]
+    Header { file: String, expected: String },
+    #[error("{file}: its columns differ from the other parts'")]
+    Columns { file: String },
+    #[error("{file}: `{cell}` is not a case number")]
+    CaseNumber { file: String, cell: String },
+    #[error("{file}: case {case} does not belong to shard {k}/{n}")]
+    CaseShard { file: String, case: usize, k: usize, n: usize },
+    #[error("case {0} is in the parts twice")]
+    CaseTwice(usize),
+}
+
 /// One shard's part as read back.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Part {
@@ -96,22 +130,22 @@ pub struct Part {
 }
 
 /// Read a part; `file` names it in errors.
-pub fn read_part(file: &str, text: &str) -> Result<Part, String> {
+pub fn read_part(file: &str, text: &str) -> Result<Part, TableError> {
+    let line = |line: usize, why: String| TableError::Line { file: file.to_string(), line, why };
     let (first, rest) = text.split_once('\n').unwrap_or((text, ""));
     let Some(head) = first.strip_prefix(PART_PREFIX) else {
-        return Err(format!("{file}: not a sweep part (its first line should start with `{}`)", PART_PREFIX.trim()));
+        return Err(TableError::NotAPart { file: file.to_string() });
     };
-    let (shard, json) =
-        head.split_once(": ").ok_or_else(|| format!("{file}: line 1: no definition after the shard"))?;
-    let shard = Shard::parse(shard).map_err(|e| format!("{file}: line 1: {e}"))?;
+    let (shard, json) = head.split_once(": ").ok_or_else(|| line(1, "no definition after the shard".into()))?;
+    let shard = Shard::parse(shard).map_err(|e| line(1, e.to_string()))?;
     let definition: Definition =
-        serde_json::from_str(json).map_err(|e| format!("{file}: line 1: the sweep's definition: {e}"))?;
+        serde_json::from_str(json).map_err(|e| line(1, format!("the sweep's definition: {e}")))?;
     let mut reader = csv::ReaderBuilder::new().has_headers(true).from_reader(rest.as_bytes());
     let header: Vec<String> =
-        reader.headers().map_err(|e| format!("{file}: line 2: {e}"))?.iter().map(str::to_string).collect();
+        reader.headers().map_err(|e| line(2, e.to_string()))?.iter().map(str::to_string).collect();
     let mut rows = vec![];
     for (i, record) in reader.records().enumerate() {
-        let record = record.map_err(|e| format!("{file}: row {}: {e}", i + 1))?;
+        let record = record.map_err(|e| TableError::Row { file: file.to_string(), row: i + 1, why: e.to_string() })?;
         rows.push(record.iter().map(str::to_string).collect());
     }
     Ok(Part { shard, definition, table: Table { header, rows } })
@@ -119,28 +153,35 @@ pub fn read_part(file: &str, text: &str) -> Result<Part, String> {
 
 /// Join the parts of one sweep (any order) into the table the unsharded sweep writes. Refuses parts of
 /// different sweeps, of different shard counts, a shard given twice or missing.
-pub fn merge(parts: &[(String, Part)]) -> Result<Table, String> {
-    let Some((first_file, first)) = parts.first() else { return Err("no parts to merge".into()) };
+pub fn merge(parts: &[(String, Part)]) -> Result<Table, TableError> {
+    let Some((first_file, first)) = parts.first() else { return Err(TableError::NoParts) };
     let n = first.shard.n;
     let mut seen = vec![None::<&str>; n];
     for (file, p) in parts {
         if p.definition != first.definition {
-            return Err(format!(
-                "{file} is a part of another sweep than {first_file} (their definitions differ: {})",
-                differences(&first.definition, &p.definition)
-            ));
+            return Err(TableError::OtherSweep {
+                file: file.clone(),
+                first: first_file.clone(),
+                differences: differences(&first.definition, &p.definition),
+            });
         }
         if p.shard.n != n {
-            return Err(format!("{file} is shard {}/{}, {first_file} one of {n}", p.shard.k, p.shard.n));
+            return Err(TableError::ShardCount {
+                file: file.clone(),
+                k: p.shard.k,
+                n: p.shard.n,
+                first: first_file.clone(),
+                first_n: n,
+            });
         }
         if let Some(other) = seen[p.shard.k - 1].replace(file) {
-            return Err(format!("shard {}/{n} is given twice: {other} and {file}", p.shard.k));
+            return Err(TableError::ShardTwice { k: p.shard.k, n, first: other.to_string(), file: file.clone() });
         }
     }
     let missing: Vec<String> =
         seen.iter().enumerate().filter(|(_, f)| f.is_none()).map(|(k, _)| format!("{}/{n}", k + 1)).collect();
     if !missing.is_empty() {
-        return Err(format!("shards missing: {}", missing.join(", ")));
+        return Err(TableError::ShardsMissing { missing });
     }
     // The output columns: the same in every part that has any (a part whose cases all failed has none).
     let params = first.definition.params.len();
@@ -152,12 +193,12 @@ pub fn merge(parts: &[(String, Part)]) -> Result<Table, String> {
     for (file, p) in parts {
         let h = &p.table.header;
         if !h.starts_with(&header) || h.last().map(String::as_str) != Some("error") {
-            return Err(format!("{file}: its header should start with {} and end with error", header.join(",")));
+            return Err(TableError::Header { file: file.clone(), expected: header.join(",") });
         }
         let o = p.table.outputs(params);
         match outputs {
             Some(seen) if !o.is_empty() && o != seen => {
-                return Err(format!("{file}: its columns differ from the other parts'"));
+                return Err(TableError::Columns { file: file.clone() });
             }
             None if !o.is_empty() => outputs = Some(o),
             _ => {}
@@ -171,16 +212,17 @@ pub fn merge(parts: &[(String, Part)]) -> Result<Table, String> {
         for r in &p.table.rows {
             let cells: Vec<String> =
                 index.iter().map(|i| i.and_then(|i| r.get(i).cloned()).unwrap_or_default()).collect();
-            let case: usize = cells[0].parse().map_err(|_| format!("{file}: `{}` is not a case number", cells[0]))?;
+            let case: usize =
+                cells[0].parse().map_err(|_| TableError::CaseNumber { file: file.clone(), cell: cells[0].clone() })?;
             if !p.shard.holds(case) {
-                return Err(format!("{file}: case {case} does not belong to shard {}/{n}", p.shard.k));
+                return Err(TableError::CaseShard { file: file.clone(), case, k: p.shard.k, n });
             }
             rows.push((case, cells));
         }
     }
     rows.sort_by_key(|(c, _)| *c);
     if let Some(w) = rows.windows(2).find(|w| w[0].0 == w[1].0) {
-        return Err(format!("case {} is in the parts twice", w[0].0));
+        return Err(TableError::CaseTwice(w[0].0));
     }
     Ok(Table { header, rows: rows.into_iter().map(|(_, r)| r).collect() })
 }
@@ -246,12 +288,17 @@ mod tests {
         assert_eq!(merge(&[p2.clone(), p1.clone()]).unwrap(), whole, "parts in reverse order");
         assert_eq!(merge(&[p1.clone(), p2.clone()]).unwrap().to_csv(None).unwrap(), whole.to_csv(None).unwrap());
         let other = part(2, vec![row(1, false)], &definition("standard"));
-        assert!(merge(&[p1.clone(), other]).unwrap_err().contains("another sweep"));
-        assert!(merge(std::slice::from_ref(&p1)).unwrap_err().contains("shards missing: 2/2"));
+        assert!(merge(&[p1.clone(), other]).unwrap_err().to_string().contains("another sweep"));
+        assert!(merge(std::slice::from_ref(&p1)).unwrap_err().to_string().contains("shards missing: 2/2"));
         let (name, mut cut) = p2.clone();
         cut.table.header.truncate(1);
-        assert!(merge(&[p1.clone(), (name, cut)]).unwrap_err().contains("its header should start with case,iop_mmhg"));
-        assert!(merge(&[p1.clone(), p1]).unwrap_err().contains("given twice"));
-        assert!(read_part("x.csv", "case,error\n").unwrap_err().contains("not a sweep part"));
+        assert!(
+            merge(&[p1.clone(), (name, cut)])
+                .unwrap_err()
+                .to_string()
+                .contains("its header should start with case,iop_mmhg")
+        );
+        assert!(merge(&[p1.clone(), p1]).unwrap_err().to_string().contains("given twice"));
+        assert!(read_part("x.csv", "case,error\n").unwrap_err().to_string().contains("not a sweep part"));
     }
 }
