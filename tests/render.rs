@@ -259,3 +259,23 @@ fn the_scleral_shell_is_drawn_in_a_neutral_colour_outside_the_map() {
     let (r, g, b) = (i32::from(p[0]), i32::from(p[1]), i32::from(p[2]));
     assert!((r - g).abs() <= 12 && r > b && r - b < 60 && r > 80, "shell pixel {p:?}");
 }
+
+/// The picture's surface values come from the surfaces the numbers were measured on, the stress-free
+/// reference's offsets included: the axial view of a stress-free eye at the apex shows the incised central
+/// power simulate reports (before, the scene refitted the surface from the displacements alone, without the
+/// reference's offsets, and showed another cornea's power).
+#[test]
+fn the_axial_view_of_a_stress_free_eye_shows_the_power_simulate_measured() {
+    use keratoplan_core::cornea::Reference;
+    let mut eye = Eye::default_eye();
+    eye.reference = Reference::StressFree;
+    let plan = Preset::Rk4.plan();
+    let outcome = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)
+        .expect("simulates");
+    assert!(outcome.reference.iterations > 0, "the reference was recovered");
+    let scene = Scene::new(&outcome, &eye.anterior, &plan.name, View::Axial, 15.0);
+    let apex = scene.value_at(0.0, 0.0).expect("the apex is on the surface");
+    let central = outcome.intact.central_power_d + outcome.central_change_d;
+    println!("axial view at the apex {apex:.4} D, simulate's central power {central:.4} D");
+    assert!((apex - central).abs() < 0.05, "the axial view shows {apex} D at the apex, simulate {central} D");
+}

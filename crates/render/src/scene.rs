@@ -8,9 +8,7 @@ use rayon::prelude::*;
 use keratoplan_core::cornea::Anterior;
 use keratoplan_core::cornea::Surface;
 use keratoplan_core::mesh::Region;
-use keratoplan_core::optics::DeformedSurface;
-use keratoplan_core::optics::axial_curvature_of;
-use keratoplan_core::optics::{ColourScale, DiopterStep, axial_curvature, power_from_curvature, tangential_curvature};
+use keratoplan_core::optics::{ColourScale, DeformedSurface, DiopterStep, SurfaceQuantity};
 use keratoplan_core::plan::CutPath;
 use keratoplan_core::study::Outcome;
 
@@ -51,6 +49,17 @@ impl View {
             View::Elevation => "elevation",
         }
     }
+    /// The optics quantity this view colours the surface with; None for the displacement, the solution's.
+    pub fn quantity_shown(self) -> Option<SurfaceQuantity> {
+        match self {
+            View::Refraction => Some(SurfaceQuantity::RefractiveChange),
+            View::Displacement => None,
+            View::Axial => Some(SurfaceQuantity::AxialPower),
+            View::Tangential => Some(SurfaceQuantity::TangentialPower),
+            View::Elevation => Some(SurfaceQuantity::Elevation),
+        }
+    }
+
     pub fn unit(self) -> &'static str {
         match self {
             View::Displacement | View::Elevation => "um",
@@ -117,39 +126,8 @@ impl Scene {
         let points: Vec<[f64; 2]> = f.anterior_nodes.iter().map(|&v| mesh.node_info[v].planar).collect();
         let at_anterior = |s: &[[f64; 3]]| -> Vec<[f64; 3]> { f.anterior_nodes.iter().map(|&v| s[v]).collect() };
         let intact = DeformedSurface::new(anterior.clone(), points, &at_anterior(&f.intact.displacements), fit, extent);
-        // Siblings, so the refractive change at a node is one fit for both surfaces; the incised one turned to
-        // meet the intact one square at the apex, as `study::simulate` measures it.
+        // The incised surface where it is drawn (not aligned: the picture shows the eye as it moved).
         let drawn = intact.sibling(&at_anterior(u));
-        let (after, _) = drawn.clone().aligned_to(&intact);
-        let before = (view == View::Refraction).then_some(intact);
-        let sphere = (view == View::Elevation).then(|| keratoplan_core::optics::best_fit_sphere(&after, 4.0));
-        let value_at = |node: usize| -> f64 {
-            let p = mesh.node_info[node].planar;
-            let phi = p[1].atan2(p[0]);
-            match view {
-                View::Displacement => {
-                    let d = u[node];
-                    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * 1e3
-                }
-                View::Axial => power_from_curvature(axial_curvature(&after, p[0], p[1], phi)),
-                View::Tangential => power_from_curvature(tangential_curvature(&after, p[0], p[1], phi)),
-                View::Elevation => {
-                    let (radius, z0) = sphere.unwrap_or((7.8, 0.0));
-                    let r2 = p[0] * p[0] + p[1] * p[1];
-                    let s_sphere = z0 + radius - (radius * radius - r2).max(0.0).sqrt();
-                    (s_sphere - after.sag(p[0], p[1]).s) * 1e3
-                }
-                View::Refraction => match &before {
-                    Some(b) => {
-                        let [a, b] = after.sag_together(b, p[0], p[1]);
-                        power_from_curvature(
-                            axial_curvature_of(&a, p[0], p[1], phi) - axial_curvature_of(&b, p[0], p[1], phi),
-                        )
-                    }
-                    None => 0.0,
-                },
-            }
-        };
         let position = |node: usize| {
             let (x, d) = (mesh.nodes[node], u[node]);
             [x[0] + displacement_scale * d[0], x[1] + displacement_scale * d[1], x[2] + displacement_scale * d[2]]
@@ -204,10 +182,26 @@ impl Scene {
                 }
             }
         }
-        // Values in parallel: each is a local fit of the deformed surface (two for the refractive change),
-        // and a scene is built for every result the planner shows, drag previews included.
-        let values: Vec<f64> =
-            keys.par_iter().map(|&(node, kind)| if kind > 0.5 { 0.0 } else { value_at(node) }).collect();
+        // The surface's values come from the optics the numbers were measured with (`Fields::surface_values`);
+        // the displacement is the solution's own. Cut walls and the shell carry none.
+        let on_surface: Vec<usize> = (0..keys.len()).filter(|&k| keys[k].1 < 0.5).collect();
+        let surface_values: Vec<f64> = match view.quantity_shown() {
+            Some(quantity) => {
+                let points: Vec<[f64; 2]> = on_surface.iter().map(|&k| mesh.node_info[keys[k].0].planar).collect();
+                f.surface_values(&points, quantity)
+            }
+            None => on_surface
+                .iter()
+                .map(|&k| {
+                    let d = u[keys[k].0];
+                    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * 1e3
+                })
+                .collect(),
+        };
+        let mut values = vec![0.0; keys.len()];
+        for (&k, v) in on_surface.iter().zip(surface_values) {
+            values[k] = v;
+        }
         let mut range = (f64::INFINITY, f64::NEG_INFINITY);
         let mut vertices = Vec::with_capacity(keys.len());
         let mut planar_points = Vec::with_capacity(keys.len());

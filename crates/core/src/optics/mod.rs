@@ -9,6 +9,7 @@ mod keratometry;
 mod map;
 mod map_image;
 mod report;
+mod surface_values;
 
 pub use crate::units::KERATOMETRIC_INDEX_CONSTANT;
 
@@ -34,3 +35,4 @@ pub use keratometry::{
 pub use map::{Map, MapQuantity, PolarGrid, axial_power_maps_together, best_fit_sphere, elevation_map, power_map};
 pub use map_image::{MapLayout, TextPainter, check_image_size, draw_legend, render_map, write_map_png};
 pub use report::TopographyReport;
+pub use surface_values::{ELEVATION_FIT_RADIUS_MM, SurfaceQuantity, surface_values};

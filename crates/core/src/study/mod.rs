@@ -17,10 +17,11 @@ use std::sync::atomic::AtomicBool;
 
 use serde::Serialize;
 
+use crate::cornea::Anterior;
 use crate::cornea::{Boundary, Eye, Material};
 use crate::fem::{self, ElementMatrices, FemError, FillOrdering, Solution, State};
 use crate::mesh::{ElementOrder, Mesh, MeshError, MeshOptions, QualityReport, Resolution};
-use crate::optics::{Keratometry, Map, SimK};
+use crate::optics::{DeformedSurface, Keratometry, Map, SimK, SurfaceQuantity, surface_values};
 use crate::plan::Plan;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -193,6 +194,24 @@ pub struct Fields {
     /// Max principal stress per element of the incised model (MPa).
     pub incised_stress: Vec<f64>,
     pub anterior_nodes: Vec<usize>,
+    /// The deformed anterior surfaces the optics were measured on.
+    pub surfaces: AnteriorSurfaces,
+}
+
+/// The intact and the incised anterior surface at IOP as the optics stage fitted them: from the measured
+/// cornea (a stress-free reference's offsets added back), the incised one aligned to the intact one.
+#[derive(Debug, Clone)]
+pub struct AnteriorSurfaces {
+    pub intact: DeformedSurface<Anterior>,
+    pub incised: DeformedSurface<Anterior>,
+}
+
+impl Fields {
+    /// `quantity` at each of `points` (planar mm), on the surfaces the numbers were measured on: what the
+    /// pictures colour.
+    pub fn surface_values(&self, points: &[[f64; 2]], quantity: SurfaceQuantity) -> Vec<f64> {
+        surface_values(&self.surfaces.intact, &self.surfaces.incised, points, quantity)
+    }
 }
 
 pub fn simulate(

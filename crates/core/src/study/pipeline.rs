@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 use std::time::Instant;
 
 use super::{
-    ComputedFrom, Fields, IntactSummary, MeridianChange, Outcome, SimulationError, SimulationOptions, SolveProgress,
-    Solvers, Timings,
+    AnteriorSurfaces, ComputedFrom, Fields, IntactSummary, MeridianChange, Outcome, SimulationError, SimulationOptions,
+    SolveProgress, Solvers, Timings,
 };
 use crate::cornea::{Anterior, Eye, Surface};
 use crate::fem::newton::NewtonOptions;
@@ -102,6 +102,7 @@ struct Measured {
     stress: Vec<f64>,
     fit_radius_mm: f64,
     anterior_nodes: Vec<usize>,
+    surfaces: AnteriorSurfaces,
 }
 
 /// When the mesh, solve and optics stages began, for the outcome's timings.
@@ -345,13 +346,14 @@ fn optics(
             Ok([b, a]) => (Ok(b), Ok(a)),
             Err(e) => (Err(e.clone()), Err(e)),
         };
-        (optics(&before, sim_ks[0], map_before), optics(&after, sim_ks[1], map_after), tilt)
+        let measured = (optics(&before, sim_ks[0], map_before), optics(&after, sim_ks[1], map_after), tilt);
+        (measured, AnteriorSurfaces { intact: before, incised: after })
     };
-    let ((before, after, tilt), stress) = rayon::join(measure, || {
+    let (((before, after, tilt), surfaces), stress) = rayon::join(measure, || {
         fem::max_principal_stress(mesh, eye, &solved.incised.displacements, solved.integrated.as_ref())
     });
     let stress = stress.map_err(fem_err(State::Incised))?;
-    Ok(Measured { before, after, tilt, stress, fit_radius_mm, anterior_nodes })
+    Ok(Measured { before, after, tilt, stress, fit_radius_mm, anterior_nodes, surfaces })
 }
 
 /// The outcome stage: the surgical effect (incised minus intact), labelled with what it was computed from.
@@ -367,7 +369,7 @@ fn outcome(
     measured: Measured,
     started: StageStarts,
 ) -> Result<Outcome, SimulationError> {
-    let Measured { before, after, tilt, stress, fit_radius_mm, anterior_nodes } = measured;
+    let Measured { before, after, tilt, stress, fit_radius_mm, anterior_nodes, surfaces } = measured;
     let (k_before, k_after) = (before.sim_k, after.sim_k);
     let (kt_before, kt_after) = (before.keratometry, after.keratometry);
     let (c_before, c_after) = (before.central_power_d, after.central_power_d);
@@ -453,6 +455,6 @@ fn outcome(
         mesh: mesh.quality(),
         reference,
         refractive_change_map,
-        fields: Arc::new(Fields { mesh, intact, incised, incised_stress: stress, anterior_nodes }),
+        fields: Arc::new(Fields { mesh, intact, incised, incised_stress: stress, anterior_nodes, surfaces }),
     })
 }
