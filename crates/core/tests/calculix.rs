@@ -7,7 +7,7 @@ use keratoplan_core::cornea::{Boundary, Eye, Material};
 use keratoplan_core::fem::inp::{parse_ccx_displacements, to_inp};
 use keratoplan_core::fem::{FillOrdering, State, inflate};
 use keratoplan_core::mesh::{ElementOrder, MeshOptions, Region, Resolution, build};
-use keratoplan_core::plan::Preset;
+use keratoplan_core::plan::{Plan, Preset};
 
 fn ccx_available() {
     let found = Command::new("ccx").arg("-v").output();
@@ -18,8 +18,21 @@ fn ccx_available() {
     );
 }
 
-fn compare(eye: &Eye, plan: &keratoplan_core::plan::Plan, state: State) -> f64 {
-    let mesh = build(eye, plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic)).expect("mesh");
+/// The quadratic preview mesh with two base layers instead of five: what CI's CalculiX checks run on, so
+/// that ccx takes seconds instead of minutes.
+fn coarse() -> MeshOptions {
+    MeshOptions { base_layers: 2, ..MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic) }
+}
+
+/// The quadratic preview mesh as the program builds it (five base layers): the full tier's.
+fn five_layers() -> MeshOptions {
+    MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic)
+}
+
+/// Our linear solve of `plan` on `eye` against ccx's on the exported deck: the largest nodal difference
+/// over the largest displacement.
+fn compare(eye: &Eye, plan: &Plan, state: State, options: &MeshOptions) -> f64 {
+    let mesh = build(eye, plan, options).expect("mesh");
     let deck = to_inp(&mesh, eye, state, &plan.name).expect("deck");
     let (theirs, _) = run_ccx(&deck);
     let ours = inflate(&mesh, eye, state, FillOrdering::NestedDissection).expect("our solve");
@@ -37,9 +50,10 @@ fn compare(eye: &Eye, plan: &keratoplan_core::plan::Plan, state: State) -> f64 {
     assert!(compared == mesh.nodes.len() && max_u > 1e-3, "compared {compared} nodes, max |u| {max_u}");
     let rel = max_diff / max_u;
     println!(
-        "{state:?} {:?} {}: max |u| {:.3} um, max difference {:.2e} mm = {:.4} % of max",
+        "{state:?} {:?} {}, {} base layers: max |u| {:.3} um, max difference {:.2e} mm = {:.4} % of max",
         eye.boundary,
         plan.name,
+        options.base_layers,
         max_u * 1e3,
         max_diff,
         rel * 100.0
@@ -47,47 +61,85 @@ fn compare(eye: &Eye, plan: &keratoplan_core::plan::Plan, state: State) -> f64 {
     rel
 }
 
+/// One linear cross-check: an eye, a plan, the models compared and the bound on the largest nodal
+/// difference over the largest displacement.
+struct LinearCase {
+    eye: Eye,
+    plan: Plan,
+    states: &'static [State],
+    bound: f64,
+}
+
+/// The hinged RK 4 (intact and incised), clamped paired 60 deg arcs, and the corneo-scleral deck (three
+/// element sets with their own materials, the sclera's and the limbus's moduli made unlike the defaults so
+/// a mix-up shows, the far edge on its rays by *EQUATION; paired 90 deg arcs at 7 mm). The shell's far
+/// edge and its wide wedges leave a little more than the cornea (measured 0.024 % with five layers).
+fn linear_cases() -> [LinearCase; 3] {
+    let mut clamped = Eye::default_eye();
+    clamped.boundary = Boundary::Clamped;
+    let mut shell = Eye::default_eye();
+    shell.boundary = Boundary::Sclera;
+    shell.sclera.material = Material::Linear { young_mpa: 9.0, poisson: 0.42 };
+    shell.sclera.limbus_material = Material::Linear { young_mpa: 6.0, poisson: 0.45 };
+    [
+        LinearCase {
+            eye: Eye::default_eye(),
+            plan: Preset::Rk4.plan(),
+            states: &[State::Intact, State::Incised],
+            bound: 1e-4,
+        },
+        LinearCase { eye: clamped, plan: Preset::Arcs60.plan(), states: &[State::Incised], bound: 1e-4 },
+        LinearCase { eye: shell, plan: Preset::Arcs90.plan(), states: &[State::Incised], bound: 3e-4 },
+    ]
+}
+
+fn check_linear(case: &LinearCase, options: &MeshOptions) {
+    for &state in case.states {
+        let rel = compare(&case.eye, &case.plan, state, options);
+        assert!(
+            rel < case.bound,
+            "{:?} {} {state:?}: displacements differ by {:.4} % of the maximum (bound {:.2} %)",
+            case.eye.boundary,
+            case.plan.name,
+            rel * 100.0,
+            case.bound * 100.0
+        );
+    }
+}
+
 #[test]
 fn calculix_agrees_on_intact_and_incised_hinged_models() {
     ccx_available();
-    let eye = Eye::default_eye();
-    let plan = Preset::Rk4.plan();
-    for state in [State::Intact, State::Incised] {
-        let rel = compare(&eye, &plan, state);
-        assert!(rel < 1e-4, "{state:?}: displacements differ by {:.4} % of the maximum", rel * 100.0);
-    }
+    check_linear(&linear_cases()[0], &coarse());
 }
 
 #[test]
 fn calculix_agrees_on_a_clamped_arcuate_model() {
     ccx_available();
-    let mut eye = Eye::default_eye();
-    eye.boundary = Boundary::Clamped;
-    let rel = compare(&eye, &Preset::Arcs60.plan(), State::Incised);
-    assert!(rel < 1e-4, "displacements differ by {:.4} % of the maximum", rel * 100.0);
+    check_linear(&linear_cases()[1], &coarse());
 }
 
-/// The corneo-scleral deck: three element sets with their own materials (the sclera's and the limbus's
-/// moduli made unlike the defaults, so a mix-up shows) and the far edge held on its rays by *EQUATION;
-/// paired 90 deg arcs at 7 mm.
 #[test]
 fn calculix_agrees_on_a_corneo_scleral_model_with_three_materials() {
     ccx_available();
-    let mut eye = Eye::default_eye();
-    eye.boundary = Boundary::Sclera;
-    eye.sclera.material = Material::Linear { young_mpa: 9.0, poisson: 0.42 };
-    eye.sclera.limbus_material = Material::Linear { young_mpa: 6.0, poisson: 0.45 };
-    let plan = Preset::Arcs90.plan();
-    let mesh = build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic)).expect("mesh");
-    let deck = to_inp(&mesh, &eye, State::Incised, &plan.name).expect("deck");
+    let case = &linear_cases()[2];
+    let mesh = build(&case.eye, &case.plan, &coarse()).expect("mesh");
+    let deck = to_inp(&mesh, &case.eye, State::Incised, &case.plan.name).expect("deck");
     for set in ["*ELSET, ELSET=CORNEA", "*ELSET, ELSET=LIMBUS", "*ELSET, ELSET=SCLERA", "*EQUATION"] {
         assert!(deck.contains(set), "the deck lacks {set}");
     }
     assert!(deck.contains("9.000000000e0, 4.200000000e-1"), "the sclera's material is not in the deck");
-    // The shell's far edge on its rays (*EQUATION) and its wide wedges leave a little more (measured
-    // 0.016 %) than the hinged cornea.
-    let rel = compare(&eye, &plan, State::Incised);
-    assert!(rel < 3e-4, "displacements differ by {:.4} % of the maximum", rel * 100.0);
+    check_linear(case, &coarse());
+}
+
+/// The same linear decks on the mesh the program builds (five base layers).
+#[test]
+#[ignore = "full tier: four linear decks on the five-layer quadratic preview mesh; run with --ignored"]
+fn calculix_agrees_on_every_linear_deck_with_five_layers() {
+    ccx_available();
+    for case in &linear_cases() {
+        check_linear(case, &five_layers());
+    }
 }
 
 /// ccx on the deck of `eye` (run in a temporary folder): its displacements by deck node id, and how long it took.
@@ -157,8 +209,7 @@ fn calculix_nlgeom_agrees_on_a_coarse_neo_hookean_rk4_at_40_mmhg() {
     eye.material = Material::NeoHookean { young_mpa: 3.0, poisson: 0.45 };
     eye.iop_mmhg = 40.0;
     let plan = Preset::Rk4.plan();
-    let options = MeshOptions { base_layers: 2, ..MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic) };
-    let mesh = build(&eye, &plan, &options).expect("mesh");
+    let mesh = build(&eye, &plan, &coarse()).expect("mesh");
     for state in [State::Intact, State::Incised] {
         let (apex, nodes) = compare_nlgeom(&mesh, &eye, state, "neo-Hookean, coarse");
         assert!(apex < NLGEOM_BOUND, "{state:?}: apex {apex:.2e} apart");
@@ -176,7 +227,7 @@ fn calculix_nlgeom_agrees_on_neo_hookean_rk4_at_15_and_40_mmhg() {
     let mut eye = Eye::default_eye();
     eye.material = Material::NeoHookean { young_mpa: 3.0, poisson: 0.45 };
     let plan = Preset::Rk4.plan();
-    let mesh = build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic)).expect("mesh");
+    let mesh = build(&eye, &plan, &five_layers()).expect("mesh");
     for iop in [15.0, 40.0] {
         eye.iop_mmhg = iop;
         for state in [State::Intact, State::Incised] {
@@ -198,7 +249,7 @@ fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
     eye.material = Material::default_for("hgo").expect("a model");
     assert!(matches!(eye.material, Material::Hgo { kappa, .. } if kappa == 0.0), "the default HGO has no dispersion");
     let plan = Preset::Rk4.plan();
-    let mesh = build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic)).expect("mesh");
+    let mesh = build(&eye, &plan, &five_layers()).expect("mesh");
     for state in [State::Intact, State::Incised] {
         let deck = to_inp(&mesh, &eye, state, "hgo").expect("deck");
         assert_eq!(deck.matches("*MATERIAL, NAME=ELASTIC_FIBER_").count(), mesh.element_count());
@@ -226,7 +277,7 @@ fn calculix_nlgeom_agrees_on_a_shell_with_a_fibred_limbus() {
     eye.sclera.material = Material::NeoHookean { young_mpa: 12.0, poisson: 0.45 };
     eye.sclera.limbus_material = Material::Hgo { c10_mpa: 0.5, k1_mpa: 2.0, k2: 50.0, kappa: 0.0, bulk_mpa: 10.0 };
     let plan = Preset::Arcs90.plan();
-    let mesh = build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic)).expect("mesh");
+    let mesh = build(&eye, &plan, &five_layers()).expect("mesh");
     let deck = to_inp(&mesh, &eye, State::Incised, "shell").expect("deck");
     let limbal = (0..mesh.element_count()).filter(|&e| mesh.element_region[e] == Region::Limbus).count();
     assert_eq!(deck.matches("*MATERIAL, NAME=ELASTIC_FIBER_").count(), limbal, "one per limbal element");
