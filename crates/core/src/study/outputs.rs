@@ -145,4 +145,25 @@ mod tests {
         let msg = err.to_string();
         assert!(msg.contains("unknown output `induced_cylindre_d`") && msg.contains("induced_cylinder_d"), "{msg}");
     }
+
+    /// Each output's name is a column of the sweep's table with the value `Output::value` reads, so a plot
+    /// of a checked name finds its column (paired arcs: every output, the coupling ratio too, has a value).
+    #[test]
+    fn every_output_is_the_sweep_column_of_its_name() {
+        use crate::mesh::Resolution;
+        use crate::study::{SimulationOptions, simulate, sweep::outcome_numbers};
+        let outcome = simulate(
+            &crate::cornea::Eye::default_eye(),
+            &crate::plan::Preset::Arcs60.plan(),
+            &SimulationOptions::new(Resolution::Preview),
+            None,
+        )
+        .expect("simulates");
+        let columns = outcome_numbers(&outcome);
+        for o in Output::ALL {
+            let column = columns.iter().find(|(k, _)| k == o.name()).and_then(|(_, v)| v.as_f64());
+            assert_eq!(column, o.value(&outcome), "{o}");
+            assert!(column.is_some(), "{o} has no value");
+        }
+    }
 }
