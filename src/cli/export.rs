@@ -45,7 +45,8 @@ pub fn run(args: ExportArgs) -> Result<()> {
         ExportFormat::Inp => {
             let m = keratoplan_core::mesh::build(&eye, &plan, &MeshOptions::new(args.mesh.into(), args.order.into()))
                 .with_context(|| format!("meshing plan `{}`", plan.name))?;
-            let deck = to_inp(&m, &eye, args.state.into(), &format!("{} | {}", eye.describe(), plan.describe()))?;
+            let problem = keratoplan_core::model::problem(&eye)?;
+            let deck = to_inp(&m, &problem, args.state.into(), &format!("{} | {}", eye.describe(), plan.describe()))?;
             std::fs::write(out, deck).with_context(|| format!("writing {}", out.display()))?;
         }
         ExportFormat::Vtu => {

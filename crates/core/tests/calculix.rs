@@ -1,6 +1,8 @@
 //! Cross-check with an independent FE code: the same model exported as a CalculiX deck (C3D15 quadratic
 //! wedges, hinge as *EQUATION, IOP as *DLOAD) and solved by `ccx` agrees with our displacements.
 
+mod common;
+
 use std::process::Command;
 
 use keratoplan_core::cornea::{Boundary, Eye, Material};
@@ -33,9 +35,9 @@ fn five_layers() -> MeshOptions {
 /// over the largest displacement.
 fn compare(eye: &Eye, plan: &Plan, state: State, options: &MeshOptions) -> f64 {
     let mesh = build(eye, plan, options).expect("mesh");
-    let deck = to_inp(&mesh, eye, state, &plan.name).expect("deck");
+    let deck = to_inp(&mesh, &common::model(eye), state, &plan.name).expect("deck");
     let (theirs, _) = run_ccx(&deck);
-    let ours = inflate(&mesh, eye, state, FillOrdering::NestedDissection).expect("our solve");
+    let ours = inflate(&mesh, &common::model(eye), state, FillOrdering::NestedDissection).expect("our solve");
     let (mut max_diff, mut max_u, mut compared) = (0.0f64, 0.0f64, 0);
     for (v, u) in ours.displacements.iter().enumerate() {
         let id = match state {
@@ -124,7 +126,7 @@ fn calculix_agrees_on_a_corneo_scleral_model_with_three_materials() {
     ccx_available();
     let case = &linear_cases()[2];
     let mesh = build(&case.eye, &case.plan, &coarse()).expect("mesh");
-    let deck = to_inp(&mesh, &case.eye, State::Incised, &case.plan.name).expect("deck");
+    let deck = to_inp(&mesh, &common::model(&case.eye), State::Incised, &case.plan.name).expect("deck");
     for set in ["*ELSET, ELSET=CORNEA", "*ELSET, ELSET=LIMBUS", "*ELSET, ELSET=SCLERA", "*EQUATION"] {
         assert!(deck.contains(set), "the deck lacks {set}");
     }
@@ -164,11 +166,11 @@ fn run_ccx(deck: &str) -> (std::collections::HashMap<usize, [f64; 3]>, f64) {
 /// the largest nodal difference over the largest displacement, printed with both timings.
 fn compare_nlgeom(mesh: &keratoplan_core::mesh::Mesh, eye: &Eye, state: State, what: &str) -> (f64, f64) {
     use keratoplan_core::fem::inflate_nonlinear;
-    let deck = to_inp(mesh, eye, state, what).expect("deck");
+    let deck = to_inp(mesh, &common::model(eye), state, what).expect("deck");
     assert!(deck.contains("NLGEOM"), "not a finite-strain deck");
     let (theirs, ccx_s) = run_ccx(&deck);
     let t = std::time::Instant::now();
-    let ours = inflate_nonlinear(mesh, eye, state).expect("converges");
+    let ours = inflate_nonlinear(mesh, &common::model(eye), state).expect("converges");
     let our_s = t.elapsed().as_secs_f64();
     let id = |v: usize| match state {
         State::Intact => mesh.node_info[v].original + 1,
@@ -251,7 +253,7 @@ fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
     let plan = Preset::Rk4.plan();
     let mesh = build(&eye, &plan, &five_layers()).expect("mesh");
     for state in [State::Intact, State::Incised] {
-        let deck = to_inp(&mesh, &eye, state, "hgo").expect("deck");
+        let deck = to_inp(&mesh, &common::model(&eye), state, "hgo").expect("deck");
         assert_eq!(deck.matches("*MATERIAL, NAME=ELASTIC_FIBER_").count(), mesh.element_count());
         assert!(!deck.contains("ELSET=STROMA"), "EALL names the cornea: no set that no section uses");
         let (apex, nodes) = compare_nlgeom(&mesh, &eye, state, "HGO kappa 0");
@@ -259,7 +261,7 @@ fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
         assert!(nodes < NLGEOM_BOUND, "{state:?}: nodes {nodes:.2e} of max |u| apart");
     }
     assert!(eye.material.set("kappa", 0.1), "HGO has kappa");
-    let err = to_inp(&mesh, &eye, State::Incised, "hgo").expect_err("no deck with dispersion");
+    let err = to_inp(&mesh, &common::model(&eye), State::Incised, "hgo").expect_err("no deck with dispersion");
     assert!(err.to_string().contains("no fibre dispersion"), "{err}");
 }
 
@@ -278,7 +280,7 @@ fn calculix_nlgeom_agrees_on_a_shell_with_a_fibred_limbus() {
     eye.sclera.limbus_material = Material::Hgo { c10_mpa: 0.5, k1_mpa: 2.0, k2: 50.0, kappa: 0.0, bulk_mpa: 10.0 };
     let plan = Preset::Arcs90.plan();
     let mesh = build(&eye, &plan, &five_layers()).expect("mesh");
-    let deck = to_inp(&mesh, &eye, State::Incised, "shell").expect("deck");
+    let deck = to_inp(&mesh, &common::model(&eye), State::Incised, "shell").expect("deck");
     let limbal = (0..mesh.element_count()).filter(|&e| mesh.element_region[e] == Region::Limbus).count();
     assert_eq!(deck.matches("*MATERIAL, NAME=ELASTIC_FIBER_").count(), limbal, "one per limbal element");
     assert!(deck.contains("*MATERIAL, NAME=MCORNEA\n*HYPERELASTIC, NEO HOOKE"), "the cornea's own law");
@@ -294,6 +296,6 @@ fn decks_for_laws_calculix_lacks_are_refused() {
     eye.material = Material::default_for("exponential").expect("a model");
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
-    let err = to_inp(&mesh, &eye, State::Incised, "rk4").expect_err("no deck");
+    let err = to_inp(&mesh, &common::model(&eye), State::Incised, "rk4").expect_err("no deck");
     assert!(err.to_string().contains("no equivalent of the exponential model"), "{err}");
 }

@@ -1,5 +1,7 @@
 //! The FE core against exact solutions: the patch test and the thick-walled sphere (Lame).
 
+mod common;
+
 use keratoplan_core::cornea::{Anterior, AnteriorShape, Posterior};
 use keratoplan_core::cornea::{Conic, Eye, Material};
 use keratoplan_core::fem::assembly::assemble;
@@ -108,7 +110,8 @@ fn thick_sphere_matches_lame() {
         };
         let mesh = build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Standard, order)).expect("mesh");
         let mut dofs = DofMap::sliding_on_rays(&mesh, centre);
-        let s = inflate_with(&mesh, &eye, &mut dofs, FillOrdering::NestedDissection, Par::Seq).expect("solves");
+        let s = inflate_with(&mesh, &common::model(&eye), &mut dofs, FillOrdering::NestedDissection, Par::Seq)
+            .expect("solves");
         let mut worst = 0.0f64;
         for (x, u) in mesh.nodes.iter().zip(&s.displacements) {
             let d = [x[0] - centre[0], x[1] - centre[1], x[2] - centre[2]];
@@ -134,7 +137,7 @@ fn unsupported_model_is_reported_singular() {
     let mesh =
         build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
     let mut dofs = DofMap::unsupported(&mesh);
-    let err = inflate_with(&mesh, &eye, &mut dofs, FillOrdering::NestedDissection, Par::Seq)
+    let err = inflate_with(&mesh, &common::model(&eye), &mut dofs, FillOrdering::NestedDissection, Par::Seq)
         .expect_err("rigid motions are free");
     // The factorisation meets a pivot that is not positive: singular, before any residual is computed.
     let msg = err.to_string();
@@ -148,7 +151,7 @@ fn symbolic_analysis_is_reused_for_new_values() {
     let eye = Eye::default_eye();
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
-    let mut dofs = DofMap::new(&mesh, &eye, keratoplan_core::fem::State::Incised);
+    let mut dofs = DofMap::new(&mesh, &common::model(&eye).support, keratoplan_core::fem::State::Incised);
     let (system, _) =
         keratoplan_core::fem::analyse(&mesh, &mut dofs, FillOrdering::NestedDissection, None).expect("symbolic");
     let rhs = dofs.gather(&pressure_forces(&mesh, &mesh.posterior_faces(), eye.iop_mpa()));

@@ -1,6 +1,8 @@
 //! The finite-strain models on the cornea: small loads reproduce the linear model, Newton converges
 //! quadratically, the stiffening laws stiffen under inflation, and bad input is refused.
 
+mod common;
+
 use keratoplan_core::cornea::{Eye, Material};
 use keratoplan_core::fem::newton::NewtonOptions;
 use keratoplan_core::fem::{DofMap, FillOrdering, Par, State, inflate_finite_strain, inflate_nonlinear};
@@ -64,11 +66,11 @@ fn newton_converges_quadratically() {
     eye.iop_mmhg = 40.0;
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
-    let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
+    let mut dofs = DofMap::new(&mesh, &common::model(&eye).support, State::Incised);
     let options = NewtonOptions { first_increment: 1.0, ..NewtonOptions::default() };
     let s = inflate_finite_strain(
         &mesh,
-        &eye,
+        &common::model(&eye),
         &mut dofs,
         FillOrdering::Auto,
         &options,
@@ -179,7 +181,7 @@ fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
             eye.reference = Reference::StressFree;
             let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
                 .expect("mesh");
-            let found = recover(&mesh, &eye, FillOrdering::Auto, None, &|_, _| {}).expect("recovered");
+            let found = recover(&mesh, &common::model(&eye), FillOrdering::Auto, None, &|_, _| {}).expect("recovered");
             let (nodes, report) = (found.nodes, found.report);
             println!(
                 "{} / {}: {} iterations, {:.4} um",
@@ -192,11 +194,14 @@ fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
             // Independently: inflate the recovered shape and measure the anterior nodes' distance.
             let recovered = keratoplan_core::mesh::Mesh { nodes: nodes.clone(), ..mesh.clone() };
             let u = if material.is_linear() {
-                keratoplan_core::fem::inflate(&recovered, &eye, State::Intact, FillOrdering::Auto)
+                keratoplan_core::fem::inflate(&recovered, &common::model(&eye), State::Intact, FillOrdering::Auto)
                     .expect("solves")
                     .displacements
             } else {
-                inflate_nonlinear(&recovered, &eye, State::Intact).expect("solves").solution.displacements
+                inflate_nonlinear(&recovered, &common::model(&eye), State::Intact)
+                    .expect("solves")
+                    .solution
+                    .displacements
             };
             let worst = (0..mesh.nodes.len())
                 .filter(|&v| mesh.node_info[v].fraction == 0.0)
@@ -264,9 +269,9 @@ fn a_load_that_does_not_converge_says_where() {
     eye.iop_mmhg = 40.0;
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
-    let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
+    let mut dofs = DofMap::new(&mesh, &common::model(&eye).support, State::Incised);
     let (system, _) = keratoplan_core::fem::analyse(&mesh, &mut dofs, FillOrdering::Auto, None).expect("analysis");
-    let laws = keratoplan_core::fem::laws(&eye).expect("laws");
+    let laws = keratoplan_core::fem::laws(&common::model(&eye)).expect("laws");
     let fibres = keratoplan_core::fem::newton::element_fibres(&mesh, &laws, eye.limbus_radius_mm());
     let problem = Problem {
         mesh: &mesh,

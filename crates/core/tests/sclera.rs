@@ -2,6 +2,8 @@
 //! checked against the Lame solution of a pressurised sphere, for the clinical trends of limbal relaxing
 //! incisions, and for its bad input.
 
+mod common;
+
 use std::path::Path;
 
 use keratoplan_core::cornea::{AnteriorShape, Conic, Surface};
@@ -123,7 +125,7 @@ fn a_uniform_corneo_scleral_sphere_inflates_as_lame_says() {
             &MeshOptions::new(Resolution::Preview, order),
         )
         .expect("mesh");
-        let s = inflate(&mesh, &eye, State::Intact, FillOrdering::Auto).expect("solves");
+        let s = inflate(&mesh, &common::model(&eye), State::Intact, FillOrdering::Auto).expect("solves");
         assert!(s.relative_residual < 1e-8);
         let centre = eye.shell().expect("shell").centre();
         let mut worst = 0.0f64;

@@ -4,16 +4,16 @@ use std::sync::Arc;
 
 use super::conic::{Conic, ToricConic};
 use super::elevation_grid::ElevationGrid;
-use super::material::Material;
 use super::sclera::ScleraShell;
 use super::surface::{Sag, Surface, normal_of};
 use super::topography::ReconstructedSurface;
 use super::zernike::{ZernikeTerm, zernike_elevation};
+use crate::tissue::{Material, Reference};
 
 pub use crate::units::MMHG_TO_MPA;
 
 /// The IOP the model accepts (mmHg), wherever it is entered (patient file, planner panel), like the
-/// material's ranges (`material::YOUNG_MPA_RANGE`).
+/// material's ranges (`tissue::YOUNG_MPA_RANGE`).
 pub const IOP_MMHG_RANGE: (f64, f64) = (1.0, 80.0);
 
 /// The base shape of the anterior surface.
@@ -143,26 +143,6 @@ pub struct Eye {
     pub sclera: ScleraShell,
     /// The geometry the models inflate from (`fem::reference`).
     pub reference: Reference,
-}
-
-/// Which geometry is the model's reference: the measured cornea itself (already loaded by the IOP, the
-/// seed's approach) or the stress-free shape recovered so that the intact model, inflated, meets the
-/// measured one.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Reference {
-    #[default]
-    AsMeasured,
-    StressFree,
-}
-
-impl Reference {
-    pub fn name(self) -> &'static str {
-        match self {
-            Reference::AsMeasured => "as-measured",
-            Reference::StressFree => "stress-free",
-        }
-    }
 }
 
 impl Eye {

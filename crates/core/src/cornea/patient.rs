@@ -8,12 +8,12 @@ use serde::Deserialize;
 use super::conic::{Conic, ToricConic};
 use super::elevation_grid::ElevationGrid;
 use super::eye::{AnteriorShape, Boundary, Eye, IOP_MMHG_RANGE, Posterior, ZernikeSet};
-use super::material::Material;
 use super::sclera::{ScleraShell, ShellRegion};
 use super::surface::Surface;
 use super::topography::{MeridianCurvature, ReconstructedSurface};
 use super::zernike::{ZernikeTerm, is_valid_nm, osa_index_to_nm};
 use crate::error::{Error, InputError, fixed, json_line_of as line_of};
+use crate::tissue::Material;
 
 #[derive(Debug, Deserialize)]
 struct PatientFile {
@@ -29,7 +29,7 @@ struct PatientFile {
     iop_mmhg: Option<f64>,
     boundary: Option<Boundary>,
     sclera: Option<ScleraSpec>,
-    reference: Option<super::eye::Reference>,
+    reference: Option<crate::tissue::Reference>,
 }
 
 /// The scleral shell (`ScleraShell`); every field optional, defaults from `ScleraShell::default`.

@@ -13,7 +13,7 @@
 //! continuous with continuous slope (no kink or step) at both ends of the zone. The thickness is measured
 //! along the inward normal of the blended surface, as the cornea's is along its own.
 
-use super::material::Material;
+use crate::tissue::Material;
 
 /// A shell region with a material of its own, and how the patient file names its fields.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -139,26 +139,22 @@ pub(crate) fn scatter(el: &[usize], ke: &[f64], dofs: &DofMap, pattern: &Pattern
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cornea::Eye;
     use crate::fem::State;
     use crate::mesh::wedge::ElementOrder;
-    use crate::mesh::{MeshOptions, Resolution, build};
-    use crate::plan::Preset;
+    use crate::model::fixture;
 
     /// A set cancel flag stops the analysis and the assembly with `Cancelled`; a clear one changes nothing.
     /// Element matrices integrated once give both models exactly what their own integration gives, and
     /// matrices made for another material are refused.
     #[test]
     fn shared_element_matrices_assemble_the_same_values() {
-        let eye = Eye::default_eye();
-        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
-            .expect("mesh");
+        let (mesh, problem) = fixture::rk4_preview(ElementOrder::Linear);
         let d = crate::fem::material::Materials::uniform(crate::fem::material::LinearElastic::new(3.0, 0.45));
         let integrated = ElementMatrices::new(&mesh, &d).expect("isotropic");
         let held = integrated.values.len() + integrated.stress.len() + integrated.keys.len();
         assert_eq!(held * 8, ElementMatrices::bytes(&mesh));
         for state in [State::Intact, State::Incised] {
-            let mut dofs = DofMap::new(&mesh, &eye, state);
+            let mut dofs = DofMap::new(&mesh, &problem.support, state);
             let (system, _) =
                 crate::fem::analyse(&mesh, &mut dofs, crate::fem::FillOrdering::Amd, None).expect("analysis");
             let pair = [(&dofs, &system.pattern)];
@@ -169,10 +165,11 @@ mod tests {
             assert!(matches!(err, FemError::Invalid(_)), "{err:?}");
         }
         // Their stress maps give the stresses that recovering each element from its kinematics gives.
-        let solution = crate::fem::inflate(&mesh, &eye, State::Incised, crate::fem::FillOrdering::Amd).expect("solved");
+        let solution =
+            crate::fem::inflate(&mesh, &problem, State::Incised, crate::fem::FillOrdering::Amd).expect("solved");
         let u = &solution.displacements;
-        let direct = crate::fem::max_principal_stress(&mesh, &eye, u, None).expect("stress");
-        let mapped = crate::fem::max_principal_stress(&mesh, &eye, u, Some(&integrated)).expect("stress");
+        let direct = crate::fem::max_principal_stress(&mesh, &problem, u, None).expect("stress");
+        let mapped = crate::fem::max_principal_stress(&mesh, &problem, u, Some(&integrated)).expect("stress");
         let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(scale > 0.0 && direct.len() == mesh.element_count());
         for (e, (a, b)) in direct.iter().zip(&mapped).enumerate() {
@@ -192,15 +189,13 @@ mod tests {
     #[test]
     fn analysis_and_assembly_stop_when_cancelled() {
         use std::sync::atomic::Ordering as AtomicOrdering;
-        let eye = Eye::default_eye();
-        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
-            .expect("mesh");
+        let (mesh, problem) = fixture::rk4_preview(ElementOrder::Linear);
         let d = crate::fem::material::Materials::uniform(crate::fem::material::LinearElastic::new(3.0, 0.45));
         let cancel = AtomicBool::new(true);
-        let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
+        let mut dofs = DofMap::new(&mesh, &problem.support, State::Incised);
         let err = crate::fem::analyse(&mesh, &mut dofs, crate::fem::FillOrdering::Amd, Some(&cancel)).err();
         assert_eq!(err, Some(FemError::Cancelled));
-        let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
+        let mut dofs = DofMap::new(&mesh, &problem.support, State::Incised);
         let (system, _) = crate::fem::analyse(&mesh, &mut dofs, crate::fem::FillOrdering::Amd, None).expect("analysis");
         let err = assemble_many(&mesh, &[(&dofs, &system.pattern)], &d, None, Some(&cancel)).err();
         assert_eq!(err, Some(FemError::Cancelled));

@@ -4,9 +4,7 @@
 //! rigidly about the tangent of the mid-thickness ring, one rotation unknown per column. For the intact
 //! cornea, the copies made when the cuts were opened are tied back to their originals.
 
-use crate::cornea::Boundary;
-use crate::cornea::Eye;
-use crate::cornea::Surface;
+use super::problem::Support;
 use crate::mesh::Mesh;
 
 /// Which model of the same mesh is solved.
@@ -43,7 +41,6 @@ pub struct DofMap {
     pub unknowns: usize,
     pub columns: Vec<HingeColumn>,
     pub state: State,
-    pub boundary: Boundary,
 }
 
 /// First unknown of each group.
@@ -67,17 +64,8 @@ fn normalise(a: [f64; 3]) -> [f64; 3] {
     [a[0] / n, a[1] / n, a[2] / n]
 }
 
-/// Mid-thickness point over the limbal point at polar angle phi.
-fn ring_point(eye: &Eye, phi: f64) -> [f64; 3] {
-    let r = eye.limbus_radius_mm();
-    let (x, y) = (r * phi.cos(), r * phi.sin());
-    let a = eye.anterior.point(x, y);
-    let (p, _) = eye.posterior_below(x, y);
-    [0.5 * (a[0] + p[0]), 0.5 * (a[1] + p[1]), 0.5 * (a[2] + p[2])]
-}
-
 impl DofMap {
-    pub fn new(mesh: &Mesh, eye: &Eye, state: State) -> Self {
+    pub fn new(mesh: &Mesh, support: &Support, state: State) -> Self {
         let n = mesh.nodes.len();
         let limbal = mesh.limbal_nodes();
         let mut is_limbal = vec![false; n];
@@ -112,7 +100,7 @@ impl DofMap {
                 }
             }
         }
-        if eye.boundary == Boundary::Hinged {
+        if let Support::Hinged(rim) = support {
             // Columns: limbal nodes grouped by their in-plane node.
             let mut by_column: std::collections::BTreeMap<usize, Vec<usize>> = std::collections::BTreeMap::new();
             for &v in &limbal {
@@ -121,9 +109,9 @@ impl DofMap {
             for (_, nodes) in by_column {
                 let p = mesh.node_info[nodes[0]].planar;
                 let phi = p[1].atan2(p[0]);
-                let pivot = ring_point(eye, phi);
+                let pivot = rim.mid_thickness(phi);
                 let h = 1e-4;
-                let (ahead, behind) = (ring_point(eye, phi + h), ring_point(eye, phi - h));
+                let (ahead, behind) = (rim.mid_thickness(phi + h), rim.mid_thickness(phi - h));
                 let axis = normalise([ahead[0] - behind[0], ahead[1] - behind[1], ahead[2] - behind[2]]);
                 let group = group_size.len();
                 group_size.push(1);
@@ -138,13 +126,12 @@ impl DofMap {
                 columns.push(HingeColumn { pivot, axis, nodes: members });
             }
         }
-        if eye.boundary == Boundary::Sclera {
+        if let Support::Shell { wall, .. } = support {
             // The shell's far edge slides along the wall's normal there, for a sphere the ray from its
             // centre: exact for a pressurised sphere cut anywhere (the Lame solution), at the equator the
             // symmetry plane with no twist, and no rigid motion is left.
-            let wall = eye.wall();
             for &v in &limbal {
-                let t = wall.column(mesh.node_info[v].planar).1;
+                let t = wall.through_thickness(mesh.node_info[v].planar);
                 node_group[v] = Some(group_size.len());
                 node_lever[v] = Some(normalise(t));
                 group_size.push(1);
@@ -152,7 +139,7 @@ impl DofMap {
         }
         let group_offset = offsets(&group_size);
         let unknowns = group_size.iter().sum();
-        DofMap { node_group, node_lever, group_offset, group_size, unknowns, columns, state, boundary: eye.boundary }
+        DofMap { node_group, node_lever, group_offset, group_size, unknowns, columns, state }
     }
 
     /// A symmetry boundary for verification on spherical shells: each limbal node slides along the ray from
@@ -191,7 +178,6 @@ impl DofMap {
             unknowns,
             columns: Vec::new(),
             state: State::Incised,
-            boundary: Boundary::Hinged,
         }
     }
 
@@ -206,7 +192,6 @@ impl DofMap {
             unknowns: 3 * n,
             columns: Vec::new(),
             state: State::Incised,
-            boundary: Boundary::Hinged,
         }
     }
 
@@ -311,25 +296,22 @@ impl DofMap {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cornea::Eye;
-    use crate::mesh::{ElementOrder, MeshOptions, Resolution, build};
-    use crate::plan::Preset;
+    use crate::mesh::ElementOrder;
+    use crate::model::fixture;
 
     /// A map of the same mesh renumbered like one in elimination order takes its numbering node for node (the
     /// hinge's columns too); a map of the other state, with other groups, is refused and left alone.
     #[test]
     fn a_fresh_map_takes_an_analysed_map_s_numbering() {
-        let eye = Eye::default_eye();
-        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
-            .expect("mesh");
-        let mut analysed = DofMap::new(&mesh, &eye, State::Intact);
+        let (mesh, problem) = fixture::rk4_preview(ElementOrder::Linear);
+        let mut analysed = DofMap::new(&mesh, &problem.support, State::Intact);
         let reversed: Vec<usize> = (0..analysed.group_size.len()).rev().collect();
         analysed.renumber(&reversed);
-        let mut fresh = DofMap::new(&mesh, &eye, State::Intact);
+        let mut fresh = DofMap::new(&mesh, &problem.support, State::Intact);
         assert!(fresh.renumber_like(&analysed));
         assert_eq!(fresh.node_group, analysed.node_group);
         assert_eq!(fresh.group_offset, analysed.group_offset);
-        let mut incised = DofMap::new(&mesh, &eye, State::Incised);
+        let mut incised = DofMap::new(&mesh, &problem.support, State::Incised);
         let before = incised.node_group.clone();
         assert!(!incised.renumber_like(&analysed), "the opened cuts have groups of their own");
         assert_eq!(incised.node_group, before);

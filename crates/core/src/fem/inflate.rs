@@ -18,10 +18,11 @@ use super::material::{LinearElastic, Materials};
 use super::newton::{self, Laws, NewtonOptions, NewtonReport, Progress};
 use super::ordering::{self, FillOrdering};
 use super::pattern::{self, Pattern};
+use super::problem::{Problem, RegionLaw, Support};
 use super::solve::{Method, SingleTiming, SymbolicSystem};
 use super::store::ElementMatrices;
-use crate::cornea::{Boundary, Eye, Material};
 use crate::mesh::Mesh;
+use crate::tissue::Material;
 
 /// Seconds spent per stage of one solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
@@ -48,12 +49,17 @@ pub struct Solution {
     pub timings: SolveTimings,
 }
 
-/// Validated elastic constants (E, nu) of the eye's material.
-pub fn elastic_constants(eye: &Eye) -> Result<(f64, f64), FemError> {
-    let Material::Linear { young_mpa, poisson } = eye.material else {
+/// Validated elastic constants (E, nu) of the cornea's law, which must be linear.
+pub fn elastic_constants(problem: &Problem) -> Result<(f64, f64), FemError> {
+    linear_constants(problem.cornea)
+}
+
+fn linear_constants(law: RegionLaw) -> Result<(f64, f64), FemError> {
+    let Material::Linear { young_mpa, poisson } = law.material else {
         return Err(FemError::Invalid(format!(
-            "the {} material is solved by Newton's method (fem::newton), not by the linear solve",
-            eye.material.model_name()
+            "{}: the {} material is solved by Newton's method (fem::newton), not by the linear solve",
+            law.field,
+            law.material.model_name()
         )));
     };
     if !(young_mpa.is_finite() && young_mpa > 0.0) {
@@ -62,31 +68,19 @@ pub fn elastic_constants(eye: &Eye) -> Result<(f64, f64), FemError> {
     if !(poisson.is_finite() && (0.0..0.5).contains(&poisson)) {
         return Err(FemError::Invalid(format!("Poisson's ratio {poisson} must lie in [0, 0.5)")));
     }
-    if !(eye.iop_mmhg.is_finite() && eye.iop_mmhg > 0.0) {
-        return Err(FemError::Invalid(format!("IOP {} mmHg must be positive", eye.iop_mmhg)));
-    }
     Ok((young_mpa, poisson))
 }
 
-/// The law of each region of `eye`'s mesh: the cornea's material, and the limbus's and sclera's where
-/// the boundary is the scleral shell (their constants checked with the shell, `ScleraShell::check`).
-pub fn materials(eye: &Eye) -> Result<Materials, FemError> {
-    let (e, nu) = elastic_constants(eye)?;
+/// The linear law of each region of the problem's mesh: the cornea's, and the limbus's and sclera's where
+/// the support is the scleral shell.
+pub fn materials(problem: &Problem) -> Result<Materials, FemError> {
+    let (e, nu) = elastic_constants(problem)?;
     let cornea = LinearElastic::new(e, nu);
-    if eye.boundary != Boundary::Sclera {
+    let Support::Shell { limbus, sclera, .. } = &problem.support else {
         return Ok(Materials::uniform(cornea));
-    }
-    eye.sclera
-        .check(eye.limbus_radius_mm())
-        .map_err(|(field, message)| FemError::Invalid(format!("{field}: {message}")))?;
-    let linear = |m: Material| match m {
-        Material::Linear { young_mpa, poisson } => Ok(LinearElastic::new(young_mpa, poisson)),
-        m => Err(FemError::Invalid(format!(
-            "the {} material of the shell is solved by Newton's method (fem::newton), not by the linear solve",
-            m.model_name()
-        ))),
     };
-    Ok(Materials::per_region(cornea, linear(eye.sclera.limbus_material)?, linear(eye.sclera.material)?))
+    let linear = |law: RegionLaw| linear_constants(law).map(|(e, nu)| LinearElastic::new(e, nu));
+    Ok(Materials::per_region(cornea, linear(*limbus)?, linear(*sclera)?))
 }
 
 /// The finite-strain law of a material: linear elasticity as the neo-Hookean law with its constants (the
@@ -105,21 +99,16 @@ fn law_of(material: Material) -> Arc<dyn Hyperelastic> {
     }
 }
 
-/// The finite-strain law of each region of `eye`'s mesh (`law_of`): the cornea's model, and where the
-/// boundary is the scleral shell the limbus's and sclera's (checked with the shell, `ScleraShell::check`).
-pub fn laws(eye: &Eye) -> Result<Laws, FemError> {
-    eye.material.check().map_err(|(field, why)| FemError::Invalid(format!("material.{field}: {why}")))?;
-    if !(eye.iop_mmhg.is_finite() && eye.iop_mmhg > 0.0) {
-        return Err(FemError::Invalid(format!("IOP {} mmHg must be positive", eye.iop_mmhg)));
-    }
-    let cornea = law_of(eye.material);
-    if eye.boundary != Boundary::Sclera {
+/// The finite-strain law of each region of the problem's mesh (`law_of`): the cornea's, and where the
+/// support is the scleral shell the limbus's and sclera's; the cornea's constants checked here.
+pub fn laws(problem: &Problem) -> Result<Laws, FemError> {
+    let field = problem.cornea.field;
+    problem.cornea.material.check().map_err(|(name, why)| FemError::Invalid(format!("{field}.{name}: {why}")))?;
+    let cornea = law_of(problem.cornea.material);
+    let Support::Shell { limbus, sclera, .. } = &problem.support else {
         return Ok([cornea.clone(), cornea.clone(), cornea]);
-    }
-    eye.sclera
-        .check(eye.limbus_radius_mm())
-        .map_err(|(field, message)| FemError::Invalid(format!("{field}: {message}")))?;
-    Ok([cornea, law_of(eye.sclera.limbus_material), law_of(eye.sclera.material)])
+    };
+    Ok([cornea, law_of(limbus.material), law_of(sclera.material)])
 }
 
 /// A finite-strain inflation: the final solution, the nodal displacements at each station, the history.
@@ -137,7 +126,7 @@ pub struct FiniteStrainSolution {
 #[allow(clippy::too_many_arguments)]
 pub fn inflate_finite_strain(
     mesh: &Mesh,
-    eye: &Eye,
+    problem: &Problem,
     dofs: &mut DofMap,
     ordering: FillOrdering,
     options: &NewtonOptions,
@@ -146,9 +135,9 @@ pub fn inflate_finite_strain(
     cancel: Option<&AtomicBool>,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<FiniteStrainSolution, FemError> {
-    let laws = laws(eye)?;
+    let laws = laws(problem)?;
     let (system, mut timings) = analyse(mesh, dofs, ordering, cancel)?;
-    let fibres = newton::element_fibres(mesh, &laws, eye.limbus_radius_mm());
+    let fibres = newton::element_fibres(mesh, &laws, problem.limbus_radius_mm());
     let problem = newton::Problem {
         mesh,
         dofs,
@@ -156,7 +145,7 @@ pub fn inflate_finite_strain(
         laws: &laws,
         fibres: &fibres,
         faces: mesh.posterior_faces(),
-        pressure_mpa: eye.iop_mpa(),
+        pressure_mpa: problem.iop_mpa(),
     };
     let (states, report) = newton::solve(&problem, stations, options, par, cancel, progress).map_err(|f| f.error)?;
     timings.factor_solve_s = report.seconds;
@@ -182,29 +171,29 @@ pub fn inflate_finite_strain(
 
 /// Inflate the mesh (intact or incised) to the eye's IOP with its finite-strain laws, as
 /// `inflate_finite_strain` with the default Newton options, one station at the IOP, on all cores.
-pub fn inflate_nonlinear(mesh: &Mesh, eye: &Eye, state: State) -> Result<FiniteStrainSolution, FemError> {
-    let mut dofs = DofMap::new(mesh, eye, state);
+pub fn inflate_nonlinear(mesh: &Mesh, problem: &Problem, state: State) -> Result<FiniteStrainSolution, FemError> {
+    let mut dofs = DofMap::new(mesh, &problem.support, state);
     let options = NewtonOptions::default();
-    inflate_finite_strain(mesh, eye, &mut dofs, FillOrdering::Auto, &options, &[1.0], Par::rayon(0), None, &|_| {})
+    inflate_finite_strain(mesh, problem, &mut dofs, FillOrdering::Auto, &options, &[1.0], Par::rayon(0), None, &|_| {})
 }
 
 /// Inflate the mesh (intact or incised) by the eye's IOP, on all cores: the factorisation's subtrees side by
 /// side, then its top with parallel dense kernels (`numeric`).
-pub fn inflate(mesh: &Mesh, eye: &Eye, state: State, ordering: FillOrdering) -> Result<Solution, FemError> {
-    let mut dofs = DofMap::new(mesh, eye, state);
-    inflate_with(mesh, eye, &mut dofs, ordering, Par::rayon(0))
+pub fn inflate(mesh: &Mesh, problem: &Problem, state: State, ordering: FillOrdering) -> Result<Solution, FemError> {
+    let mut dofs = DofMap::new(mesh, &problem.support, state);
+    inflate_with(mesh, problem, &mut dofs, ordering, Par::rayon(0))
 }
 
 /// Inflate with a given map of unknowns (boundary conditions and ties; renumbered in elimination order);
 /// `par` is the factorisation's parallelism (sequential when two inflations run side by side).
 pub fn inflate_with(
     mesh: &Mesh,
-    eye: &Eye,
+    problem: &Problem,
     dofs: &mut DofMap,
     ordering: FillOrdering,
     par: Par,
 ) -> Result<Solution, FemError> {
-    prepare(mesh, eye, dofs, ordering)?.factor_and_solve(dofs, par, None)
+    prepare(mesh, problem, dofs, ordering)?.factor_and_solve(dofs, par, None)
 }
 
 /// An assembled linear system waiting for its factorisation: pattern, symbolic analysis, stiffness values
@@ -218,20 +207,25 @@ pub struct Prepared {
 }
 
 /// Pattern, symbolic analysis, assembly and load of one inflation (`dofs` renumbered in elimination order).
-pub fn prepare(mesh: &Mesh, eye: &Eye, dofs: &mut DofMap, ordering: FillOrdering) -> Result<Prepared, FemError> {
-    prepare_one(mesh, eye, dofs, ordering, None, None)
+pub fn prepare(
+    mesh: &Mesh,
+    problem: &Problem,
+    dofs: &mut DofMap,
+    ordering: FillOrdering,
+) -> Result<Prepared, FemError> {
+    prepare_one(mesh, problem, dofs, ordering, None, None)
 }
 
 /// `prepare_many` for one model.
 pub fn prepare_one(
     mesh: &Mesh,
-    eye: &Eye,
+    problem: &Problem,
     dofs: &mut DofMap,
     ordering: FillOrdering,
     integrated: Option<&ElementMatrices>,
     cancel: Option<&AtomicBool>,
 ) -> Result<Prepared, FemError> {
-    let mut prepared = prepare_many(mesh, eye, &mut [dofs], ordering, integrated, cancel);
+    let mut prepared = prepare_many(mesh, problem, &mut [dofs], ordering, integrated, cancel);
     prepared.pop().unwrap_or_else(|| Err(FemError::Invalid("preparing lost the model".into())))
 }
 
@@ -276,13 +270,13 @@ pub fn analyse(
 /// `cancel` is checked inside the analyses, between them and the assembly, and between assembly batches.
 pub fn prepare_many(
     mesh: &Mesh,
-    eye: &Eye,
+    problem: &Problem,
     dofs: &mut [&mut DofMap],
     ordering: FillOrdering,
     integrated: Option<&ElementMatrices>,
     cancel: Option<&AtomicBool>,
 ) -> Vec<Result<Prepared, FemError>> {
-    let materials = match materials(eye) {
+    let materials = match materials(problem) {
         Ok(m) => m,
         Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
     };
@@ -299,7 +293,7 @@ pub fn prepare_many(
         Ok(values) => values.into_iter(),
         Err(err) => return dofs.iter().map(|_| Err(err.clone())).collect(),
     };
-    let forces = pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa());
+    let forces = pressure_forces(mesh, &mesh.posterior_faces(), problem.iop_mpa());
     let assemble_s = t2.elapsed().as_secs_f64();
     dofs.iter()
         .zip(analysed)

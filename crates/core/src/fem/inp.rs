@@ -15,19 +15,16 @@ use std::fmt::Write as _;
 
 use super::dofs::{DofMap, State};
 use super::hyperelastic::{Fibres, NeoHookean};
+use super::problem::{Problem, RegionLaw, Support};
 use super::{FemError, fibres};
-use crate::cornea::{Eye, Material, ShellRegion};
 use crate::mesh::{ElementOrder, Mesh, Region};
+use crate::tissue::Material;
 
 /// The deck as text. Node i of the mesh is node i + 1 of the deck; hinge rotation nodes follow.
-pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<String, FemError> {
-    if !(eye.iop_mmhg.is_finite() && eye.iop_mmhg > 0.0) {
-        return Err(FemError::Invalid(format!("IOP {} mmHg must be positive", eye.iop_mmhg)));
-    }
-    let cornea = material_card(mesh, eye, eye.material, "material")?;
-    let fibres = matches!(cornea, Card::PerElement(_))
-        || (mesh.has_shell() && [eye.sclera.material, eye.sclera.limbus_material].iter().any(|m| m.has_fibres()));
-    let dofs = DofMap::new(mesh, eye, state);
+pub fn to_inp(mesh: &Mesh, problem: &Problem, state: State, label: &str) -> Result<String, FemError> {
+    let cornea = material_card(mesh, problem, problem.cornea)?;
+    let fibres = problem.region_laws().iter().any(|l| l.material.has_fibres());
+    let dofs = DofMap::new(mesh, &problem.support, state);
     let id = |v: usize| match state {
         State::Intact => mesh.node_info[v].original + 1,
         State::Incised => v + 1,
@@ -42,7 +39,7 @@ pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<Strin
     let mut s = String::with_capacity(mesh.nodes.len() * 60 + mesh.element_count() * 100);
     let _ = writeln!(s, "** keratoplan {state:?} model");
     let _ = writeln!(s, "** {}", label.replace('\n', " "));
-    let _ = writeln!(s, "** units: mm, N, MPa; IOP {} mmHg = {:.6e} MPa", eye.iop_mmhg, eye.iop_mpa());
+    let _ = writeln!(s, "** units: mm, N, MPa; IOP {} mmHg = {:.6e} MPa", problem.iop_mmhg(), problem.iop_mpa());
     s.push_str("*HEADING\nkeratoplan cornea under intraocular pressure\n*NODE, NSET=NALL\n");
     for (v, x) in mesh.nodes.iter().enumerate() {
         if used[v] {
@@ -67,13 +64,9 @@ pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<Strin
         s.push('\n');
     }
     let _ = writeln!(s, "*NSET, NSET=APEX\n{}", id(mesh.apex_node()));
-    if mesh.has_shell() {
+    if let (true, Support::Shell { limbus, sclera, .. }) = (mesh.has_shell(), &problem.support) {
         // One element set, material and section per region (the fibre law's a set per element).
-        let cards = [
-            cornea,
-            material_card(mesh, eye, eye.sclera.limbus_material, ShellRegion::Limbus.material_field())?,
-            material_card(mesh, eye, eye.sclera.material, ShellRegion::Sclera.material_field())?,
-        ];
+        let cards = [cornea, material_card(mesh, problem, *limbus)?, material_card(mesh, problem, *sclera)?];
         for (region, card) in Region::ALL.into_iter().zip(cards) {
             let members: Vec<usize> =
                 (0..mesh.element_count()).filter(|&el| mesh.element_region[el] == region).collect();
@@ -91,14 +84,14 @@ pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<Strin
         }
     }
     let limbal = mesh.limbal_nodes();
-    match eye.boundary {
-        crate::cornea::Boundary::Clamped => {
+    match problem.support {
+        Support::Clamped => {
             s.push_str("*BOUNDARY\n");
             for v in limbal {
                 let _ = writeln!(s, "{}, 1, 3, 0.0", id(v));
             }
         }
-        crate::cornea::Boundary::Sclera => {
+        Support::Shell { .. } => {
             // Each far-edge node slides along its lever l (the wall's normal there), u = a * l: with k the
             // lever's largest component, u_i = (l_i / l_k) u_k for the other two (u_k is never eliminated).
             let mut fixed = Vec::new();
@@ -120,7 +113,7 @@ pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<Strin
                 let _ = writeln!(s, "{n}, {k}, {k}, 0.0");
             }
         }
-        crate::cornea::Boundary::Hinged => {
+        Support::Hinged(_) => {
             // Each column rotates rigidly about the ring tangent: u = theta * lever, theta the first degree
             // of freedom of the column's rotation node (its other two are fixed).
             let mut fixed = Vec::new();
@@ -147,7 +140,7 @@ pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<Strin
             }
         }
     }
-    if eye.is_linear() {
+    if problem.is_linear() {
         s.push_str("*STEP\n*STATIC\n*DLOAD\n");
     } else {
         // Finite strain: the pressure ramped in increments (first a half, as `newton` starts, cut back by
@@ -160,7 +153,7 @@ pub fn to_inp(mesh: &Mesh, eye: &Eye, state: State, label: &str) -> Result<Strin
     }
     for f in mesh.posterior_faces() {
         // Face 1 of C3D6/C3D15 is the bottom triangle (nodes 1-2-3): the posterior surface.
-        let _ = writeln!(s, "{}, P1, {:.12e}", f.element + 1, eye.iop_mpa());
+        let _ = writeln!(s, "{}, P1, {:.12e}", f.element + 1, problem.iop_mpa());
     }
     s.push_str("*NODE PRINT, NSET=APEX\nU\n*NODE PRINT, NSET=NALL\nU\n*END STEP\n");
     Ok(s)
@@ -204,18 +197,19 @@ fn write_element_sections(s: &mut String, members: &[usize], cards: &[String]) {
     }
 }
 
-/// A region's material as CalculiX reads it (`field` names it in errors), or why it has none: linear
-/// elasticity as `*ELASTIC`, or in a finite-strain model (`Eye::is_linear`, any region not linear) as the
+/// A region's material as CalculiX reads it (its `field` names it in errors), or why it has none: linear
+/// elasticity as `*ELASTIC`, or in a finite-strain model (`Problem::is_linear`, any region not linear) as the
 /// neo-Hookean law of its constants, as `fem::laws` solves it; neo-Hookean and Mooney-Rivlin as
 /// `*HYPERELASTIC` (C10, C01, D1 = 2 / K), HGO without dispersion as the built-in `ELASTIC_FIBER` user
 /// material (`fibre_card`). CalculiX has no exponential (the seed's Hart-Smith-type law) or Demiray model
 /// and no fibre dispersion: those decks are refused.
-fn material_card(mesh: &Mesh, eye: &Eye, material: Material, field: &str) -> Result<Card, FemError> {
+fn material_card(mesh: &Mesh, problem: &Problem, law: RegionLaw) -> Result<Card, FemError> {
+    let RegionLaw { material, field } = law;
     material.check().map_err(|(name, why)| FemError::Invalid(format!("{field}.{name}: {why}")))?;
     let neo_hooke =
         |law: NeoHookean| format!("*HYPERELASTIC, NEO HOOKE\n{:.9e}, {:.9e}", law.c10_mpa, 2.0 / law.bulk_mpa);
     let card = match material {
-        Material::Linear { young_mpa, poisson } if eye.is_linear() => {
+        Material::Linear { young_mpa, poisson } if problem.is_linear() => {
             format!("*ELASTIC\n{young_mpa:.9e}, {poisson:.9e}")
         }
         Material::Linear { young_mpa, poisson } | Material::NeoHookean { young_mpa, poisson } => {
@@ -231,7 +225,7 @@ fn material_card(mesh: &Mesh, eye: &Eye, material: Material, field: &str) -> Res
             )));
         }
         Material::Hgo { c10_mpa, k1_mpa, k2, bulk_mpa, .. } => {
-            let fibres = fibres::per_element(mesh, eye.limbus_radius_mm());
+            let fibres = fibres::per_element(mesh, problem.limbus_radius_mm());
             let cards = fibres.iter().map(|f| fibre_card(c10_mpa, 2.0 / bulk_mpa, k1_mpa, k2, f)).collect();
             return Ok(Card::PerElement(cards));
         }

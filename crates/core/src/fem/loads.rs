@@ -120,18 +120,14 @@ pub fn follower_pressure(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cornea::Eye;
     use crate::mesh::wedge::ElementOrder;
-    use crate::mesh::{MeshOptions, Resolution, build};
-    use crate::plan::Preset;
+    use crate::model::fixture;
 
     /// At zero displacement the follower load is the dead load, and its load stiffness is the derivative
     /// of the forces (central differences on a deformed state).
     #[test]
     fn follower_load_and_its_stiffness() {
-        let eye = Eye::default_eye();
-        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic))
-            .expect("mesh");
+        let (mesh, _) = fixture::rk4_preview(ElementOrder::Quadratic);
         let faces: Vec<FaceRef> = mesh.posterior_faces().into_iter().take(20).collect();
         let zero = vec![[0.0; 3]; mesh.nodes.len()];
         let (f0, _) = follower_pressure(&mesh, &faces, 0.002, &zero, false);

@@ -1,6 +1,9 @@
 //! Finite elements: wedge elements, materials (linear, and hyperelastic at finite strain), the limbal boundary conditions, the intraocular
 //! pressure, and the sparse Cholesky solve with its residual checked.
 //!
+//! fem solves a `Problem` (each region's law, the support, the pressure, the reference), which the model
+//! stage (`crate::model`) builds from the patient's eye: nothing here reads the patient.
+//!
 //! The arrows go one way: `pattern` -> `ordering` -> `numeric` (the supernodal Cholesky) -> `solve`;
 //! `element` and `material` -> `store` -> `assembly`; all of them -> `inflate`, which runs one model from mesh
 //! to displacements. The finite-strain models: `hyperelastic` (the laws) and `fibres` -> `finite_strain`
@@ -23,6 +26,7 @@ pub mod newton;
 mod numeric;
 mod ordering;
 pub mod pattern;
+mod problem;
 pub mod reference;
 mod solve;
 mod store;
@@ -36,6 +40,7 @@ pub use inflate::{
     inflate_nonlinear, inflate_with, laws, materials, prepare, prepare_many, prepare_one,
 };
 pub use ordering::{AUTO_ND_FROM_UNKNOWNS, FillOrdering, order_groups};
+pub use problem::{Problem, RegionLaw, Rim, Support, WallNormals};
 pub use solve::{Method, SingleTiming, SymbolicSystem};
 pub use store::ElementMatrices;
 pub use stress::max_principal_stress;

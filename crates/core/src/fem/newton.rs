@@ -360,7 +360,7 @@ pub fn solve_from(
     let mut lambda = 0.0;
     let mut increment =
         options.first_increment.min(stations.first().copied().unwrap_or(1.0)).max(options.min_increment);
-    let mut factor: Option<Factor> = None;
+    let mut factor: Option<Factor<'_>> = None;
     let mmhg = |l: f64| l * problem.pressure_mpa / MMHG_TO_MPA;
     let fail = |report: &NewtonReport, reached: Vec<Vec<f64>>, at: f64, last: f64, reason: String| NewtonFailure {
         error: FemError::NotConverged { at_mmhg: mmhg(at), last_converged_mmhg: mmhg(last), reason },
@@ -435,12 +435,12 @@ enum StepError {
 
 /// Newton iterations of one load step from `q` (the predictor) at load fraction `lambda`.
 #[allow(clippy::too_many_arguments)]
-fn iterate(
-    problem: &Problem<'_>,
+fn iterate<'a>(
+    problem: &Problem<'a>,
     q: &mut [f64],
     lambda: f64,
     options: &NewtonOptions,
-    factor: &mut Option<Factor>,
+    factor: &mut Option<Factor<'a>>,
     par: Par,
     cancel: Option<&AtomicBool>,
     report: &mut NewtonReport,
@@ -514,7 +514,7 @@ fn iterate(
             gmres(
                 &b,
                 |v, y| problem.apply_tangent(values, &state.faces, v, y),
-                |r, z| problem.system.apply_factor(f, r, z),
+                |r, z| f.apply(r, z),
                 GMRES_TOLERANCE,
                 60,
                 30,

@@ -581,12 +581,10 @@ unsafe fn backward<T: Real>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cornea::Eye;
     use crate::fem::assembly::assemble;
     use crate::fem::{DofMap, FillOrdering, State, analyse, material};
     use crate::mesh::wedge::ElementOrder;
-    use crate::mesh::{MeshOptions, Resolution, build};
-    use crate::plan::Preset;
+    use crate::model::fixture;
     use faer::sparse::linalg::cholesky::supernodal::{
         SupernodalLltRef, factorize_supernodal_numeric_llt, factorize_supernodal_numeric_llt_scratch,
     };
@@ -595,13 +593,12 @@ mod tests {
     /// supernode is factored exactly once with its descendants in its own bin.
     #[test]
     fn matches_faer_and_covers_every_supernode_once() {
-        let eye = Eye::default_eye();
         let d = material::Materials::uniform(material::LinearElastic::new(3.0, 0.45));
         for (order, ordering) in
             [(ElementOrder::Linear, FillOrdering::Amd), (ElementOrder::Quadratic, FillOrdering::NestedDissection)]
         {
-            let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, order)).expect("mesh");
-            let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
+            let (mesh, problem) = fixture::rk4_preview(order);
+            let mut dofs = DofMap::new(&mesh, &problem.support, State::Incised);
             let (system, _) = analyse(&mesh, &mut dofs, ordering, None).expect("analysis");
             let values = assemble(&mesh, &dofs, &system.pattern, &d).expect("assembled");
             let symbolic = system.supernodal();

@@ -190,21 +190,17 @@ pub fn symmetric_mul(pattern: &Pattern, values: &[f64], x: &[f64]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cornea::Eye;
     use crate::fem::State;
     use crate::mesh::wedge::ElementOrder;
-    use crate::mesh::{MeshOptions, Resolution, build};
-    use crate::plan::Preset;
+    use crate::model::fixture;
 
     /// The marker walk finds exactly the groups that share an element, for the tied (intact) and the opened
     /// (incised) unknowns alike.
     #[test]
     fn group_adjacency_is_the_element_sharing_relation() {
-        let eye = Eye::default_eye();
-        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
-            .expect("mesh");
+        let (mesh, problem) = fixture::rk4_preview(ElementOrder::Linear);
         for state in [State::Intact, State::Incised] {
-            let dofs = DofMap::new(&mesh, &eye, state);
+            let dofs = DofMap::new(&mesh, &problem.support, state);
             let mut expected: Vec<Vec<usize>> = vec![Vec::new(); dofs.group_size.len()];
             for e in 0..mesh.element_count() {
                 let groups: Vec<usize> = mesh.element(e).iter().filter_map(|&v| dofs.node_group[v]).collect();

@@ -16,9 +16,10 @@ use super::inflate::{Solution, SolveTimings, analyse, laws, materials};
 use super::loads::pressure_forces;
 use super::newton::{self, NewtonOptions, Progress};
 use super::ordering::FillOrdering;
+use super::problem::Problem;
 use super::solve::{Factor, Method, SymbolicSystem};
-use crate::cornea::{Eye, Reference};
 use crate::mesh::Mesh;
+use crate::tissue::Reference;
 use faer::Par;
 
 /// The anterior surface's largest distance from the measured one (mm) at which the recovery stops: a
@@ -48,54 +49,64 @@ impl ReferenceReport {
 /// iteration's ordering, pattern and symbolic analysis serve every later one; the linear model also keeps
 /// its single-precision factor as the preconditioner of the next solves (conjugate gradients, each checked
 /// to its residual), and the finite-strain model starts Newton from the last iteration's state.
-struct IntactSolves {
-    first: DofMap,
-    system: SymbolicSystem,
-    factor: Option<Factor>,
+struct IntactSolves<'s> {
+    first: &'s DofMap,
+    system: &'s SymbolicSystem,
+    factor: Option<Factor<'s>>,
     state: Option<Vec<f64>>,
 }
 
-impl IntactSolves {
-    fn new(mesh: &Mesh, eye: &Eye, ordering: FillOrdering, cancel: Option<&AtomicBool>) -> Result<Self, FemError> {
-        let mut first = DofMap::new(mesh, eye, State::Intact);
-        let (system, _) = analyse(mesh, &mut first, ordering, cancel)?;
-        Ok(IntactSolves { first, system, factor: None, state: None })
+/// The first iteration's map of unknowns, in elimination order, and its symbolic analysis.
+fn analysed(
+    mesh: &Mesh,
+    problem: &Problem,
+    ordering: FillOrdering,
+    cancel: Option<&AtomicBool>,
+) -> Result<(DofMap, SymbolicSystem), FemError> {
+    let mut first = DofMap::new(mesh, &problem.support, State::Intact);
+    let (system, _) = analyse(mesh, &mut first, ordering, cancel)?;
+    Ok((first, system))
+}
+
+impl<'s> IntactSolves<'s> {
+    fn new(first: &'s DofMap, system: &'s SymbolicSystem) -> Self {
+        IntactSolves { first, system, factor: None, state: None }
     }
 
     /// The intact model inflated from `mesh`'s nodes (the trial reference).
     fn solve(
         &mut self,
         mesh: &Mesh,
-        eye: &Eye,
+        problem: &Problem,
         cancel: Option<&AtomicBool>,
         progress: &(dyn Fn(Progress) + Sync),
     ) -> Result<Solution, FemError> {
         let t0 = Instant::now();
-        let mut dofs = DofMap::new(mesh, eye, State::Intact);
-        if !dofs.renumber_like(&self.first) {
+        let mut dofs = DofMap::new(mesh, &problem.support, State::Intact);
+        if !dofs.renumber_like(self.first) {
             return Err(FemError::Invalid("the trial reference changed the mesh's unknowns".into()));
         }
-        let (q, relative_residual, method, assemble_s) = if eye.is_linear() {
-            let materials = materials(eye)?;
+        let (q, relative_residual, method, assemble_s) = if problem.is_linear() {
+            let materials = materials(problem)?;
             let values = assemble_many(mesh, &[(&dofs, &self.system.pattern)], &materials, None, cancel)?
                 .pop()
-                .ok_or_else(|| FemError::Invalid("assembly lost the model".into()))?;
-            let rhs = dofs.gather(&pressure_forces(mesh, &mesh.posterior_faces(), eye.iop_mpa()));
+                .ok_or(FemError::Internal("assembly returned no model"))?;
+            let rhs = dofs.gather(&pressure_forces(mesh, &mesh.posterior_faces(), problem.iop_mpa()));
             let assemble_s = t0.elapsed().as_secs_f64();
             let (x, residual, method) =
                 self.system.solve_reusing(&values, &rhs, &mut self.factor, Par::rayon(0), cancel)?;
             (x, residual, method, assemble_s)
         } else {
-            let laws = laws(eye)?;
-            let fibres = newton::element_fibres(mesh, &laws, eye.limbus_radius_mm());
+            let laws = laws(problem)?;
+            let fibres = newton::element_fibres(mesh, &laws, problem.limbus_radius_mm());
             let problem = newton::Problem {
                 mesh,
                 dofs: &dofs,
-                system: &self.system,
+                system: self.system,
                 laws: &laws,
                 fibres: &fibres,
                 faces: mesh.posterior_faces(),
-                pressure_mpa: eye.iop_mpa(),
+                pressure_mpa: problem.iop_mpa(),
             };
             let options = NewtonOptions::default();
             let (mut states, report) =
@@ -137,37 +148,38 @@ pub struct Recovered {
     pub intact: Option<Solution>,
 }
 
-/// The stress-free nodes of `mesh` (built on the measured eye) for `eye`'s model, and how they were found.
-/// The measured nodes come back where the eye's reference is `as-measured`.
+/// The stress-free nodes of `mesh` (built on the measured eye) for the problem's model, and how they were found.
+/// The measured nodes come back where the problem's reference is `as-measured`.
 pub fn reference_nodes(
     mesh: &Mesh,
-    eye: &Eye,
+    problem: &Problem,
     ordering: FillOrdering,
     cancel: Option<&AtomicBool>,
 ) -> Result<(Vec<[f64; 3]>, ReferenceReport), FemError> {
-    recover(mesh, eye, ordering, cancel, &|_, _| {}).map(|r| (r.nodes, r.report))
+    recover(mesh, problem, ordering, cancel, &|_, _| {}).map(|r| (r.nodes, r.report))
 }
 
 /// `reference_nodes`, with the intact model solved at the last iteration; `progress` hears of every Newton
 /// iteration of a finite-strain model with the fixed point's iteration (from 1).
 pub fn recover(
     mesh: &Mesh,
-    eye: &Eye,
+    problem: &Problem,
     ordering: FillOrdering,
     cancel: Option<&AtomicBool>,
     progress: &(dyn Fn(usize, Progress) + Sync),
 ) -> Result<Recovered, FemError> {
-    if eye.reference == Reference::AsMeasured {
+    if problem.reference == Reference::AsMeasured {
         return Ok(Recovered { nodes: mesh.nodes.clone(), report: ReferenceReport::as_measured(), intact: None });
     }
     let measured = &mesh.nodes;
     let anterior: Vec<usize> = (0..measured.len()).filter(|&v| mesh.node_info[v].fraction == 0.0).collect();
     let mut trial = mesh.clone();
-    let mut solves = IntactSolves::new(&trial, eye, ordering, cancel)?;
+    let (first, system) = analysed(&trial, problem, ordering, cancel)?;
+    let mut solves = IntactSolves::new(&first, &system);
     let mut error = f64::INFINITY;
     for iteration in 1..=MAX_ITERATIONS {
         check_cancel(cancel)?;
-        let intact = solves.solve(&trial, eye, cancel, &|p| progress(iteration, p))?;
+        let intact = solves.solve(&trial, problem, cancel, &|p| progress(iteration, p))?;
         let u = &intact.displacements;
         error = anterior
             .iter()
@@ -191,7 +203,7 @@ pub fn recover(
         }
     }
     Err(FemError::NotConverged {
-        at_mmhg: eye.iop_mmhg,
+        at_mmhg: problem.iop_mmhg(),
         last_converged_mmhg: 0.0,
         reason: format!(
             "the stress-free geometry was not found in {MAX_ITERATIONS} iterations (the inflated surface stays {:.3} um from the measured one)",

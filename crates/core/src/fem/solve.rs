@@ -174,8 +174,8 @@ impl SymbolicSystem {
         a: SparseColMatRef<'_, usize, T>,
         par: Par,
         cancel: Option<&AtomicBool>,
-    ) -> Result<Vec<T>, FactorError> {
-        numeric::factor(&self.cholesky, &self.schedule, a, par, cancel)
+    ) -> Result<Factor<'_, T>, FactorError> {
+        numeric::factor(&self.cholesky, &self.schedule, a, par, cancel).map(|l| Factor { system: self, l })
     }
 
     /// faer's symbolic factor (tests compare against faer's own numeric factorisation).
@@ -216,7 +216,7 @@ impl SymbolicSystem {
         let factor_s = t.elapsed().as_secs_f64();
         let mut x = vec![1.0f32; self.pattern.n];
         let t = std::time::Instant::now();
-        numeric::solve_in_place(&self.cholesky, &self.schedule, &l, &mut x);
+        l.solve_in_place(&mut x);
         let solve_s = t.elapsed().as_secs_f64();
         let x: Vec<f64> = x.into_iter().map(f64::from).collect();
         let relative_residual = relative_residual(&self.pattern, values, &x, &vec![1.0; self.pattern.n]);
@@ -266,7 +266,7 @@ impl SymbolicSystem {
             return Ok(None);
         }
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), &single[..]);
-        let l_values = match self.factor(a, par, cancel) {
+        let factor = match self.factor(a, par, cancel) {
             Ok(l) => l,
             Err(FactorError::Cancelled) => return Err(FemError::Cancelled),
             Err(FactorError::NotPositive { .. }) => return Ok(None),
@@ -282,7 +282,7 @@ impl SymbolicSystem {
             for (zs, ri) in z_single.iter_mut().zip(r) {
                 *zs = (ri / scale) as f32;
             }
-            numeric::solve_in_place(&self.cholesky, &self.schedule, &l_values, &mut z_single);
+            factor.solve_in_place(&mut z_single);
             for (zi, zs) in z.iter_mut().zip(&z_single) {
                 *zi = f64::from(*zs) * scale;
             }
@@ -304,11 +304,11 @@ impl SymbolicSystem {
     /// the conjugate gradients to the tolerance (a matrix a little different from the one it factors, as
     /// in the stress-free fixed point's iterations); otherwise factor `values` afresh and keep that, and as
     /// a last resort solve directly in double precision. The residual is checked either way.
-    pub fn solve_reusing(
-        &self,
+    pub fn solve_reusing<'s>(
+        &'s self,
         values: &[f64],
         rhs: &[f64],
-        kept: &mut Option<Factor>,
+        kept: &mut Option<Factor<'s>>,
         par: Par,
         cancel: Option<&AtomicBool>,
     ) -> Result<(Vec<f64>, f64, Method), FemError> {
@@ -317,7 +317,8 @@ impl SymbolicSystem {
                 *kept = self.factor_single(values, par, cancel).ok();
             }
             if let Some(factor) = kept.as_ref() {
-                let mut precondition = |r: &[f64], z: &mut [f64]| self.apply_factor(factor, r, z);
+                debug_assert!(factor.is_of(self), "a factor kept for another system");
+                let mut precondition = |r: &[f64], z: &mut [f64]| factor.apply(r, z);
                 if let Some(c) = conjugate_gradients(&self.pattern, values, rhs, &mut precondition, cancel)? {
                     return Ok((c.x, c.residual, Method::PreconditionedCg { iterations: c.iterations }));
                 }
@@ -341,7 +342,7 @@ impl SymbolicSystem {
         cancel: Option<&AtomicBool>,
     ) -> Result<(Vec<Vec<f64>>, f64), FemError> {
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), values);
-        let l_values = self.factor(a, par, cancel).map_err(|e| match e {
+        let factor = self.factor(a, par, cancel).map_err(|e| match e {
             FactorError::Cancelled => FemError::Cancelled,
             FactorError::NotPositive { column } => FemError::Singular(format!(
                 "the stiffness matrix is not positive definite (pivot of unknown {column}): the model is singular or ill-posed (unsupported rigid motion, a detached piece, or degenerate elements)"
@@ -351,7 +352,7 @@ impl SymbolicSystem {
         let mut worst = 0.0f64;
         for r in rhs {
             let mut u = r.clone();
-            numeric::solve_in_place(&self.cholesky, &self.schedule, &l_values, &mut u);
+            factor.solve_in_place(&mut u);
             let rel = relative_residual(&self.pattern, values, &u, r);
             if !rel.is_finite() || rel > MAX_RELATIVE_RESIDUAL {
                 return Err(FemError::Residual(rel));
@@ -363,39 +364,54 @@ impl SymbolicSystem {
     }
 }
 
-/// A single-precision Cholesky factor kept for several solves: the Newton iterations precondition with it
-/// while it still works (`newton`).
-pub struct Factor {
-    l: Vec<f32>,
+/// A numeric Cholesky factor and the symbolic analysis it was computed on, which alone can read its values
+/// (their layout is that analysis's supernodes): a factor cannot be applied with another system's
+/// structure. Single precision by default: the one kept for several solves, the Newton iterations'
+/// preconditioner while it still works (`newton`) and the stress-free fixed point's.
+pub struct Factor<'s, T: Real = f32> {
+    system: &'s SymbolicSystem,
+    l: Vec<T>,
+}
+
+impl<T: Real> Factor<'_, T> {
+    /// Solve L L^T x = b in place (b given in x).
+    fn solve_in_place(&self, x: &mut [T]) {
+        numeric::solve_in_place(&self.system.cholesky, &self.system.schedule, &self.l, x);
+    }
+
+    /// Whether this is a factor of `system`.
+    pub fn is_of(&self, system: &SymbolicSystem) -> bool {
+        std::ptr::eq(self.system, system)
+    }
+}
+
+impl Factor<'_, f32> {
+    /// z = (L L^T)^-1 r, r scaled to unit size so single precision neither overflows nor underflows.
+    pub fn apply(&self, r: &[f64], z: &mut [f64]) {
+        let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let scale = if scale > 0.0 { scale } else { 1.0 };
+        let mut zs: Vec<f32> = r.iter().map(|v| (v / scale) as f32).collect();
+        self.solve_in_place(&mut zs);
+        for (zi, v) in z.iter_mut().zip(&zs) {
+            *zi = f64::from(*v) * scale;
+        }
+    }
 }
 
 impl SymbolicSystem {
     /// The single-precision factor of `values` (this pattern), or why it has none.
-    pub fn factor_single(&self, values: &[f64], par: Par, cancel: Option<&AtomicBool>) -> Result<Factor, FemError> {
+    pub fn factor_single(&self, values: &[f64], par: Par, cancel: Option<&AtomicBool>) -> Result<Factor<'_>, FemError> {
         let single: Vec<f32> = values.iter().map(|&v| v as f32).collect();
         if single.iter().any(|v| !v.is_finite()) {
             return Err(FemError::Singular("the tangent matrix has entries too large for single precision".into()));
         }
         let a = SparseColMatRef::new(pattern_ref(&self.pattern), &single[..]);
-        let l = self.factor(a, par, cancel).map_err(|e| match e {
+        self.factor(a, par, cancel).map_err(|e| match e {
             FactorError::Cancelled => FemError::Cancelled,
             FactorError::NotPositive { column } => FemError::Singular(format!(
                 "the tangent matrix is not positive definite (pivot of unknown {column}): the structure is unstable at this load or unsupported"
             )),
-        })?;
-        Ok(Factor { l })
-    }
-
-    /// z = (L L^T)^-1 r with a factor of this system, r scaled to unit size so single precision neither
-    /// overflows nor underflows.
-    pub fn apply_factor(&self, factor: &Factor, r: &[f64], z: &mut [f64]) {
-        let scale = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let scale = if scale > 0.0 { scale } else { 1.0 };
-        let mut zs: Vec<f32> = r.iter().map(|v| (v / scale) as f32).collect();
-        numeric::solve_in_place(&self.cholesky, &self.schedule, &factor.l, &mut zs);
-        for (zi, v) in z.iter_mut().zip(&zs) {
-            *zi = f64::from(*v) * scale;
-        }
+        })
     }
 }
 
@@ -495,14 +511,12 @@ fn relative_residual(pattern: &Pattern, values: &[f64], u: &[f64], f: &[f64]) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cornea::Boundary;
-    use crate::cornea::Eye;
+    use crate::fem::Support;
     use crate::fem::order_groups;
     use crate::fem::pattern::{group_adjacency, relabel_groups};
     use crate::fem::{DofMap, State};
     use crate::mesh::wedge::ElementOrder;
-    use crate::mesh::{MeshOptions, Resolution, build};
-    use crate::plan::Preset;
+    use crate::model::fixture;
     use faer::Side;
     use faer::sparse::linalg::cholesky::{
         CholeskySymbolicParams, SymbolicCholeskyRaw, SymmetricOrdering, factorize_symbolic_cholesky, simplicial,
@@ -512,11 +526,9 @@ mod tests {
     /// few percent either way on the cornea models) and far sparser than the mesh's own numbering.
     #[test]
     fn nested_dissection_of_columns_is_a_good_permutation() {
-        let eye = Eye::default_eye();
-        let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic))
-            .expect("mesh");
+        let (mesh, problem) = fixture::rk4_preview(ElementOrder::Quadratic);
         let factor_nnz = |ordering: Option<FillOrdering>| {
-            let mut dofs = DofMap::new(&mesh, &eye, State::Incised);
+            let mut dofs = DofMap::new(&mesh, &problem.support, State::Incised);
             let graph = group_adjacency(&mesh, &dofs);
             let columns = dofs.group_columns(&mesh);
             let order = match ordering {
@@ -546,16 +558,15 @@ mod tests {
     /// unknowns, hinged (one-unknown hinge groups) and clamped, linear and quadratic.
     #[test]
     fn elimination_tree_matches_faer() {
-        for (order, boundary) in [
-            (ElementOrder::Linear, Boundary::Hinged),
-            (ElementOrder::Linear, Boundary::Clamped),
-            (ElementOrder::Quadratic, Boundary::Hinged),
-        ] {
-            let mut eye = Eye::default_eye();
-            eye.boundary = boundary;
-            let mesh = build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, order)).expect("mesh");
+        for (order, clamped) in
+            [(ElementOrder::Linear, false), (ElementOrder::Linear, true), (ElementOrder::Quadratic, false)]
+        {
+            let (mesh, mut problem) = fixture::rk4_preview(order);
+            if clamped {
+                problem.support = Support::Clamped;
+            }
             for state in [State::Intact, State::Incised] {
-                let mut dofs = DofMap::new(&mesh, &eye, state);
+                let mut dofs = DofMap::new(&mesh, &problem.support, state);
                 let graph = group_adjacency(&mesh, &dofs);
                 let group_order = order_groups(&graph, &dofs.group_size, &[], FillOrdering::Amd).expect("ordering");
                 dofs.renumber(&group_order);
@@ -582,8 +593,8 @@ mod tests {
                 simplicial::prefactorize_symbolic_cholesky(&mut etree, &mut counts, upper, MemStack::new(&mut mem));
                 let (ours_tree, ours_counts) =
                     elimination_tree(&pattern.group_graph, &dofs.group_offset, &dofs.group_size);
-                assert_eq!(ours_tree, etree, "{order:?} {boundary:?} {state:?}");
-                assert_eq!(ours_counts, counts, "{order:?} {boundary:?} {state:?}");
+                assert_eq!(ours_tree, etree, "{order:?} clamped {clamped} {state:?}");
+                assert_eq!(ours_counts, counts, "{order:?} clamped {clamped} {state:?}");
                 let faer_own = factorize_symbolic_cholesky(
                     upper,
                     Side::Upper,
@@ -598,7 +609,7 @@ mod tests {
                 let ours = SymbolicSystem::new(pattern, &dofs.group_offset, &dofs.group_size, FillOrdering::Amd)
                     .expect("ours");
                 let mine = &ours.cholesky;
-                assert_eq!(mine.supernode_begin(), theirs.supernode_begin(), "{order:?} {boundary:?} {state:?}");
+                assert_eq!(mine.supernode_begin(), theirs.supernode_begin(), "{order:?} clamped {clamped} {state:?}");
                 assert_eq!(mine.col_ptr_for_row_idx(), theirs.col_ptr_for_row_idx());
                 assert_eq!(mine.row_idx(), theirs.row_idx());
                 assert_eq!(mine.len_val(), theirs.len_val());

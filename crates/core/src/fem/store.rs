@@ -213,9 +213,8 @@ fn overwritable(mut spare: Vec<f64>, n: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cornea::Eye;
     use crate::mesh::wedge::ElementOrder;
-    use crate::mesh::{MeshOptions, Resolution, build};
+    use crate::model::fixture;
     use crate::plan::Preset;
 
     /// A store that takes over an earlier mesh's matrices equals one integrated from scratch, bit for bit,
@@ -224,7 +223,6 @@ mod tests {
     #[test]
     fn reused_element_matrices_are_those_integrated_afresh() {
         use crate::plan::{Depth, Incision};
-        let eye = Eye::default_eye();
         let mesh_for = |outer: f64| {
             let mut plan = Preset::Rk4.plan();
             plan.incisions.push(Incision::Radial {
@@ -235,7 +233,7 @@ mod tests {
                 axis_deg: 30.0,
                 depth: Depth::fraction(0.9),
             });
-            build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh")
+            fixture::preview_mesh(&plan, ElementOrder::Linear)
         };
         let (before, after) = (mesh_for(6.0), mesh_for(6.3));
         let d = crate::fem::material::Materials::uniform(crate::fem::material::LinearElastic::new(3.0, 0.45));

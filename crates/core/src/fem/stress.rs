@@ -6,8 +6,8 @@ use super::element;
 use super::error::FemError;
 use super::inflate::materials;
 use super::material::{self, Voigt};
+use super::problem::Problem;
 use super::store::ElementMatrices;
-use crate::cornea::Eye;
 use crate::mesh::Mesh;
 
 /// Maximum principal stress (MPa) at each element's centroid. With `integrated` (made for this mesh and
@@ -15,14 +15,14 @@ use crate::mesh::Mesh;
 /// recovery from its kinematics.
 pub fn max_principal_stress(
     mesh: &Mesh,
-    eye: &Eye,
+    problem: &Problem,
     u: &[[f64; 3]],
     integrated: Option<&ElementMatrices>,
 ) -> Result<Vec<f64>, FemError> {
-    if !eye.is_linear() {
-        return max_principal_cauchy(mesh, eye, u);
+    if !problem.is_linear() {
+        return max_principal_cauchy(mesh, problem, u);
     }
-    let materials = materials(eye)?;
+    let materials = materials(problem)?;
     let maps = integrated.and_then(|m| m.stress_maps(mesh.element_count(), &materials));
     let stresses: Option<Vec<f64>> = (0..mesh.element_count())
         .into_par_iter()
@@ -53,9 +53,9 @@ pub fn max_principal_stress(
 }
 
 /// The finite-strain models' maximum principal Cauchy stress (MPa) at each element's centroid.
-fn max_principal_cauchy(mesh: &Mesh, eye: &Eye, u: &[[f64; 3]]) -> Result<Vec<f64>, FemError> {
-    let laws = super::inflate::laws(eye)?;
-    let fibres = super::newton::element_fibres(mesh, &laws, eye.limbus_radius_mm());
+fn max_principal_cauchy(mesh: &Mesh, problem: &Problem, u: &[[f64; 3]]) -> Result<Vec<f64>, FemError> {
+    let laws = super::inflate::laws(problem)?;
+    let fibres = super::newton::element_fibres(mesh, &laws, problem.limbus_radius_mm());
     let default = super::hyperelastic::Fibres::default();
     (0..mesh.element_count())
         .into_par_iter()

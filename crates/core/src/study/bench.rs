@@ -5,6 +5,7 @@ use std::time::Instant;
 use crate::cornea::{Boundary, Eye};
 use crate::fem::{self, FillOrdering, State};
 use crate::mesh::{self, ElementOrder, MeshOptions, Resolution};
+use crate::model;
 use crate::plan::Preset;
 
 use super::{SimulationError, SimulationOptions, simulate};
@@ -103,8 +104,9 @@ fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String
     }
     let dense = median_min(times);
     let dense_flops = 2.0 * (size as f64).powi(3);
-    let mut dofs = fem::DofMap::new(mesh, eye, State::Incised);
-    let prepared = fem::prepare(mesh, eye, &mut dofs, FillOrdering::NestedDissection)?;
+    let problem = model::problem(eye)?;
+    let mut dofs = fem::DofMap::new(mesh, &problem.support, State::Incised);
+    let prepared = fem::prepare(mesh, &problem, &mut dofs, FillOrdering::NestedDissection)?;
     let (mut factor, mut solve) = (Vec::new(), Vec::new());
     for _ in 0..runs.max(1) {
         let timing = timed_single(&prepared, fem::Par::rayon(0))?;
@@ -160,8 +162,9 @@ fn factor_count(
     runs: usize,
 ) -> Result<(String, Timed), BenchError> {
     let m = mesh::build(eye, plan, options)?;
-    let mut dofs = fem::DofMap::new(&m, eye, State::Incised);
-    let prepared = fem::prepare(&m, eye, &mut dofs, FillOrdering::Auto)?;
+    let problem = model::problem(eye)?;
+    let mut dofs = fem::DofMap::new(&m, &problem.support, State::Incised);
+    let prepared = fem::prepare(&m, &problem, &mut dofs, FillOrdering::Auto)?;
     let mut times = Vec::new();
     for _ in 0..runs.max(1) {
         times.push(timed_single(&prepared, par)?.factor_s);
@@ -193,12 +196,13 @@ fn against_calculix(eye: &Eye) -> Result<Vec<(String, Timed)>, BenchError> {
     eye.material = Material::NeoHookean { young_mpa: 3.0, poisson: 0.45 };
     let plan = Preset::Rk4.plan();
     let mesh = mesh::build(&eye, &plan, &MeshOptions::new(Resolution::Preview, ElementOrder::Quadratic))?;
+    let problem = model::problem(&eye)?;
     let mut note = String::new();
     let ours = time_runs(1, || {
-        let mut dofs = fem::DofMap::new(&mesh, &eye, State::Incised);
+        let mut dofs = fem::DofMap::new(&mesh, &problem.support, State::Incised);
         let s = fem::inflate_finite_strain(
             &mesh,
-            &eye,
+            &problem,
             &mut dofs,
             FillOrdering::Auto,
             &fem::newton::NewtonOptions::default(),
@@ -210,7 +214,7 @@ fn against_calculix(eye: &Eye) -> Result<Vec<(String, Timed)>, BenchError> {
         note = format!("{:.1} iterations per step", s.report.iterations_per_step());
         Ok::<_, BenchError>(s.solution.unknowns)
     })?;
-    let deck = fem::inp::to_inp(&mesh, &eye, State::Incised, &plan.name)?;
+    let deck = fem::inp::to_inp(&mesh, &problem, State::Incised, &plan.name)?;
     let dir = std::env::temp_dir().join(format!("keratoplan-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| BenchError::Calculix(format!("{}: {e}", dir.display())))?;
     std::fs::write(dir.join("model.inp"), deck).map_err(|e| BenchError::Calculix(format!("{}: {e}", dir.display())))?;
@@ -302,11 +306,12 @@ pub fn run(
     }
     if standard {
         let m = mesh::build(&eye, &rk4, &opts)?;
+        let problem = model::problem(&eye)?;
         for ordering in [FillOrdering::NestedDissection, FillOrdering::Amd] {
             push(
                 &format!("inflate: RK4 incised, standard (quadratic), {ordering:?}"),
                 1,
-                time_runs(1, || fem::inflate(&m, &eye, State::Incised, ordering).map(|s| s.unknowns))?,
+                time_runs(1, || fem::inflate(&m, &problem, State::Incised, ordering).map(|s| s.unknowns))?,
             );
         }
         for row in factor_rates(&eye, &m, runs)? {

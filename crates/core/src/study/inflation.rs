@@ -11,6 +11,7 @@ use crate::cornea::{Anterior, Eye, Surface};
 use crate::fem::newton::{NewtonOptions, NewtonReport, Progress};
 use crate::fem::{self, DofMap, FemError, Par, State};
 use crate::mesh::{self, ElementOrder};
+use crate::model;
 use crate::optics::{DeformedSurface, power_from_curvature};
 use crate::plan::Plan;
 
@@ -72,19 +73,21 @@ pub fn inflation_curve(
     let measured = mesh::build(eye, &Plan::empty("intact"), &options.mesh)?;
     // A stress-free eye inflates from the shape recovered at its own IOP; its offsets from the measured
     // nodes are added back to measure the surface.
-    let (nodes, _) = fem::reference::reference_nodes(&measured, eye, options.ordering, cancel).map_err(fem_err)?;
+    let problem = model::problem(eye).map_err(SimulationError::Model)?;
+    let (nodes, _) = fem::reference::reference_nodes(&measured, &problem, options.ordering, cancel).map_err(fem_err)?;
     let offsets: Vec<[f64; 3]> =
         nodes.iter().zip(&measured.nodes).map(|(r, m)| [r[0] - m[0], r[1] - m[1], r[2] - m[2]]).collect();
     let mesh = mesh::Mesh { nodes, ..measured };
     let mut eye = eye.clone();
     eye.iop_mmhg = to_mmhg;
-    let mut dofs = DofMap::new(&mesh, &eye, State::Intact);
+    let problem = model::problem(&eye).map_err(SimulationError::Model)?;
+    let mut dofs = DofMap::new(&mesh, &problem.support, State::Intact);
     let stations: Vec<f64> = (1..=steps).map(|k| k as f64 / steps as f64).collect();
     // Each station is a load step of its own at least, so the curve's points are converged states.
     let newton = NewtonOptions { first_increment: 1.0 / steps as f64, ..NewtonOptions::default() };
     let solved = fem::inflate_finite_strain(
         &mesh,
-        &eye,
+        &problem,
         &mut dofs,
         options.ordering,
         &newton,

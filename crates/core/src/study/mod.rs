@@ -28,6 +28,9 @@ use crate::plan::Plan;
 pub enum SimulationError {
     #[error(transparent)]
     Mesh(#[from] MeshError),
+    /// The eye cannot be made a model (`crate::model`): a bad pressure, shell or law.
+    #[error("model: {0}")]
+    Model(FemError),
     #[error("{state:?} model: {source}")]
     Fem { state: State, source: FemError },
     #[error("cancelled")]

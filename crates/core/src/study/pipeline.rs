@@ -1,5 +1,5 @@
-//! The simulate pipeline as named stages over one context: mesh -> reference -> solve (intact and incised)
-//! -> optics -> outcome. Each stage takes the previous one's output and gives its own; the context carries
+//! The simulate pipeline as named stages over one context: mesh -> model -> reference -> solve (intact and
+//! incised) -> optics -> outcome. Each stage takes the previous one's output and gives its own; the context carries
 //! what every stage shares (the options, the cancel flag, where Newton's progress goes).
 
 use std::sync::Arc;
@@ -12,8 +12,9 @@ use super::{
 };
 use crate::cornea::{Anterior, Eye, Surface};
 use crate::fem::newton::NewtonOptions;
-use crate::fem::{self, DofMap, ElementMatrices, FemError, Par, Solution, State};
+use crate::fem::{self, DofMap, ElementMatrices, FemError, Par, Problem, Solution, State};
 use crate::mesh::{self, ElementOrder, Mesh};
+use crate::model;
 use crate::optics::{
     Astigmatism, DeformedSurface, Keratometry, Map, PolarGrid, SimK, alpins, axial_power_maps_together, keratometry,
     power_from_curvature, sim_k_together,
@@ -121,13 +122,14 @@ pub fn run(
 ) -> Result<Outcome, SimulationError> {
     let t0 = Instant::now();
     let mesh = mesh::build(eye, plan, &ctx.options.mesh)?;
+    let problem = model::problem(eye).map_err(SimulationError::Model)?;
     ctx.check()?;
     let t1 = Instant::now();
-    let referenced = reference(ctx, eye, mesh)?;
-    let solved = solve(ctx, eye, &referenced.mesh, referenced.intact, reuse)?;
+    let referenced = reference(ctx, &problem, mesh)?;
+    let solved = solve(ctx, &problem, &referenced.mesh, referenced.intact, reuse)?;
     ctx.check()?;
     let t2 = Instant::now();
-    let measured = optics(ctx, eye, plan, &referenced.mesh, &referenced.offsets, &solved)?;
+    let measured = optics(ctx, &problem, eye, plan, &referenced.mesh, &referenced.offsets, &solved)?;
     if let Some(mut integrated) = solved.integrated {
         if let Some(older) = reuse.take() {
             integrated.recycle(older);
@@ -140,9 +142,9 @@ pub fn run(
 
 /// The reference stage: the stress-free shape where the eye asks for it (`fem::reference::recover`), else
 /// the measured mesh itself.
-fn reference(ctx: &Context, eye: &Eye, mesh: Mesh) -> Result<Referenced, SimulationError> {
+fn reference(ctx: &Context, problem: &Problem, mesh: Mesh) -> Result<Referenced, SimulationError> {
     let fem::reference::Recovered { nodes, report, intact } =
-        fem::reference::recover(&mesh, eye, ctx.options.ordering, ctx.cancel, &|k, p| {
+        fem::reference::recover(&mesh, problem, ctx.options.ordering, ctx.cancel, &|k, p| {
             ctx.report(State::Intact, Some(k), p)
         })
         .map_err(fem_err(State::Intact))?;
@@ -155,27 +157,29 @@ fn reference(ctx: &Context, eye: &Eye, mesh: Mesh) -> Result<Referenced, Simulat
 /// the reference stage solved already; then only the incised one is solved, on all cores.
 fn solve(
     ctx: &Context,
-    eye: &Eye,
+    problem: &Problem,
     mesh: &Mesh,
     recovered: Option<Solution>,
     reuse: &mut Option<ElementMatrices>,
 ) -> Result<Solved, SimulationError> {
-    let (mut intact_dofs, mut incised_dofs) =
-        rayon::join(|| DofMap::new(mesh, eye, State::Intact), || DofMap::new(mesh, eye, State::Incised));
+    let (mut intact_dofs, mut incised_dofs) = rayon::join(
+        || DofMap::new(mesh, &problem.support, State::Intact),
+        || DofMap::new(mesh, &problem.support, State::Incised),
+    );
     let side_by_side = 3 * mesh.nodes.len() <= SIDE_BY_SIDE_MAX_UNKNOWNS;
-    if !eye.is_linear() {
-        return solve_finite_strain(ctx, eye, mesh, recovered, [&mut intact_dofs, &mut incised_dofs], side_by_side);
+    if !problem.is_linear() {
+        return solve_finite_strain(ctx, problem, mesh, recovered, [&mut intact_dofs, &mut incised_dofs], side_by_side);
     }
     if side_by_side {
-        return solve_linear_side_by_side(ctx, eye, mesh, recovered, [&mut intact_dofs, &mut incised_dofs], reuse);
+        return solve_linear_side_by_side(ctx, problem, mesh, recovered, [&mut intact_dofs, &mut incised_dofs], reuse);
     }
-    solve_linear_in_turn(ctx, eye, mesh, recovered, [&mut intact_dofs, &mut incised_dofs])
+    solve_linear_in_turn(ctx, problem, mesh, recovered, [&mut intact_dofs, &mut incised_dofs])
 }
 
 /// Newton's method on each model, side by side where both fit.
 fn solve_finite_strain(
     ctx: &Context,
-    eye: &Eye,
+    problem: &Problem,
     mesh: &Mesh,
     recovered: Option<Solution>,
     [intact_dofs, incised_dofs]: [&mut DofMap; 2],
@@ -184,7 +188,7 @@ fn solve_finite_strain(
     let newton = NewtonOptions::default();
     let run = |dofs: &mut DofMap, state: State, par: Par| {
         let report = |p| ctx.report(state, None, p);
-        fem::inflate_finite_strain(mesh, eye, dofs, ctx.options.ordering, &newton, &[1.0], par, ctx.cancel, &report)
+        fem::inflate_finite_strain(mesh, problem, dofs, ctx.options.ordering, &newton, &[1.0], par, ctx.cancel, &report)
             .map(|s| s.solution)
             .map_err(fem_err(state))
     };
@@ -204,7 +208,7 @@ fn solve_finite_strain(
 /// element is integrated once for both, where the matrices are small enough to hold.
 fn solve_linear_side_by_side(
     ctx: &Context,
-    eye: &Eye,
+    problem: &Problem,
     mesh: &Mesh,
     recovered: Option<Solution>,
     [intact_dofs, incised_dofs]: [&mut DofMap; 2],
@@ -212,7 +216,7 @@ fn solve_linear_side_by_side(
 ) -> Result<Solved, SimulationError> {
     let t = Instant::now();
     let integrated = if ElementMatrices::bytes(mesh) <= SHARED_ELEMENT_MATRICES_MAX_BYTES {
-        let materials = fem::materials(eye).map_err(fem_err(State::Intact))?;
+        let materials = fem::materials(problem).map_err(fem_err(State::Intact))?;
         Some(ElementMatrices::new_reusing(mesh, &materials, reuse.as_mut()).map_err(fem_err(State::Intact))?)
     } else {
         None
@@ -220,7 +224,7 @@ fn solve_linear_side_by_side(
     let integrate_s = t.elapsed().as_secs_f64();
     ctx.check()?;
     let pipeline = |dofs: &mut DofMap, state: State, par: Par| {
-        let p = fem::prepare_one(mesh, eye, dofs, ctx.options.ordering, integrated.as_ref(), ctx.cancel)
+        let p = fem::prepare_one(mesh, problem, dofs, ctx.options.ordering, integrated.as_ref(), ctx.cancel)
             .map_err(fem_err(state))?;
         ctx.check()?;
         p.factor_and_solve(dofs, par, ctx.cancel).map_err(fem_err(state)).map(|mut s| {
@@ -243,13 +247,13 @@ fn solve_linear_side_by_side(
 /// factored one after the other, each on all cores.
 fn solve_linear_in_turn(
     ctx: &Context,
-    eye: &Eye,
+    problem: &Problem,
     mesh: &Mesh,
     recovered: Option<Solution>,
     [intact_dofs, incised_dofs]: [&mut DofMap; 2],
 ) -> Result<Solved, SimulationError> {
     if let Some(intact) = recovered {
-        let p = fem::prepare_one(mesh, eye, incised_dofs, ctx.options.ordering, None, ctx.cancel)
+        let p = fem::prepare_one(mesh, problem, incised_dofs, ctx.options.ordering, None, ctx.cancel)
             .map_err(fem_err(State::Incised))?;
         ctx.check()?;
         let incised = p.factor_and_solve(incised_dofs, Par::rayon(0), ctx.cancel).map_err(fem_err(State::Incised))?;
@@ -257,7 +261,7 @@ fn solve_linear_in_turn(
     }
     let mut prepared = fem::prepare_many(
         mesh,
-        eye,
+        problem,
         &mut [&mut *intact_dofs, &mut *incised_dofs],
         ctx.options.ordering,
         None,
@@ -282,6 +286,7 @@ fn solve_linear_in_turn(
 /// central power), beside the incised model's stresses.
 fn optics(
     ctx: &Context,
+    problem: &Problem,
     eye: &Eye,
     plan: &Plan,
     mesh: &Mesh,
@@ -350,7 +355,7 @@ fn optics(
         (measured, AnteriorSurfaces { intact: before, incised: after })
     };
     let (((before, after, tilt), surfaces), stress) = rayon::join(measure, || {
-        fem::max_principal_stress(mesh, eye, &solved.incised.displacements, solved.integrated.as_ref())
+        fem::max_principal_stress(mesh, problem, &solved.incised.displacements, solved.integrated.as_ref())
     });
     let stress = stress.map_err(fem_err(State::Incised))?;
     Ok(Measured { before, after, tilt, stress, fit_radius_mm, anterior_nodes, surfaces })

@@ -44,3 +44,8 @@ pub fn sample_radii(step: f64, outer: f64) -> Vec<f64> {
     let n = (outer / step).ceil() as usize;
     (0..=n).map(|i| i as f64 * step).collect()
 }
+
+/// The problem fem solves for `eye` (the model stage).
+pub fn model(eye: &keratoplan_core::cornea::Eye) -> keratoplan_core::fem::Problem {
+    keratoplan_core::model::problem(eye).expect("the eye is a valid model")
+}

@@ -1,5 +1,6 @@
-//! The tissue laws a region of the eye can have, with their parameters as the patient file names them: read
-//! by the patient file and the planner, solved by `fem`.
+//! The tissue's constitutive description: the laws a region of the eye can have, with their parameters as
+//! the patient file names them, and the configuration they are measured from. Read by the patient file and
+//! the planner (`cornea`), solved by `fem`; neither of those is imported here.
 
 /// The values the model accepts, wherever they are entered (patient file, planner panel): Young's modulus
 /// (MPa) and Poisson's ratio (the elements are tested free of locking up to 0.49; patient files have always
@@ -212,5 +213,25 @@ impl Material {
     pub fn describe(&self) -> String {
         let params: Vec<String> = self.parameters().iter().map(|(n, v)| format!("{n} {v}")).collect();
         format!("{} {}", self.model_name(), params.join(" "))
+    }
+}
+
+/// Which geometry is the model's reference: the measured cornea itself (already loaded by the IOP, the
+/// seed's approach) or the stress-free shape recovered so that the intact model, inflated, meets the
+/// measured one.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Reference {
+    #[default]
+    AsMeasured,
+    StressFree,
+}
+
+impl Reference {
+    pub fn name(self) -> &'static str {
+        match self {
+            Reference::AsMeasured => "as-measured",
+            Reference::StressFree => "stress-free",
+        }
     }
 }
