@@ -316,3 +316,48 @@ fn a_patient_is_a_file_or_a_schematic_eye_by_name() {
     assert!(!out.status.success() && err.contains("broken.json:1: field `iop_mmhg`"), "{err}");
     assert!(!err.contains("schematic eye"), "{err}");
 }
+
+/// `validate` on the patient's model writes its table, JSON, picture and page; a malformed literature file is
+/// refused naming the case and the field, and an unknown model names the valid ones.
+#[test]
+fn validate_writes_the_table_and_refuses_a_malformed_file_by_case_and_field() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let (json_path, png, html) = (dir.path().join("v.json"), dir.path().join("v.png"), dir.path().join("v.html"));
+    let out = keratoplan(&[
+        "validate",
+        "--models",
+        "patient",
+        "--json",
+        json_path.to_str().expect("utf-8"),
+        "--png",
+        png.to_str().expect("utf-8"),
+        "--html",
+        html.to_str().expect("utf-8"),
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        text.contains("salz-1985-rk8") && text.contains("-9.06") && text.contains("compared by trend only"),
+        "{text}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json_path).expect("json")).expect("valid");
+    assert_eq!(v["rows"].as_array().expect("rows").len(), 9);
+    let salz = &v["rows"][0];
+    assert_eq!((salz["published"].as_f64(), salz["kind"].as_str()), (Some(-9.06), Some("cadaver-immediate")));
+    assert!(salz["predictions"][0]["value"].as_f64().expect("a value") < 0.0, "RK 8 flattens");
+    let img = image::open(&png).expect("a PNG");
+    assert!(img.width() >= 1000 && img.height() >= 700);
+    let page = std::fs::read_to_string(&html).expect("page");
+    assert!(page.contains("data:image/png;base64,") && page.contains("lri-paralimbal-series"));
+
+    let text = std::fs::read_to_string("assets/validation/literature.json").expect("the shipped file");
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, text.replacen("\"value\": -6.44", "\"value\": \"-6.44\"", 1)).expect("written");
+    let out = keratoplan(&["validate", "--data", bad.to_str().expect("utf-8")]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("salz-1985-rk8.points[1].value"), "{err}");
+    let out = keratoplan(&["validate", "--models", "patient,demiray-ish"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("demiray-ish") && err.contains("hgo"), "{err}");
+}

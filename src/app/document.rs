@@ -141,6 +141,8 @@ pub struct EyeSettings {
     pub sclera: ScleraShell,
     /// The geometry the models inflate from.
     pub reference: Reference,
+    /// The patient's age (years); None: the calibration's reference age.
+    pub age_years: Option<f64>,
 }
 
 /// `EyeSettings` as autosaves hold them: earlier ones have the linear material's `young_mpa` and `poisson`
@@ -159,6 +161,8 @@ struct EyeSettingsFile {
     sclera: ScleraShell,
     #[serde(default)]
     reference: Reference,
+    #[serde(default)]
+    age_years: Option<f64>,
 }
 
 impl From<EyeSettingsFile> for EyeSettings {
@@ -180,6 +184,7 @@ impl From<EyeSettingsFile> for EyeSettings {
             boundary: f.boundary,
             sclera: f.sclera,
             reference: f.reference,
+            age_years: f.age_years,
         }
     }
 }
@@ -197,6 +202,7 @@ impl Default for EyeSettings {
             boundary: eye.boundary,
             sclera: eye.sclera,
             reference: eye.reference,
+            age_years: eye.age_years,
         }
     }
 }

@@ -10,6 +10,7 @@ use keratoplan_core::cornea::{
 use keratoplan_core::mesh::Resolution;
 use keratoplan_core::optics::at_axis;
 use keratoplan_core::plan::{Depth, Incision, Preset};
+use keratoplan_core::tissue::{AGE_RANGE_YEARS, REFERENCE_AGE_YEARS};
 
 use super::state::{PlanId, Planner};
 use super::viewport::incision_label;
@@ -78,6 +79,28 @@ pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Ve
         material_rows(ui, "Material", "", &mut s.material);
         let label = ui.label("IOP (mmHg)");
         number_field(ui, &mut s.iop_mmhg, IOP_MMHG_RANGE.0..=IOP_MMHG_RANGE.1, 0.1, 1, "").labelled_by(label.id);
+        ui.end_row();
+        let label = ui.label("Age (years)");
+        ui.horizontal(|ui| {
+            let mut given = s.age_years.is_some();
+            ui.checkbox(&mut given, "")
+                .on_hover_text(format!(
+                    "the cornea stiffens with age (Knox Cartwright et al.); without an age the model takes the \
+                     calibration's reference age, {REFERENCE_AGE_YEARS} years"
+                ))
+                .labelled_by(label.id);
+            match (given, s.age_years) {
+                (true, Some(mut age)) => {
+                    number_field(ui, &mut age, AGE_RANGE_YEARS.0..=AGE_RANGE_YEARS.1, 1.0, 0, "").labelled_by(label.id);
+                    s.age_years = Some(age);
+                }
+                (true, None) => s.age_years = Some(REFERENCE_AGE_YEARS),
+                (false, _) => {
+                    s.age_years = None;
+                    ui.label(format!("reference age, {REFERENCE_AGE_YEARS}"));
+                }
+            }
+        });
         ui.end_row();
         ui.label("Limbus");
         ui.horizontal(|ui| {
@@ -190,13 +213,14 @@ pub fn eye_line(ui: &mut egui::Ui, planner: &Planner) {
     let boundary = s.boundary.name();
     let text = format!(
         // The values as given (a patient file's 0.495 is not rounded to 0.50).
-        "Eye: {}, {}, IOP {} mmHg, limbus {boundary}",
+        "Eye: {}, {}, IOP {} mmHg, limbus {boundary}{}",
         planner.eye.name,
         match s.material {
             Material::Linear { young_mpa, poisson } => format!("E {young_mpa} MPa, nu {poisson}"),
             m => m.describe(),
         },
-        s.iop_mmhg
+        s.iop_mmhg,
+        s.age_years.map(|a| format!(", age {a}")).unwrap_or_default()
     );
     ui.add(egui::Label::new(RichText::new(text).small()).truncate());
 }

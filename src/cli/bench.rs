@@ -17,6 +17,9 @@ pub struct BenchArgs {
     /// Also time the finite-strain solve against CalculiX's on the same deck (ccx on PATH; minutes).
     #[arg(long)]
     calculix: bool,
+    /// Also time the whole preview validation table on both default models (about a minute).
+    #[arg(long)]
+    validate: bool,
 }
 
 fn print_row(r: &BenchRow) {
@@ -26,7 +29,7 @@ fn print_row(r: &BenchRow) {
 
 pub fn run(args: BenchArgs) -> Result<()> {
     println!("{:<72} {:>9} {:>5} {:>10} {:>10} {:>10}", "case", "unknowns", "runs", "median s", "min s", "peak MiB");
-    keratoplan_core::study::bench::run(args.runs, args.standard, args.calculix, print_row)
+    keratoplan_core::study::bench::run(args.runs, args.standard, args.calculix, args.validate, print_row)
         .map_err(anyhow::Error::msg)?;
     if args.standard {
         for r in keratoplan_render::bench::run(args.runs).map_err(anyhow::Error::msg)? {

@@ -27,7 +27,8 @@ pub struct InflateArgs {
     steps: usize,
     #[arg(long, value_enum, default_value_t = MeshArg::Preview)]
     mesh: MeshArg,
-    /// The curve as CSV (pressure_mmhg, apex_rise_um, central_power_d, tangent_mmhg_per_um).
+    /// The curve as CSV (pressure_mmhg, apex_rise_um, central_power_d, tangent_mmhg_per_um,
+    /// tangent_modulus_mpa: the modulus an inflation experiment reads from the slope).
     #[arg(long)]
     csv: Option<PathBuf>,
     /// Pressure against apex rise as a PNG.
@@ -55,6 +56,11 @@ pub fn run(args: InflateArgs) -> Result<()> {
         curve.newton.iterations_per_step(),
         curve.newton.factorisations,
         curve.newton.seconds
+    );
+    let shell = curve.apparent_modulus;
+    println!(
+        "# tangent_modulus_mpa = (dP/dw) R^2 (1 - nu) / (2 t), the thin shell of the experiments: R {:.3} mm, t {:.3} mm, nu {}",
+        shell.radius_mm, shell.thickness_mm, shell.poisson
     );
     if let Some(path) = &args.csv {
         std::fs::write(path, &csv).with_context(|| format!("writing {}", path.display()))?;

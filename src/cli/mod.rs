@@ -2,6 +2,7 @@
 //! subcommand keratoplan opens the desktop planner on the built-in default eye and plan.
 
 mod bench;
+mod calibrate;
 mod export;
 mod export_topography;
 mod fit;
@@ -20,6 +21,7 @@ mod simulate;
 mod study;
 mod sweep;
 mod topo;
+mod validate;
 mod values;
 
 use anyhow::Result;
@@ -43,6 +45,7 @@ enum Command {
     Mesh(mesh::MeshArgs),
     Simulate(simulate::SimulateArgs),
     Inflate(inflate::InflateArgs),
+    Calibrate(calibrate::CalibrateArgs),
     Export(export::ExportArgs),
     Render(render::RenderArgs),
     Bench(bench::BenchArgs),
@@ -52,6 +55,7 @@ enum Command {
     Fit(fit::FitArgs),
     Study(study::StudyArgs),
     Report(report::ReportArgs),
+    Validate(validate::ValidateArgs),
 }
 
 /// Parses the command line and runs what it asks for.
@@ -69,6 +73,7 @@ pub fn run() -> Result<()> {
         Some(Command::Mesh(args)) => mesh::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Inflate(args)) => inflate::run(args),
+        Some(Command::Calibrate(args)) => calibrate::run(args),
         Some(Command::Export(args)) => export::run(args),
         Some(Command::Render(args)) => render::run(args),
         Some(Command::Bench(args)) => bench::run(args),
@@ -78,6 +83,7 @@ pub fn run() -> Result<()> {
         Some(Command::Fit(args)) => fit::run(args),
         Some(Command::Study(args)) => study::run(args),
         Some(Command::Report(args)) => report::run(args),
+        Some(Command::Validate(args)) => validate::run(args),
     }
 }
 

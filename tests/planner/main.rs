@@ -795,18 +795,28 @@ fn a_patient_file_is_read_once_so_moving_it_away_does_not_block_an_iop_change() 
     assert_eq!(p.eye.material, keratoplan_core::cornea::Material::Linear { young_mpa: 3.0, poisson: 0.45 });
 }
 
-#[test]
-fn a_restored_session_keeps_its_edited_iop_over_its_patient_file_s() {
-    // Restoring took the patient file's material and IOP, so an IOP the user had typed was lost.
-    let dir = tempfile::tempdir().expect("temporary directory");
+/// A planner autosaving into `dir`, on the patient file `json` written there (read to the end).
+fn autosaving_planner_on(
+    dir: &tempfile::TempDir,
+    json: &str,
+) -> (keratoplan::app::state::Planner, keratoplan::app::document::Autosave) {
     let path = dir.path().join("patient.json");
-    std::fs::write(&path, r#"{"version": 1, "name": "restored-patient", "iop_mmhg": 15}"#).expect("written");
+    std::fs::write(&path, json).expect("written");
     let autosave = keratoplan::app::document::Autosave { path: dir.path().join("autosave.json") };
     let mut first = planner(Some(autosave.clone()));
     let mut s = first.settings.clone();
     s.patient_file = Some(path);
     assert!(first.set_eye(s));
     read_eye(&mut first);
+    (first, autosave)
+}
+
+#[test]
+fn a_restored_session_keeps_its_edited_iop_over_its_patient_file_s() {
+    // Restoring took the patient file's material and IOP, so an IOP the user had typed was lost.
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let (mut first, autosave) =
+        autosaving_planner_on(&dir, r#"{"version": 1, "name": "restored-patient", "iop_mmhg": 15}"#);
     let mut s = first.settings.clone();
     s.iop_mmhg = 30.0;
     assert!(s.material.set("young_mpa", 1.5));
@@ -1056,7 +1066,7 @@ fn the_limbus_choice_includes_the_sclera_and_a_patient_file_s_shell_is_kept() {
     assert_eq!(e(h.state().planner.eye.sclera.material), 30.0);
     // Each shell region takes any model: a fibred limbus is kept, solved at finite strain and said so.
     h.get_by_label("Limbus material");
-    settings.sclera.limbus_material = Material::default_for("hgo").expect("a model");
+    settings.sclera.limbus_material = Material::published_hgo();
     assert!(h.state_mut().planner.set_eye(settings.clone()));
     settle(&mut h, "a fibred limbus");
     let outcome = h.state().planner.active_slot().outcome().expect("solved");
@@ -1077,7 +1087,10 @@ fn the_limbus_choice_includes_the_sclera_and_a_patient_file_s_shell_is_kept() {
 fn a_finite_strain_material_and_the_stress_free_reference_are_kept_shown_and_solved() {
     use keratoplan_core::cornea::{Material, Reference};
     let (_dir, mut h) = planner_on_patient(
-        r#"{"version": 1, "name": "fibres", "material": {"model": "hgo", "kappa": 0.1}, "reference": "stress-free"}"#,
+        // The published HGO set (`Material::published_hgo`) with dispersion: the calibrated default is softer and
+        // slower to solve, and this test is about keeping and showing the law, not its constants.
+        r#"{"version": 1, "name": "fibres", "material": {"model": "hgo", "c10_mpa": 0.08, "k1_mpa": 0.055, "k2": 750,
+            "kappa": 0.1, "bulk_mpa": 5.5}, "reference": "stress-free"}"#,
         "the HGO patient",
     );
     let app = h.state();
@@ -1107,8 +1120,29 @@ fn a_finite_strain_material_and_the_stress_free_reference_are_kept_shown_and_sol
     assert!(h.state_mut().planner.set_eye(settings));
     settle(&mut h, "neo-Hookean");
     let app = h.state();
-    assert_eq!(app.planner.eye.material, Material::NeoHookean { young_mpa: 3.0, poisson: 0.45 });
+    assert_eq!(app.planner.eye.material, Material::default_for("neo-hookean").expect("model"));
     let outcome = app.planner.active_slot().outcome().expect("solved");
     assert_eq!(outcome.computed_from.reference, Reference::AsMeasured);
     assert!(matches!(outcome.computed_from.material, Material::NeoHookean { .. }));
+}
+
+#[test]
+fn the_patient_s_age_is_read_shown_solved_and_restored() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let (mut first, autosave) = autosaving_planner_on(&dir, r#"{"version": 1, "name": "aged", "age_years": 70}"#);
+    assert_eq!((first.settings.age_years, first.eye.age_years), (Some(70.0), Some(70.0)), "the file's age is taken");
+    // An age out of range is refused by name and the eye stays.
+    let mut s = first.settings.clone();
+    s.age_years = Some(5.0);
+    assert!(!first.set_eye(s));
+    assert!(first.messages.iter().any(|m| m.text.contains("Age = 5 years")), "{:?}", first.messages);
+    assert_eq!(first.eye.age_years, Some(70.0));
+    let mut s = first.settings.clone();
+    s.age_years = Some(80.0);
+    assert!(first.set_eye(s));
+    drop(first);
+    let mut second = planner(Some(autosave));
+    second.restore_recovered();
+    read_eye(&mut second);
+    assert_eq!((second.settings.age_years, second.eye.age_years), (Some(80.0), Some(80.0)), "{:?}", second.messages);
 }

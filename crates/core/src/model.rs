@@ -7,7 +7,7 @@ use std::sync::Arc;
 use crate::cornea::{Boundary, Eye, ShellRegion, Surface};
 use crate::fem::{FemError, Problem, RegionLaw, Rim, Support, WallNormals};
 
-/// The problem of `eye`: its cornea's law, its support (the hinge about its own limbal rim, the clamp, or
+/// The problem of `eye`: its cornea's law at its age (`Material::at_age`), its support (the hinge about its own limbal rim, the clamp, or
 /// the scleral shell with the shell's laws, checked with the shell), its IOP and its reference.
 pub fn problem(eye: &Eye) -> Result<Problem, FemError> {
     let support = match eye.boundary {
@@ -28,7 +28,8 @@ pub fn problem(eye: &Eye) -> Result<Problem, FemError> {
             }
         }
     };
-    let cornea = RegionLaw { material: eye.material, field: "material" };
+    // The patient file's constants are the reference age's; the model solves them at the patient's age.
+    let cornea = RegionLaw { material: eye.aged_material(), field: "material" };
     Problem::new(cornea, support, eye.iop_mmhg, eye.limbus_radius_mm(), eye.reference)
 }
 

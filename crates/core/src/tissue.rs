@@ -27,6 +27,20 @@ pub fn material_range(name: &str) -> (f64, f64) {
     }
 }
 
+/// The age the calibrated laws are for (years), where Knox Cartwright et al.'s line gives 0.348 MPa at
+/// 15 mmHg, which Orssengo & Pye's 0.0229 MPa per mmHg gives at 15.2 mmHg: the two sources agree there.
+/// A patient without an age is taken to be this age.
+pub const REFERENCE_AGE_YEARS: f64 = 45.0;
+
+/// The ages a patient may have (years): Knox Cartwright et al.'s donors were 24-102.
+pub const AGE_RANGE_YEARS: (f64, f64) = (10.0, 100.0);
+
+/// Knox Cartwright et al.'s incremental modulus at 15 mmHg (MPa): 0.27 MPa at 20 years to 0.52 at 100,
+/// linear in age.
+pub fn knox_cartwright_mpa(age_years: f64) -> f64 {
+    0.27 + (0.52 - 0.27) * (age_years - 20.0) / 80.0
+}
+
 /// Constitutive model of the stroma: linear elasticity (small strains, the seed's model) or one of the
 /// finite-strain hyperelastic laws of `fem::hyperelastic` (solved by Newton's method, `fem::newton`).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -70,24 +84,72 @@ pub enum Material {
 }
 
 impl Material {
-    /// The defaults of each model (the patient file's absent fields), None for an unknown name. Every
-    /// model's small-strain shear and bulk moduli are the linear default's (E 3 MPa, nu 0.45: mu 1.034,
-    /// K 10 MPa), so switching the model changes only how the tissue stiffens, except HGO, whose constants
-    /// are the published set of `docs/model.md`. The stiffening constants (exponential k1, Demiray gamma)
-    /// are not fitted to a measured curve yet (`docs/model.md`).
+    /// The defaults of each model (the patient file's absent fields), None for an unknown name. Linear is
+    /// the seed's effective cornea (E 3 MPa, nu 0.45). Every finite-strain law is calibrated to inflation
+    /// data at `REFERENCE_AGE_YEARS` (`study::calibrate`, `keratoplan calibrate --model M`, docs/model.md):
+    /// the default eye's intact stress-free inflation reads the target tangent modulus (proportional to
+    /// the IOP at Knox Cartwright's 0.348 MPa at 15 mmHg) within 4.5 % over 8-40 mmHg (Demiray) and 15 %
+    /// (exponential, whose tangent grows faster than the pressure); HGO's fibre field leaves it 14 % stiff
+    /// at 15 mmHg and 15 % soft at 30, and the laws that do not stiffen match it at 15 mmHg and give half
+    /// of it at 30. Each bulk modulus keeps
+    /// Poisson's ratio at 0.49 at small strain. The constants are the fits' rounded to three figures.
     pub fn default_for(model: &str) -> Option<Material> {
-        let (e, nu) = (3.0, 0.45);
-        let mu = e / (2.0 * (1.0 + nu));
-        let bulk = e / (3.0 * (1.0 - 2.0 * nu));
         Some(match model {
-            "linear" => Material::Linear { young_mpa: e, poisson: nu },
-            "neo-hookean" => Material::NeoHookean { young_mpa: e, poisson: nu },
-            "mooney-rivlin" => Material::MooneyRivlin { c10_mpa: 0.4 * mu, c01_mpa: 0.1 * mu, bulk_mpa: bulk },
-            "exponential" => Material::Exponential { g_mpa: mu / 2.2, k1: 1000.0, k2: 0.1, bulk_mpa: bulk },
-            "demiray" => Material::Demiray { mu_mpa: mu, gamma: 20.0, bulk_mpa: bulk },
-            "hgo" => Material::Hgo { c10_mpa: 0.08, k1_mpa: 0.055, k2: 750.0, kappa: 0.0, bulk_mpa: 5.5 },
+            "linear" => Material::Linear { young_mpa: 3.0, poisson: 0.45 },
+            "neo-hookean" => Material::NeoHookean { young_mpa: 0.409, poisson: 0.49 },
+            "mooney-rivlin" => Material::MooneyRivlin { c10_mpa: 0.0546, c01_mpa: 0.0137, bulk_mpa: 6.78 },
+            "exponential" => Material::Exponential { g_mpa: 0.0392, k1: 3820.0, k2: 0.1, bulk_mpa: 4.28 },
+            "demiray" => Material::Demiray { mu_mpa: 0.0326, gamma: 76.0, bulk_mpa: 1.62 },
+            "hgo" => Material::Hgo { c10_mpa: 0.0437, k1_mpa: 0.0300, k2: 915.0, kappa: 0.0, bulk_mpa: 4.34 },
             _ => return None,
         })
+    }
+
+    /// This law at `age_years`, the law being that of `REFERENCE_AGE_YEARS`: the tangent modulus at every
+    /// stress multiplied by k = `knox_cartwright_mpa(age) / knox_cartwright_mpa(REFERENCE_AGE_YEARS)`.
+    ///
+    /// Knox Cartwright's modulus at 15 mmHg grows linearly with age, and where the tangent modulus is
+    /// proportional to the pressure (Orssengo & Pye) scaling a law's stresses cannot change it: a law whose
+    /// stresses are all k times larger reaches the same strain at k times the pressure, so its tangent at
+    /// a given pressure stays. What changes it is compressing the strain axis: W_a(E) = W(k E) / k^2,
+    /// whose tangent at every stress is k times larger while its small-strain moduli stay. For the
+    /// invariants' exponential laws, whose exponents are quadratic in the strain at corneal strains, that
+    /// is the stiffening constant times k^2 (the exponential law's k1 times k^4, its exponent quartic);
+    /// the laws that do not stiffen scale their moduli by k instead (`docs/model.md`).
+    pub fn at_age(self, age_years: f64) -> Material {
+        let k = knox_cartwright_mpa(age_years) / knox_cartwright_mpa(REFERENCE_AGE_YEARS);
+        match self {
+            Material::Linear { young_mpa, poisson } => Material::Linear { young_mpa: young_mpa * k, poisson },
+            Material::NeoHookean { young_mpa, poisson } => Material::NeoHookean { young_mpa: young_mpa * k, poisson },
+            Material::MooneyRivlin { c10_mpa, c01_mpa, bulk_mpa } => {
+                Material::MooneyRivlin { c10_mpa: c10_mpa * k, c01_mpa: c01_mpa * k, bulk_mpa: bulk_mpa * k }
+            }
+            Material::Exponential { g_mpa, k1, k2, bulk_mpa } => {
+                Material::Exponential { g_mpa, k1: k1 * k.powi(4), k2, bulk_mpa }
+            }
+            Material::Demiray { mu_mpa, gamma, bulk_mpa } => {
+                Material::Demiray { mu_mpa, gamma: gamma * k * k, bulk_mpa }
+            }
+            Material::Hgo { c10_mpa, k1_mpa, k2, kappa, bulk_mpa } => {
+                Material::Hgo { c10_mpa, k1_mpa, k2: k2 * k * k, kappa, bulk_mpa }
+            }
+        }
+    }
+
+    /// The HGO set a FEniCSx model attributes to Pandolfi and Manganiello 2006 (C10 0.08, k1 0.055 MPa, k2
+    /// 750, D 0.3636), the HGO default before the calibration; kept for the cross-checks with CalculiX and
+    /// for a fibred limbus.
+    pub fn published_hgo() -> Material {
+        Material::Hgo { c10_mpa: 0.08, k1_mpa: 0.055, k2: 750.0, kappa: 0.0, bulk_mpa: 5.5 }
+    }
+
+    /// The seed's exponential law at the linear seed's small-strain moduli (E 3 MPa, nu 0.45), the
+    /// exponential default before the calibration; kept for the solver's tests and benchmarks, whose
+    /// figures it gives.
+    pub fn seed_exponential() -> Material {
+        let (e, nu) = (3.0, 0.45);
+        let mu = e / (2.0 * (1.0 + nu));
+        Material::Exponential { g_mpa: mu / 2.2, k1: 1000.0, k2: 0.1, bulk_mpa: e / (3.0 * (1.0 - 2.0 * nu)) }
     }
 
     /// Every model's name, in the patient file's spelling.

@@ -248,7 +248,7 @@ fn calculix_nlgeom_agrees_on_neo_hookean_rk4_at_15_and_40_mmhg() {
 fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
     ccx_available();
     let mut eye = Eye::default_eye();
-    eye.material = Material::default_for("hgo").expect("a model");
+    eye.material = Material::published_hgo();
     assert!(matches!(eye.material, Material::Hgo { kappa, .. } if kappa == 0.0), "the default HGO has no dispersion");
     let plan = Preset::Rk4.plan();
     let mesh = build(&eye, &plan, &five_layers()).expect("mesh");
@@ -293,7 +293,7 @@ fn calculix_nlgeom_agrees_on_a_shell_with_a_fibred_limbus() {
 #[test]
 fn decks_for_laws_calculix_lacks_are_refused() {
     let mut eye = Eye::default_eye();
-    eye.material = Material::default_for("exponential").expect("a model");
+    eye.material = Material::seed_exponential();
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
     let err = to_inp(&mesh, &common::model(&eye), State::Incised, "rk4").expect_err("no deck");

@@ -129,7 +129,7 @@ fn stiffening_laws_stiffen_under_inflation() {
     for m in [
         Material::Exponential { g_mpa: 0.05, k1: 1500.0, k2: 0.1, bulk_mpa: 5.0 },
         Material::Demiray { mu_mpa: 0.1, gamma: 60.0, bulk_mpa: 5.0 },
-        Material::default_for("hgo").expect("model"),
+        Material::published_hgo(),
     ] {
         let g = growth(m);
         assert!(g > 1.5 * neo, "{}: the tangent grows {g:.2} x against neo-Hookean's {neo:.2} x", m.model_name());
@@ -174,8 +174,7 @@ fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
     let eyes =
         [Eye::default_eye(), SchematicEye::WithTheRule.eye(), load_patient(&root).expect("the topography patient")];
     for base in eyes {
-        for material in [Material::Linear { young_mpa: 3.0, poisson: 0.45 }, Material::default_for("hgo").expect("hgo")]
-        {
+        for material in [Material::Linear { young_mpa: 3.0, poisson: 0.45 }, Material::published_hgo()] {
             let mut eye = base.clone();
             eye.material = material;
             eye.reference = Reference::StressFree;
@@ -237,7 +236,7 @@ fn the_stress_free_recovery_reports_its_iterations_and_leaves_only_the_incised_m
     use keratoplan_core::study::{SolveProgress, simulate_reporting};
     use std::sync::Mutex;
     let mut eye = Eye::default_eye();
-    eye.material = Material::default_for("exponential").expect("a model");
+    eye.material = Material::seed_exponential();
     eye.reference = Reference::StressFree;
     let heard: Mutex<Vec<SolveProgress>> = Mutex::new(Vec::new());
     let record = |p: SolveProgress| heard.lock().expect("not poisoned").push(p);
@@ -265,7 +264,7 @@ fn a_load_that_does_not_converge_says_where() {
     use keratoplan_core::fem::FemError;
     use keratoplan_core::fem::newton::{Problem, solve};
     let mut eye = Eye::default_eye();
-    eye.material = Material::default_for("hgo").expect("hgo");
+    eye.material = Material::published_hgo();
     eye.iop_mmhg = 40.0;
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");

@@ -367,8 +367,8 @@ fn each_shell_region_takes_any_model() {
     use keratoplan_core::fem::Method;
     use keratoplan_core::study::params::Target;
     let text = r#"{"version": 1, "boundary": "sclera", "sclera": {
-        "material": {"model": "neo-hookean", "young_mpa": 12},
-        "limbus_material": {"model": "hgo", "c10_mpa": 0.5, "k1_mpa": 2.0, "k2": 50}}}"#;
+        "material": {"model": "neo-hookean", "young_mpa": 12, "poisson": 0.45},
+        "limbus_material": {"model": "hgo", "c10_mpa": 0.5, "k1_mpa": 2.0, "k2": 50, "bulk_mpa": 5.5}}}"#;
     let eye = parse_patient("patient.json", text, Path::new(".")).expect("a valid shell");
     assert_eq!(eye.sclera.material, Material::NeoHookean { young_mpa: 12.0, poisson: 0.45 });
     assert!(matches!(eye.sclera.limbus_material, Material::Hgo { k1_mpa, k2, .. } if k1_mpa == 2.0 && k2 == 50.0));

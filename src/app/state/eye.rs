@@ -6,6 +6,7 @@ use std::sync::Arc;
 
 use keratoplan_core::cornea::{Eye, IOP_MMHG_RANGE, SchematicEye, eye_with_topography, load_patient};
 use keratoplan_core::error::Error;
+use keratoplan_core::tissue::AGE_RANGE_YEARS;
 
 use super::super::document::EyeSettings;
 use super::{LoadedEye, PlanId, Planner};
@@ -15,6 +16,9 @@ impl Planner {
     fn rebuild_eye(&mut self, source: EyeSource, base: Arc<Eye>, settings: EyeSettings) -> Result<(), Error> {
         settings.material.check().map_err(|(field, why)| Error::Invalid(format!("material.{field}: {why}")))?;
         check_range("IOP", settings.iop_mmhg, IOP_MMHG_RANGE, "mmHg")?;
+        if let Some(age) = settings.age_years {
+            check_range("Age", age, AGE_RANGE_YEARS, "years")?;
+        }
         settings
             .sclera
             .check(base.limbus_radius_mm())
@@ -25,6 +29,7 @@ impl Planner {
         eye.boundary = settings.boundary;
         eye.sclera = settings.sclera;
         eye.reference = settings.reference;
+        eye.age_years = settings.age_years;
         self.loaded = Some(LoadedEye { source, eye: base });
         self.eye = Arc::new(eye);
         self.settings = settings;
@@ -143,6 +148,7 @@ impl Planner {
             settings.boundary = eye.boundary;
             settings.sclera = eye.sclera;
             settings.reference = eye.reference;
+            settings.age_years = eye.age_years;
         }
         // A value changed while the files were read is later than both the request and the file: it stands.
         let (before, now) = (&r.before, &self.settings);
@@ -160,6 +166,9 @@ impl Planner {
         }
         if now.reference != before.reference {
             settings.reference = now.reference;
+        }
+        if now.age_years != before.age_years {
+            settings.age_years = now.age_years;
         }
         self.install_eye(r.source, Arc::new(eye), settings);
         true

@@ -8,7 +8,7 @@ use super::sclera::ScleraShell;
 use super::surface::{Sag, Surface, normal_of};
 use super::topography::ReconstructedSurface;
 use super::zernike::{ZernikeTerm, zernike_elevation};
-use crate::tissue::{Material, Reference};
+use crate::tissue::{Material, REFERENCE_AGE_YEARS, Reference};
 
 pub use crate::units::MMHG_TO_MPA;
 
@@ -143,6 +143,9 @@ pub struct Eye {
     pub sclera: ScleraShell,
     /// The geometry the models inflate from (`fem::reference`).
     pub reference: Reference,
+    /// The patient's age (years), which moves the cornea's law along Knox Cartwright's line
+    /// (`Material::at_age`); None: the calibration's reference age, `tissue::REFERENCE_AGE_YEARS`.
+    pub age_years: Option<f64>,
 }
 
 impl Eye {
@@ -166,7 +169,18 @@ impl Eye {
             boundary: Boundary::Hinged,
             sclera: ScleraShell::default(),
             reference: Reference::AsMeasured,
+            age_years: None,
         }
+    }
+
+    /// The age the model takes (years): the patient's, else the calibration's reference age.
+    pub fn age(&self) -> f64 {
+        self.age_years.unwrap_or(REFERENCE_AGE_YEARS)
+    }
+
+    /// The cornea's law at the patient's age (`Material::at_age`): the law the model solves.
+    pub fn aged_material(&self) -> Material {
+        self.material.at_age(self.age())
     }
 
     pub fn limbus_radius_mm(&self) -> f64 {
@@ -277,7 +291,7 @@ impl Eye {
                 b => b.name().to_string(),
             },
             self.reference.name()
-        )
+        ) + &self.age_years.map(|a| format!("; age {a} years")).unwrap_or_default()
     }
 }
 

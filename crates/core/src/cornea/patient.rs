@@ -30,6 +30,8 @@ struct PatientFile {
     boundary: Option<Boundary>,
     sclera: Option<ScleraSpec>,
     reference: Option<crate::tissue::Reference>,
+    /// Years (`tissue::AGE_RANGE_YEARS`); absent: the calibration's reference age.
+    age_years: Option<f64>,
 }
 
 /// The scleral shell (`ScleraShell`); every field optional, defaults from `ScleraShell::default`.
@@ -304,6 +306,9 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
     }
     if let Some(r) = spec.reference {
         eye.reference = r;
+    }
+    if let Some(a) = spec.age_years {
+        eye.age_years = Some(c.range("age_years", a, crate::tissue::AGE_RANGE_YEARS, "the patient's age in years")?);
     }
     if let Some(sc) = spec.sclera {
         let d = ScleraShell::default();

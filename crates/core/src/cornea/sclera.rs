@@ -206,8 +206,7 @@ mod tests {
 
     #[test]
     fn a_saved_shell_reads_back_and_one_saved_with_four_moduli_still_reads() {
-        let shell =
-            ScleraShell { limbus_material: Material::default_for("hgo").expect("a model"), ..ScleraShell::default() };
+        let shell = ScleraShell { limbus_material: Material::published_hgo(), ..ScleraShell::default() };
         let text = serde_json::to_string(&shell).expect("serialises");
         assert_eq!(serde_json::from_str::<ScleraShell>(&text).expect("reads back"), shell);
         let old = r#"{"radius_mm": 12.0, "thickness_limbus_mm": 0.8, "thickness_equator_mm": 0.5,

@@ -23,6 +23,10 @@ pub enum BenchError {
     Factor(f64),
     #[error("{0}")]
     Calculix(String),
+    #[error(transparent)]
+    Literature(#[from] crate::error::InputError),
+    #[error(transparent)]
+    Validate(#[from] super::validate::ValidateError),
 }
 
 /// One row of the table.
@@ -238,11 +242,13 @@ fn against_calculix(eye: &Eye) -> Result<Vec<(String, Timed)>, BenchError> {
 }
 
 /// Run the benchmark cases on the default eye; `standard` adds the standard-mesh cases (slow), `calculix`
-/// the finite-strain solve against CalculiX's (minutes).
+/// the finite-strain solve against CalculiX's (minutes), `validate` the whole preview validation table on
+/// both default models (`study::validate`, about a minute, timed once).
 pub fn run(
     runs: usize,
     standard: bool,
     calculix: bool,
+    validate: bool,
     mut report: impl FnMut(&BenchRow),
 ) -> Result<Vec<BenchRow>, BenchError> {
     let eye = Eye::default_eye();
@@ -290,8 +296,7 @@ pub fn run(
     }
     // The seed's exponential law at finite strain (Newton's method) beside them.
     let mut exponential = eye.clone();
-    exponential.material = crate::cornea::Material::default_for("exponential")
-        .ok_or(fem::FemError::Internal("no default exponential law"))?;
+    exponential.material = crate::cornea::Material::seed_exponential();
     let mut note = String::new();
     let r = time_runs(runs, || {
         let o = simulate(&exponential, &rk4, &preview, None)?;
@@ -299,6 +304,16 @@ pub fn run(
         Ok::<_, BenchError>(o.unknowns)
     })?;
     push(&format!("simulate: RK4, preview (linear), exponential ({note})"), runs, r);
+    if validate {
+        use super::validate::{BUILT_IN, Model, parse_literature};
+        let literature = parse_literature("built-in", BUILT_IN)?;
+        let models = [Model::Patient, Model::Calibrated("demiray")];
+        let simulations = literature.cases.iter().map(|c| c.points.len()).sum::<usize>() * models.len();
+        let r = time_runs(1, || {
+            super::validate::validate(&literature, &eye, &models, &preview, &|_, _| {}).map(|v| v.rows.len())
+        })?;
+        push(&format!("validate: the preview table, patient + demiray ({simulations} simulations)"), 1, r);
+    }
     if calculix {
         for (case, r) in against_calculix(&eye)? {
             push(&case, 1, r);

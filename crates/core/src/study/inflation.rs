@@ -14,6 +14,7 @@ use crate::mesh::{self, ElementOrder};
 use crate::model;
 use crate::optics::{DeformedSurface, power_from_curvature};
 use crate::plan::Plan;
+use crate::units::MMHG_TO_MPA;
 
 /// One point of the curve.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -25,6 +26,42 @@ pub struct InflationPoint {
     pub central_power_d: f64,
     /// d pressure / d apex rise between this point and the one before (mmHg per um); None at rest.
     pub tangent_mmhg_per_um: Option<f64>,
+    /// The tangent Young's modulus an inflation experiment reads from that slope (MPa,
+    /// `ApparentModulus`); None at rest.
+    pub tangent_modulus_mpa: Option<f64>,
+}
+
+/// How inflation experiments turn the apex's rise into a modulus (Orssengo & Pye 1999; Knox Cartwright
+/// et al. 2011 from a 15 -> 15.5 mmHg step): the thin spherical shell, whose rise under pressure P is
+/// w = P R^2 (1 - nu) / (2 E t), so E_t = (dP / dw) R^2 (1 - nu) / (2 t), with R the anterior apical radius,
+/// t the central thickness and nu 0.49. Read this way from the program's own inflation, the model's
+/// stiffness is compared with the published moduli as the experiments measured them (`study::calibrate`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ApparentModulus {
+    pub radius_mm: f64,
+    pub thickness_mm: f64,
+    pub poisson: f64,
+}
+
+impl ApparentModulus {
+    /// Poisson's ratio the experiments assume.
+    pub const POISSON: f64 = 0.49;
+
+    /// The shell of `eye`: its anterior apical radius and central thickness.
+    pub fn of(eye: &Eye) -> Self {
+        let curvature = eye.anterior.principal_curvatures(0.0, 0.0).mean();
+        ApparentModulus {
+            radius_mm: 1.0 / curvature,
+            thickness_mm: eye.posterior_below(0.0, 0.0).1,
+            poisson: Self::POISSON,
+        }
+    }
+
+    /// E_t (MPa) of a slope d pressure / d apex rise in mmHg per um.
+    pub fn modulus_mpa(&self, tangent_mmhg_per_um: f64) -> f64 {
+        let dp_dw = tangent_mmhg_per_um * MMHG_TO_MPA * 1e3;
+        dp_dw * self.radius_mm * self.radius_mm * (1.0 - self.poisson) / (2.0 * self.thickness_mm)
+    }
 }
 
 /// The curve, what it was computed from, and the Newton history.
@@ -32,16 +69,20 @@ pub struct InflationPoint {
 pub struct InflationCurve {
     pub eye: String,
     pub material: String,
+    /// The shell the tangent moduli are read with.
+    pub apparent_modulus: ApparentModulus,
     pub points: Vec<InflationPoint>,
     pub newton: NewtonReport,
 }
 
 impl InflationCurve {
     pub fn to_csv(&self) -> String {
-        let mut s = String::from("pressure_mmhg,apex_rise_um,central_power_d,tangent_mmhg_per_um\n");
+        let mut s =
+            String::from("pressure_mmhg,apex_rise_um,central_power_d,tangent_mmhg_per_um,tangent_modulus_mpa\n");
         for p in &self.points {
             let t = p.tangent_mmhg_per_um.map(|t| format!("{t:.6}")).unwrap_or_default();
-            s.push_str(&format!("{:.4},{:.6},{:.6},{t}\n", p.pressure_mmhg, p.apex_rise_um, p.central_power_d));
+            let e = p.tangent_modulus_mpa.map(|e| format!("{e:.6}")).unwrap_or_default();
+            s.push_str(&format!("{:.4},{:.6},{:.6},{t},{e}\n", p.pressure_mmhg, p.apex_rise_um, p.central_power_d));
         }
         s
     }
@@ -120,18 +161,28 @@ pub fn inflation_curve(
         apex_rise_um: 0.0,
         central_power_d: power(&rest),
         tangent_mmhg_per_um: None,
+        tangent_modulus_mpa: None,
     }];
+    let shell = ApparentModulus::of(&eye);
     for (k, u) in solved.stations.iter().enumerate() {
         let pressure_mmhg = to_mmhg * stations[k];
         let apex_rise_um = u[apex][2] * 1e3;
         let before = out[out.len() - 1];
         let rise = apex_rise_um - before.apex_rise_um;
+        let tangent = (rise != 0.0).then(|| (pressure_mmhg - before.pressure_mmhg) / rise);
         out.push(InflationPoint {
             pressure_mmhg,
             apex_rise_um,
             central_power_d: power(u),
-            tangent_mmhg_per_um: (rise != 0.0).then(|| (pressure_mmhg - before.pressure_mmhg) / rise),
+            tangent_mmhg_per_um: tangent,
+            tangent_modulus_mpa: tangent.map(|t| shell.modulus_mpa(t)),
         });
     }
-    Ok(InflationCurve { eye: eye.describe(), material: eye.material.describe(), points: out, newton: solved.report })
+    Ok(InflationCurve {
+        eye: eye.describe(),
+        material: eye.aged_material().describe(),
+        apparent_modulus: shell,
+        points: out,
+        newton: solved.report,
+    })
 }

@@ -3,6 +3,7 @@
 //! deformed anterior surfaces), sweeps, fit, benchmarks and exports.
 
 pub mod bench;
+pub mod calibrate;
 pub mod export;
 pub mod fit;
 pub mod inflation;
@@ -11,6 +12,7 @@ pub mod params;
 pub mod pipeline;
 pub mod sweep;
 pub mod table;
+pub mod validate;
 
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -112,6 +114,10 @@ pub struct ComputedFrom {
     pub material: Material,
     /// The geometry inflated from: the measured cornea or its recovered stress-free shape.
     pub reference: crate::cornea::Reference,
+    /// The age the cornea's law was taken at (`Material::at_age`).
+    pub age: Age,
+    /// The cornea's law at that age, as solved (`material` is the patient's, at the reference age).
+    pub solved_material: Material,
     pub ordering: FillOrdering,
     /// Radius (mm) of the moving-least-squares fit that smooths the deformed surface.
     pub surface_fit_radius_mm: f64,
@@ -124,6 +130,30 @@ pub struct ComputedFrom {
 pub struct Solvers {
     pub intact: fem::Method,
     pub incised: fem::Method,
+}
+
+/// Where the age a model takes comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AgeSource {
+    /// The patient's `age_years`.
+    Patient,
+    /// None given: the calibration's reference age (`tissue::REFERENCE_AGE_YEARS`).
+    ReferenceAge,
+}
+
+/// The age a model takes and where it came from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Age {
+    pub years: f64,
+    pub from: AgeSource,
+}
+
+impl Age {
+    pub fn of(eye: &Eye) -> Self {
+        let from = if eye.age_years.is_some() { AgeSource::Patient } else { AgeSource::ReferenceAge };
+        Age { years: eye.age(), from }
+    }
 }
 
 impl ComputedFrom {
@@ -142,8 +172,12 @@ impl ComputedFrom {
             crate::cornea::Reference::AsMeasured => "",
             crate::cornea::Reference::StressFree => ", from the stress-free shape",
         };
+        let age = match self.age.from {
+            AgeSource::Patient => format!(", age {}", self.age.years),
+            AgeSource::ReferenceAge => String::new(),
+        };
         format!(
-            "{} | {} | {:?} mesh, {:?} wedges, {support}{material}{reference}",
+            "{} | {} | {:?} mesh, {:?} wedges, {support}{material}{reference}{age}",
             self.patient, self.plan, self.resolution, self.element_order
         )
     }

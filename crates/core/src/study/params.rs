@@ -88,6 +88,8 @@ pub enum EyeField {
     Young,
     Poisson,
     Iop,
+    /// The patient's age (`Material::at_age`).
+    Age,
     CentralThickness,
     /// A parameter of the scleral shell (an eye whose boundary is the sclera).
     Sclera(ScleraField),
@@ -204,10 +206,11 @@ impl ScleraField {
 }
 
 impl EyeField {
-    pub const ALL: [EyeField; 23] = [
+    pub const ALL: [EyeField; 24] = [
         EyeField::Young,
         EyeField::Poisson,
         EyeField::Iop,
+        EyeField::Age,
         EyeField::CentralThickness,
         EyeField::Sclera(ScleraField::Radius),
         EyeField::Sclera(ScleraField::ThicknessLimbus),
@@ -235,6 +238,7 @@ impl EyeField {
             EyeField::Young => "young_mpa",
             EyeField::Poisson => "poisson",
             EyeField::Iop => "iop_mmhg",
+            EyeField::Age => "age_years",
             EyeField::CentralThickness => "central_mm",
             EyeField::Sclera(f) => f.describe().0,
             EyeField::Material(f) => f.names().1,
@@ -246,6 +250,7 @@ impl EyeField {
             EyeField::Young => "Young's modulus E (MPa)",
             EyeField::Poisson => "Poisson's ratio",
             EyeField::Iop => "IOP (mmHg)",
+            EyeField::Age => "age (years)",
             EyeField::CentralThickness => "central thickness (mm)",
             EyeField::Sclera(f) => f.describe().1,
             EyeField::Material(f) => Material::label(f.names().0),
@@ -267,6 +272,7 @@ impl EyeField {
             EyeField::Young => YOUNG_MPA_RANGE,
             EyeField::Poisson => POISSON_RANGE,
             EyeField::Iop => IOP_MMHG_RANGE,
+            EyeField::Age => crate::tissue::AGE_RANGE_YEARS,
             EyeField::CentralThickness => (0.2, 1.2),
             EyeField::Sclera(f) => f.describe().2,
             EyeField::Material(f) => material_range(f.names().0),
@@ -443,6 +449,7 @@ impl Target {
                     return eye.material.get(key);
                 }
                 EyeField::Iop => eye.iop_mmhg,
+                EyeField::Age => eye.age(),
                 EyeField::CentralThickness => match eye.posterior {
                     Posterior::ThicknessProfile { central_mm, .. } => central_mm,
                     Posterior::Conic { central_thickness_mm, .. } => central_thickness_mm,
@@ -483,6 +490,7 @@ impl Target {
                         .map_err(|(name, why)| ParamError::Invalid { field: format!("material.{name}"), why })?;
                 }
                 EyeField::Iop => eye.iop_mmhg = v,
+                EyeField::Age => eye.age_years = Some(v),
                 EyeField::CentralThickness => match &mut eye.posterior {
                     Posterior::ThicknessProfile { central_mm, .. } => *central_mm = v,
                     Posterior::Conic { central_thickness_mm, .. } => *central_thickness_mm = v,
@@ -588,7 +596,7 @@ mod tests {
     fn a_material_field_is_set_where_the_model_has_it_and_refused_by_name_where_not() {
         let plan = Preset::Rk4.plan();
         let mut eye = Eye::default_eye();
-        eye.material = Material::default_for("exponential").expect("a model");
+        eye.material = Material::seed_exponential();
         let k1 = Target::parse("material.k1").expect("a name");
         k1.apply(&mut eye, &mut plan.clone(), 250.0).expect("the exponential model has k1");
         assert_eq!(k1.current(&eye, &plan), Some(250.0));

@@ -412,6 +412,8 @@ fn outcome(
             boundary: eye.boundary,
             material: eye.material,
             reference: eye.reference,
+            age: super::Age::of(eye),
+            solved_material: eye.aged_material(),
             ordering: incised.ordering,
             surface_fit_radius_mm: fit_radius_mm,
             solver: Solvers { intact: intact.method, incised: incised.method },
