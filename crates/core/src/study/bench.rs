@@ -145,11 +145,16 @@ fn factor_rates(eye: &Eye, mesh: &mesh::Mesh, runs: usize) -> Result<Vec<(String
     ])
 }
 
+/// The largest relative residual of one single-precision solve that a right factor gives: single
+/// precision on these stiffness matrices leaves a few per cent (the scleral shell's preview model 2.8e-2,
+/// its far edge's sliding unknowns making it the worst conditioned); a wrong factor leaves order one.
+const SINGLE_SOLVE_MAX_RESIDUAL: f64 = 0.1;
+
 /// One timed single-precision factorisation and solve; a factor whose solve misses its matrix by a
 /// residual single precision cannot explain is refused rather than timed.
 fn timed_single(prepared: &fem::Prepared, par: fem::Par) -> Result<fem::SingleTiming, BenchError> {
     let timing = prepared.time_single_factor_and_solve(par)?;
-    if !(timing.relative_residual < 1e-2) {
+    if !(timing.relative_residual < SINGLE_SOLVE_MAX_RESIDUAL) {
         return Err(BenchError::Factor(timing.relative_residual));
     }
     Ok(timing)
