@@ -248,9 +248,9 @@ fn html(v: &Validation, data: &str, png: &[u8]) -> String {
             t.band.0,
             t.band.1
         ));
-        for (_, ratio, within) in &t.models {
-            let class = if *within == Some(true) { " class=\"in\"" } else { " class=\"out\"" };
-            s.push_str(&format!("<td{class}>{}</td>", ratio.map_or("-".to_string(), |r| format!("{r:.2}"))));
+        for p in &t.models {
+            let class = if p.within == Some(true) { " class=\"in\"" } else { " class=\"out\"" };
+            s.push_str(&format!("<td{class}>{}</td>", p.ratio.map_or("-".to_string(), |r| format!("{r:.2}"))));
         }
         s.push_str("</tr>");
     }

@@ -300,8 +300,18 @@ pub struct Trend {
     pub case: String,
     pub published_ratio: f64,
     pub band: (f64, f64),
-    /// Per model: its ratio (None where a point has no prediction) and whether it is within the band.
-    pub models: Vec<(String, Option<f64>, Option<bool>)>,
+    /// Each model's, in the order of `Validation::models`.
+    pub models: Vec<TrendPrediction>,
+}
+
+/// One model's trend of a case.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrendPrediction {
+    pub model: String,
+    /// First point over last; None where a point has no prediction.
+    pub ratio: Option<f64>,
+    /// Whether the ratio is within the trend's band; None without a ratio.
+    pub within: Option<bool>,
 }
 
 /// The whole comparison.
@@ -340,15 +350,15 @@ pub fn validate(
             target.apply(&mut eye, &mut plan, *v).map_err(|source| ValidateError { case: case.id.clone(), source })?;
         }
         for (p, _) in case.points.iter().enumerate() {
-            for (m, model) in models.iter().enumerate() {
-                jobs.push((c, p, m, model.eye(&eye)));
+            for model in models {
+                jobs.push((c, p, model.eye(&eye)));
             }
         }
     }
     let done = AtomicUsize::new(0);
     let results: Vec<Result<Outcome, SimulationError>> = jobs
         .par_iter()
-        .map(|(c, p, _, eye)| {
+        .map(|(c, p, eye)| {
             let r = simulate(eye, &literature.cases[*c].points[*p].plan, options, None);
             progress(done.fetch_add(1, Ordering::Relaxed) + 1, jobs.len());
             r
@@ -423,7 +433,11 @@ fn trend(case: &Case, rows: &[Row], models: &[Model]) -> Option<Trend> {
                 (Some(a), Some(b)) if b != 0.0 => Some(a / b),
                 _ => None,
             };
-            (model.name().to_string(), ratio, ratio.map(|r| r >= band.0 && r <= band.1))
+            TrendPrediction {
+                model: model.name().to_string(),
+                ratio,
+                within: ratio.map(|r| r >= band.0 && r <= band.1),
+            }
         })
         .collect();
     Some(Trend { case: case.id.clone(), published_ratio, band, models })
@@ -472,11 +486,11 @@ impl Validation {
                 "{:<26} published {:.2} [{:.2}, {:.2}]",
                 t.case, t.published_ratio, t.band.0, t.band.1
             ));
-            for (m, ratio, within) in &t.models {
-                let mark = if *within == Some(true) { "*" } else { " " };
-                s.push_str(&match ratio {
-                    Some(r) => format!("  {m} {r:.2}{mark}"),
-                    None => format!("  {m} -"),
+            for p in &t.models {
+                let mark = if p.within == Some(true) { "*" } else { " " };
+                s.push_str(&match p.ratio {
+                    Some(r) => format!("  {} {r:.2}{mark}", p.model),
+                    None => format!("  {} -", p.model),
                 });
             }
             s.push('\n');
