@@ -13,7 +13,7 @@ use serde::Serialize;
 use super::inflation::inflation_curve;
 use super::{SimulationError, SimulationOptions};
 use crate::cornea::{Boundary, Eye, Material, Reference};
-pub use crate::tissue::{AGE_RANGE_YEARS, REFERENCE_AGE_YEARS, knox_cartwright_mpa};
+pub use crate::tissue::{REFERENCE_AGE_YEARS, knox_cartwright_mpa};
 
 /// The calibration's target: the tangent modulus (MPa) at `pressure_mmhg` for an eye of `age_years`, in
 /// proportion to the pressure through Knox Cartwright's value at 15 mmHg.
@@ -151,6 +151,10 @@ pub struct LawFit {
 pub enum CalibrationError {
     #[error("unknown model `{0}`: one of neo-hookean, mooney-rivlin, exponential, demiray, hgo")]
     UnknownModel(String),
+    #[error(
+        "{model}: none of the {evaluations} laws tried converged; start from other constants (--scale, --stiffening)"
+    )]
+    NoConvergence { model: String, evaluations: usize },
     #[error("{model} with scale {scale_mpa} MPa and stiffening {stiffening}: {source}")]
     Inflation { model: String, scale_mpa: f64, stiffening: f64, source: SimulationError },
 }
@@ -171,40 +175,47 @@ pub fn calibrate(
         return Err(CalibrationError::UnknownModel(model.to_string()));
     }
     let mut evaluations = 0usize;
-    let mut best = f64::INFINITY;
+    // The best law inflated so far with its secants: the search's answer, so it is not inflated again.
+    let mut best: Option<(f64, Material, Vec<FitPoint>)> = None;
     let mut misfit = |x: &[f64]| -> Result<f64, CalibrationError> {
         let (scale_mpa, stiffening) = (x[0].exp(), x.get(1).map_or(start.1, |s| s.exp()));
         let material =
             material_of(model, scale_mpa, stiffening).ok_or_else(|| CalibrationError::UnknownModel(model.into()))?;
         evaluations += 1;
         let e = match tangent_moduli(&calibration_eye(material), age_years, options) {
-            Ok(points) if stiffens(model) => rms_log_error(&points),
-            // A law that does not stiffen cannot follow the pressure: it is fitted where surgery happens.
-            Ok(points) => log_error_at(&points, PHYSIOLOGICAL_MMHG).abs(),
+            Ok(points) => {
+                let e = if stiffens(model) {
+                    rms_log_error(&points)
+                } else {
+                    // A law that does not stiffen cannot follow the pressure: it is fitted where surgery happens.
+                    log_error_at(&points, PHYSIOLOGICAL_MMHG).abs()
+                };
+                if best.as_ref().is_none_or(|(b, _, _)| e < *b) {
+                    best = Some((e, material, points));
+                }
+                e
+            }
             // A law too soft or too stiff to converge is a poor candidate, not the end of the fit.
             Err(SimulationError::Fem { .. }) => f64::INFINITY,
             Err(source) => {
                 return Err(CalibrationError::Inflation { model: model.into(), scale_mpa, stiffening, source });
             }
         };
-        best = best.min(e);
-        progress(evaluations, best);
+        progress(evaluations, best.as_ref().map_or(f64::INFINITY, |b| b.0));
         Ok(e)
     };
     let x0 = if stiffens(model) { vec![start.0.ln(), start.1.ln()] } else { vec![start.0.ln()] };
-    let x = nelder_mead(&mut misfit, &x0, 0.3, 1e-3, max_evaluations)?;
-    let (scale_mpa, stiffening) = (x[0].exp(), x.get(1).map_or(start.1, |s| s.exp()));
-    let material =
-        material_of(model, scale_mpa, stiffening).ok_or_else(|| CalibrationError::UnknownModel(model.into()))?;
-    let points = tangent_moduli(&calibration_eye(material), age_years, options)
-        .map_err(|source| CalibrationError::Inflation { model: model.into(), scale_mpa, stiffening, source })?;
+    nelder_mead(&mut misfit, &x0, 0.3, 1e-3, max_evaluations)?;
+    let Some((_, material, points)) = best else {
+        return Err(CalibrationError::NoConvergence { model: model.into(), evaluations });
+    };
     Ok(LawFit {
         model: model.into(),
         material,
         age_years,
         rms_log_error: rms_log_error(&points),
         points,
-        evaluations: evaluations + 1,
+        evaluations,
         seconds: t0.elapsed().as_secs_f64(),
     })
 }
