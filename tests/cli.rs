@@ -5,8 +5,16 @@ use std::process::Command;
 use keratoplan_core::optics::MapLayout;
 use keratoplan_core::optics::{ColourScale, DiopterStep};
 
+/// The binary with its reference cache in a folder of the test run's own, so that no test writes to the
+/// user's cache directory or reads what another run left there.
+fn command() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_keratoplan"));
+    c.env("KERATOPLAN_CACHE_DIR", std::env::temp_dir().join(format!("keratoplan-cli-tests-{}", std::process::id())));
+    c
+}
+
 fn keratoplan(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_keratoplan")).args(args).output().expect("binary runs")
+    command().args(args).output().expect("binary runs")
 }
 
 fn json(args: &[&str]) -> serde_json::Value {
@@ -252,7 +260,7 @@ fn impossible_plan_is_refused_with_the_incision_named() {
     ]);
     assert!(!out.status.success());
     // The planner refuses it too, before any window opens (no display is needed to see it).
-    let out = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
+    let out = command()
         .args(["gui", "--no-autosave", "--plan", plan.to_str().expect("utf-8")])
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
@@ -267,7 +275,7 @@ fn impossible_plan_is_refused_with_the_incision_named() {
 fn an_error_is_one_line_that_names_the_file_and_why_even_with_rust_backtrace_set() {
     // With RUST_BACKTRACE=1 (set here, and by many developers), a mistyped path printed a 40-line stack
     // backtrace, and the operating system's reason twice.
-    let out = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
+    let out = command()
         .args(["simulate", "--patient", "/no/such/patient.json", "--plan", "rk4"])
         .env("RUST_BACKTRACE", "1")
         .output()
@@ -360,4 +368,52 @@ fn validate_writes_the_table_and_refuses_a_malformed_file_by_case_and_field() {
     let out = keratoplan(&["validate", "--models", "patient,demiray-ish"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("demiray-ish") && err.contains("hgo"), "{err}");
+}
+
+/// A stress-free simulate keeps the patient's reference in the cache directory: the next run reads it
+/// (and says so) and gives the same numbers, `--no-cache` recovers it from the measured shape, and a
+/// damaged entry is recomputed, said, and replaced.
+#[test]
+fn simulate_keeps_the_patient_s_reference_in_the_cache_directory() {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let patient = dir.path().join("patient.json");
+    std::fs::write(&patient, r#"{"version": 1, "name": "stress-free", "reference": "stress-free"}"#).expect("written");
+    let cache = dir.path().join("cache");
+    let run = |extra: &[&str], name: &str| -> (serde_json::Value, String) {
+        let out_json = dir.path().join(name);
+        let patient = patient.to_str().expect("utf-8");
+        let mut args = vec!["simulate", "--patient", patient, "--mesh", "preview", "--json"];
+        args.push(out_json.to_str().expect("utf-8"));
+        args.extend_from_slice(extra);
+        let out = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
+            .args(&args)
+            .env("KERATOPLAN_CACHE_DIR", &cache)
+            .output()
+            .expect("runs");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v = serde_json::from_str(&std::fs::read_to_string(&out_json).expect("written")).expect("JSON");
+        (v, String::from_utf8_lossy(&out.stdout).into_owned())
+    };
+    let (first, _) = run(&[], "first.json");
+    assert_eq!(first["reference_cache"]["source"], "computed");
+    let (second, text) = run(&[], "second.json");
+    assert_eq!(second["reference_cache"]["source"], "disk");
+    assert!(text.contains("read from the cache"), "{text}");
+    assert_eq!(first["central_change_d"], second["central_change_d"]);
+    let (cold, _) = run(&["--no-cache"], "cold.json");
+    assert!(cold["reference_cache"].is_null());
+    let a = first["central_change_d"].as_f64().expect("a number");
+    let b = cold["central_change_d"].as_f64().expect("a number");
+    assert!((a - b).abs() < 1e-3, "kept {a} D, recovered from the measured shape {b} D");
+    let entry = std::fs::read_dir(cache.join("references"))
+        .expect("the cache folder")
+        .next()
+        .expect("an entry")
+        .expect("read")
+        .path();
+    std::fs::write(&entry, b"not an entry").expect("damaged");
+    let (damaged, _) = run(&[], "damaged.json");
+    assert_eq!(damaged["reference_cache"]["source"], "computed");
+    assert!(damaged["reference_cache"]["discarded"].as_str().is_some_and(|d| d.contains("checksum")), "{damaged}");
+    assert_eq!(damaged["central_change_d"], first["central_change_d"]);
 }

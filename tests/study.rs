@@ -16,6 +16,7 @@ fn keratoplan(dir: &Path, args: &[&str]) -> std::process::Output {
         .args(args)
         .current_dir(dir)
         .env("XDG_RUNTIME_DIR", &runtime)
+        .env("KERATOPLAN_CACHE_DIR", dir.join("cache"))
         .output()
         .expect("binary runs")
 }

@@ -36,6 +36,7 @@ use std::time::Duration;
 use eframe::egui::{self, Color32, RichText};
 
 use keratoplan_core::plan::Plan;
+use keratoplan_core::study::SolvePhase;
 use keratoplan_render::export::{compose, write_png};
 use keratoplan_render::{Camera, CameraKind, Scene};
 
@@ -369,8 +370,14 @@ impl PlannerApp {
                     // frames take the CPU the solver needs. The elapsed time ticks twice a second instead.
                     let mut what = format!("{} solving {:?} mesh", slot.name, res).to_lowercase();
                     if let Some(p) = slot.newton_progress() {
-                        if let Some(k) = p.stress_free_iteration {
-                            what.push_str(&format!(", stress-free shape: iteration {k}"));
+                        match p.phase {
+                            SolvePhase::PatientReference { iteration } => what.push_str(&format!(
+                                ", the patient's stress-free shape (once per patient): iteration {iteration}"
+                            )),
+                            SolvePhase::Reference { iteration } => {
+                                what.push_str(&format!(", stress-free shape: iteration {iteration}"))
+                            }
+                            SolvePhase::Models => {}
                         }
                         what.push_str(&format!(
                             ", {:?} model at {:.1} mmHg, Newton iteration {} (residual {:.0e})",

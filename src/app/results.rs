@@ -53,6 +53,7 @@ pub fn outcome_rows(o: &Outcome) -> Vec<(&'static str, String)> {
         ("Unknowns", o.unknowns.to_string()),
         ("Worst residual", format!("{:.1e}", o.relative_residual)),
         ("Solver", solver_label(&o.computed_from.solver)),
+        ("Reference", o.reference_text().unwrap_or_else(|| "as measured".into())),
         ("Solve time", format!("{:.2} s", o.timings_s.total_s)),
     ]
 }
@@ -86,6 +87,14 @@ pub fn results_panel(ui: &mut egui::Ui, planner: &Planner, k: PlanId) {
         super::state::Freshness::Current => RichText::new("up to date").color(Color32::DARK_GREEN),
         super::state::Freshness::Refining => {
             RichText::new("preview mesh; refining").color(Color32::from_rgb(200, 120, 0))
+        }
+        super::state::Freshness::DragPreview if planner.slots[k].draft.is_some() => {
+            RichText::new("drag preview of the cut being drawn (reference carried, not recovered); final on release")
+                .color(Color32::from_rgb(200, 120, 0))
+        }
+        super::state::Freshness::DragPreview => {
+            RichText::new("drag preview (reference carried, not recovered); solving the final result")
+                .color(Color32::from_rgb(200, 120, 0))
         }
         _ => RichText::new(format!("updating: shows {}", planner.stale_source(k))).color(Color32::from_rgb(200, 90, 0)),
     };

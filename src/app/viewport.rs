@@ -304,7 +304,7 @@ pub fn show_panel(
     let fresh = planner.freshness(k);
     let slot = &planner.slots[k];
     let plan = slot.plan().clone();
-    let stale = !matches!(fresh, Freshness::Current | Freshness::Refining);
+    let stale = !matches!(fresh, Freshness::Current | Freshness::Refining | Freshness::DragPreview);
     let cut_colour = if stale { Color32::from_rgb(230, 120, 0) } else { Color32::from_rgb(30, 30, 30) };
     for (i, inc) in plan.incisions.iter().enumerate() {
         let selected = k == planner.active && slot.selected == Some(i);
@@ -343,6 +343,10 @@ pub fn show_panel(
         }
         Freshness::Current => String::new(),
         Freshness::Refining => format!("preview mesh - solving the {:?} mesh...", planner.resolution).to_lowercase(),
+        Freshness::DragPreview if slot.draft.is_some() => {
+            "drag preview: the reference carried, not recovered".to_string()
+        }
+        Freshness::DragPreview => "drag preview - solving the final result...".to_string(),
         Freshness::Stale => format!("updating: the map shows {}", planner.stale_source(k)),
     };
     painter.text(

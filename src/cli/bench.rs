@@ -20,6 +20,10 @@ pub struct BenchArgs {
     /// Also time the whole preview validation table on both default models (about a minute).
     #[arg(long)]
     validate: bool,
+    /// Also time the calibrated Demiray cornea from its stress-free shape on the standard mesh: a new
+    /// patient's reference, then RK 4 with it kept and without a cache (several minutes, one run each).
+    #[arg(long)]
+    stress_free_standard: bool,
 }
 
 fn print_row(r: &BenchRow) {
@@ -29,8 +33,15 @@ fn print_row(r: &BenchRow) {
 
 pub fn run(args: BenchArgs) -> Result<()> {
     println!("{:<72} {:>9} {:>5} {:>10} {:>10} {:>10}", "case", "unknowns", "runs", "median s", "min s", "peak MiB");
-    keratoplan_core::study::bench::run(args.runs, args.standard, args.calculix, args.validate, print_row)
-        .map_err(anyhow::Error::msg)?;
+    keratoplan_core::study::bench::run(
+        args.runs,
+        args.standard,
+        args.stress_free_standard,
+        args.calculix,
+        args.validate,
+        print_row,
+    )
+    .map_err(anyhow::Error::msg)?;
     if args.standard {
         for r in keratoplan_render::bench::run(args.runs).map_err(anyhow::Error::msg)? {
             print_row(&r);

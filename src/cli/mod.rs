@@ -32,6 +32,10 @@ use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// Recover every stress-free reference from the measured shape instead of starting from the patient's
+    /// kept one (in memory and in the cache directory, `$KERATOPLAN_CACHE_DIR` or `~/.cache/keratoplan`)
+    #[arg(long, global = true)]
+    no_cache: bool,
 }
 
 #[derive(Subcommand)]
@@ -63,6 +67,12 @@ pub fn run() -> Result<()> {
     // The matches are kept: `sweep` pairs each --param with the --values or --range after it by position.
     let matches = Cli::command().get_matches();
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    use keratoplan_core::study::references::{SharedPolicy, configure_shared, default_dir};
+    configure_shared(match (cli.no_cache, default_dir()) {
+        (true, _) => SharedPolicy::Off,
+        (false, Some(dir)) => SharedPolicy::Disk(dir),
+        (false, None) => SharedPolicy::Memory,
+    });
     match cli.command {
         None => gui::run(gui::GuiArgs::defaults()?),
         Some(Command::Gui(args)) => gui::run(args),

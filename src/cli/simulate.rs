@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use keratoplan_core::study::{SimulationOptions, simulate};
+use keratoplan_core::study::{SimulationOptions, Solve, simulate};
 
 use super::inputs::{PATIENT_HELP, PLAN_HELP, load_eye, load_plan_for};
 use super::values::{MeshArg, OrderingArg};
@@ -25,6 +25,11 @@ pub struct SimulateArgs {
     /// Write the full outcome as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// What the planner shows while a cut is dragged: the patient's kept stress-free shape carried onto the
+    /// plan's mesh and not recovered again (models from the stress-free shape; any other simulate is
+    /// final, and the output says which it is).
+    #[arg(long)]
+    drag_preview: bool,
 }
 
 pub fn run(args: SimulateArgs) -> Result<()> {
@@ -32,6 +37,9 @@ pub fn run(args: SimulateArgs) -> Result<()> {
     let (plan, _) = load_plan_for(&args.plan, &eye)?;
     let mut options = SimulationOptions::new(args.mesh.into());
     options.ordering = args.ordering.into();
+    if args.drag_preview {
+        options.solve = Solve::DragPreview;
+    }
     let outcome = simulate(&eye, &plan, &options, None).with_context(|| format!("simulating plan `{}`", plan.name))?;
     print!("{}", outcome.to_text());
     if let Some(path) = args.json {

@@ -38,6 +38,10 @@ pub struct ValidateArgs {
     /// The table, the notes and the picture in one self-contained page.
     #[arg(long)]
     html: Option<PathBuf>,
+    /// Each case as the planner previews a dragged cut: the patient's stress-free reference carried onto
+    /// the case's mesh, not recovered again (how near the preview is to the final table).
+    #[arg(long)]
+    drag_preview: bool,
 }
 
 pub fn run(args: ValidateArgs) -> Result<()> {
@@ -60,7 +64,10 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         }
     }
     let eye = load_eye(&args.patient)?;
-    let options = SimulationOptions::new(args.mesh.into());
+    let mut options = SimulationOptions::new(args.mesh.into());
+    if args.drag_preview {
+        options.solve = keratoplan_core::study::Solve::DragPreview;
+    }
     let total: usize = literature.cases.iter().map(|c| c.points.len()).sum::<usize>() * models.len();
     let bar = std::io::stderr().is_terminal().then(|| {
         let bar = indicatif::ProgressBar::new(total as u64);

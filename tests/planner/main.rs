@@ -531,6 +531,48 @@ fn in_the_3d_view_a_click_on_a_drawn_cut_selects_it() {
     assert_eq!(h.state().planner.slots[PlanId::A].selected, None, "the reference point's pixel is off the drawn cut");
 }
 
+/// With the radial tool, drag a cut on the 45 deg meridian from the optical zone out to 10 mm and hold the
+/// button until plan A shows the draft's result.
+fn drag_a_radial_cut_until_its_draft_shows(h: &mut Harness<'static, PlannerApp>) {
+    h.get_by_label(&tool_label(keratoplan::app::tools::Tool::Radial)).click();
+    h.step();
+    drag(h, polar(1.52, 45.0), polar(5.0, 45.0));
+    let draft = h.state().planner.slots[PlanId::A].draft.clone().expect("a draft while dragging");
+    wait_for_draft(h, &draft);
+    h.step();
+    h.step();
+}
+
+/// With the calibrated finite-strain cornea from its stress-free shape, a dragged cut's map is the drag
+/// preview (the patient's reference carried onto the draft's mesh, not recovered again): the results panel
+/// says so and never calls it up to date, the planner is not settled on it; the release brings the final
+/// result.
+#[test]
+fn a_dragged_cut_s_preview_on_the_carried_reference_is_labelled_until_the_release_is_solved() {
+    use keratoplan::app::state::Freshness;
+    use keratoplan_core::study::Response;
+    let patient =
+        r#"{"version": 1, "name": "calibrated", "material": {"model": "demiray"}, "reference": "stress-free"}"#;
+    let (_dir, mut h) = planner_on_patient(patient, "the calibrated cornea");
+    let response = |h: &Harness<'static, PlannerApp>| {
+        h.state().planner.slots[PlanId::A].outcome().expect("shown").computed_from.response
+    };
+    assert_eq!(response(&h), Response::Final);
+    assert!(h.query_by_label("up to date").is_some());
+    drag_a_radial_cut_until_its_draft_shows(&mut h);
+    assert_eq!(response(&h), Response::DragPreview);
+    assert_eq!(h.state().planner.freshness(PlanId::A), Freshness::DragPreview);
+    assert!(h.query_by_label_contains("drag preview of the cut being drawn").is_some(), "results panel");
+    assert!(h.query_by_label("up to date").is_none(), "the preview is not called up to date");
+    assert!(!h.state().planner.settled(), "a preview is not a settled result");
+    drop_at(&mut h, polar(5.0, 45.0));
+    settle(&mut h, "after the drag");
+    assert_eq!(response(&h), Response::Final);
+    assert_eq!(h.state().planner.freshness(PlanId::A), Freshness::Current);
+    assert!(h.query_by_label_contains("drag preview").is_none());
+    assert!(h.query_by_label("up to date").is_some());
+}
+
 /// While a cut is drawn, the result shown is the draft's preview-mesh solve: on a standard-mesh planner the
 /// results panel and the map say so, and "up to date" returns once the released plan is solved on the
 /// standard mesh.
@@ -539,13 +581,7 @@ fn a_drawn_cut_s_preview_is_not_called_up_to_date() {
     let mut h = harness_with(|options| options.resolution = Resolution::Standard);
     settle(&mut h, "start-up");
     assert!(h.query_by_label("up to date").is_some());
-    h.get_by_label(&tool_label(keratoplan::app::tools::Tool::Radial)).click();
-    h.step();
-    drag(&mut h, polar(1.52, 45.0), polar(5.0, 45.0));
-    let draft = h.state().planner.slots[PlanId::A].draft.clone().expect("a draft while dragging");
-    wait_for_draft(&mut h, &draft);
-    h.step();
-    h.step();
+    drag_a_radial_cut_until_its_draft_shows(&mut h);
     let shown = h.state().planner.slots[PlanId::A].outcome().expect("shown").computed_from.resolution;
     assert_eq!(shown, Resolution::Preview);
     assert!(h.query_by_label_contains("preview mesh of the cut being drawn").is_some(), "results panel");

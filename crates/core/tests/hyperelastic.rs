@@ -66,20 +66,9 @@ fn newton_converges_quadratically() {
     eye.iop_mmhg = 40.0;
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
-    let mut dofs = DofMap::new(&mesh, &common::model(&eye).support, State::Incised);
-    let options = NewtonOptions { first_increment: 1.0, ..NewtonOptions::default() };
-    let s = inflate_finite_strain(
-        &mesh,
-        &common::model(&eye),
-        &mut dofs,
-        FillOrdering::Auto,
-        &options,
-        &[1.0],
-        Par::rayon(0),
-        None,
-        &|_| {},
-    )
-    .expect("converges");
+    // The default options take the whole load in one step.
+    assert_eq!(NewtonOptions::default().first_increment, 1.0);
+    let s = inflate_nonlinear(&mesh, &common::model(&eye), State::Incised).expect("converges");
     let mut checked = 0;
     for step in s.report.steps.iter().filter(|s| s.converged) {
         let mut history: Vec<f64> = step.iterations.iter().map(|i| i.residual).collect();
@@ -228,12 +217,13 @@ fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
 }
 
 /// A stress-free finite-strain simulate tells its progress through the recovery too: each Newton iteration
-/// of the fixed point's intact solves comes with the fixed point's iteration, 1 up to as many as it took,
-/// and then only the incised model is solved (the last recovery solve is the intact model).
+/// of the fixed point's intact solves comes with the fixed point's iteration, 1 up to as many as it took
+/// (the patient's recovery on the uncut mesh first, where it ran), and then only the incised model is
+/// solved (the last recovery solve is the intact model).
 #[test]
 fn the_stress_free_recovery_reports_its_iterations_and_leaves_only_the_incised_model() {
     use keratoplan_core::cornea::Reference;
-    use keratoplan_core::study::{SolveProgress, simulate_reporting};
+    use keratoplan_core::study::{SolvePhase, SolveProgress, simulate_reporting};
     use std::sync::Mutex;
     let mut eye = Eye::default_eye();
     eye.material = Material::seed_exponential();
@@ -243,7 +233,27 @@ fn the_stress_free_recovery_reports_its_iterations_and_leaves_only_the_incised_m
     let out = simulate_reporting(&eye, &Preset::Rk4.plan(), &options(ElementOrder::Linear), None, &mut None, &record)
         .expect("solves");
     let heard = heard.into_inner().expect("not poisoned");
-    let recovery: Vec<usize> = heard.iter().filter_map(|p| p.stress_free_iteration).collect();
+    // The fixed point's iterations on the plan's mesh (false) or the patient's uncut one (true).
+    let iterations = |on_patient: bool| -> Vec<usize> {
+        let of = |p: &SolveProgress| match p.phase {
+            SolvePhase::PatientReference { iteration } if on_patient => Some(iteration),
+            SolvePhase::Reference { iteration } if !on_patient => Some(iteration),
+            _ => None,
+        };
+        heard.iter().filter_map(of).collect()
+    };
+    let (recovery, patient) = (iterations(false), iterations(true));
+    let kept = out.reference_cache.as_ref().expect("the shared cache kept the patient's reference");
+    // The patient's recovery reports only where it ran in this simulate (another test may have kept it).
+    if kept.source == keratoplan_core::study::references::CacheSource::Computed {
+        assert_eq!(patient.iter().max(), Some(&kept.patient.iterations), "{patient:?}");
+        assert!(
+            heard.iter().position(|p| matches!(p.phase, SolvePhase::PatientReference { .. }))
+                < heard.iter().position(|p| matches!(p.phase, SolvePhase::Reference { .. }))
+        );
+    } else {
+        assert!(patient.is_empty(), "{patient:?}");
+    }
     println!(
         "{} progress reports, fixed-point iterations {recovery:?}, {} of the incised model",
         heard.len(),
@@ -252,8 +262,8 @@ fn the_stress_free_recovery_reports_its_iterations_and_leaves_only_the_incised_m
     assert_eq!(recovery.first(), Some(&1));
     assert_eq!(recovery.iter().max(), Some(&out.reference.iterations), "{:?}", out.reference);
     assert!(recovery.windows(2).all(|w| w[0] <= w[1]), "in order: {recovery:?}");
-    assert!(heard.iter().filter(|p| p.stress_free_iteration.is_some()).all(|p| p.state == State::Intact));
-    let after: Vec<&SolveProgress> = heard.iter().filter(|p| p.stress_free_iteration.is_none()).collect();
+    assert!(heard.iter().filter(|p| p.phase != SolvePhase::Models).all(|p| p.state == State::Intact));
+    let after: Vec<&SolveProgress> = heard.iter().filter(|p| p.phase == SolvePhase::Models).collect();
     assert!(!after.is_empty() && after.iter().all(|p| p.state == State::Incised), "only the incised model is left");
 }
 
@@ -302,4 +312,52 @@ fn a_load_that_does_not_converge_says_where() {
     assert!(text.contains("mmHg") && text.contains("last converged"), "{text}");
     println!("{text}");
     assert_eq!(failure.reached.len(), usize::from(failure.report.converged_steps() > 0), "{:?}", failure.report);
+}
+
+/// The incised model started from the intact state (each copy of a cut's node from its twin) converges to
+/// the state Newton reaches from rest, within Newton's tolerance, in fewer iterations.
+#[test]
+fn the_incised_model_from_the_intact_state_is_the_one_from_rest() {
+    let mut eye = Eye::default_eye();
+    eye.material = Material::default_for("demiray").expect("a law");
+    let mesh =
+        build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
+    let problem = common::model(&eye);
+    let newton = NewtonOptions::default();
+    let solve = |state: State, start: Option<&[[f64; 3]]>| {
+        let mut dofs = DofMap::new(&mesh, &problem.support, state);
+        inflate_finite_strain(
+            &mesh,
+            &problem,
+            &mut dofs,
+            start,
+            FillOrdering::Auto,
+            &newton,
+            &[1.0],
+            Par::rayon(0),
+            None,
+            &|_| {},
+        )
+        .expect("converges")
+    };
+    let intact = solve(State::Intact, None);
+    let cold = solve(State::Incised, None);
+    let warm = solve(State::Incised, Some(&intact.solution.displacements));
+    let size = cold.solution.displacements.iter().flatten().map(|u| u.abs()).fold(0.0, f64::max);
+    let apart = cold
+        .solution
+        .displacements
+        .iter()
+        .zip(&warm.solution.displacements)
+        .flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs()))
+        .fold(0.0, f64::max);
+    println!(
+        "from rest {} iterations, from the intact state {}; {:.1e} of the largest displacement apart",
+        cold.report.newton_iterations,
+        warm.report.newton_iterations,
+        apart / size
+    );
+    assert!(apart <= 1e-7 * size, "{apart:e} mm apart of {size:e}");
+    assert!(warm.report.newton_iterations < cold.report.newton_iterations);
+    assert!(warm.solution.relative_residual <= newton.residual_tolerance);
 }

@@ -37,6 +37,10 @@ pub enum Freshness {
     Current,
     /// Solved for the current plan and eye on the preview mesh; the chosen resolution is being solved.
     Refining,
+    /// A dragged cut's preview for the current plan and eye, from the patient's stress-free reference
+    /// carried onto its mesh (`study::Solve::DragPreview`): never shown as final; the final solve follows
+    /// the release.
+    DragPreview,
     /// Solved for an earlier plan or eye: the map does not show what is being edited.
     Stale,
 }

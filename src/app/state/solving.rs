@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use keratoplan_core::mesh::Resolution;
 use keratoplan_core::plan::Plan;
+use keratoplan_core::study::{Response, Solve};
 
 use super::super::worker::{Job, PointerProbe, Published};
 use super::{CACHE_LIMIT, DRAG_REST, Freshness, PlanId, Planner, Refinement};
@@ -51,7 +52,11 @@ impl Planner {
             .cache
             .iter()
             .rev()
-            .find(|p| p.tag == self.eye_revision && p.plan == *plan && p.options.mesh.resolution == resolution)
+            .find(|p| {
+                // A drag's preview is never the result a request asks for.
+                let last = p.result.as_ref().is_ok_and(|o| o.computed_from.response == Response::Final);
+                p.tag == self.eye_revision && p.plan == *plan && p.options.mesh.resolution == resolution && last
+            })
             .map(Arc::clone)
     }
 
@@ -65,7 +70,11 @@ impl Planner {
     /// the map keeps following a moving pointer, but is cancelled once the pointer has rested for
     /// `DRAG_REST` on a newer position; any other job is cancelled by the next one.
     pub(super) fn submit(&mut self, k: PlanId, plan: Plan, resolution: Resolution, drag: bool) {
-        let options = self.options(resolution);
+        let mut options = self.options(resolution);
+        if drag {
+            // A dragged cut's map: from the patient's kept reference, not recovered again on each mesh.
+            options.solve = Solve::DragPreview;
+        }
         let slot = &mut self.slots[k];
         slot.next_job += 1;
         if resolution != Resolution::Preview {
@@ -117,8 +126,12 @@ impl Planner {
                     if slot.draft.as_ref() == Some(&p.plan) {
                         slot.follow_ms = slot.draft_at.map(|t| t.elapsed().as_secs_f64() * 1e3);
                     }
+                    let last = p.result.as_ref().is_ok_and(|o| o.computed_from.response == Response::Final);
                     let refine = slot.refine.as_ref().is_some_and(|r| {
-                        r.eye_revision == p.tag && r.plan == p.plan && p.options.mesh.resolution == Resolution::Preview
+                        r.eye_revision == p.tag
+                            && r.plan == p.plan
+                            && p.options.mesh.resolution == Resolution::Preview
+                            && last
                     });
                     if refine && current && slot.draft.is_none() {
                         slot.refine = None;
@@ -159,6 +172,9 @@ impl Planner {
         let Some(p) = &slot.shown else { return Freshness::None };
         if p.tag != self.eye_revision || p.plan != *slot.plan() {
             return Freshness::Stale;
+        }
+        if p.result.as_ref().is_ok_and(|o| o.computed_from.response == Response::DragPreview) {
+            return Freshness::DragPreview;
         }
         let res = p.options.mesh.resolution;
         if slot.draft.is_some() || res == self.resolution { Freshness::Current } else { Freshness::Refining }

@@ -291,6 +291,23 @@ impl DofMap {
         }
         r
     }
+
+    /// The unknowns whose expansion is nearest `displacements` in the least-squares sense: a free node's
+    /// own, the mean of tied copies, a hinge column's rotation fitted to its nodes (the left inverse of
+    /// `expand` on the displacements it can make). For starting Newton from a state of another model.
+    pub fn restrict(&self, displacements: &[[f64; 3]]) -> Vec<f64> {
+        let mut sums = vec![0.0; self.unknowns];
+        let mut weights = vec![0.0; self.unknowns];
+        for (v, u) in displacements.iter().enumerate().take(self.node_group.len()) {
+            for (k, uk) in u.iter().enumerate() {
+                if let Some((i, c)) = self.dof(v, k) {
+                    sums[i] += c * uk;
+                    weights[i] += c * c;
+                }
+            }
+        }
+        sums.iter().zip(&weights).map(|(s, w)| if *w > 0.0 { s / w } else { 0.0 }).collect()
+    }
 }
 
 #[cfg(test)]
@@ -315,5 +332,27 @@ mod tests {
         let before = incised.node_group.clone();
         assert!(!incised.renumber_like(&analysed), "the opened cuts have groups of their own");
         assert_eq!(incised.node_group, before);
+    }
+
+    /// `restrict` undoes `expand` on both states (hinge columns and tied copies included), so a state carried
+    /// from the intact map onto the incised one through the nodes is the same displacement field.
+    #[test]
+    fn restricting_an_expanded_state_gives_it_back() {
+        let (mesh, problem) = fixture::rk4_preview(ElementOrder::Linear);
+        for state in [State::Intact, State::Incised] {
+            let dofs = DofMap::new(&mesh, &problem.support, state);
+            let q: Vec<f64> = (0..dofs.unknowns).map(|i| ((i * 7919) % 1000) as f64 * 1e-3 - 0.5).collect();
+            let back = dofs.restrict(&dofs.expand(&q));
+            let worst = q.iter().zip(&back).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            assert!(worst < 1e-12, "{state:?}: {worst}");
+        }
+        let intact = DofMap::new(&mesh, &problem.support, State::Intact);
+        let incised = DofMap::new(&mesh, &problem.support, State::Incised);
+        let q: Vec<f64> = (0..intact.unknowns).map(|i| (i as f64 * 0.37).sin()).collect();
+        let u = intact.expand(&q);
+        let carried = incised.expand(&incised.restrict(&u));
+        let worst =
+            u.iter().zip(&carried).flat_map(|(a, b)| (0..3).map(move |c| (a[c] - b[c]).abs())).fold(0.0, f64::max);
+        assert!(worst < 1e-12, "intact -> incised: {worst}");
     }
 }

@@ -121,13 +121,16 @@ pub struct FiniteStrainSolution {
 }
 
 /// Inflate the mesh with the eye's finite-strain laws (`laws`) by Newton's method through the load fractions
-/// `stations` (the last normally 1: the eye's IOP), with `dofs` renumbered in elimination order.
+/// `stations` (the last normally 1: the eye's IOP), with `dofs` renumbered in elimination order, Newton's
+/// first step predicted by the nodal displacements `start` (None: from rest), such as the intact state for
+/// the incised model: the cuts then open from equilibrium elsewhere.
 /// Fails with `FemError::NotConverged` naming the load where it stopped and the last converged one.
 #[allow(clippy::too_many_arguments)]
 pub fn inflate_finite_strain(
     mesh: &Mesh,
     problem: &Problem,
     dofs: &mut DofMap,
+    start: Option<&[[f64; 3]]>,
     ordering: FillOrdering,
     options: &NewtonOptions,
     stations: &[f64],
@@ -147,7 +150,9 @@ pub fn inflate_finite_strain(
         faces: mesh.posterior_faces(),
         pressure_mpa: problem.iop_mpa(),
     };
-    let (states, report) = newton::solve(&problem, stations, options, par, cancel, progress).map_err(|f| f.error)?;
+    let start = start.map(|u| dofs.restrict(u));
+    let (states, report) = newton::solve_from(&problem, start.as_deref(), stations, options, par, cancel, progress)
+        .map_err(|f| f.error)?;
     timings.factor_solve_s = report.seconds;
     let last = states.last().ok_or_else(|| FemError::Invalid("no load station".into()))?;
     let final_residual = report.steps.iter().rev().find(|s| s.converged).map_or(f64::NAN, |s| s.final_residual);
@@ -174,7 +179,18 @@ pub fn inflate_finite_strain(
 pub fn inflate_nonlinear(mesh: &Mesh, problem: &Problem, state: State) -> Result<FiniteStrainSolution, FemError> {
     let mut dofs = DofMap::new(mesh, &problem.support, state);
     let options = NewtonOptions::default();
-    inflate_finite_strain(mesh, problem, &mut dofs, FillOrdering::Auto, &options, &[1.0], Par::rayon(0), None, &|_| {})
+    inflate_finite_strain(
+        mesh,
+        problem,
+        &mut dofs,
+        None,
+        FillOrdering::Auto,
+        &options,
+        &[1.0],
+        Par::rayon(0),
+        None,
+        &|_| {},
+    )
 }
 
 /// Inflate the mesh (intact or incised) by the eye's IOP, on all cores: the factorisation's subtrees side by

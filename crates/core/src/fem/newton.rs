@@ -138,6 +138,8 @@ pub struct Problem<'a> {
 struct Assembled {
     residual: Vec<f64>,
     load_norm: f64,
+    /// |F_ext . q|: the load's work on the state, the scale of the energy norm.
+    load_work: f64,
     /// Symmetric part of the tangent on the pattern.
     values: Option<Vec<f64>>,
     faces: Vec<FaceStiffness>,
@@ -241,6 +243,7 @@ impl Problem<'_> {
         let fint = self.dofs.gather(&nodal);
         let residual: Vec<f64> = fint.iter().zip(&fext).map(|(i, e)| i - e).collect();
         let load_norm = fext.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let load_work = dot(&fext, q).abs();
         if let Some(values) = values.as_mut() {
             // The tangent is K_int - dF_ext/du: the load stiffness's symmetric part goes into the matrix.
             for face in &faces {
@@ -250,7 +253,7 @@ impl Problem<'_> {
                 scatter(&face.nodes, &sym, self.dofs, &self.system.pattern, values);
             }
         }
-        Ok(Assembled { residual, load_norm, values, faces })
+        Ok(Assembled { residual, load_norm, load_work, values, faces })
     }
 
     fn element(
@@ -542,7 +545,10 @@ fn iterate<'a>(
         }
         last_gmres = out.iterations;
         let g0 = dot(&du, &state.residual);
-        let e0 = *first_energy.get_or_insert(g0.abs().max(f64::MIN_POSITIVE));
+        // The energy norm's scale: the first update's, or the load's work on the state where that is
+        // larger, so a start near the answer (the intact state for the incised model) is not asked to
+        // shrink an already small update by fourteen orders more.
+        let e0 = *first_energy.get_or_insert(g0.abs().max(state.load_work).max(f64::MIN_POSITIVE));
         let energy = g0.abs() / e0;
         // Line search on g(s) = du . R(q + s du): accept when |g(s)| <= 0.9 |g(0)|, else the secant root.
         let mut s = 1.0;

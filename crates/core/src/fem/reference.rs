@@ -159,11 +159,39 @@ pub fn reference_nodes(
     recover(mesh, problem, ordering, cancel, &|_, _| {}).map(|r| (r.nodes, r.report))
 }
 
+/// A guess at the stress-free reference of a mesh, from which the recovery starts instead of the measured
+/// nodes: the nodes and the intact displacement from them, both per node of that mesh (the patient's
+/// reference carried onto a plan's mesh, `mesh::transfer`).
+#[derive(Debug, Clone)]
+pub struct Start {
+    pub nodes: Vec<[f64; 3]>,
+    pub displacements: Vec<[f64; 3]>,
+}
+
 /// `reference_nodes`, with the intact model solved at the last iteration; `progress` hears of every Newton
 /// iteration of a finite-strain model with the fixed point's iteration (from 1).
 pub fn recover(
     mesh: &Mesh,
     problem: &Problem,
+    ordering: FillOrdering,
+    cancel: Option<&AtomicBool>,
+    progress: &(dyn Fn(usize, Progress) + Sync),
+) -> Result<Recovered, FemError> {
+    recover_from(mesh, problem, None, ordering, cancel, progress)
+}
+
+/// Relaxation factors outside which Aitken's estimate is not trusted: the fixed point's own step (1) is a
+/// contraction here, so the estimate is bounded to a tenth of it below and twice it above.
+const RELAXATION_RANGE: (f64, f64) = (0.1, 2.0);
+
+/// `recover` from `start` (None: the measured nodes, the intact model from rest). Each iteration moves the
+/// trial nodes along the fixed point's residual r = x_measured - u(X) - X by Aitken's dynamic relaxation
+/// (Irons & Tuck 1969; Kuttler & Wall 2008): w_k = -w_(k-1) r_(k-1).(r_k - r_(k-1)) / |r_k - r_(k-1)|^2, which
+/// measured 6 iterations on the calibrated Demiray law (preview, RK 4) where the plain fixed point took 8.
+pub fn recover_from(
+    mesh: &Mesh,
+    problem: &Problem,
+    start: Option<&Start>,
     ordering: FillOrdering,
     cancel: Option<&AtomicBool>,
     progress: &(dyn Fn(usize, Progress) + Sync),
@@ -176,14 +204,34 @@ pub fn recover(
     let mut trial = mesh.clone();
     let (first, system) = analysed(&trial, problem, ordering, cancel)?;
     let mut solves = IntactSolves::new(&first, &system);
+    if let Some(start) = start {
+        if start.nodes.len() != measured.len() || start.displacements.len() != measured.len() {
+            return Err(FemError::Invalid(format!(
+                "the reference's starting guess has {} nodes for a mesh of {}",
+                start.nodes.len(),
+                measured.len()
+            )));
+        }
+        trial.nodes.clone_from(&start.nodes);
+        if !problem.is_linear() {
+            solves.state = Some(first.restrict(&start.displacements));
+        }
+    }
     let mut error = f64::INFINITY;
+    let mut previous: Option<(Vec<f64>, f64)> = None;
     for iteration in 1..=MAX_ITERATIONS {
         check_cancel(cancel)?;
         let intact = solves.solve(&trial, problem, cancel, &|p| progress(iteration, p))?;
         let u = &intact.displacements;
+        let residual: Vec<f64> = trial
+            .nodes
+            .iter()
+            .zip(measured.iter().zip(u))
+            .flat_map(|(x, (m, d))| (0..3).map(move |c| m[c] - d[c] - x[c]))
+            .collect();
         error = anterior
             .iter()
-            .map(|&v| (0..3).map(|c| (trial.nodes[v][c] + u[v][c] - measured[v][c]).powi(2)).sum::<f64>().sqrt())
+            .map(|&v| (0..3).map(|c| residual[3 * v + c].powi(2)).sum::<f64>().sqrt())
             .fold(0.0, f64::max);
         if error <= SURFACE_TOLERANCE_MM {
             let report = ReferenceReport {
@@ -196,11 +244,25 @@ pub fn recover(
         if !error.is_finite() {
             break;
         }
-        for (x, (m, d)) in trial.nodes.iter_mut().zip(measured.iter().zip(u)) {
+        let omega = match &previous {
+            None => 1.0,
+            Some((last, omega)) => {
+                let change: Vec<f64> = residual.iter().zip(last).map(|(r, l)| r - l).collect();
+                let squared: f64 = change.iter().map(|d| d * d).sum();
+                let along: f64 = last.iter().zip(&change).map(|(l, d)| l * d).sum();
+                if squared > 0.0 {
+                    (-omega * along / squared).clamp(RELAXATION_RANGE.0, RELAXATION_RANGE.1)
+                } else {
+                    *omega
+                }
+            }
+        };
+        for (v, x) in trial.nodes.iter_mut().enumerate() {
             for c in 0..3 {
-                x[c] = m[c] - d[c];
+                x[c] += omega * residual[3 * v + c];
             }
         }
+        previous = Some((residual, omega));
     }
     Err(FemError::NotConverged {
         at_mmhg: problem.iop_mmhg(),

@@ -7,6 +7,7 @@ mod extrude;
 mod open;
 pub mod planar;
 mod quality;
+pub mod transfer;
 pub mod vtk;
 pub mod wedge;
 

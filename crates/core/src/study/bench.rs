@@ -27,6 +27,8 @@ pub enum BenchError {
     Literature(#[from] crate::error::InputError),
     #[error(transparent)]
     Validate(#[from] super::validate::ValidateError),
+    #[error(transparent)]
+    Reference(#[from] super::references::ReferenceError),
 }
 
 /// One row of the table.
@@ -213,6 +215,7 @@ fn against_calculix(eye: &Eye) -> Result<Vec<(String, Timed)>, BenchError> {
             &mesh,
             &problem,
             &mut dofs,
+            None,
             FillOrdering::Auto,
             &fem::newton::NewtonOptions::default(),
             &[1.0],
@@ -246,12 +249,64 @@ fn against_calculix(eye: &Eye) -> Result<Vec<(String, Timed)>, BenchError> {
     ])
 }
 
+/// The calibrated Demiray cornea from its stress-free shape (RK 4): a new patient's reference on the uncut
+/// mesh, then the simulate with it kept (in memory), a drag's preview on it, and without a cache (recovered
+/// on the plan's mesh from the measured shape), with the fixed point's and Newton's iterations.
+fn stress_free_rows(eye: &Eye, options: &SimulationOptions, runs: usize) -> Result<Vec<(String, Timed)>, BenchError> {
+    use super::references::ReferenceCache;
+    let demiray = Eye {
+        material: crate::cornea::Material::default_for("demiray").unwrap_or(eye.material),
+        reference: crate::cornea::Reference::StressFree,
+        ..eye.clone()
+    };
+    let rk4 = Preset::Rk4.plan();
+    let mesh_name = format!("{:?}", options.mesh.resolution).to_lowercase();
+    let problem = model::problem(&demiray)?;
+    let mut iterations = 0;
+    let patient = time_runs(runs, || {
+        let cache = ReferenceCache::in_memory();
+        let (entry, _, _) = cache.get(&demiray, &problem, &options.mesh, options.ordering, None, &|_, _| {})?;
+        iterations = entry.report().iterations;
+        Ok::<_, BenchError>(3 * mesh::build(&demiray, &crate::plan::Plan::empty("intact"), &options.mesh)?.nodes.len())
+    })?;
+    let kept = ReferenceCache::in_memory();
+    super::simulate_with_references(&demiray, &rk4, options, Some(&kept), None)?;
+    let timed = |options: &SimulationOptions, cache: Option<&ReferenceCache>| {
+        let mut note = String::new();
+        let r = time_runs(runs, || {
+            let o = super::simulate_with_references(&demiray, &rk4, options, cache, None)?;
+            note = format!("{} reference iterations, incised {}", o.reference.iterations, newton_note(&o));
+            Ok::<_, BenchError>(o.unknowns)
+        });
+        r.map(|r| (note, r))
+    };
+    let drag = SimulationOptions { solve: super::Solve::DragPreview, ..*options };
+    let (kept_note, with_kept) = timed(options, Some(&kept))?;
+    let (drag_note, dragged) = timed(&drag, Some(&kept))?;
+    let (cold_note, cold) = timed(options, None)?;
+    let name = format!("RK4, {mesh_name}, calibrated Demiray");
+    Ok(vec![
+        (
+            format!(
+                "reference: a new patient's stress-free shape, calibrated Demiray, {mesh_name} ({iterations} iterations)"
+            ),
+            patient,
+        ),
+        (format!("simulate: {name}, the patient's reference kept ({kept_note})"), with_kept),
+        (format!("simulate: {name}, drag preview on the kept reference ({drag_note})"), dragged),
+        (format!("simulate: {name}, no cache ({cold_note})"), cold),
+    ])
+}
+
 /// Run the benchmark cases on the default eye; `standard` adds the standard-mesh cases (slow), `calculix`
 /// the finite-strain solve against CalculiX's (minutes), `validate` the whole preview validation table on
-/// both default models (`study::validate`, about a minute, timed once).
+/// both default models (`study::validate`, about a minute, timed once), `stress_free_standard` the
+/// calibrated Demiray cornea's stress-free rows on the standard mesh (several minutes, timed once).
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     runs: usize,
     standard: bool,
+    stress_free_standard: bool,
     calculix: bool,
     validate: bool,
     mut report: impl FnMut(&BenchRow),
@@ -309,6 +364,9 @@ pub fn run(
         Ok::<_, BenchError>(o.unknowns)
     })?;
     push(&format!("simulate: RK4, preview (linear), exponential ({note})"), runs, r);
+    for row in stress_free_rows(&eye, &preview, runs)? {
+        push(&row.0, runs, row.1);
+    }
     if validate {
         use super::validate::{BUILT_IN, Model, parse_literature};
         let literature = parse_literature("built-in", BUILT_IN)?;
@@ -322,6 +380,12 @@ pub fn run(
     if calculix {
         for (case, r) in against_calculix(&eye)? {
             push(&case, 1, r);
+        }
+    }
+    if stress_free_standard {
+        let standard = SimulationOptions::new(Resolution::Standard);
+        for row in stress_free_rows(&eye, &standard, 1)? {
+            push(&row.0, 1, row.1);
         }
     }
     if standard {

@@ -130,6 +130,7 @@ pub fn inflation_curve(
         &mesh,
         &problem,
         &mut dofs,
+        None,
         options.ordering,
         &newton,
         &stations,

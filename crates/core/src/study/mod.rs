@@ -10,6 +10,7 @@ pub mod inflation;
 pub mod outputs;
 pub mod params;
 pub mod pipeline;
+pub mod references;
 pub mod sweep;
 pub mod table;
 pub mod validate;
@@ -50,6 +51,30 @@ pub struct SimulationOptions {
     /// Radius of the moving-least-squares fit of the deformed surface (mm); None: by element order
     /// (0.75 mm for quadratic wedges, like the keratometer's 1.5 mm ring; 3 x the far mesh size for linear).
     pub surface_fit_radius_mm: Option<f64>,
+    /// Which reference a stress-free model inflates from.
+    pub solve: Solve,
+}
+
+/// Which stress-free reference a simulate inflates from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Solve {
+    /// The stress-free shape recovered on the plan's own mesh, to the surface tolerance.
+    #[default]
+    Final,
+    /// A dragged cut's map: the patient's kept stress-free shape and intact state carried onto the plan's
+    /// mesh and not recovered again; both models still solved to equilibrium from the carried state. Only
+    /// a stress-free model with a reference cache has a kept shape; every other simulate is `Final`, and
+    /// the result says which it is (`Response`).
+    DragPreview,
+}
+
+/// Whether a result is final or a dragged cut's preview (`Solve`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Response {
+    Final,
+    /// From the patient's reference carried onto this mesh (its surface error is `reference`'s).
+    DragPreview,
 }
 
 impl SimulationOptions {
@@ -65,6 +90,7 @@ impl SimulationOptions {
             map_meridians: 72,
             map_radius_mm: 4.5,
             surface_fit_radius_mm: None,
+            solve: Solve::Final,
         }
     }
 }
@@ -123,6 +149,8 @@ pub struct ComputedFrom {
     pub surface_fit_radius_mm: f64,
     /// How each model's linear system was solved.
     pub solver: Solvers,
+    /// Whether the result is final or a dragged cut's preview on the carried reference.
+    pub response: Response,
 }
 
 /// The solve method of the two models.
@@ -176,8 +204,12 @@ impl ComputedFrom {
             AgeSource::Patient => format!(", age {}", self.age.years),
             AgeSource::ReferenceAge => String::new(),
         };
+        let response = match self.response {
+            Response::Final => "",
+            Response::DragPreview => ", drag preview (the reference carried, not recovered)",
+        };
         format!(
-            "{} | {} | {:?} mesh, {:?} wedges, {support}{material}{reference}{age}",
+            "{} | {} | {:?} mesh, {:?} wedges, {support}{material}{reference}{age}{response}",
             self.patient, self.plan, self.resolution, self.element_order
         )
     }
@@ -216,6 +248,9 @@ pub struct Outcome {
     pub mesh: QualityReport,
     /// The geometry the models inflated from (`fem::reference`).
     pub reference: fem::reference::ReferenceReport,
+    /// Where the stress-free recovery started: the patient's kept reference and where it came from (None:
+    /// from the measured shape, or no recovery).
+    pub reference_cache: Option<references::PatientReferenceUse>,
     /// Axial refractive change, incised minus intact (D).
     pub refractive_change_map: Map,
     #[serde(skip)]
@@ -274,13 +309,36 @@ pub fn simulate_reusing(
     simulate_reporting(eye, plan, options, cancel, reuse, &|_| {})
 }
 
+/// `simulate`, the patients' stress-free references kept in `references` instead of the process's shared
+/// cache (`references::shared`); None: each recovery starts from the measured shape.
+pub fn simulate_with_references(
+    eye: &Eye,
+    plan: &Plan,
+    options: &SimulationOptions,
+    references: Option<&references::ReferenceCache>,
+    cancel: Option<&AtomicBool>,
+) -> Result<Outcome, SimulationError> {
+    pipeline::run(&pipeline::Context { options, cancel, progress: &|_| {}, references }, eye, plan, &mut None)
+}
+
+/// Which solve a progress report is of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolvePhase {
+    /// The patient's stress-free shape on its uncut mesh, once per patient (`references`): the fixed
+    /// point's iteration, from 1.
+    PatientReference { iteration: usize },
+    /// The stress-free shape on the plan's mesh (its solves are the intact model's): the fixed point's
+    /// iteration, from 1.
+    Reference { iteration: usize },
+    /// The models themselves.
+    Models,
+}
+
 /// Where a finite-strain solve is: which model, and its Newton iteration (`fem::newton::Progress`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveProgress {
     pub state: State,
-    /// The stress-free fixed point's iteration while it recovers the unloaded shape (its solves are the
-    /// intact model's); None once the models themselves are solved.
-    pub stress_free_iteration: Option<usize>,
+    pub phase: SolvePhase,
     pub step: usize,
     pub pressure_mmhg: f64,
     pub iteration: usize,
@@ -297,20 +355,34 @@ pub fn simulate_reporting(
     reuse: &mut Option<ElementMatrices>,
     progress: &(dyn Fn(SolveProgress) + Sync),
 ) -> Result<Outcome, SimulationError> {
-    pipeline::run(&pipeline::Context { options, cancel, progress }, eye, plan, reuse)
+    let references = references::shared();
+    pipeline::run(&pipeline::Context { options, cancel, progress, references }, eye, plan, reuse)
 }
 
 impl Outcome {
+    /// The stress-free reference the models inflated from and how it was found, in words; None as measured.
+    pub fn reference_text(&self) -> Option<String> {
+        (self.reference.kind == crate::cornea::Reference::StressFree).then(|| {
+            if self.computed_from.response == Response::DragPreview {
+                return format!(
+                    "the patient's stress-free shape carried onto this mesh, not recovered again{}; inflated surface within {:.3} um of the measured",
+                    self.reference_cache.as_ref().map(references::PatientReferenceUse::describe).unwrap_or_default(),
+                    self.reference.max_surface_error_um
+                );
+            }
+            format!(
+                "stress-free shape, {} iterations{}, inflated surface within {:.3} um of the measured",
+                self.reference.iterations,
+                self.reference_cache.as_ref().map(references::PatientReferenceUse::describe).unwrap_or_default(),
+                self.reference.max_surface_error_um
+            )
+        })
+    }
+
     pub fn to_text(&self) -> String {
         let (b, a) = (&self.sim_k_before, &self.sim_k_after);
         let t = &self.timings_s;
-        let reference = match self.reference.kind {
-            crate::cornea::Reference::AsMeasured => String::new(),
-            crate::cornea::Reference::StressFree => format!(
-                "reference       stress-free shape, {} iterations, inflated surface within {:.3} um of the measured\n",
-                self.reference.iterations, self.reference.max_surface_error_um
-            ),
-        };
+        let reference = self.reference_text().map(|r| format!("reference       {r}\n")).unwrap_or_default();
         format!(
             "computed from   {}\n{reference}central change  {:+.3} D\nkeratometric    {:+.3} D horizontal, {:+.3} D vertical (1.5 mm)\nSim-K before    {}\nSim-K after     {}\ninduced         {:.3} D{}{}\napex            u = ({:.2}, {:.2}, {:.2}) um incised, ({:.2}, {:.2}, {:.2}) um intact\nmax |u|         {:.2} um; max principal stress {:.4} MPa\nsolve           {} unknowns, residual {:.1e}\ntime            {:.2} s (mesh {:.2}, solve {:.2}, optics {:.2})\n",
             self.computed_from.label(),

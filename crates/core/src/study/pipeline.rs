@@ -6,9 +6,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 use std::time::Instant;
 
+use super::references::{CacheSource, PatientReference, PatientReferenceUse, ReferenceCache, ReferenceError};
 use super::{
-    AnteriorSurfaces, ComputedFrom, Fields, IntactSummary, MeridianChange, Outcome, SimulationError, SimulationOptions,
-    SolveProgress, Solvers, Timings,
+    AnteriorSurfaces, ComputedFrom, Fields, IntactSummary, MeridianChange, Outcome, Response, SimulationError,
+    SimulationOptions, Solve, SolvePhase, SolveProgress, Solvers, Timings,
 };
 use crate::cornea::{Anterior, Eye, Surface};
 use crate::fem::newton::NewtonOptions;
@@ -36,6 +37,9 @@ pub struct Context<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Told of every Newton iteration of a finite-strain model (and of the stress-free recovery's).
     pub progress: &'a (dyn Fn(SolveProgress) + Sync),
+    /// Where patients' stress-free references are kept (`references`); None: each simulate recovers its
+    /// own from the measured shape.
+    pub references: Option<&'a ReferenceCache>,
 }
 
 impl Context<'_> {
@@ -46,10 +50,10 @@ impl Context<'_> {
         }
     }
 
-    fn report(&self, state: State, stress_free_iteration: Option<usize>, p: fem::newton::Progress) {
+    fn report(&self, state: State, phase: SolvePhase, p: fem::newton::Progress) {
         (self.progress)(SolveProgress {
             state,
-            stress_free_iteration,
+            phase,
             step: p.step,
             pressure_mmhg: p.pressure_mmhg,
             iteration: p.iteration,
@@ -74,6 +78,8 @@ struct Referenced {
     offsets: Vec<[f64; 3]>,
     report: fem::reference::ReferenceReport,
     intact: Option<Solution>,
+    /// How the patient's kept reference started the recovery, where one did.
+    cache: Option<PatientReferenceUse>,
 }
 
 /// The solve stage's output: both models, and the element matrices they shared (kept for the next simulate).
@@ -125,8 +131,16 @@ pub fn run(
     let problem = model::problem(eye).map_err(SimulationError::Model)?;
     ctx.check()?;
     let t1 = Instant::now();
-    let referenced = reference(ctx, &problem, mesh)?;
-    let solved = solve(ctx, &problem, &referenced.mesh, referenced.intact, reuse)?;
+    let preview = ctx.options.solve == Solve::DragPreview && problem.reference == crate::tissue::Reference::StressFree;
+    let (mut referenced, solved, response) = match ctx.references {
+        Some(references) if preview => drag_preview(ctx, eye, &problem, mesh, references)?,
+        _ => {
+            let mut referenced = reference(ctx, eye, &problem, mesh)?;
+            let intact = referenced.intact.take();
+            let solved = solve(ctx, &problem, &referenced.mesh, intact, reuse)?;
+            (referenced, solved, Response::Final)
+        }
+    };
     ctx.check()?;
     let t2 = Instant::now();
     let measured = optics(ctx, &problem, eye, plan, &referenced.mesh, &referenced.offsets, &solved)?;
@@ -137,20 +151,113 @@ pub fn run(
         *reuse = Some(integrated);
     }
     let started = StageStarts { mesh: t0, solve: t1, optics: t2 };
-    outcome(ctx, eye, plan, referenced.mesh, referenced.report, solved.intact, solved.incised, measured, started)
+    let reference = (referenced.report, referenced.cache.take(), response);
+    outcome(ctx, eye, plan, referenced.mesh, reference, solved.intact, solved.incised, measured, started)
 }
 
-/// The reference stage: the stress-free shape where the eye asks for it (`fem::reference::recover`), else
-/// the measured mesh itself.
-fn reference(ctx: &Context, problem: &Problem, mesh: Mesh) -> Result<Referenced, SimulationError> {
-    let fem::reference::Recovered { nodes, report, intact } =
-        fem::reference::recover(&mesh, problem, ctx.options.ordering, ctx.cancel, &|k, p| {
-            ctx.report(State::Intact, Some(k), p)
+/// The patient's kept reference (`references`), errors as simulate's.
+fn kept_reference(
+    ctx: &Context,
+    eye: &Eye,
+    problem: &Problem,
+    references: &ReferenceCache,
+) -> Result<(Arc<PatientReference>, CacheSource, Option<String>), SimulationError> {
+    let progress = |iteration, p| ctx.report(State::Intact, SolvePhase::PatientReference { iteration }, p);
+    let kept =
+        references.get(eye, problem, &ctx.options.mesh, ctx.options.ordering, ctx.cancel, &progress).map_err(|e| {
+            match e {
+                ReferenceError::Mesh(m) => SimulationError::Mesh(m),
+                ReferenceError::Fem(f) => fem_err(State::Intact)(f),
+            }
+        })?;
+    ctx.check()?;
+    Ok(kept)
+}
+
+/// The reference and solve stages of a dragged cut's preview (`Solve::DragPreview`): the patient's kept
+/// reference and intact state carried onto the plan's mesh and not recovered again, then both models
+/// solved from the carried state, side by side (the intact one is all but in equilibrium there, the
+/// incised one opens its cuts from it). What the carried reference leaves out is its surface error on
+/// this mesh, reported as the recovery's is.
+fn drag_preview(
+    ctx: &Context,
+    eye: &Eye,
+    problem: &Problem,
+    mesh: Mesh,
+    references: &ReferenceCache,
+) -> Result<(Referenced, Solved, Response), SimulationError> {
+    let (patient, source, discarded) = kept_reference(ctx, eye, problem, references)?;
+    let start = patient.start_on(&mesh).map_err(fem_err(State::Intact))?;
+    let offsets: Vec<[f64; 3]> =
+        start.nodes.iter().zip(&mesh.nodes).map(|(r, m)| [r[0] - m[0], r[1] - m[1], r[2] - m[2]]).collect();
+    let mesh = Mesh { nodes: start.nodes, ..mesh };
+    let (mut intact_dofs, mut incised_dofs) = rayon::join(
+        || DofMap::new(&mesh, &problem.support, State::Intact),
+        || DofMap::new(&mesh, &problem.support, State::Incised),
+    );
+    let solved = if problem.is_linear() {
+        let side_by_side = [&mut intact_dofs, &mut incised_dofs];
+        solve_linear_side_by_side(ctx, problem, &mesh, None, side_by_side, &mut None)?
+    } else {
+        let newton = NewtonOptions::default();
+        let run = |dofs: &mut DofMap, state: State| {
+            let report = |p| ctx.report(state, SolvePhase::Models, p);
+            let (ordering, start) = (ctx.options.ordering, Some(start.displacements.as_slice()));
+            fem::inflate_finite_strain(
+                &mesh,
+                problem,
+                dofs,
+                start,
+                ordering,
+                &newton,
+                &[1.0],
+                Par::Seq,
+                ctx.cancel,
+                &report,
+            )
+            .map(|s| s.solution)
+            .map_err(fem_err(state))
+        };
+        let (a, b) = rayon::join(|| run(&mut intact_dofs, State::Intact), || run(&mut incised_dofs, State::Incised));
+        Solved { intact: a?, incised: b?, integrated: None }
+    };
+    let intact = &solved.intact;
+    // How far the carried reference, inflated, is from the measured surface (the recovery's measure).
+    let error = (0..mesh.nodes.len())
+        .filter(|&v| mesh.node_info[v].fraction == 0.0)
+        .map(|v| {
+            let (o, u) = (offsets[v], intact.displacements[v]);
+            (0..3).map(|c| (o[c] + u[c]).powi(2)).sum::<f64>().sqrt()
         })
-        .map_err(fem_err(State::Intact))?;
+        .fold(0.0, f64::max);
+    let report = fem::reference::ReferenceReport {
+        kind: crate::tissue::Reference::StressFree,
+        iterations: 0,
+        max_surface_error_um: error * 1e3,
+    };
+    let cache = Some(PatientReferenceUse { source, patient: patient.report(), discarded });
+    let referenced = Referenced { mesh, offsets, report, intact: None, cache };
+    Ok((referenced, solved, Response::DragPreview))
+}
+
+/// The reference stage: the stress-free shape where the eye asks for it (`fem::reference::recover_from`,
+/// started from the patient's kept reference where there is a cache), else the measured mesh itself.
+fn reference(ctx: &Context, eye: &Eye, problem: &Problem, mesh: Mesh) -> Result<Referenced, SimulationError> {
+    let progress = |iteration, p| ctx.report(State::Intact, SolvePhase::Reference { iteration }, p);
+    let (start, cache) = match ctx.references {
+        Some(references) if problem.reference == crate::tissue::Reference::StressFree => {
+            let (patient, source, discarded) = kept_reference(ctx, eye, problem, references)?;
+            let start = patient.start_on(&mesh).map_err(fem_err(State::Intact))?;
+            (Some(start), Some(PatientReferenceUse { source, patient: patient.report(), discarded }))
+        }
+        _ => (None, None),
+    };
+    let fem::reference::Recovered { nodes, report, intact } =
+        fem::reference::recover_from(&mesh, problem, start.as_ref(), ctx.options.ordering, ctx.cancel, &progress)
+            .map_err(fem_err(State::Intact))?;
     let offsets: Vec<[f64; 3]> =
         nodes.iter().zip(&mesh.nodes).map(|(r, m)| [r[0] - m[0], r[1] - m[1], r[2] - m[2]]).collect();
-    Ok(Referenced { mesh: Mesh { nodes, ..mesh }, offsets, report, intact })
+    Ok(Referenced { mesh: Mesh { nodes, ..mesh }, offsets, report, intact, cache })
 }
 
 /// The solve stage: the intact and the incised model on the same mesh. `recovered` is the intact model
@@ -186,18 +293,30 @@ fn solve_finite_strain(
     side_by_side: bool,
 ) -> Result<Solved, SimulationError> {
     let newton = NewtonOptions::default();
-    let run = |dofs: &mut DofMap, state: State, par: Par| {
-        let report = |p| ctx.report(state, None, p);
-        fem::inflate_finite_strain(mesh, problem, dofs, ctx.options.ordering, &newton, &[1.0], par, ctx.cancel, &report)
+    let run = |dofs: &mut DofMap, state: State, start: Option<&[[f64; 3]]>, par: Par| {
+        let report = |p| ctx.report(state, SolvePhase::Models, p);
+        let ordering = ctx.options.ordering;
+        fem::inflate_finite_strain(mesh, problem, dofs, start, ordering, &newton, &[1.0], par, ctx.cancel, &report)
             .map(|s| s.solution)
             .map_err(fem_err(state))
     };
     let (a, b) = match recovered {
-        Some(intact) => (Ok(intact), run(incised_dofs, State::Incised, Par::rayon(0))),
-        None if side_by_side => {
-            rayon::join(|| run(intact_dofs, State::Intact, Par::Seq), || run(incised_dofs, State::Incised, Par::Seq))
+        // The incised model starts from the intact state (each copy of a cut's node from its twin's
+        // displacement): only the wound's neighbourhood is out of equilibrium there.
+        Some(intact) => {
+            let incised = run(incised_dofs, State::Incised, Some(&intact.displacements), Par::rayon(0));
+            (Ok(intact), incised)
         }
-        None => (run(intact_dofs, State::Intact, Par::rayon(0)), run(incised_dofs, State::Incised, Par::rayon(0))),
+        None if side_by_side => rayon::join(
+            || run(intact_dofs, State::Intact, None, Par::Seq),
+            || run(incised_dofs, State::Incised, None, Par::Seq),
+        ),
+        None => {
+            let intact = run(intact_dofs, State::Intact, None, Par::rayon(0));
+            let start = intact.as_ref().ok().map(|s| s.displacements.as_slice());
+            let incised = run(incised_dofs, State::Incised, start, Par::rayon(0));
+            (intact, incised)
+        }
     };
     Ok(Solved { intact: a?, incised: b?, integrated: None })
 }
@@ -368,7 +487,7 @@ fn outcome(
     eye: &Eye,
     plan: &Plan,
     mesh: Mesh,
-    reference: fem::reference::ReferenceReport,
+    (reference, reference_cache, response): (fem::reference::ReferenceReport, Option<PatientReferenceUse>, Response),
     intact: Solution,
     incised: Solution,
     measured: Measured,
@@ -417,6 +536,7 @@ fn outcome(
             ordering: incised.ordering,
             surface_fit_radius_mm: fit_radius_mm,
             solver: Solvers { intact: intact.method, incised: incised.method },
+            response,
         },
         central_change_d: c_after - c_before,
         keratometric_change_d: MeridianChange {
@@ -461,6 +581,7 @@ fn outcome(
         },
         mesh: mesh.quality(),
         reference,
+        reference_cache,
         refractive_change_map,
         fields: Arc::new(Fields { mesh, intact, incised, incised_stress: stress, anterior_nodes, surfaces }),
     })
