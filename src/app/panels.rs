@@ -138,7 +138,7 @@ pub fn patient_panel(ui: &mut egui::Ui, planner: &mut Planner, requests: &mut Ve
 }
 
 /// A material's rows in a two-column grid: the model (labelled `title`) and its fields (each label with
-/// `prefix`), a change of model keeping the fields the two share (E and nu of linear and neo-Hookean).
+/// `prefix`), a change of model taking the new law's calibrated defaults (`Material::switched_to`).
 fn material_rows(ui: &mut egui::Ui, title: &str, prefix: &str, material: &mut Material) {
     let label = ui.label(title);
     let mut model = material.model_name();
@@ -152,11 +152,8 @@ fn material_rows(ui: &mut egui::Ui, title: &str, prefix: &str, material: &mut Ma
         .response
         .labelled_by(label.id);
     if model != material.model_name()
-        && let Some(mut next) = Material::default_for(model)
+        && let Some(next) = material.switched_to(model)
     {
-        for (name, v) in material.parameters() {
-            next.set(name, v);
-        }
         *material = next;
     }
     ui.end_row();

@@ -105,6 +105,22 @@ impl Material {
         })
     }
 
+    /// This material as the law `model` (a model's name, `MODELS`): the new law's calibrated defaults whole,
+    /// except between the linear and the neo-Hookean law, which share the meaning of E and nu (the same
+    /// small-strain constants), so those are kept. Carrying a constant of one calibrated law into another
+    /// (a bulk modulus fitted with Demiray's mu into Mooney-Rivlin's) would make a law nobody calibrated.
+    /// None for an unknown model.
+    pub fn switched_to(&self, model: &str) -> Option<Material> {
+        let mut next = Material::default_for(model)?;
+        let small_strain = |m: &str| m == "linear" || m == "neo-hookean";
+        if small_strain(self.model_name()) && small_strain(model) {
+            for (name, v) in self.parameters() {
+                next.set(name, v);
+            }
+        }
+        Some(next)
+    }
+
     /// This law at `age_years`, the law being that of `REFERENCE_AGE_YEARS`: the tangent modulus at every
     /// stress multiplied by k = `knox_cartwright_mpa(age) / knox_cartwright_mpa(REFERENCE_AGE_YEARS)`.
     ///
@@ -295,5 +311,24 @@ impl Reference {
             Reference::AsMeasured => "as-measured",
             Reference::StressFree => "stress-free",
         }
+    }
+}
+
+#[cfg(test)]
+mod switching {
+    use super::Material;
+
+    /// A switch of law takes the new law's calibrated defaults, keeping E and nu only between the linear and
+    /// the neo-Hookean law.
+    #[test]
+    fn a_switched_law_takes_its_own_calibration() {
+        let demiray = Material::default_for("demiray").expect("a law");
+        let mr = demiray.switched_to("mooney-rivlin").expect("a law");
+        assert_eq!(mr, Material::default_for("mooney-rivlin").expect("a law"), "no bulk modulus carried over");
+        let sclera = Material::Linear { young_mpa: 12.0, poisson: 0.45 };
+        assert_eq!(sclera.switched_to("neo-hookean"), Some(Material::NeoHookean { young_mpa: 12.0, poisson: 0.45 }));
+        let back = Material::NeoHookean { young_mpa: 12.0, poisson: 0.45 }.switched_to("linear");
+        assert_eq!(back, Some(sclera));
+        assert_eq!(demiray.switched_to("plasticine"), None);
     }
 }
