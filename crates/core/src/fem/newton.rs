@@ -9,7 +9,7 @@
 //! while GMRES converges quickly with it and refactored when it does not.
 //!
 //! A load step converges when the residual is below `residual_tolerance` of the load and the energy norm
-//! |du . R| below `energy_tolerance` of the step's first; a step that diverges (a point inverts, the
+//! |du . R| below `energy_tolerance` of its scale (the step's first, or the load's work on the state); a step that diverges (a point inverts, the
 //! residual grows, too many iterations) is cut in half from the last converged state, and an easy one
 //! (at most `easy_iterations`) lets the next grow by half. Below `min_increment` the solve stops with the
 //! load where it failed, the last converged load and why.
@@ -46,7 +46,10 @@ pub struct NewtonOptions {
     pub max_iterations: usize,
     /// ||R|| / ||F_ext|| at convergence.
     pub residual_tolerance: f64,
-    /// |du . R| over the step's first at convergence.
+    /// |du . R| over its scale at convergence: the step's first, or the load's work on the state where that
+    /// is larger. Newton converges quadratically, so an update this small (a millionth of the displacement
+    /// against a millionth of the load) leaves an error of the order of its square; 1e-14 cost every warm
+    /// start one more iteration than that asks.
     pub energy_tolerance: f64,
     /// Steps converging within this many iterations let the next increment grow by half.
     pub easy_iterations: usize,
@@ -59,7 +62,7 @@ impl Default for NewtonOptions {
             min_increment: 1.0 / 512.0,
             max_iterations: 10,
             residual_tolerance: 1e-8,
-            energy_tolerance: 1e-14,
+            energy_tolerance: 1e-12,
             easy_iterations: 4,
         }
     }
@@ -547,7 +550,7 @@ fn iterate<'a>(
         let g0 = dot(&du, &state.residual);
         // The energy norm's scale: the first update's, or the load's work on the state where that is
         // larger, so a start near the answer (the intact state for the incised model) is not asked to
-        // shrink an already small update by fourteen orders more.
+        // shrink an already small update by many orders more.
         let e0 = *first_energy.get_or_insert(g0.abs().max(state.load_work).max(f64::MIN_POSITIVE));
         let energy = g0.abs() / e0;
         // Line search on g(s) = du . R(q + s du): accept when |g(s)| <= 0.9 |g(0)|, else the secant root.
