@@ -112,6 +112,14 @@ struct Measured {
     surfaces: AnteriorSurfaces,
 }
 
+/// What the models inflated from, for the outcome's labels: the reference's report, how the patient's kept
+/// reference was used, and whether the result is final or a drag's preview.
+struct InflatedFrom {
+    report: fem::reference::ReferenceReport,
+    cache: Option<PatientReferenceUse>,
+    response: Response,
+}
+
 /// When the mesh, solve and optics stages began, for the outcome's timings.
 struct StageStarts {
     mesh: Instant,
@@ -151,8 +159,8 @@ pub fn run(
         *reuse = Some(integrated);
     }
     let started = StageStarts { mesh: t0, solve: t1, optics: t2 };
-    let reference = (referenced.report, referenced.cache.take(), response);
-    outcome(ctx, eye, plan, referenced.mesh, reference, solved.intact, solved.incised, measured, started)
+    let from = InflatedFrom { report: referenced.report, cache: referenced.cache.take(), response };
+    outcome(ctx, eye, plan, referenced.mesh, from, solved.intact, solved.incised, measured, started)
 }
 
 /// The patient's kept reference (`references`), errors as simulate's.
@@ -487,7 +495,7 @@ fn outcome(
     eye: &Eye,
     plan: &Plan,
     mesh: Mesh,
-    (reference, reference_cache, response): (fem::reference::ReferenceReport, Option<PatientReferenceUse>, Response),
+    from: InflatedFrom,
     intact: Solution,
     incised: Solution,
     measured: Measured,
@@ -536,7 +544,7 @@ fn outcome(
             ordering: incised.ordering,
             surface_fit_radius_mm: fit_radius_mm,
             solver: Solvers { intact: intact.method, incised: incised.method },
-            response,
+            response: from.response,
         },
         central_change_d: c_after - c_before,
         keratometric_change_d: MeridianChange {
@@ -580,8 +588,8 @@ fn outcome(
             relative_residual: intact.relative_residual,
         },
         mesh: mesh.quality(),
-        reference,
-        reference_cache,
+        reference: from.report,
+        reference_cache: from.cache,
         refractive_change_map,
         fields: Arc::new(Fields { mesh, intact, incised, incised_stress: stress, anterior_nodes, surfaces }),
     })
