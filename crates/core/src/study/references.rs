@@ -207,10 +207,6 @@ impl ReferenceCache {
         ReferenceCache { memory: Mutex::default(), dir: Some(dir) }
     }
 
-    pub fn dir(&self) -> Option<&Path> {
-        self.dir.as_deref()
-    }
-
     fn remember(&self, entry: Arc<PatientReference>) {
         if let Ok(mut memory) = self.memory.lock() {
             memory.retain(|e| e.key != entry.key);
