@@ -18,17 +18,14 @@ fn options(order: ElementOrder) -> SimulationOptions {
     }
 }
 
-/// At 0.1 mmHg every finite-strain model's surgical effect (RK 4's central change, the apex displacement)
-/// is within 0.2 % of the linear model's with the same small-strain constants. The difference is first
-/// order in the load, not a discrepancy of the laws at rest: for the neo-Hookean cornea it was measured at
-/// 1.05 %, 0.105 % and 0.0105 % at 1, 0.1 and 0.01 mmHg (the membrane prestress stiffening the cut cornea's
-/// bending, about sigma / E (L / t)^2, thirty times the strain).
-#[test]
-fn small_loads_reproduce_the_linear_model() {
+/// Every finite-strain law with the linear model's small-strain constants (E 3 MPa, nu 0.45) solving RK 4
+/// at `iop_mmhg` on the preview mesh of `order`, with the linear model's outcome: the relative differences
+/// of the central change and of the apex's rise, printed.
+fn laws_against_linear(iop_mmhg: f64, order: ElementOrder) -> Vec<(&'static str, f64, f64)> {
     let plan = Preset::Rk4.plan();
     let mut eye = Eye::default_eye();
-    eye.iop_mmhg = 0.1;
-    let opts = options(ElementOrder::Quadratic);
+    eye.iop_mmhg = iop_mmhg;
+    let opts = options(order);
     let linear = simulate(&eye, &plan, &opts, None).expect("linear");
     let (e, nu) = (3.0, 0.45);
     let mu = e / (2.0 * (1.0 + nu));
@@ -39,21 +36,47 @@ fn small_loads_reproduce_the_linear_model() {
         Material::Exponential { g_mpa: mu / (2.0 * 1.1), k1: 50.0, k2: 0.1, bulk_mpa: bulk },
         Material::Demiray { mu_mpa: mu, gamma: 5.0, bulk_mpa: bulk },
     ];
-    for m in models {
-        eye.material = m;
-        let o = simulate(&eye, &plan, &opts, None).expect("finite strain");
-        let rel = (o.central_change_d - linear.central_change_d).abs() / linear.central_change_d.abs();
-        println!(
-            "{}: central change {:.4} D against linear {:.4} D ({:.2} %)",
-            m.model_name(),
-            o.central_change_d,
-            linear.central_change_d,
-            100.0 * rel
-        );
-        assert!(rel < 2e-3, "{}: {} against {}", m.model_name(), o.central_change_d, linear.central_change_d);
-        let apex = |o: &keratoplan_core::study::Outcome| o.apex_displacement_mm[2];
-        let rel = (apex(&o) - apex(&linear)).abs() / apex(&linear).abs();
-        assert!(rel < 2e-3, "{}: apex {} against {}", m.model_name(), apex(&o), apex(&linear));
+    let apex = |o: &keratoplan_core::study::Outcome| o.apex_displacement_mm[2];
+    models
+        .into_iter()
+        .map(|m| {
+            eye.material = m;
+            let o = simulate(&eye, &plan, &opts, None).expect("finite strain");
+            let central = (o.central_change_d - linear.central_change_d).abs() / linear.central_change_d.abs();
+            let rise = (apex(&o) - apex(&linear)).abs() / apex(&linear).abs();
+            println!(
+                "{} at {iop_mmhg} mmHg ({order:?}): central change {:.4} D against linear {:.4} D ({:.2} %), apex {:.2} %",
+                m.model_name(),
+                o.central_change_d,
+                linear.central_change_d,
+                100.0 * central,
+                100.0 * rise
+            );
+            (m.model_name(), central, rise)
+        })
+        .collect()
+}
+
+/// At 0.1 mmHg every finite-strain model's surgical effect (RK 4's central change, the apex displacement)
+/// is within 0.2 % of the linear model's with the same small-strain constants (quadratic wedges). The
+/// difference is first order in the load, not a discrepancy of the laws at rest: for the neo-Hookean cornea
+/// it was measured at 1.05 %, 0.105 % and 0.0105 % at 1, 0.1 and 0.01 mmHg (the membrane prestress
+/// stiffening the cut cornea's bending, about sigma / E (L / t)^2, thirty times the strain).
+#[test]
+fn small_loads_reproduce_the_linear_model() {
+    for (law, central, rise) in laws_against_linear(0.1, ElementOrder::Quadratic) {
+        assert!(central < 2e-3, "{law}: central change {central:.2e} apart");
+        assert!(rise < 2e-3, "{law}: apex {rise:.2e} apart");
+    }
+}
+
+/// The same on the preview mesh of linear wedges at 1 mmHg: with the linear kernel's incompatible modes in
+/// the finite-strain wedge every law's RK 4 is within 2 % of the linear model's (without them the
+/// neo-Hookean cornea fell 12 % short of the linear model here: the element, not the tissue, decided).
+#[test]
+fn the_preview_wedge_at_small_load_is_the_linear_one() {
+    for (law, central, _) in laws_against_linear(1.0, ElementOrder::Linear) {
+        assert!(central < 0.02, "{law}: central change {central:.2e} apart");
     }
 }
 
@@ -290,6 +313,7 @@ fn a_load_that_does_not_converge_says_where() {
         fibres: &fibres,
         faces: mesh.posterior_faces(),
         pressure_mpa: eye.iop_mpa(),
+        modes: keratoplan_core::fem::newton::ModeStore::for_mesh(&mesh),
     };
     // Two Newton iterations a step and no step below a quarter of the load: 10 mmHg converges, 20 does not.
     let options = NewtonOptions {

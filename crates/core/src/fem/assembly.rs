@@ -168,8 +168,8 @@ mod tests {
         let solution =
             crate::fem::inflate(&mesh, &problem, State::Incised, crate::fem::FillOrdering::Amd).expect("solved");
         let u = &solution.displacements;
-        let direct = crate::fem::max_principal_stress(&mesh, &problem, u, None).expect("stress");
-        let mapped = crate::fem::max_principal_stress(&mesh, &problem, u, Some(&integrated)).expect("stress");
+        let direct = crate::fem::max_principal_stress(&mesh, &problem, u, &[], None).expect("stress");
+        let mapped = crate::fem::max_principal_stress(&mesh, &problem, u, &[], Some(&integrated)).expect("stress");
         let scale = direct.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         assert!(scale > 0.0 && direct.len() == mesh.element_count());
         for (e, (a, b)) in direct.iter().zip(&mapped).enumerate() {

@@ -102,7 +102,7 @@ const MAX_POINTS: usize = 9;
 /// (B-bar keeps the dilatation constant in a layer, so two layers are soft even without modes); on 40 x 8
 /// layers 3.969, 3.963 and 3.850. It stays because on the cornea it brings the preview nearer the standard
 /// for every sample plan but the hexagonal one, and never past it (README, "The FE model").
-const MODES: usize = 4;
+pub(crate) const MODES: usize = 4;
 const MODE_UNKNOWNS: usize = 3 * MODES;
 
 fn mode_derivatives(p: [f64; 3]) -> [[f64; 3]; MODES] {
@@ -283,6 +283,30 @@ impl Kinematics {
             }
         }
     }
+}
+
+/// The incompatible modes of a linear wedge at its stiffness points, as the finite-strain wedge adds them
+/// to its deformation gradient: each mode's physical gradient, mean removed and mapped with the centroid's
+/// Jacobian, exactly as the linear kernel integrates them (so both agree at rest).
+pub(crate) fn mode_point_gradients(coords: &[[f64; 3]]) -> [[[f64; 3]; MODES]; MAX_POINTS] {
+    let kin = Kinematics::new(ElementOrder::Linear, coords);
+    let mut out = [[[0.0; 3]; MODES]; MAX_POINTS];
+    for (q, point) in out.iter_mut().enumerate().take(kin.points) {
+        for (m, g) in point.iter_mut().enumerate().take(kin.modes) {
+            *g = kin.grads[q][kin.nodes + m];
+        }
+    }
+    out
+}
+
+/// The modes' gradients (mean removed) of a linear wedge at parametric point `p`.
+pub(crate) fn mode_gradients_at(coords: &[[f64; 3]], p: [f64; 3]) -> [[f64; 3]; MODES] {
+    let kin = Kinematics::new(ElementOrder::Linear, coords);
+    let mut out = [[0.0; 3]; MODES];
+    for (m, g) in out.iter_mut().enumerate().take(kin.modes) {
+        *g = kin.mode_gradient(m, p);
+    }
+    out
 }
 
 #[inline(always)]

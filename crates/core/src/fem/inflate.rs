@@ -47,6 +47,9 @@ pub struct Solution {
     /// How the system was solved.
     pub method: Method,
     pub timings: SolveTimings,
+    /// Each linear wedge's incompatible modes as the finite-strain solve left them (the stresses need
+    /// them); empty for the linear solve and for quadratic meshes.
+    pub modes: Vec<super::finite_strain::Modes>,
 }
 
 /// Validated elastic constants (E, nu) of the cornea's law, which must be linear.
@@ -149,6 +152,7 @@ pub fn inflate_finite_strain(
         fibres: &fibres,
         faces: mesh.posterior_faces(),
         pressure_mpa: problem.iop_mpa(),
+        modes: newton::ModeStore::for_mesh(mesh),
     };
     let start = start.map(|u| dofs.restrict(u));
     let (states, report) = newton::solve_from(&problem, start.as_deref(), stations, options, par, cancel, progress)
@@ -169,6 +173,7 @@ pub fn inflate_finite_strain(
             factorisations: report.factorisations,
         },
         timings,
+        modes: problem.modes.into_vec(),
     };
     let stations = states.iter().map(|q| dofs.expand(q)).collect();
     Ok(FiniteStrainSolution { solution, stations, report })
@@ -354,6 +359,7 @@ impl Prepared {
             ordering: self.system.ordering,
             method,
             timings,
+            modes: Vec::new(),
         })
     }
 }

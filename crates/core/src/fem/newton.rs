@@ -14,8 +14,8 @@
 //! (at most `easy_iterations`) lets the next grow by half. Below `min_increment` the solve stops with the
 //! load where it failed, the last converged load and why.
 
-use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use faer::Par;
@@ -25,7 +25,7 @@ use serde::Serialize;
 use super::assembly::{scatter, written_zeros};
 use super::dofs::DofMap;
 use super::error::{FemError, MAX_RELATIVE_RESIDUAL, check_cancel};
-use super::finite_strain::{ElementResponse, element};
+use super::finite_strain::{ElementResponse, ModeState, Modes, element};
 use super::gmres::gmres;
 use super::hyperelastic::{Fibres, Hyperelastic};
 use super::loads::{FaceStiffness, follower_pressure};
@@ -135,6 +135,44 @@ pub struct Problem<'a> {
     pub faces: Vec<FaceRef>,
     /// The full pressure (MPa).
     pub pressure_mpa: f64,
+    /// Each linear wedge's incompatible modes as last solved: `ModeStore::for_mesh`.
+    pub modes: ModeStore,
+}
+
+/// The incompatible modes' amplitudes of each linear wedge as its last evaluation solved them, the start of
+/// its next (near convergence the modes then need no local iteration); empty for quadratic meshes.
+pub struct ModeStore(Vec<Mutex<ModeState>>);
+
+impl ModeStore {
+    pub fn for_mesh(mesh: &Mesh) -> Self {
+        let count = if mesh.order == crate::mesh::wedge::ElementOrder::Linear { mesh.element_count() } else { 0 };
+        ModeStore((0..count).map(|_| Mutex::new(ModeState::default())).collect())
+    }
+
+    /// `for_mesh`, each element starting from `start`'s modes where it has one per element (a solve of
+    /// the same elements nearby: the last fixed-point iteration's, the intact model's for the incised).
+    pub fn starting_from(mesh: &Mesh, start: &[Modes]) -> Self {
+        let store = ModeStore::for_mesh(mesh);
+        if start.len() == store.0.len() {
+            return ModeStore(start.iter().map(|m| Mutex::new(ModeState::from_modes(*m))).collect());
+        }
+        store
+    }
+
+    /// The kept modes, element by element.
+    pub fn into_vec(self) -> Vec<Modes> {
+        self.0.into_iter().map(|m| m.into_inner().unwrap_or_else(|p| p.into_inner()).modes).collect()
+    }
+
+    fn start(&self, e: usize) -> ModeState {
+        self.0.get(e).map(|m| *m.lock().unwrap_or_else(|p| p.into_inner())).unwrap_or_default()
+    }
+
+    fn keep(&self, e: usize, modes: ModeState) {
+        if let Some(m) = self.0.get(e) {
+            *m.lock().unwrap_or_else(|p| p.into_inner()) = modes;
+        }
+    }
 }
 
 /// What one assembly gives.
@@ -274,16 +312,19 @@ impl Problem<'_> {
             ue[a] = u[v];
         }
         let fibres = self.fibres.get(e).unwrap_or(default);
+        let mut modes = self.modes.start(e);
         element(
             self.mesh.order,
             &coords[..n],
             &ue[..n],
             self.law(e),
             fibres,
+            &mut modes,
             ElementResponse { force: f, tangent: k, energy: false },
         )
-        .map(|_| ())
-        .map_err(|_| e)
+        .map_err(|_| e)?;
+        self.modes.keep(e, modes);
+        Ok(())
     }
 
     /// y = K_t v: the symmetric part on the pattern, minus the load stiffness's skew part face by face.

@@ -12,6 +12,7 @@ use serde::Serialize;
 use super::assembly::assemble_many;
 use super::dofs::{DofMap, State};
 use super::error::{FemError, check_cancel};
+use super::finite_strain::Modes;
 use super::inflate::{Solution, SolveTimings, analyse, laws, materials};
 use super::loads::pressure_forces;
 use super::newton::{self, NewtonOptions, Progress};
@@ -54,6 +55,8 @@ struct IntactSolves<'s> {
     system: &'s SymbolicSystem,
     factor: Option<Factor<'s>>,
     state: Option<Vec<f64>>,
+    /// The last solve's incompatible modes, the next one's start (`newton::ModeStore`).
+    modes: Vec<Modes>,
 }
 
 /// The first iteration's map of unknowns, in elimination order, and its symbolic analysis.
@@ -70,7 +73,7 @@ fn analysed(
 
 impl<'s> IntactSolves<'s> {
     fn new(first: &'s DofMap, system: &'s SymbolicSystem) -> Self {
-        IntactSolves { first, system, factor: None, state: None }
+        IntactSolves { first, system, factor: None, state: None, modes: Vec::new() }
     }
 
     /// The intact model inflated from `mesh`'s nodes (the trial reference).
@@ -86,7 +89,7 @@ impl<'s> IntactSolves<'s> {
         if !dofs.renumber_like(self.first) {
             return Err(FemError::Invalid("the trial reference changed the mesh's unknowns".into()));
         }
-        let (q, relative_residual, method, assemble_s) = if problem.is_linear() {
+        let (q, relative_residual, method, assemble_s, modes) = if problem.is_linear() {
             let materials = materials(problem)?;
             let values = assemble_many(mesh, &[(&dofs, &self.system.pattern)], &materials, None, cancel)?
                 .pop()
@@ -95,7 +98,7 @@ impl<'s> IntactSolves<'s> {
             let assemble_s = t0.elapsed().as_secs_f64();
             let (x, residual, method) =
                 self.system.solve_reusing(&values, &rhs, &mut self.factor, Par::rayon(0), cancel)?;
-            (x, residual, method, assemble_s)
+            (x, residual, method, assemble_s, Vec::new())
         } else {
             let laws = laws(problem)?;
             let fibres = newton::element_fibres(mesh, &laws, problem.limbus_radius_mm());
@@ -107,6 +110,7 @@ impl<'s> IntactSolves<'s> {
                 fibres: &fibres,
                 faces: mesh.posterior_faces(),
                 pressure_mpa: problem.iop_mpa(),
+                modes: newton::ModeStore::starting_from(mesh, &self.modes),
             };
             let options = NewtonOptions::default();
             let (mut states, report) =
@@ -114,13 +118,15 @@ impl<'s> IntactSolves<'s> {
                     .map_err(|f| f.error)?;
             let q = states.pop().ok_or_else(|| FemError::Invalid("no load station".into()))?;
             self.state = Some(q.clone());
+            let modes = problem.modes.into_vec();
+            self.modes.clone_from(&modes);
             let residual = report.steps.iter().rev().find(|s| s.converged).map_or(f64::NAN, |s| s.final_residual);
             let method = Method::Newton {
                 load_steps: report.converged_steps(),
                 iterations: report.newton_iterations,
                 factorisations: report.factorisations,
             };
-            (q, residual, method, 0.0)
+            (q, residual, method, 0.0, modes)
         };
         let timings = SolveTimings {
             assemble_s,
@@ -136,6 +142,7 @@ impl<'s> IntactSolves<'s> {
             ordering: self.system.ordering,
             method,
             timings,
+            modes,
         })
     }
 }

@@ -4,23 +4,26 @@ use rayon::prelude::*;
 
 use super::element;
 use super::error::FemError;
+use super::finite_strain::Modes;
 use super::inflate::materials;
 use super::material::{self, Voigt};
 use super::problem::Problem;
 use super::store::ElementMatrices;
 use crate::mesh::Mesh;
 
-/// Maximum principal stress (MPa) at each element's centroid. With `integrated` (made for this mesh and
+/// Maximum principal stress (MPa) at each element's centroid (`modes`: a finite-strain solution's, see
+/// `Solution::modes`; solved here where it has none). With `integrated` (made for this mesh and
 /// material) holding stress maps, each element's stress is its map times its displacements, not a
 /// recovery from its kinematics.
 pub fn max_principal_stress(
     mesh: &Mesh,
     problem: &Problem,
     u: &[[f64; 3]],
+    modes: &[Modes],
     integrated: Option<&ElementMatrices>,
 ) -> Result<Vec<f64>, FemError> {
     if !problem.is_linear() {
-        return max_principal_cauchy(mesh, problem, u);
+        return max_principal_cauchy(mesh, problem, u, modes);
     }
     let materials = materials(problem)?;
     let maps = integrated.and_then(|m| m.stress_maps(mesh.element_count(), &materials));
@@ -53,7 +56,7 @@ pub fn max_principal_stress(
 }
 
 /// The finite-strain models' maximum principal Cauchy stress (MPa) at each element's centroid.
-fn max_principal_cauchy(mesh: &Mesh, problem: &Problem, u: &[[f64; 3]]) -> Result<Vec<f64>, FemError> {
+fn max_principal_cauchy(mesh: &Mesh, problem: &Problem, u: &[[f64; 3]], modes: &[Modes]) -> Result<Vec<f64>, FemError> {
     let laws = super::inflate::laws(problem)?;
     let fibres = super::newton::element_fibres(mesh, &laws, problem.limbus_radius_mm());
     let default = super::hyperelastic::Fibres::default();
@@ -67,15 +70,23 @@ fn max_principal_cauchy(mesh: &Mesh, problem: &Problem, u: &[[f64; 3]]) -> Resul
             }
             let (coords, n) = mesh.element_coords(el);
             let law = laws[mesh.element_region[el].index()].as_ref();
+            let fibres = fibres.get(el).unwrap_or(&default);
+            let inverted = || FemError::Invalid(format!("element {el} is inverted in the solution"));
+            let modes = match modes.get(el) {
+                Some(m) => *m,
+                None => super::finite_strain::solved_modes(mesh.order, &coords[..n], &ue[..n], law, fibres)
+                    .map_err(|_| inverted())?,
+            };
             let sigma = super::finite_strain::cauchy_at(
                 mesh.order,
                 [1.0 / 3.0, 1.0 / 3.0, 0.0],
                 &coords[..n],
                 &ue[..n],
                 law,
-                fibres.get(el).unwrap_or(&default),
+                fibres,
+                &modes,
             )
-            .ok_or_else(|| FemError::Invalid(format!("element {el} is inverted in the solution")))?;
+            .ok_or_else(inverted)?;
             let v =
                 Voigt::new(sigma[(0, 0)], sigma[(1, 1)], sigma[(2, 2)], sigma[(0, 1)], sigma[(1, 2)], sigma[(2, 0)]);
             Ok(material::principal_values(&v)[0])

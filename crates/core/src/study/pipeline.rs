@@ -482,7 +482,13 @@ fn optics(
         (measured, AnteriorSurfaces { intact: before, incised: after })
     };
     let (((before, after, tilt), surfaces), stress) = rayon::join(measure, || {
-        fem::max_principal_stress(mesh, problem, &solved.incised.displacements, solved.integrated.as_ref())
+        fem::max_principal_stress(
+            mesh,
+            problem,
+            &solved.incised.displacements,
+            &solved.incised.modes,
+            solved.integrated.as_ref(),
+        )
     });
     let stress = stress.map_err(fem_err(State::Incised))?;
     Ok(Measured { before, after, tilt, stress, fit_radius_mm, anterior_nodes, surfaces })
