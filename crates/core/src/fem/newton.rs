@@ -419,6 +419,7 @@ pub fn solve_from(
             let target = (lambda + increment).min(station);
             // Predictor: the given start for the first step, then extrapolation along the last converged
             // increment.
+            let started = start.is_some();
             let mut trial = start.take().map_or_else(|| q.clone(), <[f64]>::to_vec);
             if let Some((q_prev, l_prev)) = &previous
                 && lambda > *l_prev
@@ -451,9 +452,16 @@ pub fn solve_from(
                 Err(StepError::Diverged(step)) => {
                     report.newton_iterations += step.iterations.len();
                     let why = step.cut_because.clone().unwrap_or_default();
+                    let at_the_start = started && step.iterations.is_empty();
                     report.steps.push(step);
-                    increment *= 0.5;
                     factor = None;
+                    // A given start that fails before its first update (an element inverted there, a
+                    // tangent that is not definite) says nothing about the increment: the same step again
+                    // from the last converged state.
+                    if at_the_start {
+                        continue;
+                    }
+                    increment *= 0.5;
                     if increment < options.min_increment {
                         return Err(fail(&report, reached, target, lambda, why));
                     }
