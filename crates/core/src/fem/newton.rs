@@ -10,7 +10,8 @@
 //!
 //! A load step converges when the residual is below `residual_tolerance` of the load and the energy norm
 //! |du . R| below `energy_tolerance` of its scale (the step's first, or the load's work on the state); a step that diverges (a point inverts, the
-//! residual grows, too many iterations) is cut in half from the last converged state, and an easy one
+//! residual grows, too many iterations) is cut in half from the last converged state (a given start that fails
+//! before its first update is first dropped for that state at the same load), and an easy one
 //! (at most `easy_iterations`) lets the next grow by half. Below `min_increment` the solve stops with the
 //! load where it failed, the last converged load and why.
 
