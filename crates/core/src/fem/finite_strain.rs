@@ -584,8 +584,8 @@ fn add_response(
     }
 }
 
-/// The modes' amplitudes `element` solves for at `u` (zero for quadratic wedges), followed from rest along
-/// the element's own path in quarters, as the load steps of a solve would reach them.
+/// The modes' amplitudes `element` solves for at `u` from rest (zero for quadratic wedges; where rest has
+/// no answer, the element follows them along its own path, as `element` does).
 pub fn solved_modes(
     order: ElementOrder,
     coords: &[[f64; 3]],
@@ -595,22 +595,8 @@ pub fn solved_modes(
 ) -> Result<Modes, Inverted> {
     let mut modes = ModeState::default();
     let mut force = [0.0; MAX_DOFS];
-    let mut scaled = [[0.0; 3]; MAX_NODES];
-    for quarter in 1..=4 {
-        let s = quarter as f64 / 4.0;
-        for (v, x) in scaled.iter_mut().zip(u) {
-            *v = x.map(|c| s * c);
-        }
-        element(
-            order,
-            coords,
-            &scaled[..u.len()],
-            law,
-            fibres,
-            &mut modes,
-            ElementResponse { force: &mut force[..3 * u.len()], tangent: None, energy: false },
-        )?;
-    }
+    let out = ElementResponse { force: &mut force[..3 * u.len()], tangent: None, energy: false };
+    element(order, coords, u, law, fibres, &mut modes, out)?;
     Ok(modes.modes)
 }
 
@@ -806,7 +792,8 @@ mod tests {
     }
 
     /// The modes solved in the element make their own forces vanish: with the amplitudes it returns, the
-    /// element's forces on the modes are zero, and a start near them (a warm start) gives the same forces.
+    /// element's forces on the modes are zero, and a start near them (a warm start) gives the same forces;
+    /// `solved_modes` (the stresses' recovery) finds the same amplitudes.
     #[test]
     fn the_modes_are_solved_and_a_warm_start_changes_nothing() {
         let law = NeoHookean::from_young(3.0, 0.45);
@@ -837,8 +824,10 @@ mod tests {
         for (a, b) in f_cold.iter().zip(&f_warm) {
             assert!((a - b).abs() < 1e-12 * fmax, "{a} against {b}");
         }
-        for (a, b) in cold.iter().flatten().zip(warm.modes.iter().flatten()) {
+        let recovered = solved_modes(ElementOrder::Linear, &x, &u, &law, &Fibres::default()).expect("solved");
+        for ((a, b), c) in cold.iter().flatten().zip(warm.modes.iter().flatten()).zip(recovered.iter().flatten()) {
             assert!((a - b).abs() < 1e-12, "modes {a} against {b}");
+            assert!((a - c).abs() < 1e-12, "the stresses' modes {c} against the element's {a}");
         }
         // The modes' own forces at the returned amplitudes, from the element with them as nodes.
         let mut points = Points::new(ElementOrder::Linear, &x).expect("valid");
