@@ -151,7 +151,7 @@ impl ModeStore {
     }
 
     /// `for_mesh`, each element starting from `start`'s modes where it has one per element (a solve of
-    /// the same elements nearby: the last fixed-point iteration's, the intact model's for the incised).
+    /// the same elements nearby: the stress-free fixed point's last iteration).
     pub fn starting_from(mesh: &Mesh, start: &[Modes]) -> Self {
         let store = ModeStore::for_mesh(mesh);
         if start.len() == store.0.len() {
