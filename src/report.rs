@@ -299,7 +299,13 @@ table{{border-collapse:collapse}} td,th{{padding:3px 10px;border-bottom:1px soli
         h.push_str("</ol>");
         let map = render_map(&outcome.refractive_change_map, &scale, "Refractive change (axial, D)", 560, 460)?;
         write!(h, "<h3>Refractive change</h3><img alt=\"refractive-change map\" src=\"{}\">", png_data_uri(&map)?)?;
-        let scene = Scene::new(outcome, &eye.anterior, &plan.name, View::Displacement, 15.0);
+        let scene = Scene::new(
+            outcome,
+            &eye.anterior,
+            &plan.name,
+            View::Displacement,
+            keratoplan_render::DEFAULT_DISPLACEMENT_SCALE,
+        );
         let view = compose(gpu, renderer, &[&scene], &Camera::orbit(5.5), 560, 420)?;
         write!(h, "<h3>Displacement (x15)</h3><img alt=\"displacement view\" src=\"{}\">", png_data_uri(&view)?)?;
         write!(h, "<h3>Along the meridians</h3>{}", meridian_svg(outcome)?)?;

@@ -18,7 +18,7 @@ fn gpu() -> Gpu {
 }
 
 fn rk4_picture(gpu: &Gpu, width: u32, height: u32) -> (RgbImage, Scene) {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let plan = Preset::Rk4.plan();
     let outcome = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)
         .expect("simulates");
@@ -178,7 +178,7 @@ fn label_pixels(img: &RgbImage, x: std::ops::Range<u32>, y: std::ops::Range<u32>
 #[test]
 fn side_by_side_each_panel_names_what_it_was_computed_from() {
     let gpu = gpu();
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let plan = Preset::Rk4.plan();
     let preview = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)
         .expect("simulates");
@@ -201,7 +201,7 @@ fn side_by_side_each_panel_names_what_it_was_computed_from() {
 /// scale's step (both are the same axial-power difference, sampled on different points).
 #[test]
 fn the_value_under_a_point_is_the_scene_s_field_there() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let plan = Preset::Rk4.plan();
     let outcome = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)
         .expect("simulates");
@@ -237,7 +237,7 @@ fn the_value_under_a_point_is_the_scene_s_field_there() {
 #[test]
 fn the_scleral_shell_is_drawn_in_a_neutral_colour_outside_the_map() {
     let gpu = gpu();
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.boundary = keratoplan_core::cornea::Boundary::Sclera;
     let plan = Preset::Rk4.plan();
     let outcome = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)
@@ -267,7 +267,7 @@ fn the_scleral_shell_is_drawn_in_a_neutral_colour_outside_the_map() {
 #[test]
 fn the_axial_view_of_a_stress_free_eye_shows_the_power_simulate_measured() {
     use keratoplan_core::cornea::Reference;
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.reference = Reference::StressFree;
     let plan = Preset::Rk4.plan();
     let outcome = simulate(&eye, &plan, &SimulationOptions::new(keratoplan_core::mesh::Resolution::Preview), None)

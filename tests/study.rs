@@ -9,6 +9,14 @@ use keratoplan_core::cornea::Eye;
 use keratoplan_core::plan::{Incision, Preset};
 use keratoplan_core::study::{SimulationOptions, simulate};
 
+/// The seed's linear cornea on the default eye's shape, for the tests of the studies' mechanics (a tenth
+/// of a second a case; the default calibrated cornea has its own tests).
+const SEED: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/patients/seed-linear.json");
+
+/// A preview sweep of paired 60 deg arcs' arc on the seed's cornea; its values follow.
+const ARC_SWEEP: [&str; 10] =
+    ["sweep", "--patient", SEED, "--plan", "arcs60", "--mesh", "preview", "--param", "arc_deg", "--values"];
+
 fn keratoplan(dir: &Path, args: &[&str]) -> std::process::Output {
     let runtime = dir.join("runtime");
     std::fs::create_dir_all(&runtime).expect("runtime dir");
@@ -58,6 +66,8 @@ fn a_sweep_s_rows_are_single_simulates_number_for_number() {
         d,
         &[
             "sweep",
+            "--patient",
+            SEED,
             "--plan",
             "rk4",
             "--mesh",
@@ -92,7 +102,7 @@ fn a_sweep_s_rows_are_single_simulates_number_for_number() {
         );
         assert_eq!(row.last().map(String::as_str), Some(""), "no error");
         // The same case made by hand, not through the sweep's parameter code.
-        let mut eye = Eye::default_eye();
+        let mut eye = Eye::seed_linear();
         eye.iop_mmhg = iop;
         let mut plan = Preset::Rk4.plan();
         if let Incision::Radial { optical_zone_mm, .. } = &mut plan.incisions[0] {
@@ -115,7 +125,10 @@ fn a_sweep_s_rows_are_single_simulates_number_for_number() {
     }
     let svg = std::fs::read_to_string(d.join("sweep.svg")).expect("svg");
     assert!(svg.contains("optical zone (mm)") && svg.contains("central change (D)"), "axis labels with units");
-    assert!(svg.contains("default schematic eye") && svg.contains("preview mesh"), "the caption names eye and mesh");
+    assert!(
+        svg.contains("seed linear schematic eye") && svg.contains("preview mesh"),
+        "the caption names eye and mesh"
+    );
 }
 
 #[test]
@@ -123,7 +136,8 @@ fn shards_merge_into_the_unsharded_sweep_in_any_order_and_other_sweeps_are_refus
     let dir = tempfile::tempdir().expect("tmp");
     let d = dir.path();
     let sweep = |extra: &[&str], values: &str| {
-        let mut args = vec!["sweep", "--plan", "arcs60", "--mesh", "preview", "--param", "arc_deg", "--values", values];
+        let mut args = ARC_SWEEP.to_vec();
+        args.push(values);
         args.extend_from_slice(extra);
         ok(d, &args);
     };
@@ -157,13 +171,7 @@ fn shards_merge_into_the_unsharded_sweep_in_any_order_and_other_sweeps_are_refus
 fn fit_lands_within_the_sweep_s_interpolation_and_says_when_a_target_is_out_of_reach() {
     let dir = tempfile::tempdir().expect("tmp");
     let d = dir.path();
-    ok(
-        d,
-        &[
-            "sweep", "--plan", "arcs60", "--mesh", "preview", "--param", "arc_deg", "--range", "30:90:10", "--csv",
-            "arcs.csv",
-        ],
-    );
+    ok(d, &[&ARC_SWEEP[..], &["30,40,50,60,70,80,90", "--csv", "arcs.csv"]].concat());
     let (header, rows) = read_csv(&d.join("arcs.csv"));
     let col = header.iter().position(|h| h == "induced_cylinder_d").expect("column");
     let points: Vec<(f64, f64)> = rows.iter().map(|r| (r[1].parse().unwrap(), r[col].parse().unwrap())).collect();
@@ -172,24 +180,9 @@ fn fit_lands_within_the_sweep_s_interpolation_and_says_when_a_target_is_out_of_r
         points.windows(2).position(|w| (w[0].1 - target) * (w[1].1 - target) <= 0.0).expect("the sweep crosses 1.5 D");
     let ((x0, y0), (x1, y1)) = (points[i], points[i + 1]);
     let interpolated = x0 + (target - y0) * (x1 - x0) / (y1 - y0);
-    ok(
-        d,
-        &[
-            "fit",
-            "--plan",
-            "arcs60",
-            "--mesh",
-            "preview",
-            "--param",
-            "arc_deg",
-            "--range",
-            "20:90",
-            "--target",
-            "induced_cylinder_d=1.5",
-            "--json",
-            "fit.json",
-        ],
-    );
+    let fit_args =
+        ["fit", "--patient", SEED, "--plan", "arcs60", "--mesh", "preview", "--param", "arc_deg", "--range", "20:90"];
+    ok(d, &[&fit_args[..], &["--target", "induced_cylinder_d=1.5", "--json", "fit.json"]].concat());
     let fit: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("fit.json")).expect("json")).expect("JSON");
     let value = fit["value"].as_f64().expect("value");
@@ -204,11 +197,7 @@ fn fit_lands_within_the_sweep_s_interpolation_and_says_when_a_target_is_out_of_r
         (fit["param"].as_str(), fit["output"].as_str(), fit["target"].as_f64()),
         (Some("arc_deg"), Some("induced_cylinder_d"), Some(1.5))
     );
-    let fit_to = |target: &str| {
-        let args =
-            ["fit", "--plan", "arcs60", "--mesh", "preview", "--param", "arc_deg", "--range", "20:90", "--target"];
-        failure(d, &[&args[..], &[target]].concat())
-    };
+    let fit_to = |target: &str| failure(d, &[&fit_args[..], &["--target", target]].concat());
     let e = fit_to("induced_cylinder_d=9");
     assert!(e.contains("out of reach") && e.contains("the nearest reached is") && e.contains("at arc_deg = 90"), "{e}");
     let e = fit_to("cylinder=1");
@@ -226,7 +215,7 @@ fn fit_lands_within_the_sweep_s_interpolation_and_says_when_a_target_is_out_of_r
 fn bad_sweeps_say_what_is_wrong_and_a_failing_case_leaves_the_others() {
     let dir = tempfile::tempdir().expect("tmp");
     let d = dir.path();
-    let base = ["sweep", "--plan", "rk4", "--mesh", "preview", "--csv", "x.csv"];
+    let base = ["sweep", "--patient", SEED, "--plan", "rk4", "--mesh", "preview", "--csv", "x.csv"];
     let run = |extra: &[&str]| failure(d, &[&base[..], extra].concat());
     // A misspelled --plot output is refused before the first case is solved.
     let e = run(&["--param", "optical_zone_mm", "--values", "3", "--png", "x.png", "--plot", "central_chang_d"]);
@@ -344,7 +333,8 @@ fn an_interrupted_sweep_keeps_the_cases_it_finished() {
     let dir = tempfile::tempdir().expect("tmp");
     let d = dir.path();
     let mut child = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
-        .args(["sweep", "--plan", "rk4", "--mesh", "preview", "--param", "optical_zone_mm", "--range", "2:4.99:0.01"])
+        .args(["sweep", "--patient", SEED, "--plan", "rk4", "--mesh", "preview", "--param", "optical_zone_mm"])
+        .args(["--range", "2:4.99:0.01"])
         .args(["--csv", "long.csv"])
         .current_dir(d)
         .stderr(std::process::Stdio::null())
@@ -398,7 +388,7 @@ fn a_material_field_sweeps_and_one_the_model_lacks_is_refused() {
             "0.1",
         ],
     );
-    assert!(e.contains("material.kappa is not a parameter of this eye's linear material"), "{e}");
+    assert!(e.contains("material.kappa is not a parameter of this eye's demiray material"), "{e}");
     let e = failure(d, &[&base[..], &["--param", "young_mpa", "--values", "3"]].concat());
     assert!(e.contains("exponential") && e.contains("material.g_mpa"), "{e}");
 }

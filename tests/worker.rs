@@ -25,7 +25,7 @@ fn wait_for(worker: &Worker, revision: u64, limit: Duration) -> Arc<keratoplan::
 }
 
 fn job(revision: u64, plan: Plan, resolution: Resolution) -> Job {
-    Job::new(revision, Arc::new(Eye::default_eye()), plan, SimulationOptions::new(resolution))
+    Job::new(revision, Arc::new(Eye::seed_linear()), plan, SimulationOptions::new(resolution))
 }
 
 /// A worker and the number of publications it has notified.

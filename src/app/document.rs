@@ -159,21 +159,28 @@ struct EyeSettingsFile {
     boundary: Boundary,
     #[serde(default)]
     sclera: ScleraShell,
-    #[serde(default)]
+    /// Absent in autosaves older than the stress-free reference, which were all from the measured shape.
+    #[serde(default = "as_measured")]
     reference: Reference,
     #[serde(default)]
     age_years: Option<f64>,
 }
 
+fn as_measured() -> Reference {
+    Reference::AsMeasured
+}
+
 impl From<EyeSettingsFile> for EyeSettings {
     fn from(f: EyeSettingsFile) -> Self {
+        // Autosaves older than the material models were the seed's linear cornea.
         let material = f.material.unwrap_or_else(|| {
-            let d = EyeSettings::default();
-            let (e, nu) = match d.material {
-                Material::Linear { young_mpa, poisson } => (young_mpa, poisson),
-                _ => (3.0, 0.45),
-            };
-            Material::Linear { young_mpa: f.young_mpa.unwrap_or(e), poisson: f.poisson.unwrap_or(nu) }
+            let mut m = Material::SEED_LINEAR;
+            for (name, v) in [("young_mpa", f.young_mpa), ("poisson", f.poisson)] {
+                if let Some(v) = v {
+                    m.set(name, v);
+                }
+            }
+            m
         });
         EyeSettings {
             schematic: f.schematic,
@@ -186,6 +193,13 @@ impl From<EyeSettingsFile> for EyeSettings {
             reference: f.reference,
             age_years: f.age_years,
         }
+    }
+}
+
+impl EyeSettings {
+    /// The default eye's settings with the seed's cornea: linear, E 3 MPa, nu 0.45, from the measured shape.
+    pub fn seed_linear() -> Self {
+        Self { material: Material::SEED_LINEAR, reference: Reference::AsMeasured, ..Self::default() }
     }
 }
 

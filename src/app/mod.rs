@@ -40,7 +40,7 @@ use keratoplan_core::study::SolvePhase;
 use keratoplan_render::export::{compose, write_png};
 use keratoplan_render::{Camera, CameraKind, Scene};
 
-use self::document::Autosave;
+use self::document::{Autosave, EyeSettings};
 use self::files::Pending;
 use self::panels::Request;
 use self::state::{Freshness, PerPlan, PlanId, Planner};
@@ -58,6 +58,8 @@ pub struct PlannerOptions {
     pub plan: Plan,
     /// The file `plan` was read from, if any: plan A's Save writes it, as after Open.
     pub plan_file: Option<PathBuf>,
+    /// The eye the planner opens on (`EyeSettings::default()`: the default eye).
+    pub eye: EyeSettings,
     pub resolution: keratoplan_core::mesh::Resolution,
     /// None: no autosave (tests).
     pub autosave: Option<Autosave>,
@@ -89,6 +91,7 @@ impl std::fmt::Debug for PlannerOptions {
         f.debug_struct("PlannerOptions")
             .field("plan", &self.plan.name)
             .field("plan_file", &self.plan_file)
+            .field("eye", &self.eye)
             .field("resolution", &self.resolution)
             .field("autosave", &self.autosave)
             .field("screenshot_dir", &self.screenshot_dir)
@@ -108,6 +111,7 @@ impl PlannerOptions {
         Self {
             plan,
             plan_file: None,
+            eye: EyeSettings::default(),
             resolution: keratoplan_core::mesh::Resolution::Standard,
             autosave: Some(Autosave::default_location()),
             screenshot_dir: PathBuf::from("."),
@@ -186,7 +190,13 @@ impl PlannerApp {
         let ctx = cc.egui_ctx.clone();
         let repaint = ctx.clone();
         let notify = move || ctx.request_repaint();
-        let mut planner = Planner::new(options.plan.clone(), options.resolution, options.autosave.clone(), notify)?;
+        let mut planner = Planner::new(
+            options.plan.clone(),
+            options.eye.clone(),
+            options.resolution,
+            options.autosave.clone(),
+            notify,
+        )?;
         planner.measure_drag_liveness = options.drag_report;
         planner.compare = options.compare;
         planner.slots[PlanId::A].doc.path = options.plan_file.clone();

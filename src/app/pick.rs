@@ -123,7 +123,7 @@ mod tests {
 
     #[test]
     fn pick_inverts_projection_in_both_cameras() {
-        let eye = Eye::default_eye();
+        let eye = Eye::seed_linear();
         for camera in [Camera::top(6.5), Camera::orbit(6.5)] {
             let proj = Projection::new(&camera, 800.0, 600.0);
             for p in [[0.0, 0.0], [2.0, 1.0], [-3.5, 2.5], [4.0, -4.0]] {
@@ -138,7 +138,7 @@ mod tests {
 
     #[test]
     fn pick_on_finds_the_drawn_surface_not_the_reference_one() {
-        let eye = Eye::default_eye();
+        let eye = Eye::seed_linear();
         // A drawn surface raised by up to 0.6 mm toward the viewer, more at the centre (an exaggerated
         // inflation): a pixel of its point picks that point back, where picking the reference surface
         // would land elsewhere in the 3D view.

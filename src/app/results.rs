@@ -234,7 +234,7 @@ mod tests {
 
     #[test]
     fn the_meridian_plot_follows_an_astigmatic_result_and_holds_still_on_a_symmetric_one() {
-        let eye = Eye::default_eye();
+        let eye = Eye::seed_linear();
         let options = SimulationOptions::new(Resolution::Preview);
         let rk4 = simulate(&eye, &Preset::Rk4.plan(), &options, None).expect("RK 4 solves");
         assert!(rk4.sim_k_after.cylinder_d < super::AXIS_FROM_D, "{:?}", rk4.sim_k_after);

@@ -27,7 +27,11 @@ pub struct ViewSettings {
 
 impl Default for ViewSettings {
     fn default() -> Self {
-        Self { view: View::Refraction, displacement_scale: 20.0, camera: Camera::top(6.3) }
+        Self {
+            view: View::Refraction,
+            displacement_scale: keratoplan_render::DEFAULT_DISPLACEMENT_SCALE,
+            camera: Camera::top(6.3),
+        }
     }
 }
 
@@ -154,7 +158,7 @@ impl Heights {
         let key = ((p[0] / HEIGHT_LATTICE_MM).round() as i32, (p[1] / HEIGHT_LATTICE_MM).round() as i32);
         let delta = *self.delta.entry(key).or_insert_with(|| {
             let q = [f64::from(key.0) * HEIGHT_LATTICE_MM, f64::from(key.1) * HEIGHT_LATTICE_MM];
-            scene.surface.delta_sag(q[0], q[1]).s
+            scene.drawn_sag_change(q[0], q[1])
         });
         scene.displaced_with(&eye.anterior, p[0], p[1], delta)
     }

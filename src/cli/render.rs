@@ -35,7 +35,7 @@ pub struct RenderArgs {
     #[arg(long, value_enum, default_value_t = CameraArg::Orbit)]
     camera: CameraArg,
     /// Displacement exaggeration so the gaping cuts show.
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = keratoplan_render::DEFAULT_DISPLACEMENT_SCALE)]
     displacement_scale: f64,
 }
 

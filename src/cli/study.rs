@@ -105,7 +105,8 @@ pub fn run(args: StudyArgs) -> Result<()> {
 
 fn seed(args: SeedArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let eye = Eye::default_eye();
+    // The seed study's figures are the seed's model's: its linear cornea from the measured shape.
+    let eye = Eye::seed_linear();
     let plan = Preset::Rk4.plan();
     let resolution: keratoplan_core::mesh::Resolution = args.mesh.into();
     let mesh_name = format!("{resolution:?}").to_lowercase();

@@ -27,8 +27,9 @@ pub struct ValidateArgs {
     #[arg(long, default_value = "default", help = PATIENT_HELP)]
     patient: String,
     /// Comma-separated: `patient` (the patient's own material and reference: for the default eye the
-    /// seed's linear cornea) and finite-strain laws (their calibrated defaults, from the stress-free shape).
-    #[arg(long, default_value = "patient,demiray", value_delimiter = ',')]
+    /// calibrated Demiray law from the stress-free shape), `linear` (the seed's cornea, E 3 MPa, from the
+    /// measured shape) and finite-strain laws (their calibrated defaults, from the stress-free shape).
+    #[arg(long, default_value = "patient,linear", value_delimiter = ',')]
     models: Vec<String>,
     #[arg(long)]
     json: Option<PathBuf>,
@@ -57,10 +58,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
     for m in &args.models {
         match Model::parse(m) {
             Some(model) => models.push(model),
-            None => bail!(
-                "--models {m}: unknown model; valid: patient, {}",
-                keratoplan_core::tissue::Material::MODELS[1..].join(", ")
-            ),
+            None => bail!("--models {m}: unknown model; valid: {}", Model::names().join(", ")),
         }
     }
     let eye = load_eye(&args.patient)?;

@@ -7,6 +7,7 @@ use eframe::egui::{self, Key, Modifiers, Pos2, Vec2};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 
+use keratoplan::app::document::EyeSettings;
 use keratoplan::app::pick::Projection;
 use keratoplan::app::state::PlanId;
 use keratoplan::app::tools::polar;
@@ -14,6 +15,10 @@ use keratoplan::app::viewport::panel_point;
 use keratoplan::app::{PlannerApp, PlannerOptions};
 use keratoplan_core::mesh::Resolution;
 use keratoplan_core::plan::{Incision, Preset};
+
+/// The patient-file fields of the seed's linear cornea, for patient files whose tests are not about the
+/// tissue (a file without a material has the default eye's calibrated finite-strain cornea).
+const SEED: &str = r#""material": {"model": "linear"}, "reference": "as-measured""#;
 
 fn harness() -> Harness<'static, PlannerApp> {
     harness_in(std::env::temp_dir())
@@ -32,6 +37,9 @@ fn harness_sized(size: Vec2, adjust: impl FnOnce(&mut PlannerOptions) + 'static)
         let mut options = PlannerOptions::new(Preset::Rk4.plan());
         options.resolution = Resolution::Preview;
         options.autosave = None;
+        // The window's behaviour, not the tissue's: the seed's linear cornea solves in a tenth of a second
+        // (the default cornea has its own, `the_default_calibrated_cornea_labels_a_dragged_cut_s_preview_...`).
+        options.eye = EyeSettings::seed_linear();
         adjust(&mut options);
         PlannerApp::new(cc, options, Default::default()).expect("worker threads start")
     })
@@ -494,6 +502,8 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
 fn in_the_3d_view_a_click_on_a_drawn_cut_selects_it() {
     let mut h = harness();
     settle(&mut h, "start-up");
+    // The seed's cornea moves a tenth as much as the default's: exaggerated as the user would for it.
+    h.state_mut().view.displacement_scale = 20.0;
     h.get_by_label("3D").click();
     for _ in 0..3 {
         h.step();
@@ -543,17 +553,20 @@ fn drag_a_radial_cut_until_its_draft_shows(h: &mut Harness<'static, PlannerApp>)
     h.step();
 }
 
-/// With the calibrated finite-strain cornea from its stress-free shape, a dragged cut's map is the drag
-/// preview (the patient's reference carried onto the draft's mesh, not recovered again): the results panel
-/// says so and never calls it up to date, the planner is not settled on it; the release brings the final
-/// result.
+/// The planner opens on the default eye's calibrated finite-strain cornea from its stress-free shape, and
+/// a dragged cut's map is the drag preview (the patient's reference carried onto the draft's mesh, not
+/// recovered again): the results panel says so and never calls it up to date, the planner is not settled
+/// on it; the release brings the final result.
 #[test]
-fn a_dragged_cut_s_preview_on_the_carried_reference_is_labelled_until_the_release_is_solved() {
+fn the_default_calibrated_cornea_labels_a_dragged_cut_s_preview_until_the_release_is_solved() {
     use keratoplan::app::state::Freshness;
     use keratoplan_core::study::Response;
-    let patient =
-        r#"{"version": 1, "name": "calibrated", "material": {"model": "demiray"}, "reference": "stress-free"}"#;
-    let (_dir, mut h) = planner_on_patient(patient, "the calibrated cornea");
+    let mut h = harness_with(|options| options.eye = EyeSettings::default());
+    settle(&mut h, "the default eye");
+    let from = h.state().planner.slots[PlanId::A].outcome().expect("shown").computed_from.clone();
+    assert_eq!(from.material, keratoplan_core::tissue::Material::default_for("demiray").expect("a law"));
+    assert_eq!(from.reference, keratoplan_core::tissue::Reference::StressFree);
+    h.get_by_label_contains("demiray at finite strain");
     let response = |h: &Harness<'static, PlannerApp>| {
         h.state().planner.slots[PlanId::A].outcome().expect("shown").computed_from.response
     };
@@ -781,8 +794,14 @@ fn a_number_typed_out_of_range_is_refused_by_name_not_clamped() {
 }
 
 fn planner(autosave: Option<keratoplan::app::document::Autosave>) -> keratoplan::app::state::Planner {
-    keratoplan::app::state::Planner::new(Preset::Rk4.plan(), Resolution::Preview, autosave, || {})
-        .expect("worker threads start")
+    keratoplan::app::state::Planner::new(
+        Preset::Rk4.plan(),
+        EyeSettings::seed_linear(),
+        Resolution::Preview,
+        autosave,
+        || {},
+    )
+    .expect("worker threads start")
 }
 
 /// Poll until the files being read for the next eye are read (or refused).
@@ -801,7 +820,8 @@ fn a_patient_file_is_read_once_so_moving_it_away_does_not_block_an_iop_change() 
     // change was refused ("cannot read ..."), and a file edited on disk changed the cornea unasked.
     let dir = tempfile::tempdir().expect("temporary directory");
     let path = dir.path().join("patient.json");
-    let file = |r: f64| format!(r#"{{"version": 1, "name": "p", "anterior": {{"type": "conic", "radius_mm": {r}}}}}"#);
+    let file =
+        |r: f64| format!(r#"{{"version": 1, "name": "p", {SEED}, "anterior": {{"type": "conic", "radius_mm": {r}}}}}"#);
     std::fs::write(&path, file(7.5)).expect("written");
     let mut p = planner(None);
     let mut s = p.settings.clone();
@@ -851,8 +871,10 @@ fn autosaving_planner_on(
 fn a_restored_session_keeps_its_edited_iop_over_its_patient_file_s() {
     // Restoring took the patient file's material and IOP, so an IOP the user had typed was lost.
     let dir = tempfile::tempdir().expect("temporary directory");
-    let (mut first, autosave) =
-        autosaving_planner_on(&dir, r#"{"version": 1, "name": "restored-patient", "iop_mmhg": 15}"#);
+    let (mut first, autosave) = autosaving_planner_on(
+        &dir,
+        &format!(r#"{{"version": 1, "name": "restored-patient", {SEED}, "iop_mmhg": 15}}"#),
+    );
     let mut s = first.settings.clone();
     s.iop_mmhg = 30.0;
     assert!(s.material.set("young_mpa", 1.5));
@@ -939,7 +961,7 @@ fn files_are_read_off_the_ui_thread_and_the_eye_on_screen_stays_until_they_are()
     );
     // Cancelled: the eye stays, and the finished read is not installed later.
     let other = dir.path().join("other.json");
-    std::fs::write(&other, r#"{"version": 1, "name": "other"}"#).expect("written");
+    std::fs::write(&other, format!(r#"{{"version": 1, "name": "other", {SEED}}}"#)).expect("written");
     let mut s = p.settings.clone();
     s.patient_file = Some(other);
     assert!(p.set_eye(s));
@@ -1075,7 +1097,9 @@ mod study;
 fn the_limbus_choice_includes_the_sclera_and_a_patient_file_s_shell_is_kept() {
     use keratoplan_core::cornea::Material;
     let (_dir, mut h) = planner_on_patient(
-        r#"{"version": 1, "name": "shell", "boundary": "hinged", "sclera": {"young_mpa": 20, "extent_deg": 100}}"#,
+        &format!(
+            r#"{{"version": 1, "name": "shell", {SEED}, "boundary": "hinged", "sclera": {{"young_mpa": 20, "extent_deg": 100}}}}"#
+        ),
         "the patient with a shell",
     );
     h.get_by_label("Patient").click();

@@ -121,7 +121,7 @@ fn longer_names_and_labels_leave_the_viewport_where_it_was() {
     let dir = tempfile::tempdir().expect("temporary directory");
     let path = dir.path().join("long.json");
     let name = "a patient seen at the clinic with a name longer than any panel is wide, and more besides";
-    std::fs::write(&path, format!(r#"{{"version": 1, "name": "{name}", "iop_mmhg": 16}}"#)).expect("written");
+    std::fs::write(&path, format!(r#"{{"version": 1, "name": "{name}", {SEED}, "iop_mmhg": 16}}"#)).expect("written");
     let mut settings = h.state().planner.settings.clone();
     settings.patient_file = Some(path);
     assert!(h.state_mut().planner.set_eye(settings));

@@ -45,7 +45,7 @@ fn the_sweep_window_runs_the_plan_s_sweep_in_the_background_and_can_be_cancelled
     if let Incision::Radial { optical_zone_mm, .. } = &mut plan.incisions[0] {
         *optical_zone_mm = 3.5;
     }
-    let o = simulate(&Eye::default_eye(), &plan, &SimulationOptions::new(Resolution::Preview), None).expect("solves");
+    let o = simulate(&Eye::seed_linear(), &plan, &SimulationOptions::new(Resolution::Preview), None).expect("solves");
     assert_eq!(points[2][1], o.central_change_d);
     assert!(points.windows(2).all(|w| w[1][1] > w[0][1]), "a larger optical zone flattens less: {points:?}");
     h.get_by_label_contains("4 cases done, 0 failed");

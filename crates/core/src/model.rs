@@ -65,12 +65,12 @@ pub(crate) mod fixture {
 
     /// `plan` on the default eye at the preview resolution.
     pub fn preview_mesh(plan: &Plan, order: ElementOrder) -> Mesh {
-        build(&Eye::default_eye(), plan, &MeshOptions::new(Resolution::Preview, order)).expect("mesh")
+        build(&Eye::seed_linear(), plan, &MeshOptions::new(Resolution::Preview, order)).expect("mesh")
     }
 
     /// RK 4 on the default eye at the preview resolution, hinged, with its problem.
     pub fn rk4_preview(order: ElementOrder) -> (Mesh, Problem) {
-        (preview_mesh(&Preset::Rk4.plan(), order), problem(&Eye::default_eye()).expect("problem"))
+        (preview_mesh(&Preset::Rk4.plan(), order), problem(&Eye::seed_linear()).expect("problem"))
     }
 }
 
@@ -80,7 +80,7 @@ mod tests {
 
     #[test]
     fn the_problem_carries_the_eye_s_support_laws_and_pressure() {
-        let mut eye = Eye::default_eye();
+        let mut eye = Eye::seed_linear();
         let p = problem(&eye).expect("default eye");
         assert!(matches!(p.support, Support::Hinged(_)));
         assert_eq!(p.iop_mmhg(), eye.iop_mmhg);

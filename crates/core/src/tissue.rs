@@ -84,6 +84,12 @@ pub enum Material {
 }
 
 impl Material {
+    /// The seed's effective cornea, linear elastic (E 3 MPa, nu 0.45): the linear model's defaults, and the
+    /// default eye's material before the calibrated law became the default (`Eye::seed_linear`).
+    pub const SEED_LINEAR: Material = Material::Linear { young_mpa: 3.0, poisson: 0.45 };
+    /// The Demiray law calibrated to inflation data (`default_for("demiray")`): the default eye's cornea.
+    pub const CALIBRATED_DEMIRAY: Material = Material::Demiray { mu_mpa: 0.0326, gamma: 76.0, bulk_mpa: 1.62 };
+
     /// The defaults of each model (the patient file's absent fields), None for an unknown name. Linear is
     /// the seed's effective cornea (E 3 MPa, nu 0.45). Every finite-strain law is calibrated to inflation
     /// data at `REFERENCE_AGE_YEARS` (`study::calibrate`, `keratoplan calibrate --model M`, docs/model.md):
@@ -95,11 +101,11 @@ impl Material {
     /// Poisson's ratio at 0.49 at small strain. The constants are the fits' rounded to three figures.
     pub fn default_for(model: &str) -> Option<Material> {
         Some(match model {
-            "linear" => Material::Linear { young_mpa: 3.0, poisson: 0.45 },
+            "linear" => Material::SEED_LINEAR,
             "neo-hookean" => Material::NeoHookean { young_mpa: 0.409, poisson: 0.49 },
             "mooney-rivlin" => Material::MooneyRivlin { c10_mpa: 0.0546, c01_mpa: 0.0137, bulk_mpa: 6.78 },
             "exponential" => Material::Exponential { g_mpa: 0.0392, k1: 3820.0, k2: 0.1, bulk_mpa: 4.28 },
-            "demiray" => Material::Demiray { mu_mpa: 0.0326, gamma: 76.0, bulk_mpa: 1.62 },
+            "demiray" => Material::CALIBRATED_DEMIRAY,
             "hgo" => Material::Hgo { c10_mpa: 0.0437, k1_mpa: 0.0300, k2: 915.0, kappa: 0.0, bulk_mpa: 4.34 },
             _ => return None,
         })
@@ -296,11 +302,10 @@ impl Material {
 
 /// Which geometry is the model's reference: the measured cornea itself (already loaded by the IOP, the
 /// seed's approach) or the stress-free shape recovered so that the intact model, inflated, meets the
-/// measured one.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+/// measured one. The default eye's is the stress-free shape (`Eye::default_eye`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Reference {
-    #[default]
     AsMeasured,
     StressFree,
 }

@@ -216,7 +216,7 @@ fn topography_eye_error(name: &str, text: &str) -> String {
     let dir = tempfile::tempdir().expect("temporary directory");
     let path = dir.path().join(name);
     std::fs::write(&path, text).expect("written");
-    match keratoplan_core::cornea::eye_with_topography(&keratoplan_core::cornea::Eye::default_eye(), &path) {
+    match keratoplan_core::cornea::eye_with_topography(&keratoplan_core::cornea::Eye::seed_linear(), &path) {
         Ok(_) => panic!("accepted a topography no cornea has:\n{text}"),
         Err(e) => e.to_string(),
     }

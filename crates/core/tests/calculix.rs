@@ -77,15 +77,15 @@ struct LinearCase {
 /// a mix-up shows, the far edge on its rays by *EQUATION; paired 90 deg arcs at 7 mm). The shell's far
 /// edge and its wide wedges leave a little more than the cornea (measured 0.024 % with five layers).
 fn linear_cases() -> [LinearCase; 3] {
-    let mut clamped = Eye::default_eye();
+    let mut clamped = Eye::seed_linear();
     clamped.boundary = Boundary::Clamped;
-    let mut shell = Eye::default_eye();
+    let mut shell = Eye::seed_linear();
     shell.boundary = Boundary::Sclera;
     shell.sclera.material = Material::Linear { young_mpa: 9.0, poisson: 0.42 };
     shell.sclera.limbus_material = Material::Linear { young_mpa: 6.0, poisson: 0.45 };
     [
         LinearCase {
-            eye: Eye::default_eye(),
+            eye: Eye::seed_linear(),
             plan: Preset::Rk4.plan(),
             states: &[State::Intact, State::Incised],
             bound: 1e-4,
@@ -207,7 +207,7 @@ const NLGEOM_BOUND: f64 = 5e-4;
 #[test]
 fn calculix_nlgeom_agrees_on_a_coarse_neo_hookean_rk4_at_40_mmhg() {
     ccx_available();
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.material = Material::NeoHookean { young_mpa: 3.0, poisson: 0.45 };
     eye.iop_mmhg = 40.0;
     let plan = Preset::Rk4.plan();
@@ -226,7 +226,7 @@ fn calculix_nlgeom_agrees_on_a_coarse_neo_hookean_rk4_at_40_mmhg() {
 #[ignore = "full tier: four NLGEOM decks on the quadratic preview mesh take minutes in CalculiX; run with --ignored"]
 fn calculix_nlgeom_agrees_on_neo_hookean_rk4_at_15_and_40_mmhg() {
     ccx_available();
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.material = Material::NeoHookean { young_mpa: 3.0, poisson: 0.45 };
     let plan = Preset::Rk4.plan();
     let mesh = build(&eye, &plan, &five_layers()).expect("mesh");
@@ -247,7 +247,7 @@ fn calculix_nlgeom_agrees_on_neo_hookean_rk4_at_15_and_40_mmhg() {
 #[ignore = "full tier: two NLGEOM fibre decks on the quadratic preview mesh take minutes in CalculiX; run with --ignored"]
 fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
     ccx_available();
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.material = Material::published_hgo();
     assert!(matches!(eye.material, Material::Hgo { kappa, .. } if kappa == 0.0), "the default HGO has no dispersion");
     let plan = Preset::Rk4.plan();
@@ -273,7 +273,7 @@ fn calculix_nlgeom_agrees_on_the_fibre_model_without_dispersion() {
 #[ignore = "full tier: an NLGEOM corneo-scleral deck takes minutes in CalculiX; run with --ignored"]
 fn calculix_nlgeom_agrees_on_a_shell_with_a_fibred_limbus() {
     ccx_available();
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.boundary = Boundary::Sclera;
     eye.material = Material::NeoHookean { young_mpa: 3.0, poisson: 0.45 };
     eye.sclera.material = Material::NeoHookean { young_mpa: 12.0, poisson: 0.45 };
@@ -292,7 +292,7 @@ fn calculix_nlgeom_agrees_on_a_shell_with_a_fibred_limbus() {
 /// Laws CalculiX has no model for are refused by the exporter, naming the model.
 #[test]
 fn decks_for_laws_calculix_lacks_are_refused() {
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.material = Material::seed_exponential();
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");

@@ -84,7 +84,7 @@ fn age_moves_the_tangent_along_knox_cartwright_s_line() {
 fn the_patient_file_reads_the_age_and_refuses_one_out_of_range() {
     let eye = parse_patient("p.json", r#"{"version": 1, "age_years": 72}"#, std::path::Path::new(".")).expect("reads");
     assert_eq!((eye.age_years, eye.age()), (Some(72.0), 72.0));
-    assert_eq!(Eye::default_eye().age(), REFERENCE_AGE_YEARS, "no age: the reference age");
+    assert_eq!(Eye::seed_linear().age(), REFERENCE_AGE_YEARS, "no age: the reference age");
     let err = parse_patient("p.json", r#"{"version": 1, "age_years": 5}"#, std::path::Path::new("."))
         .expect_err("too young")
         .to_string();
@@ -97,7 +97,7 @@ fn the_patient_file_reads_the_age_and_refuses_one_out_of_range() {
 #[test]
 fn the_validation_table_s_numbers_are_simulate_s() {
     let options = SimulationOptions::new(Resolution::Preview);
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let literature = parse_literature("built-in", BUILT_IN).expect("reads");
     let table = validate(&literature, &eye, &[Model::Patient], &options, &|_, _| {}).expect("runs");
     let mut k = 0;
@@ -126,7 +126,7 @@ fn the_validation_table_s_numbers_are_simulate_s() {
 #[ignore = "full tier: the whole preview table on both default models (about 2 min)"]
 fn the_whole_preview_table_is_simulate_s() {
     let options = SimulationOptions::new(Resolution::Preview);
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let literature = parse_literature("built-in", BUILT_IN).expect("reads");
     let models = [Model::Patient, Model::Calibrated("demiray")];
     let table = validate(&literature, &eye, &models, &options, &|_, _| {}).expect("runs");
@@ -140,4 +140,48 @@ fn the_whole_preview_table_is_simulate_s() {
             k += 1;
         }
     }
+}
+
+/// The default eye is the calibrated cornea: the Demiray law fitted to inflation data, from its recovered
+/// stress-free shape, the seed's linear cornea one patient-file field pair away; and it is the model that
+/// gives the radial cuts' effect at the cadavers' size, where the seed's cornea gives half of it or less
+/// (RK 8 at 3 mm: -10.8 against -4.6 D on the standard mesh, docs/validation.md, and -9.7 against -3.3 D
+/// on the preview; the cadavers' -9.1 D).
+#[test]
+fn the_default_eye_is_the_calibrated_cornea_and_the_seed_s_is_one_field_pair_away() {
+    use keratoplan_core::cornea::Reference;
+    let default = Eye::default_eye();
+    assert_eq!(default.material, Material::default_for("demiray").expect("a law"));
+    assert_eq!(default.reference, Reference::StressFree);
+    let dir = std::path::Path::new(".");
+    let file = parse_patient("p.json", r#"{"version": 1}"#, dir).expect("reads");
+    assert_eq!((file.material, file.reference), (default.material, default.reference), "a file's defaults");
+    let tuned = parse_patient("p.json", r#"{"version": 1, "material": {"gamma": 80}}"#, dir).expect("reads");
+    assert!(matches!(tuned.material, Material::Demiray { gamma, .. } if gamma == 80.0), "the default law's field");
+    let seed_file = r#"{"version": 1, "material": {"model": "linear"}, "reference": "as-measured"}"#;
+    let seed = parse_patient("p.json", seed_file, dir).expect("reads");
+    let seed_eye = Eye::seed_linear();
+    assert_eq!((seed.material, seed.reference), (seed_eye.material, seed_eye.reference));
+    let shape = |e: &Eye| (e.anterior.describe(), e.posterior.clone(), e.limbus_diameter_mm, e.iop_mmhg, e.boundary);
+    assert_eq!(shape(&seed_eye), shape(&default), "the same schematic eye");
+
+    let options = SimulationOptions::new(Resolution::Preview);
+    let plan = keratoplan_core::plan::Preset::Rk8.plan();
+    let calibrated = simulate(&default, &plan, &options, None).expect("the default eye solves");
+    let linear = simulate(&seed_eye, &plan, &options, None).expect("the seed's eye solves");
+    let from = &calibrated.computed_from;
+    assert_eq!((from.material, from.reference), (default.material, Reference::StressFree));
+    let ratio = calibrated.central_change_d / linear.central_change_d;
+    println!(
+        "RK 8 at 3 mm, preview: default {:.3} D, seed linear {:.3} D (x {ratio:.2})",
+        calibrated.central_change_d, linear.central_change_d
+    );
+    // Salz's cadavers: -9.06 D, counted within 30 % (docs/validation.md).
+    let within = |d: f64| (d / -9.06 - 1.0).abs() <= 0.3;
+    assert!(
+        within(calibrated.central_change_d),
+        "the default within the cadavers' band: {}",
+        calibrated.central_change_d
+    );
+    assert!(!within(linear.central_change_d) && ratio > 1.7, "the seed's cornea gives half or less: x {ratio:.2}");
 }

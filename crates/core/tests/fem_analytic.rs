@@ -19,7 +19,7 @@ use keratoplan_core::plan::Preset;
 /// curved cornea the same check holds to the quadrature error, shown by the second loop.
 #[test]
 fn patch_test_passes_to_round_off() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     for (order, flat, tolerance) in [
         (ElementOrder::Linear, true, 1e-10),
         (ElementOrder::Quadratic, true, 1e-10),
@@ -91,7 +91,7 @@ fn patch_test_passes_to_round_off() {
 fn thick_sphere_matches_lame() {
     let (b, t) = (7.8f64, 0.6f64);
     let a = b - t;
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.anterior = Anterior { shape: AnteriorShape::Conic(Conic::new(b, 0.0)), zernike: None };
     eye.posterior = Posterior::ThicknessProfile { central_mm: t, peripheral_mm: t };
     let (e, p) = (3.0, eye.iop_mpa());
@@ -133,7 +133,7 @@ fn thick_sphere_matches_lame() {
 /// A model with nothing holding it (no limbal support) is singular: a clear error, not a panic or garbage.
 #[test]
 fn unsupported_model_is_reported_singular() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let mesh =
         build(&eye, &Preset::Empty.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
     let mut dofs = DofMap::unsupported(&mesh);
@@ -148,7 +148,7 @@ fn unsupported_model_is_reported_singular() {
 /// The symbolic analysis is reused for a new material on the same pattern, and the answer scales as 1/E.
 #[test]
 fn symbolic_analysis_is_reused_for_new_values() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");
     let mut dofs = DofMap::new(&mesh, &common::model(&eye).support, keratoplan_core::fem::State::Incised);
@@ -187,7 +187,7 @@ fn symbolic_analysis_is_reused_for_new_values() {
 #[test]
 fn simulate_is_reproducible_to_the_bit() {
     use keratoplan_core::study::{SimulationOptions, simulate};
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let mut options = SimulationOptions::new(Resolution::Preview);
     options.ordering = FillOrdering::NestedDissection;
     let runs: Vec<_> =

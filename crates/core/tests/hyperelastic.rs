@@ -23,7 +23,7 @@ fn options(order: ElementOrder) -> SimulationOptions {
 /// of the central change and of the apex's rise, printed.
 fn laws_against_linear(iop_mmhg: f64, order: ElementOrder) -> Vec<(&'static str, f64, f64)> {
     let plan = Preset::Rk4.plan();
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.iop_mmhg = iop_mmhg;
     let opts = options(order);
     let linear = simulate(&eye, &plan, &opts, None).expect("linear");
@@ -84,7 +84,7 @@ fn the_preview_wedge_at_small_load_is_the_linear_one() {
 /// squares the previous residual (in orders of magnitude, at least 1.6 times as many).
 #[test]
 fn newton_converges_quadratically() {
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.material = Material::Exponential { g_mpa: 0.2, k1: 200.0, k2: 0.1, bulk_mpa: 5.0 };
     eye.iop_mmhg = 40.0;
     let mesh =
@@ -121,7 +121,7 @@ fn stiffening_laws_stiffen_under_inflation() {
     use keratoplan_core::study::inflation::inflation_curve;
     let opts = SimulationOptions::new(Resolution::Preview);
     let growth = |m: Material| {
-        let mut eye = Eye::default_eye();
+        let mut eye = Eye::seed_linear();
         eye.material = m;
         let c = inflation_curve(&eye, &opts, 40.0, 8, None, &|_| {}).expect("inflates");
         let rises: Vec<f64> = c.points.iter().map(|p| p.apex_rise_um).collect();
@@ -184,7 +184,7 @@ fn the_stress_free_shape_inflates_onto_the_measured_cornea() {
     use keratoplan_core::fem::reference::recover;
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/patients/topography-grid.json");
     let eyes =
-        [Eye::default_eye(), SchematicEye::WithTheRule.eye(), load_patient(&root).expect("the topography patient")];
+        [Eye::seed_linear(), SchematicEye::WithTheRule.eye(), load_patient(&root).expect("the topography patient")];
     for base in eyes {
         for material in [Material::Linear { young_mpa: 3.0, poisson: 0.45 }, Material::published_hgo()] {
             let mut eye = base.clone();
@@ -248,7 +248,7 @@ fn the_stress_free_recovery_reports_its_iterations_and_leaves_only_the_incised_m
     use keratoplan_core::cornea::Reference;
     use keratoplan_core::study::{SolvePhase, SolveProgress, simulate_reporting};
     use std::sync::Mutex;
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.material = Material::seed_exponential();
     eye.reference = Reference::StressFree;
     let heard: Mutex<Vec<SolveProgress>> = Mutex::new(Vec::new());
@@ -296,7 +296,7 @@ fn the_stress_free_recovery_reports_its_iterations_and_leaves_only_the_incised_m
 fn a_load_that_does_not_converge_says_where() {
     use keratoplan_core::fem::FemError;
     use keratoplan_core::fem::newton::{Problem, solve};
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.material = Material::published_hgo();
     eye.iop_mmhg = 40.0;
     let mesh =
@@ -342,7 +342,7 @@ fn a_load_that_does_not_converge_says_where() {
 /// the state Newton reaches from rest, within Newton's tolerance, in fewer iterations.
 #[test]
 fn the_incised_model_from_the_intact_state_is_the_one_from_rest() {
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.material = Material::default_for("demiray").expect("a law");
     let mesh =
         build(&eye, &Preset::Rk4.plan(), &MeshOptions::new(Resolution::Preview, ElementOrder::Linear)).expect("mesh");

@@ -14,7 +14,7 @@ fn mesh_of(eye: &Eye, plan: &Plan, order: ElementOrder) -> Mesh {
 }
 
 fn sphere_shell() -> Eye {
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.anterior = Anterior { shape: AnteriorShape::Conic(Conic::new(7.8, 0.0)), zernike: None };
     eye.posterior = Posterior::ThicknessProfile { central_mm: 0.6, peripheral_mm: 0.6 };
     eye
@@ -43,7 +43,7 @@ fn volume_of_a_spherical_shell_is_exact_within_half_a_percent() {
 /// Volume of the default eye's shell by direct quadrature of X(x, y, f) = A - f t n over the disk.
 #[test]
 fn volume_of_the_default_cornea_matches_direct_quadrature() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let x = |px: f64, py: f64, f: f64| {
         let (p, _) = eye.posterior_below(px, py);
         let a = keratoplan_core::cornea::Surface::point(&eye.anterior, px, py);
@@ -171,7 +171,7 @@ fn check_opened(mesh: &Mesh) {
 
 #[test]
 fn every_sample_plan_opens_correctly() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     for entry in
         std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/plans")).expect("assets/plans exists")
     {
@@ -194,7 +194,7 @@ fn every_sample_plan_opens_correctly() {
 /// size of a one-depth plan.
 #[test]
 fn cuts_of_one_depth_in_micrometres_share_a_layer_interface() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let cut = |x: f64| Incision::Polyline { points_mm: vec![[x, 1.0], [x, 3.0]], depth: Depth::Micrometres(400.0) };
     let pair = Plan { name: "pair".into(), incisions: vec![cut(1.0), cut(-1.001)] };
     let fractions: Vec<f64> =
@@ -215,7 +215,7 @@ fn cuts_of_one_depth_in_micrometres_share_a_layer_interface() {
 
 #[test]
 fn crossing_cuts_split_into_four_then_two() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let plan = load_plan(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/plans/crossing.json")))
         .expect("sample plan");
     let mesh = mesh_of(&eye, &plan, ElementOrder::Linear);
@@ -237,7 +237,7 @@ fn crossing_cuts_split_into_four_then_two() {
 
 #[test]
 fn mesh_sizes_match_their_resolution() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let plan = Preset::Rk8.plan();
     let mut last = 0;
     for r in [Resolution::Preview, Resolution::Standard, Resolution::Fine] {
@@ -258,7 +258,7 @@ fn mesh_sizes_match_their_resolution() {
 
 #[test]
 fn vtu_export_lists_every_node_and_cell() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let mesh = mesh_of(&eye, &Preset::Rk4.plan(), ElementOrder::Quadratic);
     let text = keratoplan_core::mesh::vtk::to_vtu(&mesh, &[]);
     assert!(text.contains(&format!(

@@ -121,7 +121,7 @@ fn elevation_grid_surface_reproduces_axial_power() {
 
 #[test]
 fn default_eye_matches_the_schematic_values() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     assert_eq!(eye.limbus_diameter_mm, 11.7);
     let (_, t0) = eye.posterior_below(0.0, 0.0);
     let (_, tl) = eye.posterior_below(5.85, 0.0);

@@ -12,7 +12,7 @@ fn plan(incisions: Vec<Incision>) -> Plan {
 }
 
 fn error_of(inc: Incision) -> String {
-    match cuts_for(&plan(vec![inc]), &Eye::default_eye()) {
+    match cuts_for(&plan(vec![inc]), &Eye::seed_linear()) {
         Ok(_) => panic!("accepted an impossible incision"),
         Err(e) => e.to_string(),
     }
@@ -28,7 +28,7 @@ const D: Depth = Depth::Fraction(0.9);
 
 #[test]
 fn incision_types_make_the_right_curves() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let rk = Incision::Radial {
         count: 8,
         optical_zone_mm: 3.0,
@@ -107,7 +107,7 @@ fn impossible_incisions_are_refused_with_reasons() {
         &error_of(Incision::Transverse { length_mm: 3.0, distance_mm: 3.5, axis_deg: -400.0, paired: true, depth: D }),
         &["incision 1 (transverse)", "axis_deg -400"],
     );
-    cuts_for(&plan(vec![radial(3.0, -360.0)]), &Eye::default_eye()).expect("a full turn back is an axis");
+    cuts_for(&plan(vec![radial(3.0, -360.0)]), &Eye::seed_linear()).expect("a full turn back is an axis");
     // Cuts reaching far outside the eye are refused before anything is laid along them: sampled every
     // 50 um, the first of these asked for 1e301 points and the process was killed for memory.
     assert_names(&error_of(poly(vec![[0.0, 0.0], [1.0, 1e300]], D)), &["r = 1.00e300 mm", "inside the limbus"]);
@@ -143,7 +143,7 @@ fn impossible_incisions_are_refused_with_reasons() {
 
 #[test]
 fn crossing_incisions_are_allowed() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let p = plan(vec![
         Incision::Polyline { points_mm: vec![[-3.0, 2.0], [3.0, 2.0]], depth: D },
         Incision::Radial {
@@ -162,7 +162,7 @@ fn crossing_incisions_are_allowed() {
 /// that cross, overlap, end on one another, or keep the gap are accepted.
 #[test]
 fn cuts_running_side_by_side_are_refused() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let line = |y0: f64, y1: f64| Incision::Polyline { points_mm: vec![[1.0, y0], [3.0, y1]], depth: D };
     let err = cuts_for(&plan(vec![line(2.0, 2.0), line(2.005, 2.005)]), &eye).expect_err("a 5 um sliver");
     assert_eq!(err.index, 1);
@@ -295,7 +295,7 @@ fn plan_file_round_trips_and_reports_lines() {
     }
     let text = "{\"version\": 1,\n \"incisions\": [\n  {\"type\": \"radial\", \"count\": 4, \"optical_zone_mm\": 3.0, \"outer_diameter_mm\": 9, \"depth_fraction\": 0.9},\n  {\"type\": \"arcuate\", \"optical_zone_mm\": 7.0, \"arc_deg\": 45, \"axis_deg\": 90,\n   \"depth_fraction\": 1.2}\n ]}";
     let plan = parse_plan("plan.json", text).expect("parses");
-    let err = validate_plan_file(&plan, &Eye::default_eye(), "plan.json", text).expect_err("too deep").to_string();
+    let err = validate_plan_file(&plan, &Eye::seed_linear(), "plan.json", text).expect_err("too deep").to_string();
     assert_names(&err, &["plan.json:4:", "field `incisions[1]`", "incision 2 (arcuate)", "deeper"]);
     let err = parse_plan("plan.json", "{\"version\": 1, \"incisions\": [\n {\"type\": \"zigzag\"}]}")
         .expect_err("bad type")
@@ -355,7 +355,7 @@ proptest! {
     /// Any plan that validates meshes: no inverted element, watertight volume, every cut opened.
     #[test]
     fn random_valid_plans_give_valid_meshes(incisions in proptest::collection::vec(incision(), 1..4)) {
-        let eye = Eye::default_eye();
+        let eye = Eye::seed_linear();
         let p = plan(incisions);
         prop_assume!(cuts_for(&p, &eye).is_ok());
         let mesh = build(&eye, &p, &MeshOptions::new(Resolution::Preview, ElementOrder::Linear))
@@ -427,7 +427,7 @@ fn closed_polylines_are_rings_and_nearly_closed_ones_are_refused() {
         points_mm: vec![[2.0, -1.0], [3.0, -1.0], [3.0, 1.0], [2.0, 1.0], last],
         depth: D,
     };
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     for last in [[2.0, -1.0], [2.0005, -1.0]] {
         let cuts = cuts_for(&plan(vec![square(last)]), &eye).expect("a ring is a valid cut");
         assert!(cuts[0].path.is_closed(), "ends {last:?}");

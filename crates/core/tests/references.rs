@@ -11,7 +11,7 @@ use keratoplan_core::study::references::{CacheSource, Key, ReferenceCache};
 use keratoplan_core::study::{Outcome, SimulationError, SimulationOptions, simulate_with_references};
 
 fn stress_free(material: Material) -> Eye {
-    Eye { material, reference: Reference::StressFree, ..Eye::default_eye() }
+    Eye { material, reference: Reference::StressFree, ..Eye::seed_linear() }
 }
 
 fn demiray() -> Eye {
@@ -141,7 +141,7 @@ fn any_change_of_the_patient_or_mesh_finds_another_entry() {
     let mut sclera = eye.clone();
     sclera.sclera.radius_mm += 0.5;
     changed.push(("sclera", sclera));
-    let mut anterior = Eye::default_eye();
+    let mut anterior = Eye::seed_linear();
     anterior.material = eye.material;
     anterior.reference = eye.reference;
     anterior.anterior = keratoplan_core::cornea::parse_patient(

@@ -14,7 +14,7 @@ use keratoplan_core::plan::{Depth, Incision, Plan, cuts_for};
 use keratoplan_core::study::{Outcome, SimulationOptions, simulate};
 
 fn on_sclera() -> Eye {
-    let mut eye = Eye::default_eye();
+    let mut eye = Eye::seed_linear();
     eye.boundary = Boundary::Sclera;
     eye
 }
@@ -165,7 +165,7 @@ fn a_uniform_corneo_scleral_sphere_inflates_as_lame_says() {
 #[test]
 fn limbal_relaxing_incisions_fall_off_towards_the_limbus_on_the_sclera() {
     let sclera = on_sclera();
-    let hinged = Eye::default_eye();
+    let hinged = Eye::seed_linear();
     let mut cylinder = Vec::new();
     for d in [7.0, 8.0, 9.0, 10.0, 11.0] {
         let s = preview(&sclera, &paired_arcs(d));
@@ -232,8 +232,8 @@ fn limbal_motion(out: &Outcome, limbus_mm: f64, angle_deg: f64) -> (f64, f64) {
 #[test]
 fn near_the_limbus_the_sclera_ovalises_where_the_hinge_rotates() {
     let lri = paired_arcs(11.0);
-    let (hinged, sclera) = (preview(&Eye::default_eye(), &lri), preview(&on_sclera(), &lri));
-    let rl = Eye::default_eye().limbus_radius_mm();
+    let (hinged, sclera) = (preview(&Eye::seed_linear(), &lri), preview(&on_sclera(), &lri));
+    let rl = Eye::seed_linear().limbus_radius_mm();
     let (h90, s90, s0) =
         (limbal_motion(&hinged, rl, 90.0), limbal_motion(&sclera, rl, 90.0), limbal_motion(&sclera, rl, 0.0));
     println!(
@@ -308,7 +308,7 @@ fn cuts_may_reach_the_limbal_zone_and_no_further() {
     let out = preview(&sclera, &lri);
     println!("arcs at 11.8 mm on the sclera: {:.3} D", out.induced_cylinder_d);
     assert!(out.induced_cylinder_d > 0.02 && out.induced_cylinder_d < 1.0);
-    let err = cuts_for(&lri, &Eye::default_eye()).expect_err("outside the hinged cornea").to_string();
+    let err = cuts_for(&lri, &Eye::seed_linear()).expect_err("outside the hinged cornea").to_string();
     assert!(err.contains("inside the limbus") && err.contains("5.90"), "{err}");
     let err = cuts_for(&paired_arcs(13.5), &sclera).expect_err("past the limbal zone").to_string();
     assert!(err.contains("within the limbal zone") && err.contains("r <= 6.60"), "{err}");
@@ -345,11 +345,11 @@ fn the_shell_s_parameters_can_be_swept_on_an_eye_that_has_one() {
     let (soft, stiff) = (cylinder(6.0), cylinder(24.0));
     println!("arcs at 10 mm: sclera of 6 MPa {soft:.3} D, of 24 MPa {stiff:.3} D");
     assert!((soft - stiff).abs() > 0.02, "the sclera's modulus changes the effect: {soft} against {stiff}");
-    let (mut hinged, mut p) = (Eye::default_eye(), plan.clone());
+    let (mut hinged, mut p) = (Eye::seed_linear(), plan.clone());
     let err = target.apply(&mut hinged, &mut p, 6.0).expect_err("no shell to set").to_string();
     assert!(err.contains("boundary is hinged") && err.contains("sclera.young_mpa"), "{err}");
     let params = vec![ParamSpec { name: "sclera.extent_deg".into(), values: vec![100.0] }];
-    let err = Sweep::new("default", Eye::default_eye(), plan.clone(), Resolution::Preview, params)
+    let err = Sweep::new("default", Eye::seed_linear(), plan.clone(), Resolution::Preview, params)
         .expect_err("refused before solving")
         .to_string();
     assert!(err.contains("sclera.extent_deg") && err.contains("boundary is hinged"), "{err}");
@@ -366,7 +366,7 @@ fn the_shell_s_parameters_can_be_swept_on_an_eye_that_has_one() {
 fn each_shell_region_takes_any_model() {
     use keratoplan_core::fem::Method;
     use keratoplan_core::study::params::Target;
-    let text = r#"{"version": 1, "boundary": "sclera", "sclera": {
+    let text = r#"{"version": 1, "boundary": "sclera", "material": {"model": "linear"}, "sclera": {
         "material": {"model": "neo-hookean", "young_mpa": 12, "poisson": 0.45},
         "limbus_material": {"model": "hgo", "c10_mpa": 0.5, "k1_mpa": 2.0, "k2": 50, "bulk_mpa": 5.5}}}"#;
     let eye = parse_patient("patient.json", text, Path::new(".")).expect("a valid shell");

@@ -42,7 +42,7 @@ fn central_change(eye: &Eye, plan: &Plan, resolution: Resolution) -> f64 {
 
 #[test]
 fn seed_trends_hold() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let r = Resolution::Preview;
     // Longer incisions flatten more, with diminishing returns towards the limbus (in this model the gain per
     // millimetre grows up to about 8 mm outer diameter and falls beyond it).
@@ -89,7 +89,7 @@ fn seed_trends_hold() {
 #[test]
 #[ignore = "full tier: the fine mesh (about 350k unknowns) takes minutes; run with --ignored"]
 fn central_change_converges_with_the_mesh() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let plan = rk4(3.0, 9.0, 0.9);
     let outs: Vec<_> = [Resolution::Preview, Resolution::Standard, Resolution::Fine]
         .iter()
@@ -114,7 +114,7 @@ fn central_change_converges_with_the_mesh() {
 /// 20.5 % short, -1.942 against -2.444 D).
 #[test]
 fn the_two_coarsest_meshes_agree_and_the_preview_is_near_them() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let plan = rk4(3.0, 9.0, 0.9);
     let outs: Vec<_> = [Resolution::Preview, Resolution::Standard].iter().map(|&r| outcome(&eye, &plan, r)).collect();
     let apex: Vec<f64> = outs.iter().map(|o| o.intact.apex_displacement_mm[2]).collect();
@@ -145,7 +145,7 @@ fn the_two_coarsest_meshes_agree_and_the_preview_is_near_them() {
 /// read as about (n - 1) tilt / r, near 6 D of difference between opposite sides at that radius.
 #[test]
 fn an_asymmetric_plan_s_tilt_leaves_no_spike_at_the_apex() {
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let mut plan = rk4(3.0, 9.0, 0.9);
     plan.incisions.push(Incision::Radial {
         count: 1,
@@ -189,7 +189,7 @@ fn a_connected_hexagon_is_a_ring_cut_whose_island_stays_attached_and_bulges() {
         name: "connected hexagon, 5 mm".into(),
         incisions: vec![Incision::Polyline { points_mm: corners, depth: Depth::fraction(0.9) }],
     };
-    let eye = Eye::default_eye();
+    let eye = Eye::seed_linear();
     let paths = hexagon.incisions[0].paths().expect("a valid curve");
     assert!(paths[0].is_closed(), "the last corner is the first: a loop");
     let mut options = SimulationOptions::new(Resolution::Preview);

@@ -12,4 +12,4 @@ pub mod scene;
 pub use camera::{Camera, CameraKind};
 pub use gpu::{Gpu, GpuError};
 pub use renderer::{Frame, Renderer};
-pub use scene::{Scene, View};
+pub use scene::{DEFAULT_DISPLACEMENT_SCALE, Scene, View};

@@ -5,8 +5,8 @@ use std::sync::{Arc, OnceLock};
 
 use rayon::prelude::*;
 
-use keratoplan_core::cornea::Anterior;
 use keratoplan_core::cornea::Surface;
+use keratoplan_core::cornea::{Anterior, Reference};
 use keratoplan_core::mesh::Region;
 use keratoplan_core::optics::{ColourScale, DeformedSurface, DiopterStep, SurfaceQuantity};
 use keratoplan_core::plan::CutPath;
@@ -86,6 +86,11 @@ pub struct LineVertex {
     pub colour: [f32; 3],
 }
 
+/// The displacement's default exaggeration (planner, `render`, report): the default cornea's cuts gape by
+/// up to about 250 um at their lips, drawn 0.5 mm at this scale; the seed's stiffer linear cornea moves a
+/// tenth as much and reads better at 15-20.
+pub const DEFAULT_DISPLACEMENT_SCALE: f64 = 2.0;
+
 /// A drawable scene in millimetres (displacements scaled), with the range of its values.
 #[derive(Debug, Clone)]
 pub struct Scene {
@@ -98,9 +103,9 @@ pub struct Scene {
     pub central_range: (f64, f64),
     pub label: String,
     pub plan_name: String,
-    /// The incised anterior surface as drawn (before `aligned_to`: the geometry, not the optics), for
+    /// The anterior surface's change as drawn (before `aligned_to`: the geometry, not the optics), for
     /// overlays and picking that must lie on what the GPU shows (`displaced_point`).
-    pub surface: Arc<DeformedSurface<Anterior>>,
+    drawn: Drawn,
     /// Each vertex's planar point (the reference position, mm), for reading values under a point.
     pub planar: Vec<[f32; 2]>,
     /// How many of `triangles`' indices are the anterior surface's (the cut walls follow).
@@ -127,10 +132,22 @@ impl Scene {
         let at_anterior = |s: &[[f64; 3]]| -> Vec<[f64; 3]> { f.anterior_nodes.iter().map(|&v| s[v]).collect() };
         let intact = DeformedSurface::new(anterior.clone(), points, &at_anterior(&f.intact.displacements), fit, extent);
         // The incised surface where it is drawn (not aligned: the picture shows the eye as it moved).
-        let drawn = intact.sibling(&at_anterior(u));
+        let incised = Arc::new(intact.sibling(&at_anterior(u)));
+        // What is drawn, exaggerated, is the incised cornea's displacement from the measured one. From the
+        // measured shape that is the solution's own; from the stress-free shape the solution is the whole
+        // inflation (hundreds of micrometres, which the exaggeration would blow past the frame), and the
+        // measured cornea is where the intact model lands (within 1 um), so it is the cut's: incised less
+        // intact, drawn from the intact model's place.
+        let (to_measured, drawn) = match outcome.computed_from.reference {
+            Reference::AsMeasured => (vec![[0.0; 3]; u.len()], Drawn::FromReference(incised)),
+            Reference::StressFree => {
+                (f.intact.displacements.clone(), Drawn::FromIntact { incised, intact: Arc::new(intact) })
+            }
+        };
+        let moved = |node: usize| -> [f64; 3] { std::array::from_fn(|k| u[node][k] - to_measured[node][k]) };
         let position = |node: usize| {
-            let (x, d) = (mesh.nodes[node], u[node]);
-            [x[0] + displacement_scale * d[0], x[1] + displacement_scale * d[1], x[2] + displacement_scale * d[2]]
+            let (x, m, d) = (mesh.nodes[node], to_measured[node], moved(node));
+            std::array::from_fn::<f64, 3, _>(|k| x[k] + m[k] + displacement_scale * d[k])
         };
         // Each (node, kind) becomes one vertex, in first-use order; kind 1 marks cut walls.
         let mut keys: Vec<(usize, f32)> = Vec::new();
@@ -193,7 +210,7 @@ impl Scene {
             None => on_surface
                 .iter()
                 .map(|&k| {
-                    let d = u[keys[k].0];
+                    let d = moved(keys[k].0);
                     (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() * 1e3
                 })
                 .collect(),
@@ -234,8 +251,8 @@ impl Scene {
             let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt().max(1e-30);
             v.normal = [(n[0] / len) as f32, (n[1] / len) as f32, (n[2] / len) as f32];
         }
-        let surface = Arc::new(drawn);
-        let lines = overlay_lines(outcome, |x, y| displaced_point(anterior, &surface, displacement_scale, x, y));
+        let lines =
+            overlay_lines(outcome, |x, y| exaggerated(anterior, displacement_scale, x, y, drawn.sag_change(x, y)));
         if !range.0.is_finite() {
             range = (0.0, 1.0);
         }
@@ -248,7 +265,7 @@ impl Scene {
             central_range: range,
             label: outcome.computed_from.label(),
             plan_name: plan_name.to_string(),
-            surface,
+            drawn,
             planar: planar_points,
             surface_indices,
             probe: OnceLock::new(),
@@ -269,13 +286,19 @@ impl Scene {
     }
 
     /// The point of the drawn (displaced, exaggerated) anterior surface over planar (x, y), where the cut
-    /// outlines and meridians of `lines` lie: the reference sag plus `displacement_scale` times the
-    /// incised sag change (to first order the same surface as the displaced vertices).
+    /// outlines and meridians of `lines` lie: the measured sag plus `displacement_scale` times the drawn
+    /// sag change (to first order the same surface as the displaced vertices).
     pub fn displaced_point(&self, anterior: &Anterior, x: f64, y: f64) -> [f64; 3] {
-        displaced_point(anterior, &self.surface, self.displacement_scale, x, y)
+        exaggerated(anterior, self.displacement_scale, x, y, self.drawn.sag_change(x, y))
     }
 
-    /// `displaced_point` with the incised sag change `delta_mm` at (x, y) given (a cached value).
+    /// The sag change drawn at (x, y) (mm, before the exaggeration): the incised surface's from the
+    /// measured one.
+    pub fn drawn_sag_change(&self, x: f64, y: f64) -> f64 {
+        self.drawn.sag_change(x, y)
+    }
+
+    /// `displaced_point` with the drawn sag change `delta_mm` at (x, y) given (a cached value).
     pub fn displaced_with(&self, anterior: &Anterior, x: f64, y: f64, delta_mm: f64) -> [f64; 3] {
         exaggerated(anterior, self.displacement_scale, x, y, delta_mm)
     }
@@ -296,9 +319,26 @@ impl Scene {
 
 /// Incision outlines, the optical-zone circle of the first incision that has one, and the 0-180 and 90-270
 /// meridians, lying on the displaced surface.
-/// See `Scene::displaced_point`.
-fn displaced_point(anterior: &Anterior, drawn: &DeformedSurface<Anterior>, scale: f64, x: f64, y: f64) -> [f64; 3] {
-    exaggerated(anterior, scale, x, y, drawn.delta_sag(x, y).s)
+/// What a scene's drawn surface changes from (see `Scene::new`).
+#[derive(Debug, Clone)]
+enum Drawn {
+    /// The model's reference is the measured cornea: the incised surface's change from it.
+    FromReference(Arc<DeformedSurface<Anterior>>),
+    /// From the stress-free shape: the incised surface's change from the intact one, which lands on the
+    /// measured cornea.
+    FromIntact { incised: Arc<DeformedSurface<Anterior>>, intact: Arc<DeformedSurface<Anterior>> },
+}
+
+impl Drawn {
+    fn sag_change(&self, x: f64, y: f64) -> f64 {
+        match self {
+            Drawn::FromReference(incised) => incised.delta_sag(x, y).s,
+            Drawn::FromIntact { incised, intact } => {
+                let [a, b] = intact.sag_together(incised, x, y);
+                b.s - a.s
+            }
+        }
+    }
 }
 
 /// The displaced sag over (x, y), exaggerated like the surface: its change `delta_mm` times `scale`.

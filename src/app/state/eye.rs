@@ -14,22 +14,7 @@ use super::{LoadedEye, PlanId, Planner};
 impl Planner {
     /// Install the eye `base` (read from `source`) with `settings`' material, IOP and boundary.
     fn rebuild_eye(&mut self, source: EyeSource, base: Arc<Eye>, settings: EyeSettings) -> Result<(), Error> {
-        settings.material.check().map_err(|(field, why)| Error::Invalid(format!("material.{field}: {why}")))?;
-        check_range("IOP", settings.iop_mmhg, IOP_MMHG_RANGE, "mmHg")?;
-        if let Some(age) = settings.age_years {
-            check_range("Age", age, AGE_RANGE_YEARS, "years")?;
-        }
-        settings
-            .sclera
-            .check(base.limbus_radius_mm())
-            .map_err(|(field, why)| Error::Invalid(format!("{field}: {why}")))?;
-        let mut eye = Eye::clone(&base);
-        eye.material = settings.material;
-        eye.iop_mmhg = settings.iop_mmhg;
-        eye.boundary = settings.boundary;
-        eye.sclera = settings.sclera;
-        eye.reference = settings.reference;
-        eye.age_years = settings.age_years;
+        let eye = eye_of(&base, &settings)?;
         self.loaded = Some(LoadedEye { source, eye: base });
         self.eye = Arc::new(eye);
         self.settings = settings;
@@ -224,6 +209,24 @@ impl EyeSource {
             None => Ok(eye),
         }
     }
+}
+
+/// The eye `base` with `settings`' material, IOP, boundary, shell, reference and age, each checked.
+fn eye_of(base: &Eye, settings: &EyeSettings) -> Result<Eye, Error> {
+    settings.material.check().map_err(|(field, why)| Error::Invalid(format!("material.{field}: {why}")))?;
+    check_range("IOP", settings.iop_mmhg, IOP_MMHG_RANGE, "mmHg")?;
+    if let Some(age) = settings.age_years {
+        check_range("Age", age, AGE_RANGE_YEARS, "years")?;
+    }
+    settings.sclera.check(base.limbus_radius_mm()).map_err(|(field, why)| Error::Invalid(format!("{field}: {why}")))?;
+    let mut eye = base.clone();
+    eye.material = settings.material;
+    eye.iop_mmhg = settings.iop_mmhg;
+    eye.boundary = settings.boundary;
+    eye.sclera = settings.sclera;
+    eye.reference = settings.reference;
+    eye.age_years = settings.age_years;
+    Ok(eye)
 }
 
 /// How a change of the eye treats a patient file's material, IOP and boundary.

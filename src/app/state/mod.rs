@@ -281,22 +281,27 @@ pub struct Planner {
 }
 
 impl Planner {
-    /// A planner on the default eye with plan A = `plan` and plan B = paired 60 deg arcs. `notify` asks the
-    /// UI to repaint (called from the worker threads).
+    /// A planner on the eye of `eye` (`EyeSettings::default()`: the default eye; its files are read as the
+    /// Patient page reads them, and a value the page would refuse is refused with a message, the default
+    /// eye kept) with plan A = `plan` and plan B = paired 60 deg arcs. `notify` asks the UI to repaint
+    /// (called from the worker threads).
     pub fn new(
         plan: Plan,
+        eye: EyeSettings,
         resolution: Resolution,
         autosave: Option<Autosave>,
         notify: impl Fn() + Send + Sync + Clone + 'static,
     ) -> std::io::Result<Self> {
         let settings = EyeSettings::default();
+        let base = Arc::new(SchematicEye::Default.eye());
         let (recovered, unreadable) = match autosave.as_ref().and_then(|a| a.take_previous()) {
             Some(Ok(session)) => (Some(session), None),
             Some(Err(e)) => (None, Some(e)),
             None => (None, None),
         };
         let mut planner = Self {
-            eye: Arc::new(SchematicEye::Default.eye()),
+            eye: Arc::clone(&base),
+            loaded: Some(LoadedEye { source: EyeSource::of(&settings), eye: base }),
             settings,
             eye_revision: 1,
             resolution,
@@ -314,17 +319,15 @@ impl Planner {
             recovered,
             scene_hint: None,
             measure_drag_liveness: false,
-            loaded: Some(LoadedEye {
-                source: EyeSource::of(&EyeSettings::default()),
-                eye: Arc::new(SchematicEye::Default.eye()),
-            }),
             reading: None,
             notify: Arc::new(notify),
         };
         if let Some(e) = unreadable {
             planner.error(format!("The last session's autosave could not be read: {e}"));
         }
-        planner.resubmit_all();
+        if eye == planner.settings || !planner.apply_eye(eye, eye::FileValues::Keep) {
+            planner.resubmit_all();
+        }
         Ok(planner)
     }
 

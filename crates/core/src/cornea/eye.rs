@@ -157,14 +157,30 @@ impl Eye {
                 || (self.sclera.material.is_linear() && self.sclera.limbus_material.is_linear()))
     }
 
-    /// The built-in schematic eye (Navarro / Le Grand values from DESIGN.md).
+    /// The built-in schematic eye (Navarro / Le Grand values from DESIGN.md), its cornea the Demiray law
+    /// calibrated to inflation data and inflated from the recovered stress-free shape: the model that gives
+    /// the published cadaver effects at their size (docs/validation.md), where the seed's linear cornea
+    /// (`seed_linear`) gives about half of them.
     pub fn default_eye() -> Self {
         Eye {
             name: "default schematic eye".into(),
+            material: Material::CALIBRATED_DEMIRAY,
+            reference: Reference::StressFree,
+            ..Eye::seed_linear()
+        }
+    }
+
+    /// The same schematic eye with the seed's cornea: linear elastic, E 3 MPa, nu 0.45, from the measured
+    /// shape (the default before the calibration; `"material": {"model": "linear"}, "reference":
+    /// "as-measured"` in a patient file). One linear solve per model, which is what most tests of the
+    /// mechanics need.
+    pub fn seed_linear() -> Self {
+        Eye {
+            name: "seed linear schematic eye".into(),
             anterior: Anterior { shape: AnteriorShape::Conic(Conic::new(7.72, -0.26)), zernike: None },
             posterior: Posterior::ThicknessProfile { central_mm: 0.55, peripheral_mm: 0.70 },
             limbus_diameter_mm: 11.7,
-            material: Material::Linear { young_mpa: 3.0, poisson: 0.45 },
+            material: Material::SEED_LINEAR,
             iop_mmhg: 15.0,
             boundary: Boundary::Hinged,
             sclera: ScleraShell::default(),

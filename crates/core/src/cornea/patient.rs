@@ -127,16 +127,18 @@ impl Checker<'_> {
     }
 }
 
-/// The material of the patient file's `material` object: its `model` (default "linear") with that model's
-/// defaults, each given field set and checked; an unknown field or model is an error naming it.
+/// The material of the patient file's `material` object: its `model` (absent: the region's default's,
+/// `default`) with that model's defaults, each given field set and checked; an unknown field or model is
+/// an error naming it.
 fn material_from(
     c: &Checker<'_>,
     prefix: &str,
     m: &serde_json::Map<String, serde_json::Value>,
+    default: Material,
 ) -> Result<Material, InputError> {
     let model_field = format!("{prefix}.model");
     let model = match m.get("model") {
-        None => "linear",
+        None => default.model_name(),
         Some(serde_json::Value::String(s)) => s.as_str(),
         Some(v) => return Err(c.err(&model_field, format!("{v} is not a model name"))),
     };
@@ -174,7 +176,7 @@ fn region_material(
     let (e_field, nu_field) = (region.linear_field("young_mpa"), region.linear_field("poisson"));
     let material_field = region.material_field();
     match (object, young_mpa, poisson) {
-        (Some(m), None, None) => material_from(c, material_field, m),
+        (Some(m), None, None) => material_from(c, material_field, m, default),
         (Some(_), ..) => Err(c.err(
             material_field,
             format!("give {material_field} or {e_field} and {nu_field} (a linear material), not both"),
@@ -296,7 +298,7 @@ pub fn parse_patient(file: &str, text: &str, dir: &Path) -> Result<Eye, InputErr
         };
     }
     if let Some(m) = spec.material {
-        eye.material = material_from(&c, "material", &m)?;
+        eye.material = material_from(&c, "material", &m, eye.material)?;
     }
     if let Some(p) = spec.iop_mmhg {
         eye.iop_mmhg = c.range("iop_mmhg", p, IOP_MMHG_RANGE, "the intraocular pressure in mmHg")?;

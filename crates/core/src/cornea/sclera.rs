@@ -189,7 +189,7 @@ mod tests {
 
     #[test]
     fn impossible_shells_name_their_field() {
-        let eye = crate::cornea::Eye::default_eye();
+        let eye = crate::cornea::Eye::seed_linear();
         let bad = |f: fn(&mut ScleraShell)| {
             let mut s = ScleraShell::default();
             f(&mut s);

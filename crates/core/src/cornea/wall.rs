@@ -203,7 +203,7 @@ mod tests {
     /// surface's slope and the thickness match on both sides, and the shell reaches the sphere.
     #[test]
     fn the_wall_runs_smoothly_from_cornea_into_sclera() {
-        let eye = Eye::default_eye();
+        let eye = Eye::seed_linear();
         let shell = ScleraShell::default();
         shell.check(eye.limbus_radius_mm()).expect("default shell");
         let g = ShellGeometry::new(&eye, shell);

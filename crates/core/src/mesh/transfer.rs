@@ -167,7 +167,7 @@ mod tests {
     /// not affine and the area coordinates there are a close guess, which is all a starting state needs).
     #[test]
     fn a_field_the_elements_represent_is_carried_exactly() {
-        let eye = Eye::default_eye();
+        let eye = Eye::seed_linear();
         for order in [ElementOrder::Linear, ElementOrder::Quadratic] {
             let options = MeshOptions::new(Resolution::Preview, order);
             let from = build(&eye, &Plan::empty("intact"), &options).expect("meshes");
@@ -199,7 +199,7 @@ mod tests {
 
     #[test]
     fn a_cut_mesh_is_not_a_source() {
-        let eye = Eye::default_eye();
+        let eye = Eye::seed_linear();
         let options = MeshOptions::new(Resolution::Preview, ElementOrder::Linear);
         let cut = build(&eye, &Preset::Rk4.plan(), &options).expect("meshes");
         assert!(Locator::new(&cut).is_err());

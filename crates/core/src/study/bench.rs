@@ -311,7 +311,8 @@ pub fn run(
     validate: bool,
     mut report: impl FnMut(&BenchRow),
 ) -> Result<Vec<BenchRow>, BenchError> {
-    let eye = Eye::default_eye();
+    // The linear rows are the seed's cornea's; the calibrated default's rows are `stress_free_rows`.
+    let eye = Eye::seed_linear();
     let mut rows = Vec::new();
     let mut push = |case: &str, runs: usize, r: Timed| {
         let row = BenchRow {
@@ -370,12 +371,16 @@ pub fn run(
     if validate {
         use super::validate::{BUILT_IN, Model, parse_literature};
         let literature = parse_literature("built-in", BUILT_IN)?;
-        let models = [Model::Patient, Model::Calibrated("demiray")];
+        let models = [Model::SeedLinear, Model::Calibrated("demiray")];
         let simulations = literature.cases.iter().map(|c| c.points.len()).sum::<usize>() * models.len();
         let r = time_runs(1, || {
             super::validate::validate(&literature, &eye, &models, &preview, &|_, _| {}).map(|v| v.rows.len())
         })?;
-        push(&format!("validate: the preview table, patient + demiray ({simulations} simulations)"), 1, r);
+        push(
+            &format!("validate: the preview table, seed linear + calibrated demiray ({simulations} simulations)"),
+            1,
+            r,
+        );
     }
     if calculix {
         for (case, r) in against_calculix(&eye)? {

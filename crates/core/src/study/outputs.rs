@@ -153,7 +153,7 @@ mod tests {
         use crate::mesh::Resolution;
         use crate::study::{SimulationOptions, simulate, sweep::outcome_numbers};
         let outcome = simulate(
-            &crate::cornea::Eye::default_eye(),
+            &crate::cornea::Eye::seed_linear(),
             &crate::plan::Preset::Arcs60.plan(),
             &SimulationOptions::new(Resolution::Preview),
             None,

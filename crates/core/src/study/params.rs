@@ -568,7 +568,7 @@ mod tests {
 
     #[test]
     fn a_plan_field_is_set_in_every_incision_that_has_it() {
-        let (mut eye, mut plan) = (Eye::default_eye(), Preset::Arcs60.plan());
+        let (mut eye, mut plan) = (Eye::seed_linear(), Preset::Arcs60.plan());
         Target::parse("arc_deg").unwrap().apply(&mut eye, &mut plan, 75.0).unwrap();
         assert!(plan.incisions.iter().all(|i| matches!(i, Incision::Arcuate { arc_deg, .. } if *arc_deg == 75.0)));
         Target::parse("depth_um").unwrap().apply(&mut eye, &mut plan, 400.0).unwrap();
@@ -578,7 +578,7 @@ mod tests {
         assert!(matches!(rk.incisions[0], Incision::Radial { count: 8, .. }));
         let e = Target::parse("arc_deg")
             .unwrap()
-            .check_applies(&Eye::default_eye(), &rk)
+            .check_applies(&Eye::seed_linear(), &rk)
             .expect_err("RK has no arcs")
             .to_string();
         assert!(e.contains("no incision of plan") && e.contains("radial"), "{e}");
@@ -595,7 +595,7 @@ mod tests {
     #[test]
     fn a_material_field_is_set_where_the_model_has_it_and_refused_by_name_where_not() {
         let plan = Preset::Rk4.plan();
-        let mut eye = Eye::default_eye();
+        let mut eye = Eye::seed_linear();
         eye.material = Material::seed_exponential();
         let k1 = Target::parse("material.k1").expect("a name");
         k1.apply(&mut eye, &mut plan.clone(), 250.0).expect("the exponential model has k1");
@@ -606,12 +606,12 @@ mod tests {
             Target::parse("young_mpa").unwrap().check_applies(&eye, &plan).expect_err("not this model's").to_string();
         assert!(e.contains("exponential") && e.contains("material.g_mpa") && e.contains("material.k1"), "{e}");
         // A field of another model on a linear eye.
-        let linear = Eye::default_eye();
+        let linear = Eye::seed_linear();
         let e = Target::parse("material.kappa").unwrap().check_applies(&linear, &plan).expect_err("linear").to_string();
         assert!(e.contains("material.kappa is not a parameter of this eye's linear material"), "{e}");
         assert_eq!(Target::parse("material.kappa").unwrap().current(&linear, &plan), None);
         // Conditions between fields are the patient file's: C10 + C01 must stay positive.
-        let mut mr = Eye::default_eye();
+        let mut mr = Eye::seed_linear();
         mr.material = Material::MooneyRivlin { c10_mpa: 0.2, c01_mpa: 0.0, bulk_mpa: 10.0 };
         let e = Target::parse("material.c10_mpa")
             .unwrap()

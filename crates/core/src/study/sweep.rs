@@ -330,7 +330,7 @@ mod tests {
             ParamSpec { name: "optical_zone_mm".into(), values: vec![3.0, 4.0] },
             ParamSpec { name: "iop_mmhg".into(), values: vec![10.0, 15.0, 20.0] },
         ];
-        let sweep = Sweep::new("default", Eye::default_eye(), Preset::Rk4.plan(), Resolution::Preview, params).unwrap();
+        let sweep = Sweep::new("default", Eye::seed_linear(), Preset::Rk4.plan(), Resolution::Preview, params).unwrap();
         assert_eq!(sweep.case_count(), 6);
         assert_eq!(sweep.case_values(0), vec![3.0, 10.0]);
         assert_eq!(sweep.case_values(2), vec![3.0, 20.0]);
@@ -354,7 +354,7 @@ mod tests {
         let sweep = |name: &str, values: Vec<f64>| {
             Sweep::new(
                 "default",
-                Eye::default_eye(),
+                Eye::seed_linear(),
                 Preset::Rk4.plan(),
                 Resolution::Preview,
                 vec![ParamSpec { name: name.into(), values }],

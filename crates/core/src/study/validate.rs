@@ -227,28 +227,38 @@ fn case_of(c: CaseSpec, at: &dyn Fn(&str, String) -> InputError) -> Result<Case,
     })
 }
 
-/// A model a validation runs: the seed's linear cornea as measured, or a finite-strain law with its
-/// calibrated defaults from the stress-free shape.
+/// A model a validation runs: the patient's own, the seed's linear cornea as measured, or a finite-strain
+/// law with its calibrated defaults from the stress-free shape.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Model {
-    /// The patient's own material and reference (for the default eye: linear, E 3 MPa, as measured).
+    /// The patient's own material and reference (for the default eye: the calibrated Demiray law from the
+    /// stress-free shape).
     Patient,
+    /// The seed's cornea on the patient's geometry: linear, E 3 MPa, nu 0.45, from the measured shape.
+    SeedLinear,
     /// `Material::default_for(name)` (calibrated to inflation data), from the stress-free reference.
     Calibrated(&'static str),
 }
 
 impl Model {
-    /// `patient` or a finite-strain law's name.
+    /// The names `parse` takes: `patient`, `linear` and the finite-strain laws.
+    pub fn names() -> Vec<&'static str> {
+        ["patient"].into_iter().chain(Material::MODELS.iter().copied()).collect()
+    }
+
+    /// `patient`, `linear` (the seed's cornea) or a finite-strain law's name.
     pub fn parse(name: &str) -> Option<Model> {
-        if name == "patient" {
-            return Some(Model::Patient);
+        match name {
+            "patient" => Some(Model::Patient),
+            "linear" => Some(Model::SeedLinear),
+            _ => Material::MODELS.iter().find(|m| **m == name).map(|m| Model::Calibrated(m)),
         }
-        Material::MODELS.iter().find(|m| **m == name && **m != "linear").map(|m| Model::Calibrated(m))
     }
 
     pub fn name(&self) -> &'static str {
         match self {
             Model::Patient => "patient",
+            Model::SeedLinear => "linear",
             Model::Calibrated(m) => m,
         }
     }
@@ -257,6 +267,9 @@ impl Model {
     pub fn eye(&self, patient: &Eye) -> Eye {
         match self {
             Model::Patient => patient.clone(),
+            Model::SeedLinear => {
+                Eye { material: Material::SEED_LINEAR, reference: Reference::AsMeasured, ..patient.clone() }
+            }
             Model::Calibrated(m) => Eye {
                 material: Material::default_for(m).unwrap_or(patient.material),
                 reference: Reference::StressFree,
