@@ -23,6 +23,15 @@ fn json(args: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("valid JSON")
 }
 
+/// The planner's patient is read before any window opens: a missing file is refused by name.
+#[test]
+fn gui_refuses_a_missing_patient_before_opening() {
+    let out = keratoplan(&["gui", "--no-autosave", "--patient", "/no/such/patient.json"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("loading patient /no/such/patient.json"), "{err}");
+}
+
 #[test]
 fn topo_json_of_the_default_eye() {
     let v = json(&["topo", "--patient", "default", "--json"]);

@@ -1,16 +1,17 @@
 //! `keratoplan gui` (and `keratoplan` alone): the desktop planner.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Parser;
 
+use keratoplan::app::document::EyeSettings;
 use keratoplan::app::{PlannerOptions, SmokeResult};
-use keratoplan_core::cornea::Eye;
+use keratoplan_core::cornea::{Eye, SchematicEye};
 use keratoplan_core::plan::Preset;
 
-use super::inputs::load_plan_for;
+use super::inputs::{load_eye, load_plan_for};
 use super::values::MeshArg;
 
 /// Open the desktop planner (what running keratoplan with no subcommand does).
@@ -19,6 +20,10 @@ pub struct GuiArgs {
     /// Plan A to open (a plan file, or a preset by name); default: RK 4.
     #[arg(long)]
     plan: Option<PathBuf>,
+    /// The eye to open on: a patient file, or a schematic eye by name (default, steep, flat,
+    /// with-the-rule, thin); default: the default eye.
+    #[arg(long)]
+    patient: Option<String>,
     /// Mesh a settled plan is solved on (drags are always previewed on the preview mesh).
     #[arg(long, value_enum, default_value_t = MeshArg::Standard)]
     mesh: MeshArg,
@@ -83,14 +88,31 @@ impl GuiArgs {
 }
 
 pub fn run(args: GuiArgs) -> Result<()> {
+    // The patient is read here too, so that a broken file is refused before any window opens (the planner
+    // then reads it again, as its Patient page does).
+    let (eye, settings) = match &args.patient {
+        None => (Eye::default_eye(), EyeSettings::default()),
+        Some(name) => {
+            let eye = load_eye(name)?;
+            let settings = match SchematicEye::ALL.into_iter().find(|e| e.name() == name) {
+                Some(schematic) if !Path::new(name).exists() => EyeSettings { schematic, ..EyeSettings::default() },
+                _ => EyeSettings {
+                    patient_file: Some(std::path::absolute(name).with_context(|| format!("the path {name}"))?),
+                    ..EyeSettings::default()
+                },
+            };
+            (eye, settings)
+        }
+    };
     // Checked here against the eye the planner opens on, as `simulate` checks its plan: an impossible plan
     // is refused with its file, line and incision before any window opens.
     let (plan, file) = match args.plan {
         // A file (not a preset's name): Save then writes it back, as after Open.
-        Some(p) => (load_plan_for(&p.to_string_lossy(), &Eye::default_eye())?.0, Some(p).filter(|p| p.is_file())),
+        Some(p) => (load_plan_for(&p.to_string_lossy(), &eye)?.0, Some(p).filter(|p| p.is_file())),
         None => (Preset::Rk4.plan(), None),
     };
     let mut options = PlannerOptions::new(plan);
+    options.eye = settings;
     options.plan_file = file;
     options.resolution = args.mesh.into();
     options.screenshot_dir = args.screenshot_dir;

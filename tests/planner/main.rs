@@ -1206,3 +1206,19 @@ fn the_patient_s_age_is_read_shown_solved_and_restored() {
     read_eye(&mut second);
     assert_eq!((second.settings.age_years, second.eye.age_years), (Some(80.0), Some(80.0)), "{:?}", second.messages);
 }
+
+/// `keratoplan gui --patient F` opens the planner on a patient file: its values are taken, as when the
+/// Patient page loads it.
+#[test]
+fn a_planner_opened_on_a_patient_file_takes_its_values() {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    let path = dir.path().join("opened.json");
+    std::fs::write(&path, format!(r#"{{"version": 1, "name": "opened", {SEED}, "iop_mmhg": 21}}"#)).expect("written");
+    let settings = EyeSettings { patient_file: Some(path), ..EyeSettings::default() };
+    let mut p = keratoplan::app::state::Planner::new(Preset::Rk4.plan(), settings, Resolution::Preview, None, || {})
+        .expect("worker threads start");
+    read_eye(&mut p);
+    assert_eq!((p.eye.name.as_str(), p.settings.iop_mmhg), ("opened", 21.0));
+    assert_eq!(p.eye.material, keratoplan_core::tissue::Material::SEED_LINEAR);
+    assert!(p.messages.iter().all(|m| !m.error), "{:?}", p.messages);
+}

@@ -281,9 +281,9 @@ pub struct Planner {
 }
 
 impl Planner {
-    /// A planner on the eye of `eye` (`EyeSettings::default()`: the default eye; its files are read as the
-    /// Patient page reads them, and a value the page would refuse is refused with a message, the default
-    /// eye kept) with plan A = `plan` and plan B = paired 60 deg arcs. `notify` asks the UI to repaint
+    /// A planner on the eye of `eye` (`EyeSettings::default()`: the default eye; a patient file is read and
+    /// its values taken as when the Patient page loads it, and a value the page would refuse is refused
+    /// with a message, the default eye kept) with plan A = `plan` and plan B = paired 60 deg arcs. `notify` asks the UI to repaint
     /// (called from the worker threads).
     pub fn new(
         plan: Plan,
@@ -325,7 +325,7 @@ impl Planner {
         if let Some(e) = unreadable {
             planner.error(format!("The last session's autosave could not be read: {e}"));
         }
-        if eye == planner.settings || !planner.apply_eye(eye, eye::FileValues::Keep) {
+        if eye == planner.settings || !planner.set_eye(eye) {
             planner.resubmit_all();
         }
         Ok(planner)
