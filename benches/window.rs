@@ -150,7 +150,10 @@ fn main() {
     DISPLAY.get_or_init(|| display.clone());
     let runtime = tempfile::tempdir().expect("a runtime directory");
     let mut app = Command::new(env!("CARGO_BIN_EXE_keratoplan"))
-        .args(["gui", "--no-autosave", "--drag-report"])
+        // The seed's linear cornea, whose figures docs/performance.md holds: the default cornea's map of a
+        // dragged cut is bounded below by its drag preview's simulate (`keratoplan bench`, 1.2 s), and each
+        // release's standard solve would take the bench's 16 drags past half an hour.
+        .args(["gui", "--no-autosave", "--drag-report", "--patient", "assets/patients/seed-linear.json"])
         .env("DISPLAY", &display)
         .env("XDG_RUNTIME_DIR", runtime.path())
         .env_remove("WAYLAND_DISPLAY")

@@ -27,7 +27,7 @@ impl Diagnostics {
             result,
             started: Instant::now(),
             timeout: options.smoke_timeout,
-            requested: false,
+            shot: Shot::Pending,
             pointer_at_mm: options.pointer_at_mm,
             hovered_frames: 0,
             frame_report: options.frame_report.map(|span| FrameReport { span, phase: Phase::Waiting }),
@@ -54,12 +54,20 @@ struct SmokeTest {
     result: SmokeResult,
     started: Instant,
     timeout: Duration,
-    requested: bool,
+    shot: Shot,
     /// Where the pointer is put before the screenshot (planar mm), so it shows the value under it.
     pointer_at_mm: Option<[f64; 2]>,
     /// Frames that began with a value under the pointer (the status bar shows the one before's).
     hovered_frames: u32,
     frame_report: Option<FrameReport>,
+}
+
+/// Whether the screenshot was asked for, and where the tool palette was in the frame it shows: the log
+/// reports that place, not the palette's later one (a progress line in the top bar that comes or goes
+/// between the two frames moves it).
+enum Shot {
+    Pending,
+    Requested { palette: Option<egui::Rect> },
 }
 
 /// Frame intervals measured after the screenshot: for `span` while the pointer moves over the settled map,
@@ -174,8 +182,8 @@ impl PlannerApp {
         let shown = self.planner.freshness(self.planner.active) == Freshness::Current
             && self.panel_rects[self.planner.active].is_some()
             && pointed;
-        if shown && !smoke.requested {
-            smoke.requested = true;
+        if shown && matches!(smoke.shot, Shot::Pending) {
+            smoke.shot = Shot::Requested { palette: self.palette_rect };
             let (out, smoke) = (smoke.out.clone(), Arc::clone(&smoke.result));
             let ctx2 = ctx.clone();
             ctx.request_screenshot(move |image| {
@@ -248,7 +256,11 @@ impl PlannerApp {
                 (fixed, _) => format!("{fixed:?}, fixed"),
             };
             eprintln!("theme: {theme}");
-            if let Some(rect) = self.palette_rect {
+            let palette = match smoke.shot {
+                Shot::Requested { palette } => palette,
+                Shot::Pending => None,
+            };
+            if let Some(rect) = palette {
                 let ppp = ctx.pixels_per_point();
                 let window = ctx.content_rect();
                 let fill = ctx.global_style().visuals.selection.bg_fill;
