@@ -23,6 +23,9 @@ pub fn material_range(name: &str) -> (f64, f64) {
         "k1_mpa" => (0.0, 100.0),
         "gamma" => (1e-3, 1e4),
         "kappa" => (0.0, 1.0 / 3.0),
+        "young_transverse_mpa" => YOUNG_MPA_RANGE,
+        "shear_transverse_mpa" => (1e-4, 50.0),
+        "poisson_transverse" => (0.0, 0.499),
         _ => (f64::NEG_INFINITY, f64::INFINITY),
     }
 }
@@ -81,6 +84,17 @@ pub enum Material {
         kappa: f64,
         bulk_mpa: f64,
     },
+    /// Linear elastic (small strains), transversely isotropic about the through-thickness direction: the
+    /// lamellae's plane is its plane of isotropy (`fem::lamellar`). In the plane E and nu; across it E_t,
+    /// nu_pt (the thickness's contraction under an in-plane stress, CalculiX's nu13) and the out-of-plane
+    /// shear modulus G_t.
+    TransverselyIsotropic {
+        young_mpa: f64,
+        poisson: f64,
+        young_transverse_mpa: f64,
+        poisson_transverse: f64,
+        shear_transverse_mpa: f64,
+    },
 }
 
 impl Material {
@@ -107,18 +121,28 @@ impl Material {
             "exponential" => Material::Exponential { g_mpa: 0.0392, k1: 3820.0, k2: 0.1, bulk_mpa: 4.28 },
             "demiray" => Material::CALIBRATED_DEMIRAY,
             "hgo" => Material::Hgo { c10_mpa: 0.0437, k1_mpa: 0.0300, k2: 915.0, kappa: 0.0, bulk_mpa: 4.34 },
+            // The seed's effective cornea in the plane and across it, with the out-of-plane shear modulus a
+            // hundredth of the in-plane Young's modulus, as acoustic micro-tapping elastography measured
+            // (188 kPa against 19 MPa, the literature file's calibration entries).
+            "transversely-isotropic" => Material::TransverselyIsotropic {
+                young_mpa: 3.0,
+                poisson: 0.45,
+                young_transverse_mpa: 3.0,
+                poisson_transverse: 0.45,
+                shear_transverse_mpa: 0.03,
+            },
             _ => return None,
         })
     }
 
     /// This material as the law `model` (a model's name, `MODELS`): the new law's calibrated defaults whole,
-    /// except between the linear and the neo-Hookean law, which share the meaning of E and nu (the same
-    /// small-strain constants), so those are kept. Carrying a constant of one calibrated law into another
+    /// except between the linear, neo-Hookean and transversely isotropic laws, which share the meaning of
+    /// E and nu (the same small-strain constants, in the plane for the last), so those are kept. Carrying a constant of one calibrated law into another
     /// (a bulk modulus fitted with Demiray's mu into Mooney-Rivlin's) would make a law nobody calibrated.
     /// None for an unknown model.
     pub fn switched_to(&self, model: &str) -> Option<Material> {
         let mut next = Material::default_for(model)?;
-        let small_strain = |m: &str| m == "linear" || m == "neo-hookean";
+        let small_strain = |m: &str| m == "linear" || m == "neo-hookean" || m == "transversely-isotropic";
         if small_strain(self.model_name()) && small_strain(model) {
             for (name, v) in self.parameters() {
                 next.set(name, v);
@@ -155,6 +179,14 @@ impl Material {
             Material::Hgo { c10_mpa, k1_mpa, k2, kappa, bulk_mpa } => {
                 Material::Hgo { c10_mpa, k1_mpa, k2: k2 * k * k, kappa, bulk_mpa }
             }
+            // Every modulus scaled, as the isotropic linear law's.
+            mut lamellar @ Material::TransverselyIsotropic { .. } => {
+                for name in ["young_mpa", "young_transverse_mpa", "shear_transverse_mpa"] {
+                    let v = lamellar.get(name).unwrap_or(f64::NAN);
+                    lamellar.set(name, v * k);
+                }
+                lamellar
+            }
         }
     }
 
@@ -175,7 +207,8 @@ impl Material {
     }
 
     /// Every model's name, in the patient file's spelling.
-    pub const MODELS: [&'static str; 6] = ["linear", "neo-hookean", "mooney-rivlin", "exponential", "demiray", "hgo"];
+    pub const MODELS: [&'static str; 7] =
+        ["linear", "neo-hookean", "mooney-rivlin", "exponential", "demiray", "hgo", "transversely-isotropic"];
 
     /// The model's name as the patient file spells it.
     pub fn model_name(&self) -> &'static str {
@@ -186,11 +219,13 @@ impl Material {
             Material::Exponential { .. } => "exponential",
             Material::Demiray { .. } => "demiray",
             Material::Hgo { .. } => "hgo",
+            Material::TransverselyIsotropic { .. } => "transversely-isotropic",
         }
     }
 
+    /// Whether the law is linear elastic (solved by the linear solve, small strains).
     pub fn is_linear(&self) -> bool {
-        matches!(self, Material::Linear { .. })
+        matches!(self, Material::Linear { .. } | Material::TransverselyIsotropic { .. })
     }
 
     /// The value of its field `name`, None where the model has no such field.
@@ -221,6 +256,19 @@ impl Material {
             Material::Hgo { c10_mpa, k1_mpa, k2, kappa, bulk_mpa } => {
                 vec![("c10_mpa", c10_mpa), ("k1_mpa", k1_mpa), ("k2", k2), ("kappa", kappa), ("bulk_mpa", bulk_mpa)]
             }
+            Material::TransverselyIsotropic {
+                young_mpa,
+                poisson,
+                young_transverse_mpa,
+                poisson_transverse,
+                shear_transverse_mpa,
+            } => vec![
+                ("young_mpa", young_mpa),
+                ("poisson", poisson),
+                ("young_transverse_mpa", young_transverse_mpa),
+                ("poisson_transverse", poisson_transverse),
+                ("shear_transverse_mpa", shear_transverse_mpa),
+            ],
         }
     }
 
@@ -243,6 +291,22 @@ impl Material {
             Material::MooneyRivlin { c10_mpa, c01_mpa, .. } if c10_mpa + c01_mpa <= 0.0 => {
                 Err(("c10_mpa", "C10 + C01 must be positive (the small-strain shear modulus is 2 (C10 + C01))".into()))
             }
+            // The normal block of the compliance is positive definite when nu_pt^2 < (1 - nu) E / (2 E_t)
+            // (the in-plane block's |nu| < 1 the range keeps; the shear moduli are positive by their ranges).
+            Material::TransverselyIsotropic {
+                young_mpa, poisson, young_transverse_mpa, poisson_transverse, ..
+            } if poisson_transverse * poisson_transverse
+                >= (1.0 - poisson) * young_mpa / (2.0 * young_transverse_mpa) =>
+            {
+                Err((
+                    "poisson_transverse",
+                    format!(
+                        "{poisson_transverse} with nu {poisson}, E {young_mpa} and E_t {young_transverse_mpa} MPa \
+                         makes the law not positive definite: nu_pt^2 must stay below (1 - nu) E / (2 E_t) = {:.4}",
+                        (1.0 - poisson) * young_mpa / (2.0 * young_transverse_mpa)
+                    ),
+                ))
+            }
             _ => Ok(()),
         }
     }
@@ -250,8 +314,25 @@ impl Material {
     /// Set the parameter `name` to `v`; false when the model has no such parameter.
     pub fn set(&mut self, name: &str, v: f64) -> bool {
         let slot = match (self, name) {
-            (Material::Linear { young_mpa, .. } | Material::NeoHookean { young_mpa, .. }, "young_mpa") => young_mpa,
-            (Material::Linear { poisson, .. } | Material::NeoHookean { poisson, .. }, "poisson") => poisson,
+            (
+                Material::Linear { young_mpa, .. }
+                | Material::NeoHookean { young_mpa, .. }
+                | Material::TransverselyIsotropic { young_mpa, .. },
+                "young_mpa",
+            ) => young_mpa,
+            (
+                Material::Linear { poisson, .. }
+                | Material::NeoHookean { poisson, .. }
+                | Material::TransverselyIsotropic { poisson, .. },
+                "poisson",
+            ) => poisson,
+            (Material::TransverselyIsotropic { young_transverse_mpa, .. }, "young_transverse_mpa") => {
+                young_transverse_mpa
+            }
+            (Material::TransverselyIsotropic { poisson_transverse, .. }, "poisson_transverse") => poisson_transverse,
+            (Material::TransverselyIsotropic { shear_transverse_mpa, .. }, "shear_transverse_mpa") => {
+                shear_transverse_mpa
+            }
             (Material::MooneyRivlin { c10_mpa, .. } | Material::Hgo { c10_mpa, .. }, "c10_mpa") => c10_mpa,
             (Material::MooneyRivlin { c01_mpa, .. }, "c01_mpa") => c01_mpa,
             (
@@ -289,6 +370,9 @@ impl Material {
             "gamma" => "gamma",
             "k1_mpa" => "k1 (MPa)",
             "kappa" => "kappa (dispersion)",
+            "young_transverse_mpa" => "E across the lamellae (MPa)",
+            "poisson_transverse" => "nu_pt (thickness / in-plane)",
+            "shear_transverse_mpa" => "G out of plane (MPa)",
             _ => "?",
         }
     }

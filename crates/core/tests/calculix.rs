@@ -134,6 +134,25 @@ fn calculix_agrees_on_a_corneo_scleral_model_with_three_materials() {
     check_linear(case, &coarse());
 }
 
+/// The lamellar cornea (transversely isotropic, out-of-plane shear a hundredth of E) as engineering
+/// constants with an orientation per element, its axis 3 through the thickness: the closed hexagon, whose
+/// button the soft shear lets ride over its ligament, incised on the hinge.
+#[test]
+fn calculix_agrees_on_the_lamellar_cornea_with_an_orientation_per_element() {
+    ccx_available();
+    let mut eye = Eye::seed_linear();
+    eye.material = Material::default_for("transversely-isotropic").expect("a law");
+    let plan = Preset::Hexagonal.plan();
+    let mesh = build(&eye, &plan, &coarse()).expect("mesh");
+    let deck = to_inp(&mesh, &common::model(&eye), State::Incised, &plan.name).expect("deck");
+    for card in
+        ["*ELASTIC, TYPE=ENGINEERING CONSTANTS", "*ORIENTATION, NAME=OR1, SYSTEM=RECTANGULAR", "ORIENTATION=OR1\n"]
+    {
+        assert!(deck.contains(card), "the deck lacks {card}");
+    }
+    check_linear(&LinearCase { eye, plan, states: &[State::Incised], bound: 1e-4 }, &coarse());
+}
+
 /// The same linear decks on the mesh the program builds (five base layers).
 #[test]
 #[ignore = "full tier: four linear decks on the five-layer quadratic preview mesh; run with --ignored"]

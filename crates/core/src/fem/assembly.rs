@@ -5,11 +5,11 @@ use std::sync::atomic::AtomicBool;
 use rayon::prelude::*;
 
 use super::dofs::DofMap;
-use super::element::stiffness_into;
 use super::error::{FemError, check_cancel};
 use super::material::Materials;
 use super::pattern::Pattern;
 use super::store::ElementMatrices;
+use super::store::small_strain_into;
 use crate::mesh::Mesh;
 
 /// Numeric values of the stiffness matrix on `pattern`, elements assembled in parallel.
@@ -33,7 +33,7 @@ pub fn assemble_many(
     integrated: Option<&ElementMatrices>,
     cancel: Option<&AtomicBool>,
 ) -> Result<Vec<Vec<f64>>, FemError> {
-    let lames = materials.lames()?;
+    let laws = materials.small_strain()?;
     let ne = mesh.element_count();
     let npe = mesh.order.nodes_per_element();
     let ndof = 3 * npe;
@@ -51,9 +51,7 @@ pub fn assemble_many(
             Some(m) => &m.values[first * ndof * ndof..last * ndof * ndof],
             None => {
                 buffer[..(last - first) * ndof * ndof].par_chunks_mut(ndof * ndof).enumerate().for_each(|(i, ke)| {
-                    let (coords, n) = mesh.element_coords(first + i);
-                    let region = mesh.element_region[first + i];
-                    stiffness_into(mesh.order, &coords[..n], lames[region.index()], ke);
+                    small_strain_into(mesh, first + i, &laws, ke, None);
                 });
                 &buffer
             }

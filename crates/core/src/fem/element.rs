@@ -618,6 +618,140 @@ pub(super) fn inverse(j: &[[f64; 3]; 3], det: f64) -> [[f64; 3]; 3] {
     ]
 }
 
+/// The stiffness of an element of a linear anisotropic law whose elasticity matrix in the global frame is
+/// `d` (the lamellar law rotated into the element's frame, `fem::lamellar`), with the same kinematics as
+/// the isotropic closed form: for linear wedges B-bar (each node's volumetric strain its element mean) and
+/// the incompatible modes (no volumetric strain of their own) condensed out, for quadratic wedges plain
+/// B, each as B-bar^T D B-bar at the stiffness points. For a 6-node wedge `stress` (if given) receives its
+/// centroid stress operator, as `linear_stiffness_and_stress_into` gives it. An isotropic `d` gives the
+/// closed form's matrices (the tests hold the two together).
+pub fn anisotropic_into(
+    order: ElementOrder,
+    coords: &[[f64; 3]],
+    d: &Tangent,
+    k: &mut [f64],
+    stress: Option<&mut [f64]>,
+) {
+    // Compiled once more for the widest vector unit the CPU has, as the closed form is.
+    pulp::Arch::new().dispatch(AnisotropicKernel { order, coords, d, k, stress })
+}
+
+struct AnisotropicKernel<'a> {
+    order: ElementOrder,
+    coords: &'a [[f64; 3]],
+    d: &'a Tangent,
+    k: &'a mut [f64],
+    stress: Option<&'a mut [f64]>,
+}
+
+impl pulp::WithSimd for AnisotropicKernel<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        anisotropic(self.order, self.coords, self.d, self.k, self.stress)
+    }
+}
+
+#[inline(always)]
+fn anisotropic(order: ElementOrder, coords: &[[f64; 3]], d: &Tangent, k: &mut [f64], stress: Option<&mut [f64]>) {
+    let kin = Kinematics::new(order, coords);
+    let (n, modes) = (kin.nodes, kin.modes);
+    let sets = n + modes;
+    let (nc, na) = (3 * n, 3 * sets);
+    // The strain rows of set s: its gradient's, with the volumetric part replaced by `gv`'s where B-bar.
+    let bbar = |g: [f64; 3], gv: [f64; 3]| -> SMatrix<f64, 6, 3> {
+        let mut b = b_block(g);
+        if kin.bbar() {
+            for r in 0..3 {
+                for c in 0..3 {
+                    b[(r, c)] += (gv[c] - g[c]) / 3.0;
+                }
+            }
+        }
+        b
+    };
+    let volumetric = |s: usize| if s < n { kin.gbar[s] } else { [0.0; 3] };
+    // Row-major over all sets' unknowns, upper triangle of blocks summed, then mirrored.
+    let mut full = [0.0f64; (3 * MAX_SETS) * (3 * MAX_SETS)];
+    let mut b = [SMatrix::<f64, 6, 3>::zeros(); MAX_SETS];
+    let mut db = [SMatrix::<f64, 6, 3>::zeros(); MAX_SETS];
+    for q in 0..kin.points {
+        for s in 0..sets {
+            b[s] = bbar(kin.grads[q][s], volumetric(s));
+            db[s] = d * b[s] * kin.wdet[q];
+        }
+        for a in 0..sets {
+            let bta = b[a].transpose();
+            for c in a..sets {
+                let block = bta * db[c];
+                for i in 0..3 {
+                    let row = &mut full[(3 * a + i) * na + 3 * c..(3 * a + i) * na + 3 * c + 3];
+                    for (j, v) in row.iter_mut().enumerate() {
+                        *v += block[(i, j)];
+                    }
+                }
+            }
+        }
+    }
+    for i in 0..na {
+        for j in 0..i {
+            full[i * na + j] = full[j * na + i];
+        }
+    }
+    // The modes' amplitudes at equilibrium: alpha = -Kmm^-1 Kmc u, so K = Kcc - Kcm Kmm^-1 Kmc. Kmm is
+    // positive definite for a positive definite D and an element that is not inverted.
+    let nm = na - nc;
+    // Only 6-node wedges have modes: 12 amplitudes against 18 nodal unknowns.
+    let recovery = (modes == MODES && n == 6)
+        .then(|| {
+            let kmm = SMatrix::<f64, MODE_UNKNOWNS, MODE_UNKNOWNS>::from_fn(|i, j| full[(nc + i) * na + nc + j]);
+            let kmc = SMatrix::<f64, MODE_UNKNOWNS, LC>::from_fn(|i, j| full[(nc + i) * na + j]);
+            kmm.cholesky().map(|c| c.solve(&kmc))
+        })
+        .flatten();
+    for i in 0..nc {
+        for j in 0..nc {
+            let mut v = full[i * na + j];
+            if let Some(x) = &recovery {
+                for m in 0..nm {
+                    v -= full[i * na + nc + m] * x[(m, j)];
+                }
+            }
+            k[i * nc + j] = v;
+        }
+    }
+    for i in 0..nc {
+        for j in 0..i {
+            let v = 0.5 * (k[i * nc + j] + k[j * nc + i]);
+            k[i * nc + j] = v;
+            k[j * nc + i] = v;
+        }
+    }
+    let Some(stress) = stress.filter(|s| order == ElementOrder::Linear && n == 6 && s.len() >= LINEAR_STRESS_OPERATOR)
+    else {
+        return;
+    };
+    // The centroid's strain rows: the nodes' gradients there and the modes' (mean removed), then
+    // sigma = D (B_c - B_m Kmm^-1 Kmc) u.
+    let centroid = &rule(order).centroid;
+    let mut op = nalgebra::DMatrix::<f64>::zeros(6, nc);
+    for a in 0..n {
+        let ba = d * bbar(physical(centroid[a], &kin.inv0), kin.gbar[a]);
+        op.view_mut((0, 3 * a), (6, 3)).copy_from(&ba);
+    }
+    if let Some(x) = &recovery {
+        for m in 0..modes {
+            let bm = d * bbar(kin.mode_gradient(m, CENTROID), [0.0; 3]);
+            op -= bm * x.view((3 * m, 0), (3, nc));
+        }
+    }
+    for r in 0..6 {
+        for c in 0..nc {
+            stress[r * nc + c] = op[(r, c)];
+        }
+    }
+}
+
 /// The textbook B^T D B element stiffness (no B-bar), kept to check the closed form against.
 pub fn stiffness_btdb(order: ElementOrder, coords: &[[f64; 3]], d: &Tangent) -> Vec<f64> {
     let n = coords.len();
@@ -801,6 +935,33 @@ mod tests {
         let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for (x, y) in a.iter().zip(&b) {
             assert!((x - y).abs() < 1e-12 * scale, "{x} vs {y}");
+        }
+    }
+
+    /// The anisotropic kernel with an isotropic D is the closed form, stiffness and (linear wedges) the
+    /// centroid stress operator, entry by entry: the same B-bar and modes, integrated the long way.
+    #[test]
+    fn the_anisotropic_kernel_with_an_isotropic_law_is_the_closed_form() {
+        let (_, lame, d) = law(3.0, 0.45);
+        for order in [ElementOrder::Linear, ElementOrder::Quadratic] {
+            let c = distorted(order);
+            let n = 3 * c.len();
+            let closed = stiffness(order, &c, lame);
+            let mut general = vec![0.0; n * n];
+            let mut op = vec![0.0; LINEAR_STRESS_OPERATOR];
+            anisotropic_into(order, &c, &d, &mut general, Some(&mut op));
+            let scale = closed.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (i, (x, y)) in closed.iter().zip(&general).enumerate() {
+                assert!((x - y).abs() < 1e-11 * scale, "{order:?} entry {i}: {x} vs {y}");
+            }
+            if order == ElementOrder::Linear {
+                let (mut k, mut want) = (vec![0.0; LC * LC], vec![0.0; LINEAR_STRESS_OPERATOR]);
+                assert!(linear_stiffness_and_stress_into(&c, lame, &mut k, &mut want));
+                let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for (i, (x, y)) in want.iter().zip(&op).enumerate() {
+                    assert!((x - y).abs() < 1e-11 * scale, "stress operator entry {i}: {x} vs {y}");
+                }
+            }
         }
     }
 

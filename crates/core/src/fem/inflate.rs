@@ -13,8 +13,9 @@ use super::assembly::assemble_many;
 use super::dofs::{DofMap, State};
 use super::error::{FemError, check_cancel};
 use super::hyperelastic::{Demiray, Exponential, Hgo, Hyperelastic, MooneyRivlin, NeoHookean};
+use super::lamellar::TransverselyIsotropic;
 use super::loads::pressure_forces;
-use super::material::{LinearElastic, Materials};
+use super::material::{LinearElastic, MaterialLaw, Materials};
 use super::newton::{self, Laws, NewtonOptions, NewtonReport, Progress};
 use super::ordering::{self, FillOrdering};
 use super::pattern::{self, Pattern};
@@ -52,19 +53,19 @@ pub struct Solution {
     pub modes: Vec<super::finite_strain::Modes>,
 }
 
-/// Validated elastic constants (E, nu) of the cornea's law, which must be linear.
+/// Validated elastic constants (E, nu) of the cornea's law, which must be linear and isotropic.
 pub fn elastic_constants(problem: &Problem) -> Result<(f64, f64), FemError> {
-    linear_constants(problem.cornea)
+    match problem.cornea.material {
+        Material::Linear { young_mpa, poisson } => isotropic_constants(young_mpa, poisson),
+        m => Err(FemError::Invalid(format!(
+            "{}: the {} material has no single E and nu",
+            problem.cornea.field,
+            m.model_name()
+        ))),
+    }
 }
 
-fn linear_constants(law: RegionLaw) -> Result<(f64, f64), FemError> {
-    let Material::Linear { young_mpa, poisson } = law.material else {
-        return Err(FemError::Invalid(format!(
-            "{}: the {} material is solved by Newton's method (fem::newton), not by the linear solve",
-            law.field,
-            law.material.model_name()
-        )));
-    };
+fn isotropic_constants(young_mpa: f64, poisson: f64) -> Result<(f64, f64), FemError> {
     if !(young_mpa.is_finite() && young_mpa > 0.0) {
         return Err(FemError::Invalid(format!("Young's modulus {young_mpa} MPa must be positive")));
     }
@@ -74,22 +75,52 @@ fn linear_constants(law: RegionLaw) -> Result<(f64, f64), FemError> {
     Ok((young_mpa, poisson))
 }
 
+/// The linear law of one region: isotropic, or the lamellar cornea's transversely isotropic law.
+fn linear_law(law: RegionLaw) -> Result<Arc<dyn MaterialLaw>, FemError> {
+    match law.material {
+        Material::Linear { young_mpa, poisson } => {
+            let (e, nu) = isotropic_constants(young_mpa, poisson)?;
+            Ok(Arc::new(LinearElastic::new(e, nu)))
+        }
+        m @ Material::TransverselyIsotropic { .. } => {
+            m.check().map_err(|(name, why)| FemError::Invalid(format!("{}.{name}: {why}", law.field)))?;
+            let [e, nu, et, nut, gt] =
+                ["young_mpa", "poisson", "young_transverse_mpa", "poisson_transverse", "shear_transverse_mpa"]
+                    .map(|name| m.get(name).unwrap_or(f64::NAN));
+            let l = TransverselyIsotropic::new(e, nu, et, nut, gt)
+                .ok_or_else(|| FemError::Invalid(format!("{}: the law is not positive definite", law.field)))?;
+            Ok(Arc::new(l))
+        }
+        m => Err(FemError::Invalid(format!(
+            "{}: the {} material is solved by Newton's method (fem::newton), not by the linear solve",
+            law.field,
+            m.model_name()
+        ))),
+    }
+}
+
 /// The linear law of each region of the problem's mesh: the cornea's, and the limbus's and sclera's where
 /// the support is the scleral shell.
 pub fn materials(problem: &Problem) -> Result<Materials, FemError> {
-    let (e, nu) = elastic_constants(problem)?;
-    let cornea = LinearElastic::new(e, nu);
+    let cornea = linear_law(problem.cornea)?;
     let Support::Shell { limbus, sclera, .. } = &problem.support else {
-        return Ok(Materials::uniform(cornea));
+        return Ok(Materials::from_laws([cornea.clone(), cornea.clone(), cornea]));
     };
-    let linear = |law: RegionLaw| linear_constants(law).map(|(e, nu)| LinearElastic::new(e, nu));
-    Ok(Materials::per_region(cornea, linear(*limbus)?, linear(*sclera)?))
+    Ok(Materials::from_laws([cornea, linear_law(*limbus)?, linear_law(*sclera)?]))
 }
 
-/// The finite-strain law of a material: linear elasticity as the neo-Hookean law with its constants (the
-/// finite-strain model that agrees with it at small strain), every other model as itself.
-fn law_of(material: Material) -> Arc<dyn Hyperelastic> {
-    match material {
+/// The finite-strain law of a region: linear elasticity as the neo-Hookean law with its constants (the
+/// finite-strain model that agrees with it at small strain), every other model as itself; the lamellar
+/// law has no finite-strain form yet, so a problem that needs one (a nonlinear region beside it) is refused.
+fn law_of(law: RegionLaw) -> Result<Arc<dyn Hyperelastic>, FemError> {
+    Ok(match law.material {
+        Material::TransverselyIsotropic { .. } => {
+            return Err(FemError::Invalid(format!(
+                "{}: the transversely isotropic law is linear (small strains) and has no finite-strain form: \
+                 give every region of this eye a linear law, or the cornea a finite-strain one",
+                law.field
+            )));
+        }
         Material::Linear { young_mpa, poisson } | Material::NeoHookean { young_mpa, poisson } => {
             Arc::new(NeoHookean::from_young(young_mpa, poisson))
         }
@@ -99,7 +130,7 @@ fn law_of(material: Material) -> Arc<dyn Hyperelastic> {
         Material::Hgo { c10_mpa, k1_mpa, k2, kappa, bulk_mpa } => {
             Arc::new(Hgo { c10_mpa, k1_mpa, k2, kappa, bulk_mpa })
         }
-    }
+    })
 }
 
 /// The finite-strain law of each region of the problem's mesh (`law_of`): the cornea's, and where the
@@ -107,11 +138,11 @@ fn law_of(material: Material) -> Arc<dyn Hyperelastic> {
 pub fn laws(problem: &Problem) -> Result<Laws, FemError> {
     let field = problem.cornea.field;
     problem.cornea.material.check().map_err(|(name, why)| FemError::Invalid(format!("{field}.{name}: {why}")))?;
-    let cornea = law_of(problem.cornea.material);
+    let cornea = law_of(problem.cornea)?;
     let Support::Shell { limbus, sclera, .. } = &problem.support else {
         return Ok([cornea.clone(), cornea.clone(), cornea]);
     };
-    Ok([cornea, law_of(limbus.material), law_of(sclera.material)])
+    Ok([cornea, law_of(*limbus)?, law_of(*sclera)?])
 }
 
 /// A finite-strain inflation: the final solution, the nodal displacements at each station, the history.

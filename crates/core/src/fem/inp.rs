@@ -16,7 +16,7 @@ use std::fmt::Write as _;
 use super::dofs::{DofMap, State};
 use super::hyperelastic::{Fibres, NeoHookean};
 use super::problem::{Problem, RegionLaw, Support};
-use super::{FemError, fibres};
+use super::{FemError, fibres, lamellar};
 use crate::mesh::{ElementOrder, Mesh, Region};
 use crate::tissue::Material;
 
@@ -81,6 +81,10 @@ pub fn to_inp(mesh: &Mesh, problem: &Problem, state: State, label: &str) -> Resu
             }
             // EALL already names the cornea's elements; a STROMA set beside it would go unused.
             Card::PerElement(cards) => write_element_sections(&mut s, &all, cards),
+            Card::Oriented { card, axes } => {
+                let _ = writeln!(s, "*MATERIAL, NAME=STROMA\n{card}");
+                write_oriented_sections(&mut s, &all, "STROMA", axes);
+            }
         }
     }
     let limbal = mesh.limbal_nodes();
@@ -164,6 +168,11 @@ pub fn to_inp(mesh: &Mesh, problem: &Problem, state: State, label: &str) -> Resu
 enum Card {
     Uniform(String),
     PerElement(Vec<String>),
+    /// One material whose frame turns with each element: the law's axis 3 along `axes` (by element).
+    Oriented {
+        card: String,
+        axes: Vec<nalgebra::Vector3<f64>>,
+    },
 }
 
 /// The element set, material and section of the region `name` with elements `members`. A per-element card
@@ -184,6 +193,29 @@ fn write_sections(s: &mut String, name: &str, members: &[usize], card: &Card) {
             let _ = writeln!(s, "*SOLID SECTION, ELSET={name}, MATERIAL=M{name}");
         }
         Card::PerElement(cards) => write_element_sections(s, members, cards),
+        Card::Oriented { card, axes } => {
+            let material = format!("M{name}");
+            let _ = writeln!(s, "*MATERIAL, NAME={material}\n{card}");
+            write_oriented_sections(s, members, &material, axes);
+        }
+    }
+}
+
+/// One set, orientation and section per element: the lamellar law's frame has its axis 3 along the
+/// element's through-thickness direction (ccx's rectangular system: point a on the local x axis, point b
+/// in the local x-y plane, so local z is a x b, as `lamellar::frame` builds it).
+fn write_oriented_sections(s: &mut String, members: &[usize], material: &str, axes: &[nalgebra::Vector3<f64>]) {
+    for &el in members {
+        let e = el + 1;
+        let r = lamellar::frame(axes[el]);
+        let (a, b) = (r.column(0), r.column(1));
+        let _ = writeln!(s, "*ELSET, ELSET=F{e}\n{e}");
+        let _ = writeln!(
+            s,
+            "*ORIENTATION, NAME=OR{e}, SYSTEM=RECTANGULAR\n{:.12e}, {:.12e}, {:.12e}, {:.12e}, {:.12e}, {:.12e}",
+            a[0], a[1], a[2], b[0], b[1], b[2]
+        );
+        let _ = writeln!(s, "*SOLID SECTION, ELSET=F{e}, MATERIAL={material}, ORIENTATION=OR{e}");
     }
 }
 
@@ -228,6 +260,22 @@ fn material_card(mesh: &Mesh, problem: &Problem, law: RegionLaw) -> Result<Card,
             let fibres = fibres::per_element(mesh, problem.limbus_radius_mm());
             let cards = fibres.iter().map(|f| fibre_card(c10_mpa, 2.0 / bulk_mpa, k1_mpa, k2, f)).collect();
             return Ok(Card::PerElement(cards));
+        }
+        // E1 = E2 in the plane, E3 across it; nu12, nu13 = nu23 = nu_pt; G12 = E / 2 (1 + nu), G13 = G23.
+        Material::TransverselyIsotropic {
+            young_mpa: e,
+            poisson: nu,
+            young_transverse_mpa: et,
+            poisson_transverse: nut,
+            shear_transverse_mpa: gt,
+        } if problem.is_linear() => {
+            let g12 = e / (2.0 * (1.0 + nu));
+            let card = format!(
+                "*ELASTIC, TYPE=ENGINEERING CONSTANTS\n{e:.9e}, {e:.9e}, {et:.9e}, {nu:.9e}, {nut:.9e}, {nut:.9e}, \
+                 {g12:.9e}, {gt:.9e}\n{gt:.9e}"
+            );
+            let axes = (0..mesh.element_count()).map(|el| lamellar::through_thickness(mesh, el)).collect();
+            return Ok(Card::Oriented { card, axes });
         }
         m => {
             return Err(FemError::Invalid(format!(

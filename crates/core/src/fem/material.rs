@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector};
 
 use super::error::FemError;
+use super::lamellar::TransverselyIsotropic;
 use crate::mesh::Region;
 
 /// A symmetric tensor in Voigt order (xx, yy, zz, xy, yz, zx); strains with engineering shears.
@@ -24,6 +25,20 @@ pub trait MaterialLaw: Send + Sync + std::fmt::Debug {
     /// The Lame constants (lambda, mu) where the law is linear and isotropic: the small-strain element
     /// kernels have a closed form for that case alone. None for any other law.
     fn isotropic_lame(&self) -> Option<Lame>;
+    /// The law where it is the lamellar cornea's (linear, transversely isotropic about each element's
+    /// through-thickness direction), which the small-strain kernels integrate element by element.
+    fn lamellar(&self) -> Option<&TransverselyIsotropic> {
+        None
+    }
+}
+
+/// What the small-strain kernels integrate for one region's law.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SmallStrain {
+    /// Linear isotropic: the closed form.
+    Isotropic(Lame),
+    /// Linear transversely isotropic: B-bar^T D B-bar with D rotated into each element's frame.
+    Lamellar(Box<TransverselyIsotropic>),
 }
 
 /// The two constants of linear isotropic elasticity, as the closed-form element kernels take them.
@@ -33,10 +48,15 @@ pub struct Lame {
     pub mu: f64,
 }
 
-/// The Lame constants of `law` for the small-strain element kernels, or why it has none.
-pub fn small_strain_lame(law: &dyn MaterialLaw) -> Result<Lame, FemError> {
-    law.isotropic_lame().ok_or_else(|| {
-        FemError::Invalid(format!("{law:?}: the small-strain element kernels take linear isotropic elasticity only"))
+/// What the small-strain element kernels integrate for `law`, or why they cannot.
+pub fn small_strain(law: &dyn MaterialLaw) -> Result<SmallStrain, FemError> {
+    if let Some(lame) = law.isotropic_lame() {
+        return Ok(SmallStrain::Isotropic(lame));
+    }
+    law.lamellar().map(|l| SmallStrain::Lamellar(Box::new(*l))).ok_or_else(|| {
+        FemError::Invalid(format!(
+            "{law:?}: the small-strain element kernels take linear elasticity only (isotropic or lamellar)"
+        ))
     })
 }
 
@@ -81,6 +101,11 @@ impl Materials {
         Materials { laws: [law.clone(), law.clone(), law] }
     }
 
+    /// These laws, in `Region::ALL` order.
+    pub fn from_laws(laws: [std::sync::Arc<dyn MaterialLaw>; 3]) -> Self {
+        Materials { laws }
+    }
+
     /// A law per region, in `Region::ALL` order.
     pub fn per_region(
         cornea: impl MaterialLaw + 'static,
@@ -94,12 +119,12 @@ impl Materials {
         self.laws[region.index()].as_ref()
     }
 
-    /// Each region's Lame constants for the small-strain kernels, or why a law has none.
-    pub fn lames(&self) -> Result<[Lame; 3], FemError> {
+    /// What the small-strain kernels integrate for each region, or why a law cannot be.
+    pub fn small_strain(&self) -> Result<[SmallStrain; 3], FemError> {
         Ok([
-            small_strain_lame(self.law(Region::Cornea))?,
-            small_strain_lame(self.law(Region::Limbus))?,
-            small_strain_lame(self.law(Region::Sclera))?,
+            small_strain(self.law(Region::Cornea))?,
+            small_strain(self.law(Region::Limbus))?,
+            small_strain(self.law(Region::Sclera))?,
         ])
     }
 

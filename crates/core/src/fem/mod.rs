@@ -20,6 +20,7 @@ mod gmres;
 pub mod hyperelastic;
 mod inflate;
 pub mod inp;
+pub mod lamellar;
 pub mod loads;
 pub mod material;
 pub mod newton;

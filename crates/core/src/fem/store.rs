@@ -7,9 +7,10 @@ use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 
 use rayon::prelude::*;
 
-use super::element::{LINEAR_STRESS_OPERATOR, linear_stiffness_and_stress_into, stiffness_into};
+use super::element::{LINEAR_STRESS_OPERATOR, anisotropic_into, linear_stiffness_and_stress_into, stiffness_into};
 use super::error::FemError;
-use super::material::{Materials, Tangent};
+use super::lamellar::through_thickness;
+use super::material::{Materials, SmallStrain, Tangent};
 use crate::mesh::Mesh;
 use crate::mesh::Region;
 use crate::mesh::wedge::ElementOrder;
@@ -39,6 +40,40 @@ pub struct ElementMatrices {
     /// store instead of fresh memory: on the preview mesh those are 28 MB, whose zeroing and first-touch
     /// page faults took 3-11 ms of each drag step, on one core.
     pub(super) spare: (Vec<f64>, Vec<f64>),
+}
+
+/// Element `e`'s small-strain stiffness into `ke` for its region's law (`laws`, by region), and for a
+/// 6-node wedge its centroid stress operator into `stress` where given. False where a stress operator was
+/// asked of an element that has none (not a 6-node wedge): then `ke` is written and `stress` is not.
+pub(super) fn small_strain_into(
+    mesh: &Mesh,
+    e: usize,
+    laws: &[SmallStrain; 3],
+    ke: &mut [f64],
+    stress: Option<&mut [f64]>,
+) -> bool {
+    let (coords, n) = mesh.element_coords(e);
+    let coords = &coords[..n];
+    match (&laws[mesh.element_region[e].index()], stress) {
+        (&SmallStrain::Isotropic(lame), Some(se)) => {
+            let written = linear_stiffness_and_stress_into(coords, lame, ke, se);
+            if !written {
+                stiffness_into(mesh.order, coords, lame, ke);
+            }
+            written
+        }
+        (&SmallStrain::Isotropic(lame), None) => {
+            stiffness_into(mesh.order, coords, lame, ke);
+            true
+        }
+        (SmallStrain::Lamellar(law), stress) => {
+            let d = law.rotated(through_thickness(mesh, e));
+            let asked = stress.is_some();
+            let wedge = n == 6 && mesh.order == ElementOrder::Linear;
+            anisotropic_into(mesh.order, coords, &d, ke, stress);
+            !asked || wedge
+        }
+    }
 }
 
 /// Hashes element keys (coordinate bits) by multiply-and-rotate: they are not chosen by an adversary, and
@@ -104,7 +139,7 @@ impl ElementMatrices {
         materials: &Materials,
         mut previous: Option<&mut ElementMatrices>,
     ) -> Result<Self, FemError> {
-        let lames = materials.lames()?;
+        let laws = materials.small_strain()?;
         let d = &materials.tangents();
         let (spare_values, spare_stress) =
             previous.as_deref_mut().map(|p| std::mem::take(&mut p.spare)).unwrap_or_default();
@@ -129,7 +164,6 @@ impl ElementMatrices {
             .unwrap_or_default();
         let reused = AtomicUsize::new(0);
         let element = |e: usize, key: &[u64], ke: &mut [f64], se: &mut [f64]| -> bool {
-            let lame = lames[mesh.element_region[e].index()];
             if let (Some(p), Some(&j)) = (previous, index.get(key))
                 && p.regions[j] == mesh.element_region[e]
             {
@@ -138,13 +172,7 @@ impl ElementMatrices {
                 reused.fetch_add(1, AtomicOrdering::Relaxed);
                 return true;
             }
-            let (coords, n) = mesh.element_coords(e);
-            if linear {
-                linear_stiffness_and_stress_into(&coords[..n], lame, ke, se)
-            } else {
-                stiffness_into(mesh.order, &coords[..n], lame, ke);
-                true
-            }
+            small_strain_into(mesh, e, &laws, ke, linear.then_some(se))
         };
         let store = |values, stress, keys, reused| Self {
             values,
@@ -171,8 +199,7 @@ impl ElementMatrices {
             }
             // Not all 6-node wedges (never, for a linear mesh): no stress maps, every element integrated.
             values.par_chunks_mut(ndof * ndof).enumerate().for_each(|(e, ke)| {
-                let (coords, n) = mesh.element_coords(e);
-                stiffness_into(mesh.order, &coords[..n], lames[mesh.element_region[e].index()], ke);
+                small_strain_into(mesh, e, &laws, ke, None);
             });
             return Ok(store(values, Vec::new(), Vec::new(), 0));
         }

@@ -6,6 +6,7 @@ use super::element;
 use super::error::FemError;
 use super::finite_strain::Modes;
 use super::inflate::materials;
+use super::lamellar;
 use super::material::{self, Voigt};
 use super::problem::Problem;
 use super::store::ElementMatrices;
@@ -46,13 +47,42 @@ pub fn max_principal_stress(
                 None => {
                     let (coords, n) = mesh.element_coords(el);
                     let law = materials.law(mesh.element_region[el]);
-                    element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords[..n], &ue[..n], law)
+                    match law.lamellar() {
+                        // The lamellar law in the element's frame, with the kinematics its stiffness has.
+                        Some(l) => {
+                            let d = l.rotated(lamellar::through_thickness(mesh, el));
+                            Some(lamellar_stress(mesh.order, &coords[..n], &ue[..n], &d))
+                        }
+                        None => {
+                            element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords[..n], &ue[..n], law)
+                        }
+                    }
                 }
             };
             Some(material::principal_values(&s?)[0])
         })
         .collect();
     stresses.ok_or_else(|| FemError::Invalid(format!("{materials:?}: no stress recovery for these laws")))
+}
+
+/// The centroid stress of an element of the lamellar law whose matrix in the global frame is `d`: for a
+/// 6-node wedge through its stress operator (modes recovered, B-bar), else D times the strain there.
+fn lamellar_stress(
+    order: crate::mesh::ElementOrder,
+    coords: &[[f64; 3]],
+    u: &[[f64; 3]],
+    d: &material::Tangent,
+) -> Voigt {
+    let n = coords.len();
+    let mut k = vec![0.0; 9 * n * n];
+    let mut op = vec![0.0; element::LINEAR_STRESS_OPERATOR];
+    if order == crate::mesh::ElementOrder::Linear && n == 6 {
+        element::anisotropic_into(order, coords, d, &mut k, Some(&mut op));
+        let flat: Vec<f64> = u.iter().flatten().copied().collect();
+        return Voigt::from_fn(|r, _| op[r * 18..(r + 1) * 18].iter().zip(&flat).map(|(a, b)| a * b).sum());
+    }
+    let law = lamellar::Oriented(*d);
+    element::stress_at(order, [1.0 / 3.0, 1.0 / 3.0, 0.0], coords, u, &law).unwrap_or_else(Voigt::zeros)
 }
 
 /// The finite-strain models' maximum principal Cauchy stress (MPa) at each element's centroid.

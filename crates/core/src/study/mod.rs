@@ -194,6 +194,7 @@ impl ComputedFrom {
         let material = match (self.material, self.solver.incised) {
             (Material::Linear { .. }, fem::Method::Newton { .. }) => ", at finite strain".to_string(),
             (Material::Linear { .. }, _) => String::new(),
+            (Material::TransverselyIsotropic { .. }, _) => ", transversely isotropic (small strains)".to_string(),
             (m, _) => format!(", {} at finite strain", m.model_name()),
         };
         let reference = match self.reference {
