@@ -89,3 +89,44 @@ fn soft_out_of_plane_shear_turns_the_closed_hexagon_to_steepening() {
     assert!(values.windows(2).all(|w| w[1] > w[0]), "softer shear, more steepening: {values:?}");
     assert!(values[0] < -1.0 && values[3] > 0.5, "the sign turns: {values:?}");
 }
+
+/// Paired 80 deg arcs near the limbus couple about 1:1 clinically while their effect falls toward it. On
+/// the scleral shell the isotropic cornea's coupling collapses (the limbus ovalises: measured 0.14, -0.11,
+/// -0.16 at 9, 10, 11 mm); the lamellar cornea on the same shell keeps it (0.80, 0.77, 0.74) and its
+/// effect falls (3.05, 2.28, 1.69 D: 9 over 11 mm 1.8, the clinical series 3.3).
+#[test]
+fn on_the_scleral_shell_the_lamellar_cornea_keeps_paired_arcs_coupled_as_their_effect_falls() {
+    use keratoplan_core::cornea::{Boundary, Reference};
+    use keratoplan_core::plan::Incision;
+    let options = SimulationOptions::new(Resolution::Preview);
+    let arcs = |zone: f64| {
+        let mut plan = Preset::Arcs90.plan();
+        if let Incision::Arcuate { optical_zone_mm, arc_deg, .. } = &mut plan.incisions[0] {
+            (*optical_zone_mm, *arc_deg) = (zone, 80.0);
+        }
+        plan
+    };
+    let on_shell = |material: Material| Eye {
+        material,
+        boundary: Boundary::Sclera,
+        reference: Reference::AsMeasured,
+        ..Eye::seed_linear()
+    };
+    let run = |eye: &Eye| -> Vec<(f64, f64)> {
+        [9.0, 10.0, 11.0]
+            .iter()
+            .map(|&zone| {
+                let o = simulate(eye, &arcs(zone), &options, None).expect("solves");
+                (o.induced_cylinder_d, o.coupling_ratio.expect("arcs have a coupling ratio"))
+            })
+            .collect()
+    };
+    let isotropic = run(&on_shell(Material::SEED_LINEAR));
+    let layered = run(&on_shell(lamellar(0.03)));
+    println!("paired 80 deg arcs at 9, 10, 11 mm on the shell (cylinder D, coupling): isotropic {isotropic:?}");
+    println!("  lamellar {layered:?}");
+    assert!(isotropic.iter().all(|&(_, c)| c < 0.3), "the isotropic cornea's coupling collapses: {isotropic:?}");
+    assert!(layered.iter().all(|&(_, c)| (0.6..1.3).contains(&c)), "the lamellar cornea couples: {layered:?}");
+    assert!(layered.windows(2).all(|w| w[1].0 < w[0].0), "the effect falls toward the limbus: {layered:?}");
+    assert!(layered[0].0 > 1.5 * layered[2].0, "9 mm against 11 mm: {layered:?}");
+}
