@@ -502,7 +502,7 @@ fn impossible_cuts_and_broken_files_leave_the_plan_and_result_alone() {
 fn in_the_3d_view_a_click_on_a_drawn_cut_selects_it() {
     let mut h = harness();
     settle(&mut h, "start-up");
-    // The seed's cornea moves a tenth as much as the default's: exaggerated as the user would for it.
+    // The seed's cornea moves a fifth as much as the default's: exaggerated as the user would for it.
     h.state_mut().view.displacement_scale = 20.0;
     h.get_by_label("3D").click();
     for _ in 0..3 {

@@ -88,7 +88,7 @@ pub struct LineVertex {
 
 /// The displacement's default exaggeration (planner, `render`, report): the default cornea's cuts gape by
 /// up to about 250 um at their lips, drawn 0.5 mm at this scale; the seed's stiffer linear cornea moves a
-/// tenth as much and reads better at 15-20.
+/// fifth as much (about 50 um at most) and reads better at 15-20.
 pub const DEFAULT_DISPLACEMENT_SCALE: f64 = 2.0;
 
 /// A drawable scene in millimetres (displacements scaled), with the range of its values.

@@ -699,7 +699,8 @@ fn anisotropic(order: ElementOrder, coords: &[[f64; 3]], d: &Tangent, k: &mut [f
         }
     }
     // The modes' amplitudes at equilibrium: alpha = -Kmm^-1 Kmc u, so K = Kcc - Kcm Kmm^-1 Kmc. Kmm is
-    // positive definite for a positive definite D and an element that is not inverted.
+    // positive definite for a positive definite D (the law's check) and an element that is not inverted
+    // (the mesh's quality check); without a factor the element would be the compatible one.
     let nm = na - nc;
     // Only 6-node wedges have modes: 12 amplitudes against 18 nodal unknowns.
     let recovery = (modes == MODES && n == 6)

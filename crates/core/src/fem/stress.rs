@@ -51,7 +51,7 @@ pub fn max_principal_stress(
                         // The lamellar law in the element's frame, with the kinematics its stiffness has.
                         Some(l) => {
                             let d = l.rotated(lamellar::through_thickness(mesh, el));
-                            Some(lamellar_stress(mesh.order, &coords[..n], &ue[..n], &d))
+                            lamellar_stress(mesh.order, &coords[..n], &ue[..n], &d)
                         }
                         None => {
                             element::stress_at(mesh.order, [1.0 / 3.0, 1.0 / 3.0, 0.0], &coords[..n], &ue[..n], law)
@@ -72,17 +72,15 @@ fn lamellar_stress(
     coords: &[[f64; 3]],
     u: &[[f64; 3]],
     d: &material::Tangent,
-) -> Voigt {
+) -> Option<Voigt> {
     let n = coords.len();
-    let mut k = vec![0.0; 9 * n * n];
-    let mut op = vec![0.0; element::LINEAR_STRESS_OPERATOR];
     if order == crate::mesh::ElementOrder::Linear && n == 6 {
+        let (mut k, mut op) = (vec![0.0; 9 * n * n], vec![0.0; element::LINEAR_STRESS_OPERATOR]);
         element::anisotropic_into(order, coords, d, &mut k, Some(&mut op));
         let flat: Vec<f64> = u.iter().flatten().copied().collect();
-        return Voigt::from_fn(|r, _| op[r * 18..(r + 1) * 18].iter().zip(&flat).map(|(a, b)| a * b).sum());
+        return Some(Voigt::from_fn(|r, _| op[r * 18..(r + 1) * 18].iter().zip(&flat).map(|(a, b)| a * b).sum()));
     }
-    let law = lamellar::Oriented(*d);
-    element::stress_at(order, [1.0 / 3.0, 1.0 / 3.0, 0.0], coords, u, &law).unwrap_or_else(Voigt::zeros)
+    element::stress_at(order, [1.0 / 3.0, 1.0 / 3.0, 0.0], coords, u, &lamellar::Oriented(*d))
 }
 
 /// The finite-strain models' maximum principal Cauchy stress (MPa) at each element's centroid.
