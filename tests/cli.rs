@@ -377,6 +377,10 @@ fn validate_writes_the_table_and_refuses_a_malformed_file_by_case_and_field() {
     let out = keratoplan(&["validate", "--models", "patient,demiray-ish"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("demiray-ish") && err.contains("hgo"), "{err}");
+    // The lamellar law is linear and not calibrated: it is validated as a patient's, not as a calibrated law.
+    let out = keratoplan(&["validate", "--models", "patient,transversely-isotropic"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("valid: patient, linear, neo-hookean"), "{err}");
 }
 
 /// A stress-free simulate keeps the patient's reference in the cache directory: the next run reads it

@@ -241,9 +241,14 @@ pub enum Model {
 }
 
 impl Model {
-    /// The names `parse` takes: `patient`, `linear` and the finite-strain laws.
+    /// The names `parse` takes: `patient`, `linear` and the finite-strain laws (the calibrated ones; the
+    /// lamellar law, linear and not calibrated, is validated as a patient's, `--patient P --models patient`).
     pub fn names() -> Vec<&'static str> {
-        ["patient"].into_iter().chain(Material::MODELS.iter().copied()).collect()
+        ["patient", "linear"].into_iter().chain(Self::calibrated()).collect()
+    }
+
+    fn calibrated() -> impl Iterator<Item = &'static str> {
+        Material::MODELS.into_iter().filter(|m| Material::default_for(m).is_some_and(|l| !l.is_linear()))
     }
 
     /// `patient`, `linear` (the seed's cornea) or a finite-strain law's name.
@@ -251,7 +256,7 @@ impl Model {
         match name {
             "patient" => Some(Model::Patient),
             "linear" => Some(Model::SeedLinear),
-            _ => Material::MODELS.iter().find(|m| **m == name).map(|m| Model::Calibrated(m)),
+            _ => Self::calibrated().find(|m| *m == name).map(Model::Calibrated),
         }
     }
 
