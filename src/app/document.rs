@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
-use keratoplan_core::cornea::{Boundary, Material, Reference, SchematicEye, ScleraShell};
+use keratoplan_core::cornea::{Boundary, Eye, Material, Reference, SchematicEye, ScleraShell};
 use keratoplan_core::error::Error;
 use keratoplan_core::mesh::Resolution;
 use keratoplan_core::plan::{Plan, load_plan, parse_plan, plan_to_json};
@@ -200,6 +200,27 @@ impl EyeSettings {
     /// The default eye's settings with the seed's cornea: linear, E 3 MPa, nu 0.45, from the measured shape.
     pub fn seed_linear() -> Self {
         Self { material: Material::SEED_LINEAR, reference: Reference::AsMeasured, ..Self::default() }
+    }
+
+    /// Take the values the panel holds over the eye's geometry (material, IOP, boundary, shell, reference,
+    /// age) from `eye`, as a newly loaded patient file sets them.
+    pub fn take_values_of(&mut self, eye: &Eye) {
+        self.material = eye.material;
+        self.iop_mmhg = eye.iop_mmhg;
+        self.boundary = eye.boundary;
+        self.sclera = eye.sclera;
+        self.reference = eye.reference;
+        self.age_years = eye.age_years;
+    }
+
+    /// Set those values of `eye` (its geometry stays).
+    pub fn apply_values_to(&self, eye: &mut Eye) {
+        eye.material = self.material;
+        eye.iop_mmhg = self.iop_mmhg;
+        eye.boundary = self.boundary;
+        eye.sclera = self.sclera;
+        eye.reference = self.reference;
+        eye.age_years = self.age_years;
     }
 }
 

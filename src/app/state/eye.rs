@@ -128,12 +128,7 @@ impl Planner {
         };
         let mut settings = r.settings;
         if r.values == FileValues::Adopt {
-            settings.material = eye.material;
-            settings.iop_mmhg = eye.iop_mmhg;
-            settings.boundary = eye.boundary;
-            settings.sclera = eye.sclera;
-            settings.reference = eye.reference;
-            settings.age_years = eye.age_years;
+            settings.take_values_of(&eye);
         }
         // A value changed while the files were read is later than both the request and the file: it stands.
         let (before, now) = (&r.before, &self.settings);
@@ -220,12 +215,7 @@ fn eye_of(base: &Eye, settings: &EyeSettings) -> Result<Eye, Error> {
     }
     settings.sclera.check(base.limbus_radius_mm()).map_err(|(field, why)| Error::Invalid(format!("{field}: {why}")))?;
     let mut eye = base.clone();
-    eye.material = settings.material;
-    eye.iop_mmhg = settings.iop_mmhg;
-    eye.boundary = settings.boundary;
-    eye.sclera = settings.sclera;
-    eye.reference = settings.reference;
-    eye.age_years = settings.age_years;
+    settings.apply_values_to(&mut eye);
     Ok(eye)
 }
 
